@@ -1,0 +1,68 @@
+//! `diag/controller`: what the controller did this cycle and why.
+
+use crate::{N_JOINTS, ZeroCopySend, header::Header, wire_enum};
+
+wire_enum! {
+    /// Outcome of the QP this cycle.
+    QpStatus {
+        /// No QP this cycle (PD, swing controller, or fallback).
+        NotRun = 0 => "not-run",
+        /// Solved to tolerance.
+        Solved = 1 => "solved",
+        /// Solved to reduced tolerance.
+        AlmostSolved = 2 => "almost-solved",
+        /// Iteration cap reached.
+        MaxIterations = 3 => "max-iterations",
+        /// Time budget exceeded.
+        TimeLimit = 4 => "time-limit",
+        /// Infeasible.
+        Infeasible = 5 => "infeasible",
+        /// Numerical failure.
+        NumericalError = 6 => "numerical-error",
+        /// Input rejected before solving (non-finite, stale, invalid).
+        InvalidInput = 7 => "invalid-input",
+    }
+}
+
+/// Controller diagnostics of cycle k.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[type_name("stance::ControllerDiag")]
+pub struct ControllerDiag {
+    /// Header carrying the `seq` and `origin_ns` of the cycle.
+    pub header: Header,
+    /// Outputs y = actual − desired, knee and ankle (rad).
+    pub y: [f64; N_JOINTS],
+    /// ẏ (rad/s).
+    pub y_dot: [f64; N_JOINTS],
+    /// Desired joint angles from the reference (rad).
+    pub desired: [f64; N_JOINTS],
+    /// Desired joint velocities (rad/s).
+    pub desired_dot: [f64; N_JOINTS],
+    /// Commanded torque before safety clamping (N·m).
+    pub torque: [f64; N_JOINTS],
+    /// Phase variable τ used (unitless).
+    pub tau: f64,
+    /// CLF value V_ε (unitless).
+    pub v: f64,
+    /// V̇_ε at the solution (1/s).
+    pub v_dot: f64,
+    /// CLF bound −γ/ε V_ε (1/s).
+    pub bound: f64,
+    /// Relaxation ζ ≥ 0 (1/s).
+    pub zeta: f64,
+    /// QP solve time (ns).
+    pub solve_ns: u64,
+    /// QP iterations.
+    pub iterations: u32,
+    /// Raw [`QpStatus`].
+    pub qp_status: u32,
+    /// Raw controller kind that produced the command (`stance_msgs::ControllerKind`).
+    pub controller: u32,
+    /// Raw domain used (`stance_msgs::Domain`).
+    pub domain: u32,
+    /// 1 if the fallback was published instead of the QP solution.
+    pub fallback: u32,
+    /// Padding, zero.
+    pub _reserved: u32,
+}
