@@ -1,0 +1,210 @@
+//! Process-level real-time settings: SCHED_FIFO priority, `mlockall`, CPU affinity and
+//! `/dev/cpu_dma_latency`.
+//!
+//! Each setting that cannot be applied gives one clear warning and the run goes on, unless
+//! the settings say they are required; then it is an error naming the setting.
+
+use std::fs::{File, OpenOptions};
+use std::io::Write;
+
+/// What to apply to the calling process.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct RtSettings {
+    /// SCHED_FIFO priority 1..=99; `None` keeps the normal scheduler.
+    pub priority: Option<u8>,
+    /// Pin the process to this CPU.
+    pub cpu: Option<usize>,
+    /// Lock current and future memory (`mlockall`) and pre-fault the stack.
+    pub lock_memory: bool,
+    /// Hold `/dev/cpu_dma_latency` at 0 while the guard lives (keeps CPUs out of deep idle
+    /// states, which shortens blocking wake-ups).
+    pub dma_latency: bool,
+    /// The process busy-polls (spin / hybrid waiting): warn about RT throttling.
+    pub spinning: bool,
+    /// Fail instead of warning when a setting cannot be applied.
+    pub required: bool,
+}
+
+/// A setting that could not be applied while it was required.
+#[derive(Debug, thiserror::Error)]
+pub enum RtError {
+    /// `sched_setscheduler` failed.
+    #[error("cannot set SCHED_FIFO priority {priority}: {source} (needs root or CAP_SYS_NICE; rtprio limit in /etc/security/limits.conf)")]
+    Priority {
+        /// Requested priority.
+        priority: u8,
+        /// OS error.
+        source: std::io::Error,
+    },
+    /// Invalid priority.
+    #[error("SCHED_FIFO priority {0} is out of range: allowed 1..=99")]
+    PriorityRange(u8),
+    /// `sched_setaffinity` failed.
+    #[error("cannot pin to CPU {cpu}: {source} (this machine has {online} online CPUs, numbered from 0)")]
+    Affinity {
+        /// Requested CPU.
+        cpu: usize,
+        /// Online CPUs.
+        online: usize,
+        /// OS error.
+        source: std::io::Error,
+    },
+    /// `mlockall` failed.
+    #[error("cannot lock memory (mlockall): {source} (needs root or CAP_IPC_LOCK; memlock limit)")]
+    LockMemory {
+        /// OS error.
+        source: std::io::Error,
+    },
+    /// `/dev/cpu_dma_latency` could not be held.
+    #[error("cannot hold /dev/cpu_dma_latency at 0: {source}")]
+    DmaLatency {
+        /// OS error.
+        source: std::io::Error,
+    },
+}
+
+/// Keeps the settings that need holding (the `/dev/cpu_dma_latency` file) alive, and says
+/// what was applied.
+#[derive(Debug, Default)]
+pub struct RtGuard {
+    _dma_latency: Option<File>,
+    /// Warnings for settings that could not be applied (already logged once).
+    pub warnings: Vec<String>,
+    /// Settings that were applied, for the start-up log.
+    pub applied: Vec<String>,
+}
+
+impl RtSettings {
+    /// Applies the settings to the calling process (all its threads created later inherit
+    /// them). Warnings are logged once through `tracing` and returned in the guard.
+    pub fn apply(&self) -> Result<RtGuard, RtError> {
+        let mut guard = RtGuard::default();
+        let soft = |guard: &mut RtGuard, err: RtError| -> Result<(), RtError> {
+            if self.required {
+                return Err(err);
+            }
+            tracing::warn!("real-time setting not applied, continuing: {err}");
+            guard.warnings.push(err.to_string());
+            Ok(())
+        };
+
+        if let Some(cpu) = self.cpu {
+            match set_affinity(cpu) {
+                Ok(()) => guard.applied.push(format!("cpu {cpu}")),
+                Err(e) => soft(&mut guard, e)?,
+            }
+        }
+        if self.lock_memory {
+            match lock_memory() {
+                Ok(()) => guard.applied.push("mlockall".into()),
+                Err(e) => soft(&mut guard, e)?,
+            }
+        }
+        if self.dma_latency {
+            match hold_dma_latency() {
+                Ok(f) => {
+                    guard._dma_latency = Some(f);
+                    guard.applied.push("cpu_dma_latency 0".into());
+                }
+                Err(e) => soft(&mut guard, e)?,
+            }
+        }
+        if let Some(priority) = self.priority {
+            match set_fifo(priority) {
+                Ok(()) => guard.applied.push(format!("SCHED_FIFO {priority}")),
+                Err(e) => soft(&mut guard, e)?,
+            }
+            if self.spinning {
+                if let Some(runtime) = rt_throttling_runtime_us() {
+                    let msg = format!(
+                        "RT throttling is on (/proc/sys/kernel/sched_rt_runtime_us = {runtime}, not -1): \
+                         a spinning SCHED_FIFO process is stalled for the rest of every period \
+                         once it used its budget (measured: ~50 ms every second). Use event \
+                         waiting, or `echo -1 > /proc/sys/kernel/sched_rt_runtime_us` (scripts/rt-tune.sh)."
+                    );
+                    tracing::warn!("{msg}");
+                    guard.warnings.push(msg);
+                }
+            }
+        }
+        Ok(guard)
+    }
+}
+
+/// The RT throttling budget if throttling is on (`sched_rt_runtime_us` ≠ −1), else `None`.
+pub fn rt_throttling_runtime_us() -> Option<i64> {
+    let text = std::fs::read_to_string("/proc/sys/kernel/sched_rt_runtime_us").ok()?;
+    let value: i64 = text.trim().parse().ok()?;
+    (value != -1).then_some(value)
+}
+
+fn set_fifo(priority: u8) -> Result<(), RtError> {
+    if !(1..=99).contains(&priority) {
+        return Err(RtError::PriorityRange(priority));
+    }
+    let param = libc::sched_param { sched_priority: i32::from(priority) };
+    // SAFETY: pid 0 = calling thread's process; `param` is a valid sched_param.
+    let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
+    if rc != 0 {
+        return Err(RtError::Priority { priority, source: std::io::Error::last_os_error() });
+    }
+    Ok(())
+}
+
+fn online_cpus() -> usize {
+    // SAFETY: sysconf has no memory-safety preconditions.
+    let n = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) };
+    usize::try_from(n).unwrap_or(1)
+}
+
+fn set_affinity(cpu: usize) -> Result<(), RtError> {
+    let online = online_cpus();
+    if cpu >= libc::CPU_SETSIZE as usize {
+        return Err(RtError::Affinity {
+            cpu,
+            online,
+            source: std::io::Error::from_raw_os_error(libc::EINVAL),
+        });
+    }
+    // SAFETY: a zeroed cpu_set_t is a valid empty set; CPU_SET is bounds-checked above.
+    let rc = unsafe {
+        let mut set: libc::cpu_set_t = core::mem::zeroed();
+        libc::CPU_SET(cpu, &mut set);
+        libc::sched_setaffinity(0, core::mem::size_of::<libc::cpu_set_t>(), &set)
+    };
+    if rc != 0 {
+        return Err(RtError::Affinity { cpu, online, source: std::io::Error::last_os_error() });
+    }
+    Ok(())
+}
+
+fn lock_memory() -> Result<(), RtError> {
+    // SAFETY: mlockall has no memory-safety preconditions.
+    let rc = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
+    if rc != 0 {
+        return Err(RtError::LockMemory { source: std::io::Error::last_os_error() });
+    }
+    prefault_stack();
+    Ok(())
+}
+
+/// Touches 256 KiB of stack so that the loop never page-faults on it.
+#[inline(never)]
+fn prefault_stack() {
+    let mut buf = [0u8; 256 * 1024];
+    // black_box keeps the writes from being optimised away.
+    for chunk in buf.chunks_mut(4096) {
+        chunk[0] = 1;
+    }
+    core::hint::black_box(&buf);
+}
+
+fn hold_dma_latency() -> Result<File, RtError> {
+    let mut f = OpenOptions::new()
+        .write(true)
+        .open("/dev/cpu_dma_latency")
+        .map_err(|source| RtError::DmaLatency { source })?;
+    // The kernel reads a 32-bit binary value; 0 = no exit latency allowed.
+    f.write_all(&0i32.to_ne_bytes()).map_err(|source| RtError::DmaLatency { source })?;
+    Ok(f)
+}

@@ -1,0 +1,35 @@
+//! A flag raised by SIGINT or SIGTERM, checked by loops between cycles.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Raised once SIGINT or SIGTERM arrived.
+#[derive(Debug, Clone)]
+pub struct TerminationFlag(Arc<AtomicBool>);
+
+impl TerminationFlag {
+    /// Whether termination was requested.
+    pub fn is_raised(&self) -> bool {
+        self.0.load(Ordering::Relaxed)
+    }
+
+    /// Raises the flag by hand (tests, or a loop deciding to stop).
+    pub fn raise(&self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
+
+    /// A flag not connected to any signal.
+    pub fn detached() -> Self {
+        Self(Arc::new(AtomicBool::new(false)))
+    }
+}
+
+/// Installs handlers for SIGINT and SIGTERM that raise the returned flag (async-signal-safe:
+/// the handler only stores to an atomic).
+pub fn install_termination_flag() -> std::io::Result<TerminationFlag> {
+    let flag = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, Arc::clone(&flag))?;
+    }
+    Ok(TerminationFlag(flag))
+}
