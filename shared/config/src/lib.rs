@@ -1,0 +1,22 @@
+//! The run configuration of stance: one TOML file describes a run — the loop (period,
+//! deadline, miss policy), the launcher's time-outs, the real-time defaults, and the process
+//! set (role, binary, arguments, priority, CPU, wait strategy, restart policy, criticality,
+//! start order).
+//!
+//! Loading happens in two stages, once, at start-up: the text is parsed into raw structs that
+//! reject unknown fields ([`raw`]), then validated into typed values ([`RunConfig`]). Every
+//! error is a [`ConfigError`] naming the file, the line, the field and what is allowed.
+//!
+//! Later subsystems add their own top-level sections: a raw struct in a module of its own,
+//! a field in [`raw::RawFile`], and a validated form in [`RunConfig`].
+
+mod error;
+mod process;
+pub mod raw;
+mod run;
+mod source;
+
+pub use error::ConfigError;
+pub use process::{ProcessConfig, RestartPolicy, Wait};
+pub use run::{LauncherConfig, LoopConfig, MissPolicy, RtDefaults, RunConfig, load, load_str};
+pub use source::BinarySearch;

@@ -1,0 +1,71 @@
+//! One process of the set, validated.
+
+use std::path::PathBuf;
+
+use stance_msgs::Role;
+
+/// How the process waits for its input (mirrors `stance_ipc::WaitStrategy`, which this crate
+/// does not depend on).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Wait {
+    /// Block on the topic's event service.
+    Event,
+    /// Busy-poll.
+    Spin,
+    /// Spin for `spin_ns`, then block.
+    Hybrid {
+        /// Spin window (ns).
+        spin_ns: u64,
+    },
+}
+
+impl Wait {
+    /// Whether it busy-polls.
+    pub const fn spins(self) -> bool {
+        !matches!(self, Wait::Event)
+    }
+}
+
+/// When the launcher restarts a process that exited.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RestartPolicy {
+    /// Never.
+    Never,
+    /// When it exits with a non-zero status or a signal.
+    OnFailure,
+    /// Whenever it exits before the run ends.
+    Always,
+}
+
+/// A process of the set.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ProcessConfig {
+    /// Unique name.
+    pub name: String,
+    /// Role.
+    pub role: Role,
+    /// The executable, resolved.
+    pub binary: PathBuf,
+    /// Extra arguments, after the common ones (`--config`, `--run-id`, `--name`).
+    pub args: Vec<String>,
+    /// SCHED_FIFO priority, or the normal scheduler.
+    pub priority: Option<u8>,
+    /// CPU to pin to.
+    pub cpu: Option<usize>,
+    /// Wait strategy.
+    pub wait: Wait,
+    /// Restart policy.
+    pub restart: RestartPolicy,
+    /// Most restarts.
+    pub max_restarts: u32,
+    /// Whether its death stops the run.
+    pub critical: bool,
+    /// Names of processes that must be running first.
+    pub after: Vec<String>,
+    /// `mlockall`.
+    pub lock_memory: bool,
+    /// Hold `/dev/cpu_dma_latency` at 0.
+    pub dma_latency: bool,
+    /// Real-time settings are required (fail instead of warn).
+    pub rt_required: bool,
+}

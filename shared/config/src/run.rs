@@ -1,0 +1,338 @@
+//! Stage two: validation of the raw file into a typed [`RunConfig`].
+
+use std::path::{Path, PathBuf};
+
+use stance_msgs::Role;
+use toml::Spanned;
+
+use crate::raw::{RawFile, RawLauncher, RawLoop, RawProcess, RawRt};
+use crate::source::Source;
+use crate::{BinarySearch, ConfigError, ProcessConfig, RestartPolicy, Wait};
+
+/// What the cycle owner does when the command for a cycle is late or missing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MissPolicy {
+    /// Hold the last command for at most `hold_cycles` cycles, then safe mode.
+    Hold,
+    /// Safe mode at once.
+    Safe,
+}
+
+/// `[loop]`, validated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LoopConfig {
+    /// Cycle period (ns).
+    pub period_ns: u64,
+    /// Command deadline after the cycle's start (ns), < period.
+    pub deadline_ns: u64,
+    /// Miss policy.
+    pub miss_policy: MissPolicy,
+    /// M: cycles the last command may be held.
+    pub hold_cycles: u32,
+}
+
+/// `[launcher]`, validated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LauncherConfig {
+    /// Time for each process to report `running` (ms).
+    pub startup_timeout_ms: u64,
+    /// Heartbeat age after which a process is reported (ms).
+    pub heartbeat_timeout_ms: u64,
+    /// Time to exit after SIGTERM before SIGKILL (ms).
+    pub shutdown_timeout_ms: u64,
+}
+
+/// `[rt]`, validated: the defaults of every process.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RtDefaults {
+    /// `mlockall`.
+    pub lock_memory: bool,
+    /// Hold `/dev/cpu_dma_latency` at 0.
+    pub dma_latency: bool,
+    /// Fail instead of warning.
+    pub required: bool,
+}
+
+/// A whole run, validated.
+#[derive(Debug, Clone)]
+pub struct RunConfig {
+    /// The file it came from.
+    pub path: PathBuf,
+    /// The file's text (stored with recordings).
+    pub text: String,
+    /// Run label.
+    pub name: String,
+    /// The loop.
+    pub loop_: LoopConfig,
+    /// The launcher.
+    pub launcher: LauncherConfig,
+    /// Real-time defaults.
+    pub rt: RtDefaults,
+    /// The process set, in file order.
+    pub processes: Vec<ProcessConfig>,
+}
+
+/// Reads and validates the file at `path`.
+pub fn load(path: &Path, binaries: &BinarySearch) -> Result<RunConfig, ConfigError> {
+    let text = std::fs::read_to_string(path).map_err(|e| ConfigError {
+        file: path.to_path_buf(),
+        line: None,
+        field: "(file)".into(),
+        message: format!("cannot read the file: {e}"),
+    })?;
+    load_str(path, &text, binaries)
+}
+
+/// Validates `text` as if read from `path`.
+pub fn load_str(path: &Path, text: &str, binaries: &BinarySearch) -> Result<RunConfig, ConfigError> {
+    let src = Source { path, text };
+    let raw: RawFile = toml::from_str(text).map_err(|e| src.from_toml(&e))?;
+    let Some(raw_loop) = &raw.loop_ else {
+        return Err(src.error("loop", "missing section [loop]: period_us is required"));
+    };
+    let loop_ = validate_loop(&src, raw_loop)?;
+    let launcher = validate_launcher(&src, &raw.launcher)?;
+    let rt = RtDefaults {
+        lock_memory: raw.rt.lock_memory.unwrap_or(true),
+        dma_latency: raw.rt.dma_latency.unwrap_or(true),
+        required: raw.rt.required.unwrap_or(false),
+    };
+    if raw.process.is_empty() {
+        return Err(src.error("process", "no [[process]] entries: a run needs at least one process"));
+    }
+    let mut processes = Vec::with_capacity(raw.process.len());
+    for p in &raw.process {
+        let v = validate_process(&src, p, &rt, binaries)?;
+        if processes.iter().any(|q: &ProcessConfig| q.name == v.name) {
+            return Err(src.error_at(p.name.span(), "process.name", format!("duplicate process name {:?}: names must be unique", v.name)));
+        }
+        processes.push(v);
+    }
+    check_set(&src, &raw.process, &processes)?;
+    Ok(RunConfig {
+        path: path.to_path_buf(),
+        text: text.to_string(),
+        name: raw.run.name.clone().unwrap_or_else(|| {
+            path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into())
+        }),
+        loop_,
+        launcher,
+        rt,
+        processes,
+    })
+}
+
+impl RunConfig {
+    /// The process named `name`.
+    pub fn process(&self, name: &str) -> Option<&ProcessConfig> {
+        self.processes.iter().find(|p| p.name == name)
+    }
+
+    /// Indices of the processes in start order: file order, except that a process comes
+    /// after everything in its `after` list. (Validation rejected cycles.)
+    pub fn start_order(&self) -> Vec<usize> {
+        let mut order: Vec<usize> = Vec::with_capacity(self.processes.len());
+        while order.len() < self.processes.len() {
+            let before = order.len();
+            for (i, p) in self.processes.iter().enumerate() {
+                if order.contains(&i) {
+                    continue;
+                }
+                let ready = p.after.iter().all(|a| order.iter().any(|&j| self.processes[j].name == *a));
+                if ready {
+                    order.push(i);
+                    break;
+                }
+            }
+            if order.len() == before {
+                break; // unreachable after validation; never loop forever
+            }
+        }
+        order
+    }
+
+    /// The process that owns the cycle, if the set has one.
+    pub fn cycle_owner(&self) -> Option<&ProcessConfig> {
+        self.processes.iter().find(|p| p.role.owns_cycle())
+    }
+}
+
+fn int_in(
+    src: &Source<'_>,
+    v: &Spanned<i64>,
+    field: &str,
+    lo: i64,
+    hi: i64,
+    unit: &str,
+) -> Result<u64, ConfigError> {
+    let x = *v.get_ref();
+    if x < lo || x > hi {
+        return Err(src.error_at(v.span(), field, format!("{x} is out of range: allowed {lo}..={hi} {unit}")));
+    }
+    Ok(x as u64)
+}
+
+fn one_of<T: Copy>(
+    src: &Source<'_>,
+    v: &Spanned<String>,
+    field: &str,
+    options: &[(&str, T)],
+) -> Result<T, ConfigError> {
+    options.iter().find(|(n, _)| *n == v.get_ref()).map(|(_, t)| *t).ok_or_else(|| {
+        let names: Vec<String> = options.iter().map(|(n, _)| format!("{n:?}")).collect();
+        src.error_at(v.span(), field, format!("{:?} is not allowed: expected one of {}", v.get_ref(), names.join(", ")))
+    })
+}
+
+fn validate_loop(src: &Source<'_>, raw: &RawLoop) -> Result<LoopConfig, ConfigError> {
+    let period_us = int_in(src, &raw.period_us, "loop.period_us", 100, 100_000, "µs")?;
+    let deadline_us = match &raw.deadline_us {
+        Some(d) => {
+            let v = *d.get_ref();
+            if v <= 0 || v as u64 >= period_us {
+                return Err(src.error_at(
+                    d.span(),
+                    "loop.deadline_us",
+                    format!("{v} µs is not allowed: the deadline must be > 0 and < the period ({period_us} µs)"),
+                ));
+            }
+            v as u64
+        }
+        None => period_us * 8 / 10,
+    };
+    let miss_policy = match &raw.miss_policy {
+        Some(m) => one_of(src, m, "loop.miss_policy", &[("hold", MissPolicy::Hold), ("safe", MissPolicy::Safe)])?,
+        None => MissPolicy::Hold,
+    };
+    let hold_cycles = match &raw.hold_cycles {
+        Some(h) => int_in(src, h, "loop.hold_cycles", 0, 1000, "cycles")? as u32,
+        None => 3,
+    };
+    Ok(LoopConfig { period_ns: period_us * 1000, deadline_ns: deadline_us * 1000, miss_policy, hold_cycles })
+}
+
+fn validate_launcher(src: &Source<'_>, raw: &RawLauncher) -> Result<LauncherConfig, ConfigError> {
+    let ms = |v: &Option<Spanned<i64>>, field: &str, lo: i64, hi: i64, default: u64| match v {
+        Some(v) => int_in(src, v, field, lo, hi, "ms"),
+        None => Ok(default),
+    };
+    Ok(LauncherConfig {
+        startup_timeout_ms: ms(&raw.startup_timeout_ms, "launcher.startup_timeout_ms", 100, 600_000, 20_000)?,
+        heartbeat_timeout_ms: ms(&raw.heartbeat_timeout_ms, "launcher.heartbeat_timeout_ms", 10, 600_000, 1_000)?,
+        shutdown_timeout_ms: ms(&raw.shutdown_timeout_ms, "launcher.shutdown_timeout_ms", 10, 600_000, 3_000)?,
+    })
+}
+
+/// Roles a configuration may start (the launcher is the one starting them).
+fn startable_roles() -> Vec<(&'static str, Role)> {
+    Role::ALL
+        .iter()
+        .filter(|r| !matches!(r, Role::Unknown | Role::Launcher))
+        .map(|r| (r.name(), *r))
+        .collect()
+}
+
+fn validate_process(
+    src: &Source<'_>,
+    raw: &RawProcess,
+    rt: &RtDefaults,
+    binaries: &BinarySearch,
+) -> Result<ProcessConfig, ConfigError> {
+    let name = raw.name.get_ref().clone();
+    let f = |field: &str| format!("process[{name}].{field}");
+    if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
+        return Err(src.error_at(raw.name.span(), "process.name", format!("{name:?} is not allowed: use 1 or more of letters, digits, '-', '_'")));
+    }
+    let role = one_of(src, &raw.role, &f("role"), &startable_roles())?;
+    let binary = binaries
+        .resolve(raw.binary.get_ref(), src.path)
+        .map_err(|m| src.error_at(raw.binary.span(), f("binary"), m))?;
+    let priority = match &raw.priority {
+        Some(p) => Some(int_in(src, p, &f("priority"), 1, 99, "(SCHED_FIFO)")? as u8),
+        None => None,
+    };
+    let cpu = match &raw.cpu {
+        Some(c) => Some(int_in(src, c, &f("cpu"), 0, 1023, "")? as usize),
+        None => None,
+    };
+    let kind = match &raw.wait {
+        Some(w) => one_of(src, w, &f("wait"), &[("event", 0), ("spin", 1), ("hybrid", 2)])?,
+        None => 0,
+    };
+    let wait = match (kind, &raw.spin_us) {
+        (2, Some(s)) => Wait::Hybrid { spin_ns: int_in(src, s, &f("spin_us"), 1, 10_000, "µs")? * 1000 },
+        (2, None) => return Err(src.error_at(raw.wait.as_ref().map(|w| w.span()).unwrap_or(0..0), f("spin_us"), "wait = \"hybrid\" needs spin_us (1..=10000 µs)")),
+        (_, Some(s)) => return Err(src.error_at(s.span(), f("spin_us"), "spin_us is only allowed with wait = \"hybrid\"")),
+        (0, None) => Wait::Event,
+        (_, None) => Wait::Spin,
+    };
+    let restart = match &raw.restart {
+        Some(r) => one_of(
+            src,
+            r,
+            &f("restart"),
+            &[("never", RestartPolicy::Never), ("on-failure", RestartPolicy::OnFailure), ("always", RestartPolicy::Always)],
+        )?,
+        None => RestartPolicy::Never,
+    };
+    let max_restarts = match &raw.max_restarts {
+        Some(m) => int_in(src, m, &f("max_restarts"), 0, 1000, "")? as u32,
+        None => 3,
+    };
+    let RawRt { lock_memory, dma_latency, required } = &raw.rt;
+    Ok(ProcessConfig {
+        name: name.clone(),
+        role,
+        binary,
+        args: raw.args.clone(),
+        priority,
+        cpu,
+        wait,
+        restart,
+        max_restarts,
+        critical: raw.critical.unwrap_or(true),
+        after: raw.after.iter().map(|a| a.get_ref().clone()).collect(),
+        lock_memory: lock_memory.unwrap_or(rt.lock_memory),
+        dma_latency: dma_latency.unwrap_or(rt.dma_latency),
+        rt_required: required.unwrap_or(rt.required),
+    })
+}
+
+/// Checks across processes: `after` names exist and have no cycle; one cycle owner at most.
+fn check_set(src: &Source<'_>, raw: &[RawProcess], processes: &[ProcessConfig]) -> Result<(), ConfigError> {
+    for (r, p) in raw.iter().zip(processes) {
+        for a in &r.after {
+            if a.get_ref() == &p.name || !processes.iter().any(|q| &q.name == a.get_ref()) {
+                let names: Vec<&str> = processes.iter().filter(|q| q.name != p.name).map(|q| q.name.as_str()).collect();
+                return Err(src.error_at(
+                    a.span(),
+                    format!("process[{}].after", p.name),
+                    format!("{:?} is not another process of this file: expected one of {:?}", a.get_ref(), names),
+                ));
+            }
+        }
+    }
+    // A cycle in `after` leaves processes that can never start.
+    let mut started: Vec<&str> = Vec::new();
+    loop {
+        let next = processes
+            .iter()
+            .find(|p| !started.contains(&p.name.as_str()) && p.after.iter().all(|a| started.contains(&a.as_str())));
+        match next {
+            Some(p) => started.push(&p.name),
+            None => break,
+        }
+    }
+    if let Some((r, p)) = raw.iter().zip(processes).find(|(_, p)| !started.contains(&p.name.as_str())) {
+        return Err(src.error_at(r.name.span(), format!("process[{}].after", p.name), "the `after` lists form a cycle: no start order exists"));
+    }
+    let owners: Vec<(&RawProcess, &ProcessConfig)> = raw.iter().zip(processes).filter(|(_, p)| p.role.owns_cycle()).collect();
+    if owners.len() > 1 {
+        return Err(src.error_at(
+            owners[1].0.role.span(),
+            format!("process[{}].role", owners[1].1.name),
+            format!("a second cycle owner ({}): exactly one process owns the cycle (already {:?})", owners[1].1.role, owners[0].1.name),
+        ));
+    }
+    Ok(())
+}

@@ -1,0 +1,150 @@
+//! A table of bad configuration files, each with the file, line, field and message it must
+//! produce; and a good file with its validated values.
+
+use std::path::{Path, PathBuf};
+
+use stance_config::{BinarySearch, ConfigError, MissPolicy, RestartPolicy, Wait, load, load_str};
+use stance_msgs::Role;
+
+/// A directory with two executables standing in for process binaries.
+fn bin_dir() -> (PathBuf, BinarySearch) {
+    let dir = std::env::temp_dir().join(format!("stance-config-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for name in ["proc-a", "proc-b"] {
+        let p = dir.join(name);
+        std::fs::write(&p, "#!/bin/sh\n").unwrap();
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
+    }
+    (dir.clone(), BinarySearch { dirs: vec![dir] })
+}
+
+const GOOD: &str = r#"
+[run]
+name = "demo"
+
+[loop]
+period_us = 1000
+deadline_us = 800
+miss_policy = "hold"
+hold_cycles = 3
+
+[[process]]
+name = "owner"
+role = "bench-cycle"
+binary = "proc-a"
+priority = 80
+cpu = 1
+after = ["relay"]
+
+[[process]]
+name = "relay"
+role = "bench-relay"
+binary = "proc-b"
+wait = "hybrid"
+spin_us = 50
+restart = "on-failure"
+max_restarts = 2
+critical = false
+"#;
+
+fn check(text: &str) -> Result<stance_config::RunConfig, ConfigError> {
+    let (_, bins) = bin_dir();
+    load_str(Path::new("cfg/run.toml"), text, &bins)
+}
+
+#[test]
+fn a_good_file_validates_to_typed_values() {
+    let cfg = check(GOOD).unwrap();
+    assert_eq!(cfg.name, "demo");
+    assert_eq!(cfg.loop_.period_ns, 1_000_000);
+    assert_eq!(cfg.loop_.deadline_ns, 800_000);
+    assert_eq!(cfg.loop_.miss_policy, MissPolicy::Hold);
+    assert_eq!(cfg.processes.len(), 2);
+    let owner = cfg.process("owner").unwrap();
+    assert_eq!(owner.role, Role::BenchCycle);
+    assert_eq!((owner.priority, owner.cpu), (Some(80), Some(1)));
+    assert_eq!(owner.wait, Wait::Event);
+    assert!(owner.critical);
+    let relay = cfg.process("relay").unwrap();
+    assert_eq!(relay.wait, Wait::Hybrid { spin_ns: 50_000 });
+    assert_eq!(relay.restart, RestartPolicy::OnFailure);
+    assert_eq!(relay.max_restarts, 2);
+    assert!(!relay.critical);
+    // `owner` is after `relay`: start order follows `after`, not the file.
+    let order: Vec<&str> = cfg.start_order().iter().map(|&i| cfg.processes[i].name.as_str()).collect();
+    assert_eq!(order, ["relay", "owner"]);
+    assert_eq!(cfg.cycle_owner().unwrap().name, "owner");
+}
+
+/// (what, file text, expected line, expected field, a fragment of the message)
+fn bad_cases() -> Vec<(&'static str, String, Option<usize>, &'static str, &'static str)> {
+    vec![
+        ("syntax error", GOOD.replace("hold_cycles = 3", "hold_cycles = = 3"), Some(9), "hold_cycles", "expected"),
+        ("unknown field", GOOD.replace("hold_cycles = 3", "hold_cycle = 3"), Some(9), "hold_cycle", "unknown field"),
+        ("unknown section", format!("{GOOD}\n[controler]\nkind = \"pd\"\n"), Some(29), "controler", "unknown field"),
+        ("wrong type", GOOD.replace("period_us = 1000", "period_us = \"fast\""), Some(6), "period_us", "invalid type"),
+        ("period too short", GOOD.replace("period_us = 1000", "period_us = 10"), Some(6), "loop.period_us", "allowed 100..=100000"),
+        ("period too long", GOOD.replace("period_us = 1000", "period_us = 1000000"), Some(6), "loop.period_us", "allowed 100..=100000"),
+        ("deadline = period", GOOD.replace("deadline_us = 800", "deadline_us = 1000"), Some(7), "loop.deadline_us", "< the period"),
+        ("deadline > period", GOOD.replace("deadline_us = 800", "deadline_us = 5000"), Some(7), "loop.deadline_us", "< the period"),
+        ("bad miss policy", GOOD.replace("miss_policy = \"hold\"", "miss_policy = \"ignore\""), Some(8), "loop.miss_policy", "expected one of \"hold\", \"safe\""),
+        ("unknown role", GOOD.replace("role = \"bench-relay\"", "role = \"planner\""), Some(21), "process[relay].role", "expected one of"),
+        ("missing binary", GOOD.replace("binary = \"proc-b\"", "binary = \"no-such-binary\""), Some(22), "process[relay].binary", "not found"),
+        ("missing path binary", GOOD.replace("binary = \"proc-b\"", "binary = \"./bin/nothing\""), Some(22), "process[relay].binary", "no executable file"),
+        ("priority out of range", GOOD.replace("priority = 80", "priority = 120"), Some(15), "process[owner].priority", "allowed 1..=99"),
+        ("hybrid without spin", GOOD.replace("spin_us = 50\n", ""), Some(23), "process[relay].spin_us", "needs spin_us"),
+        ("spin_us without hybrid", GOOD.replace("wait = \"hybrid\"", "wait = \"spin\""), Some(24), "process[relay].spin_us", "only allowed"),
+        ("bad wait", GOOD.replace("wait = \"hybrid\"", "wait = \"sleep\""), Some(23), "process[relay].wait", "expected one of \"event\", \"spin\", \"hybrid\""),
+        ("after unknown", GOOD.replace("after = [\"relay\"]", "after = [\"fusion\"]"), Some(17), "process[owner].after", "not another process"),
+        ("duplicate name", GOOD.replace("name = \"relay\"", "name = \"owner\"").replace("after = [\"relay\"]", ""), Some(20), "process.name", "duplicate"),
+        ("two cycle owners", GOOD.replace("role = \"bench-relay\"", "role = \"sim-plant\""), Some(21), "process[relay].role", "second cycle owner"),
+        ("missing loop", GOOD.replace("[loop]", "[launcher]").replace("period_us = 1000\ndeadline_us = 800\nmiss_policy = \"hold\"\nhold_cycles = 3\n", ""), None, "loop", "missing section"),
+        ("missing field", GOOD.replace("binary = \"proc-a\"\n", ""), Some(11), "binary", "missing field"),
+        ("no processes", GOOD.split("[[process]]").next().unwrap().to_string(), None, "process", "at least one"),
+    ]
+}
+
+#[test]
+fn each_bad_file_names_file_line_field_and_what_is_allowed() {
+    for (what, text, line, field, fragment) in bad_cases() {
+        let err = match check(&text) {
+            Ok(_) => panic!("{what}: accepted a bad file"),
+            Err(e) => e,
+        };
+        assert_eq!(err.file, Path::new("cfg/run.toml"), "{what}: {err}");
+        assert_eq!(err.line, line, "{what}: wrong line in {err}");
+        assert_eq!(err.field, field, "{what}: wrong field in {err}");
+        assert!(err.message.contains(fragment), "{what}: message {:?} lacks {fragment:?}", err.message);
+        // The one-line form starts with file:line.
+        let shown = err.to_string();
+        let expected_prefix = match line {
+            Some(l) => format!("cfg/run.toml:{l}: {field}: "),
+            None => format!("cfg/run.toml: {field}: "),
+        };
+        assert!(shown.starts_with(&expected_prefix), "{what}: {shown}");
+    }
+}
+
+#[test]
+fn an_unreadable_file_is_named() {
+    let (_, bins) = bin_dir();
+    let err = load(Path::new("/nonexistent/stance.toml"), &bins).unwrap_err();
+    assert_eq!(err.file, Path::new("/nonexistent/stance.toml"));
+    assert!(err.message.contains("cannot read"), "{err}");
+}
+
+#[test]
+fn shipped_configs_parse_as_toml() {
+    // The shipped files must at least be syntactically valid and use only known fields;
+    // binaries are checked where the launcher runs them.
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config");
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let text = std::fs::read_to_string(&path).unwrap();
+            let parsed: Result<stance_config::raw::RawFile, _> = toml::from_str(&text);
+            assert!(parsed.is_ok(), "{}: {:?}", path.display(), parsed.err());
+        }
+    }
+}
