@@ -47,6 +47,8 @@ pub struct RawLoop {
     pub miss_policy: Option<Spanned<String>>,
     /// Cycles a late command stream is bridged by holding the last command.
     pub hold_cycles: Option<Spanned<i64>>,
+    /// Consecutive fresh commands needed to leave safe mode.
+    pub rearm_cycles: Option<Spanned<i64>>,
 }
 
 /// `[launcher]`.

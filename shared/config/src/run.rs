@@ -29,6 +29,8 @@ pub struct LoopConfig {
     pub miss_policy: MissPolicy,
     /// M: cycles the last command may be held.
     pub hold_cycles: u32,
+    /// Consecutive fresh commands needed to leave safe mode.
+    pub rearm_cycles: u32,
 }
 
 /// `[launcher]`, validated.
@@ -84,7 +86,11 @@ pub fn load(path: &Path, binaries: &BinarySearch) -> Result<RunConfig, ConfigErr
 }
 
 /// Validates `text` as if read from `path`.
-pub fn load_str(path: &Path, text: &str, binaries: &BinarySearch) -> Result<RunConfig, ConfigError> {
+pub fn load_str(
+    path: &Path,
+    text: &str,
+    binaries: &BinarySearch,
+) -> Result<RunConfig, ConfigError> {
     let src = Source { path, text };
     let raw: RawFile = toml::from_str(text).map_err(|e| src.from_toml(&e))?;
     let Some(raw_loop) = &raw.loop_ else {
@@ -98,13 +104,20 @@ pub fn load_str(path: &Path, text: &str, binaries: &BinarySearch) -> Result<RunC
         required: raw.rt.required.unwrap_or(false),
     };
     if raw.process.is_empty() {
-        return Err(src.error("process", "no [[process]] entries: a run needs at least one process"));
+        return Err(src.error(
+            "process",
+            "no [[process]] entries: a run needs at least one process",
+        ));
     }
     let mut processes = Vec::with_capacity(raw.process.len());
     for p in &raw.process {
         let v = validate_process(&src, p, &rt, binaries)?;
         if processes.iter().any(|q: &ProcessConfig| q.name == v.name) {
-            return Err(src.error_at(p.name.span(), "process.name", format!("duplicate process name {:?}: names must be unique", v.name)));
+            return Err(src.error_at(
+                p.name.span(),
+                "process.name",
+                format!("duplicate process name {:?}: names must be unique", v.name),
+            ));
         }
         processes.push(v);
     }
@@ -113,7 +126,9 @@ pub fn load_str(path: &Path, text: &str, binaries: &BinarySearch) -> Result<RunC
         path: path.to_path_buf(),
         text: text.to_string(),
         name: raw.run.name.clone().unwrap_or_else(|| {
-            path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "run".into())
+            path.file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "run".into())
         }),
         loop_,
         launcher,
@@ -138,7 +153,10 @@ impl RunConfig {
                 if order.contains(&i) {
                     continue;
                 }
-                let ready = p.after.iter().all(|a| order.iter().any(|&j| self.processes[j].name == *a));
+                let ready = p
+                    .after
+                    .iter()
+                    .all(|a| order.iter().any(|&j| self.processes[j].name == *a));
                 if ready {
                     order.push(i);
                     break;
@@ -167,7 +185,11 @@ fn int_in(
 ) -> Result<u64, ConfigError> {
     let x = *v.get_ref();
     if x < lo || x > hi {
-        return Err(src.error_at(v.span(), field, format!("{x} is out of range: allowed {lo}..={hi} {unit}")));
+        return Err(src.error_at(
+            v.span(),
+            field,
+            format!("{x} is out of range: allowed {lo}..={hi} {unit}"),
+        ));
     }
     Ok(x as u64)
 }
@@ -178,10 +200,22 @@ fn one_of<T: Copy>(
     field: &str,
     options: &[(&str, T)],
 ) -> Result<T, ConfigError> {
-    options.iter().find(|(n, _)| *n == v.get_ref()).map(|(_, t)| *t).ok_or_else(|| {
-        let names: Vec<String> = options.iter().map(|(n, _)| format!("{n:?}")).collect();
-        src.error_at(v.span(), field, format!("{:?} is not allowed: expected one of {}", v.get_ref(), names.join(", ")))
-    })
+    options
+        .iter()
+        .find(|(n, _)| *n == v.get_ref())
+        .map(|(_, t)| *t)
+        .ok_or_else(|| {
+            let names: Vec<String> = options.iter().map(|(n, _)| format!("{n:?}")).collect();
+            src.error_at(
+                v.span(),
+                field,
+                format!(
+                    "{:?} is not allowed: expected one of {}",
+                    v.get_ref(),
+                    names.join(", ")
+                ),
+            )
+        })
 }
 
 fn validate_loop(src: &Source<'_>, raw: &RawLoop) -> Result<LoopConfig, ConfigError> {
@@ -201,14 +235,34 @@ fn validate_loop(src: &Source<'_>, raw: &RawLoop) -> Result<LoopConfig, ConfigEr
         None => period_us * 8 / 10,
     };
     let miss_policy = match &raw.miss_policy {
-        Some(m) => one_of(src, m, "loop.miss_policy", &[("hold", MissPolicy::Hold), ("safe", MissPolicy::Safe)])?,
+        Some(m) => one_of(
+            src,
+            m,
+            "loop.miss_policy",
+            &[("hold", MissPolicy::Hold), ("safe", MissPolicy::Safe)],
+        )?,
         None => MissPolicy::Hold,
     };
     let hold_cycles = match &raw.hold_cycles {
         Some(h) => int_in(src, h, "loop.hold_cycles", 0, 1000, "cycles")? as u32,
         None => 3,
     };
-    Ok(LoopConfig { period_ns: period_us * 1000, deadline_ns: deadline_us * 1000, miss_policy, hold_cycles })
+    let hold_cycles = if miss_policy == MissPolicy::Safe {
+        0
+    } else {
+        hold_cycles
+    };
+    let rearm_cycles = match &raw.rearm_cycles {
+        Some(r) => int_in(src, r, "loop.rearm_cycles", 1, 100_000, "cycles")? as u32,
+        None => 10,
+    };
+    Ok(LoopConfig {
+        period_ns: period_us * 1000,
+        deadline_ns: deadline_us * 1000,
+        miss_policy,
+        hold_cycles,
+        rearm_cycles,
+    })
 }
 
 fn validate_launcher(src: &Source<'_>, raw: &RawLauncher) -> Result<LauncherConfig, ConfigError> {
@@ -217,9 +271,27 @@ fn validate_launcher(src: &Source<'_>, raw: &RawLauncher) -> Result<LauncherConf
         None => Ok(default),
     };
     Ok(LauncherConfig {
-        startup_timeout_ms: ms(&raw.startup_timeout_ms, "launcher.startup_timeout_ms", 100, 600_000, 20_000)?,
-        heartbeat_timeout_ms: ms(&raw.heartbeat_timeout_ms, "launcher.heartbeat_timeout_ms", 10, 600_000, 1_000)?,
-        shutdown_timeout_ms: ms(&raw.shutdown_timeout_ms, "launcher.shutdown_timeout_ms", 10, 600_000, 3_000)?,
+        startup_timeout_ms: ms(
+            &raw.startup_timeout_ms,
+            "launcher.startup_timeout_ms",
+            100,
+            600_000,
+            20_000,
+        )?,
+        heartbeat_timeout_ms: ms(
+            &raw.heartbeat_timeout_ms,
+            "launcher.heartbeat_timeout_ms",
+            10,
+            600_000,
+            1_000,
+        )?,
+        shutdown_timeout_ms: ms(
+            &raw.shutdown_timeout_ms,
+            "launcher.shutdown_timeout_ms",
+            10,
+            600_000,
+            3_000,
+        )?,
     })
 }
 
@@ -240,8 +312,16 @@ fn validate_process(
 ) -> Result<ProcessConfig, ConfigError> {
     let name = raw.name.get_ref().clone();
     let f = |field: &str| format!("process[{name}].{field}");
-    if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
-        return Err(src.error_at(raw.name.span(), "process.name", format!("{name:?} is not allowed: use 1 or more of letters, digits, '-', '_'")));
+    if name.is_empty()
+        || !name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+    {
+        return Err(src.error_at(
+            raw.name.span(),
+            "process.name",
+            format!("{name:?} is not allowed: use 1 or more of letters, digits, '-', '_'"),
+        ));
     }
     let role = one_of(src, &raw.role, &f("role"), &startable_roles())?;
     let binary = binaries
@@ -256,13 +336,32 @@ fn validate_process(
         None => None,
     };
     let kind = match &raw.wait {
-        Some(w) => one_of(src, w, &f("wait"), &[("event", 0), ("spin", 1), ("hybrid", 2)])?,
+        Some(w) => one_of(
+            src,
+            w,
+            &f("wait"),
+            &[("event", 0), ("spin", 1), ("hybrid", 2)],
+        )?,
         None => 0,
     };
     let wait = match (kind, &raw.spin_us) {
-        (2, Some(s)) => Wait::Hybrid { spin_ns: int_in(src, s, &f("spin_us"), 1, 10_000, "µs")? * 1000 },
-        (2, None) => return Err(src.error_at(raw.wait.as_ref().map(|w| w.span()).unwrap_or(0..0), f("spin_us"), "wait = \"hybrid\" needs spin_us (1..=10000 µs)")),
-        (_, Some(s)) => return Err(src.error_at(s.span(), f("spin_us"), "spin_us is only allowed with wait = \"hybrid\"")),
+        (2, Some(s)) => Wait::Hybrid {
+            spin_ns: int_in(src, s, &f("spin_us"), 1, 10_000, "µs")? * 1000,
+        },
+        (2, None) => {
+            return Err(src.error_at(
+                raw.wait.as_ref().map(|w| w.span()).unwrap_or(0..0),
+                f("spin_us"),
+                "wait = \"hybrid\" needs spin_us (1..=10000 µs)",
+            ));
+        }
+        (_, Some(s)) => {
+            return Err(src.error_at(
+                s.span(),
+                f("spin_us"),
+                "spin_us is only allowed with wait = \"hybrid\"",
+            ));
+        }
         (0, None) => Wait::Event,
         (_, None) => Wait::Spin,
     };
@@ -271,7 +370,11 @@ fn validate_process(
             src,
             r,
             &f("restart"),
-            &[("never", RestartPolicy::Never), ("on-failure", RestartPolicy::OnFailure), ("always", RestartPolicy::Always)],
+            &[
+                ("never", RestartPolicy::Never),
+                ("on-failure", RestartPolicy::OnFailure),
+                ("always", RestartPolicy::Always),
+            ],
         )?,
         None => RestartPolicy::Never,
     };
@@ -279,7 +382,11 @@ fn validate_process(
         Some(m) => int_in(src, m, &f("max_restarts"), 0, 1000, "")? as u32,
         None => 3,
     };
-    let RawRt { lock_memory, dma_latency, required } = &raw.rt;
+    let RawRt {
+        lock_memory,
+        dma_latency,
+        required,
+    } = &raw.rt;
     Ok(ProcessConfig {
         name: name.clone(),
         role,
@@ -299,15 +406,27 @@ fn validate_process(
 }
 
 /// Checks across processes: `after` names exist and have no cycle; one cycle owner at most.
-fn check_set(src: &Source<'_>, raw: &[RawProcess], processes: &[ProcessConfig]) -> Result<(), ConfigError> {
+fn check_set(
+    src: &Source<'_>,
+    raw: &[RawProcess],
+    processes: &[ProcessConfig],
+) -> Result<(), ConfigError> {
     for (r, p) in raw.iter().zip(processes) {
         for a in &r.after {
             if a.get_ref() == &p.name || !processes.iter().any(|q| &q.name == a.get_ref()) {
-                let names: Vec<&str> = processes.iter().filter(|q| q.name != p.name).map(|q| q.name.as_str()).collect();
+                let names: Vec<&str> = processes
+                    .iter()
+                    .filter(|q| q.name != p.name)
+                    .map(|q| q.name.as_str())
+                    .collect();
                 return Err(src.error_at(
                     a.span(),
                     format!("process[{}].after", p.name),
-                    format!("{:?} is not another process of this file: expected one of {:?}", a.get_ref(), names),
+                    format!(
+                        "{:?} is not another process of this file: expected one of {:?}",
+                        a.get_ref(),
+                        names
+                    ),
                 ));
             }
         }
@@ -315,23 +434,39 @@ fn check_set(src: &Source<'_>, raw: &[RawProcess], processes: &[ProcessConfig]) 
     // A cycle in `after` leaves processes that can never start.
     let mut started: Vec<&str> = Vec::new();
     loop {
-        let next = processes
-            .iter()
-            .find(|p| !started.contains(&p.name.as_str()) && p.after.iter().all(|a| started.contains(&a.as_str())));
+        let next = processes.iter().find(|p| {
+            !started.contains(&p.name.as_str())
+                && p.after.iter().all(|a| started.contains(&a.as_str()))
+        });
         match next {
             Some(p) => started.push(&p.name),
             None => break,
         }
     }
-    if let Some((r, p)) = raw.iter().zip(processes).find(|(_, p)| !started.contains(&p.name.as_str())) {
-        return Err(src.error_at(r.name.span(), format!("process[{}].after", p.name), "the `after` lists form a cycle: no start order exists"));
+    if let Some((r, p)) = raw
+        .iter()
+        .zip(processes)
+        .find(|(_, p)| !started.contains(&p.name.as_str()))
+    {
+        return Err(src.error_at(
+            r.name.span(),
+            format!("process[{}].after", p.name),
+            "the `after` lists form a cycle: no start order exists",
+        ));
     }
-    let owners: Vec<(&RawProcess, &ProcessConfig)> = raw.iter().zip(processes).filter(|(_, p)| p.role.owns_cycle()).collect();
+    let owners: Vec<(&RawProcess, &ProcessConfig)> = raw
+        .iter()
+        .zip(processes)
+        .filter(|(_, p)| p.role.owns_cycle())
+        .collect();
     if owners.len() > 1 {
         return Err(src.error_at(
             owners[1].0.role.span(),
             format!("process[{}].role", owners[1].1.name),
-            format!("a second cycle owner ({}): exactly one process owns the cycle (already {:?})", owners[1].1.role, owners[0].1.name),
+            format!(
+                "a second cycle owner ({}): exactly one process owns the cycle (already {:?})",
+                owners[1].1.role, owners[0].1.name
+            ),
         ));
     }
     Ok(())

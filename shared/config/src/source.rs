@@ -15,7 +15,11 @@ impl Source<'_> {
     /// 1-based line of a byte offset.
     pub fn line_of(&self, offset: usize) -> usize {
         let end = offset.min(self.text.len());
-        self.text.as_bytes()[..end].iter().filter(|b| **b == b'\n').count() + 1
+        self.text.as_bytes()[..end]
+            .iter()
+            .filter(|b| **b == b'\n')
+            .count()
+            + 1
     }
 
     /// An error at the byte span of a value.
@@ -49,10 +53,17 @@ impl Source<'_> {
         let line = err.span().map(|s| self.line_of(s.start));
         let message = err.message().trim().to_string();
         let field = backticked(&message)
-            .filter(|_| message.starts_with("unknown field") || message.starts_with("missing field"))
+            .filter(|_| {
+                message.starts_with("unknown field") || message.starts_with("missing field")
+            })
             .or_else(|| line.and_then(|l| self.key_on_line(l)))
             .unwrap_or_else(|| "(syntax)".into());
-        ConfigError { file: self.path.to_path_buf(), line, field, message }
+        ConfigError {
+            file: self.path.to_path_buf(),
+            line,
+            field,
+            message,
+        }
     }
 
     /// The key of a `key = value` line, if the line has that form.
@@ -84,7 +95,10 @@ impl BinarySearch {
     /// The directory of the running executable, then every `PATH` entry.
     pub fn from_environment() -> Self {
         let mut dirs = Vec::new();
-        if let Some(dir) = std::env::current_exe().ok().and_then(|p| p.parent().map(Path::to_path_buf)) {
+        if let Some(dir) = std::env::current_exe()
+            .ok()
+            .and_then(|p| p.parent().map(Path::to_path_buf))
+        {
             dirs.push(dir);
         }
         if let Some(path) = std::env::var_os("PATH") {
@@ -110,16 +124,27 @@ impl BinarySearch {
                 return Ok(p);
             }
         }
-        let looked: Vec<String> = self.dirs.iter().take(4).map(|d| d.display().to_string()).collect();
+        let looked: Vec<String> = self
+            .dirs
+            .iter()
+            .take(4)
+            .map(|d| d.display().to_string())
+            .collect();
         Err(format!(
             "binary {binary:?} not found (looked in {}{}); build it with `cargo build --release --workspace` or give a path",
             looked.join(", "),
-            if self.dirs.len() > 4 { ", and the rest of PATH" } else { "" }
+            if self.dirs.len() > 4 {
+                ", and the rest of PATH"
+            } else {
+                ""
+            }
         ))
     }
 }
 
 fn is_executable(path: &Path) -> bool {
     use std::os::unix::fs::PermissionsExt;
-    std::fs::metadata(path).map(|m| m.is_file() && m.permissions().mode() & 0o111 != 0).unwrap_or(false)
+    std::fs::metadata(path)
+        .map(|m| m.is_file() && m.permissions().mode() & 0o111 != 0)
+        .unwrap_or(false)
 }

@@ -72,36 +72,182 @@ fn a_good_file_validates_to_typed_values() {
     assert_eq!(relay.max_restarts, 2);
     assert!(!relay.critical);
     // `owner` is after `relay`: start order follows `after`, not the file.
-    let order: Vec<&str> = cfg.start_order().iter().map(|&i| cfg.processes[i].name.as_str()).collect();
+    let order: Vec<&str> = cfg
+        .start_order()
+        .iter()
+        .map(|&i| cfg.processes[i].name.as_str())
+        .collect();
     assert_eq!(order, ["relay", "owner"]);
     assert_eq!(cfg.cycle_owner().unwrap().name, "owner");
 }
 
 /// (what, file text, expected line, expected field, a fragment of the message)
-fn bad_cases() -> Vec<(&'static str, String, Option<usize>, &'static str, &'static str)> {
+fn bad_cases() -> Vec<(
+    &'static str,
+    String,
+    Option<usize>,
+    &'static str,
+    &'static str,
+)> {
     vec![
-        ("syntax error", GOOD.replace("hold_cycles = 3", "hold_cycles = = 3"), Some(9), "hold_cycles", "expected"),
-        ("unknown field", GOOD.replace("hold_cycles = 3", "hold_cycle = 3"), Some(9), "hold_cycle", "unknown field"),
-        ("unknown section", format!("{GOOD}\n[controler]\nkind = \"pd\"\n"), Some(29), "controler", "unknown field"),
-        ("wrong type", GOOD.replace("period_us = 1000", "period_us = \"fast\""), Some(6), "period_us", "invalid type"),
-        ("period too short", GOOD.replace("period_us = 1000", "period_us = 10"), Some(6), "loop.period_us", "allowed 100..=100000"),
-        ("period too long", GOOD.replace("period_us = 1000", "period_us = 1000000"), Some(6), "loop.period_us", "allowed 100..=100000"),
-        ("deadline = period", GOOD.replace("deadline_us = 800", "deadline_us = 1000"), Some(7), "loop.deadline_us", "< the period"),
-        ("deadline > period", GOOD.replace("deadline_us = 800", "deadline_us = 5000"), Some(7), "loop.deadline_us", "< the period"),
-        ("bad miss policy", GOOD.replace("miss_policy = \"hold\"", "miss_policy = \"ignore\""), Some(8), "loop.miss_policy", "expected one of \"hold\", \"safe\""),
-        ("unknown role", GOOD.replace("role = \"bench-relay\"", "role = \"planner\""), Some(21), "process[relay].role", "expected one of"),
-        ("missing binary", GOOD.replace("binary = \"proc-b\"", "binary = \"no-such-binary\""), Some(22), "process[relay].binary", "not found"),
-        ("missing path binary", GOOD.replace("binary = \"proc-b\"", "binary = \"./bin/nothing\""), Some(22), "process[relay].binary", "no executable file"),
-        ("priority out of range", GOOD.replace("priority = 80", "priority = 120"), Some(15), "process[owner].priority", "allowed 1..=99"),
-        ("hybrid without spin", GOOD.replace("spin_us = 50\n", ""), Some(23), "process[relay].spin_us", "needs spin_us"),
-        ("spin_us without hybrid", GOOD.replace("wait = \"hybrid\"", "wait = \"spin\""), Some(24), "process[relay].spin_us", "only allowed"),
-        ("bad wait", GOOD.replace("wait = \"hybrid\"", "wait = \"sleep\""), Some(23), "process[relay].wait", "expected one of \"event\", \"spin\", \"hybrid\""),
-        ("after unknown", GOOD.replace("after = [\"relay\"]", "after = [\"fusion\"]"), Some(17), "process[owner].after", "not another process"),
-        ("duplicate name", GOOD.replace("name = \"relay\"", "name = \"owner\"").replace("after = [\"relay\"]", ""), Some(20), "process.name", "duplicate"),
-        ("two cycle owners", GOOD.replace("role = \"bench-relay\"", "role = \"sim-plant\""), Some(21), "process[relay].role", "second cycle owner"),
-        ("missing loop", GOOD.replace("[loop]", "[launcher]").replace("period_us = 1000\ndeadline_us = 800\nmiss_policy = \"hold\"\nhold_cycles = 3\n", ""), None, "loop", "missing section"),
-        ("missing field", GOOD.replace("binary = \"proc-a\"\n", ""), Some(11), "binary", "missing field"),
-        ("no processes", GOOD.split("[[process]]").next().unwrap().to_string(), None, "process", "at least one"),
+        (
+            "syntax error",
+            GOOD.replace("hold_cycles = 3", "hold_cycles = = 3"),
+            Some(9),
+            "hold_cycles",
+            "expected",
+        ),
+        (
+            "unknown field",
+            GOOD.replace("hold_cycles = 3", "hold_cycle = 3"),
+            Some(9),
+            "hold_cycle",
+            "unknown field",
+        ),
+        (
+            "unknown section",
+            format!("{GOOD}\n[controler]\nkind = \"pd\"\n"),
+            Some(29),
+            "controler",
+            "unknown field",
+        ),
+        (
+            "wrong type",
+            GOOD.replace("period_us = 1000", "period_us = \"fast\""),
+            Some(6),
+            "period_us",
+            "invalid type",
+        ),
+        (
+            "period too short",
+            GOOD.replace("period_us = 1000", "period_us = 10"),
+            Some(6),
+            "loop.period_us",
+            "allowed 100..=100000",
+        ),
+        (
+            "period too long",
+            GOOD.replace("period_us = 1000", "period_us = 1000000"),
+            Some(6),
+            "loop.period_us",
+            "allowed 100..=100000",
+        ),
+        (
+            "deadline = period",
+            GOOD.replace("deadline_us = 800", "deadline_us = 1000"),
+            Some(7),
+            "loop.deadline_us",
+            "< the period",
+        ),
+        (
+            "deadline > period",
+            GOOD.replace("deadline_us = 800", "deadline_us = 5000"),
+            Some(7),
+            "loop.deadline_us",
+            "< the period",
+        ),
+        (
+            "bad miss policy",
+            GOOD.replace("miss_policy = \"hold\"", "miss_policy = \"ignore\""),
+            Some(8),
+            "loop.miss_policy",
+            "expected one of \"hold\", \"safe\"",
+        ),
+        (
+            "unknown role",
+            GOOD.replace("role = \"bench-relay\"", "role = \"planner\""),
+            Some(21),
+            "process[relay].role",
+            "expected one of",
+        ),
+        (
+            "missing binary",
+            GOOD.replace("binary = \"proc-b\"", "binary = \"no-such-binary\""),
+            Some(22),
+            "process[relay].binary",
+            "not found",
+        ),
+        (
+            "missing path binary",
+            GOOD.replace("binary = \"proc-b\"", "binary = \"./bin/nothing\""),
+            Some(22),
+            "process[relay].binary",
+            "no executable file",
+        ),
+        (
+            "priority out of range",
+            GOOD.replace("priority = 80", "priority = 120"),
+            Some(15),
+            "process[owner].priority",
+            "allowed 1..=99",
+        ),
+        (
+            "hybrid without spin",
+            GOOD.replace("spin_us = 50\n", ""),
+            Some(23),
+            "process[relay].spin_us",
+            "needs spin_us",
+        ),
+        (
+            "spin_us without hybrid",
+            GOOD.replace("wait = \"hybrid\"", "wait = \"spin\""),
+            Some(24),
+            "process[relay].spin_us",
+            "only allowed",
+        ),
+        (
+            "bad wait",
+            GOOD.replace("wait = \"hybrid\"", "wait = \"sleep\""),
+            Some(23),
+            "process[relay].wait",
+            "expected one of \"event\", \"spin\", \"hybrid\"",
+        ),
+        (
+            "after unknown",
+            GOOD.replace("after = [\"relay\"]", "after = [\"fusion\"]"),
+            Some(17),
+            "process[owner].after",
+            "not another process",
+        ),
+        (
+            "duplicate name",
+            GOOD.replace("name = \"relay\"", "name = \"owner\"")
+                .replace("after = [\"relay\"]", ""),
+            Some(20),
+            "process.name",
+            "duplicate",
+        ),
+        (
+            "two cycle owners",
+            GOOD.replace("role = \"bench-relay\"", "role = \"sim-plant\""),
+            Some(21),
+            "process[relay].role",
+            "second cycle owner",
+        ),
+        (
+            "missing loop",
+            GOOD.replace("[loop]", "[launcher]").replace(
+                "period_us = 1000\ndeadline_us = 800\nmiss_policy = \"hold\"\nhold_cycles = 3\n",
+                "",
+            ),
+            None,
+            "loop",
+            "missing section",
+        ),
+        (
+            "missing field",
+            GOOD.replace("binary = \"proc-a\"\n", ""),
+            Some(11),
+            "binary",
+            "missing field",
+        ),
+        (
+            "no processes",
+            GOOD.split("[[process]]").next().unwrap().to_string(),
+            None,
+            "process",
+            "at least one",
+        ),
     ]
 }
 
@@ -115,7 +261,11 @@ fn each_bad_file_names_file_line_field_and_what_is_allowed() {
         assert_eq!(err.file, Path::new("cfg/run.toml"), "{what}: {err}");
         assert_eq!(err.line, line, "{what}: wrong line in {err}");
         assert_eq!(err.field, field, "{what}: wrong field in {err}");
-        assert!(err.message.contains(fragment), "{what}: message {:?} lacks {fragment:?}", err.message);
+        assert!(
+            err.message.contains(fragment),
+            "{what}: message {:?} lacks {fragment:?}",
+            err.message
+        );
         // The one-line form starts with file:line.
         let shown = err.to_string();
         let expected_prefix = match line {

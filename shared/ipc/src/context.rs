@@ -5,7 +5,9 @@ use std::time::Duration;
 use iceoryx2::prelude::*;
 use stance_msgs::Sample;
 
-use crate::qos::{MAX_BUFFER, MAX_LISTENERS, MAX_NODES, MAX_NOTIFIERS, MAX_PUBLISHERS, MAX_SUBSCRIBERS};
+use crate::qos::{
+    MAX_BUFFER, MAX_LISTENERS, MAX_NODES, MAX_NOTIFIERS, MAX_PUBLISHERS, MAX_SUBSCRIBERS,
+};
 use crate::{IpcError, Publisher, RunId, Subscriber, WaitStrategy};
 
 /// How often opening a service is retried while another process is creating it.
@@ -20,7 +22,9 @@ pub struct Ipc {
 
 impl core::fmt::Debug for Ipc {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.debug_struct("Ipc").field("run", &self.run).finish_non_exhaustive()
+        f.debug_struct("Ipc")
+            .field("run", &self.run)
+            .finish_non_exhaustive()
     }
 }
 
@@ -39,7 +43,10 @@ impl Ipc {
             .name(&name)
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
-            .map_err(|e| IpcError::Node { name: node_name.into(), detail: format!("{e:?}") })?;
+            .map_err(|e| IpcError::Node {
+                name: node_name.into(),
+                detail: format!("{e:?}"),
+            })?;
         let cleaned = node.try_cleanup_dead_nodes();
         if cleaned.cleanups > 0 || cleaned.failed_cleanups > 0 {
             tracing::info!(
@@ -48,7 +55,10 @@ impl Ipc {
                 cleaned.failed_cleanups
             );
         }
-        Ok(Self { node, run: run.clone() })
+        Ok(Self {
+            node,
+            run: run.clone(),
+        })
     }
 
     /// The run this connection belongs to.
@@ -75,7 +85,10 @@ impl Ipc {
             .max_loaned_samples(2)
             .create()
             .map_err(|e| port_err("publisher", &e))?;
-        let notifier = events.notifier_builder().create().map_err(|e| port_err("notifier", &e))?;
+        let notifier = events
+            .notifier_builder()
+            .create()
+            .map_err(|e| port_err("notifier", &e))?;
         Ok(Publisher::new(publisher, notifier, samples, events))
     }
 
@@ -114,18 +127,30 @@ impl Ipc {
         // A spinning subscriber never blocks: it needs no listener, and without one the
         // publisher's notification costs nothing.
         let listener = if strategy.blocks() {
-            Some(events.listener_builder().create().map_err(|e| port_err("listener", &e))?)
+            Some(
+                events
+                    .listener_builder()
+                    .create()
+                    .map_err(|e| port_err("listener", &e))?,
+            )
         } else {
             None
         };
-        Ok(Subscriber::new(subscriber, listener, strategy, samples, events))
+        Ok(Subscriber::new(
+            subscriber, listener, strategy, samples, events,
+        ))
     }
 
     fn open_services<T: Sample>(
         &self,
         service_name: &str,
-    ) -> Result<(crate::publisher::SampleService<T>, crate::publisher::EventService), IpcError>
-    {
+    ) -> Result<
+        (
+            crate::publisher::SampleService<T>,
+            crate::publisher::EventService,
+        ),
+        IpcError,
+    > {
         let name = ServiceName::new(service_name).map_err(|e| IpcError::Service {
             service: service_name.into(),
             detail: format!("{e:?}"),

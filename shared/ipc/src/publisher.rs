@@ -39,7 +39,14 @@ impl<T: Sample> Publisher<T> {
         samples: SampleService<T>,
         events: EventService,
     ) -> Self {
-        Self { publisher, notifier, published: 0, failed: 0, _samples: samples, _events: events }
+        Self {
+            publisher,
+            notifier,
+            published: 0,
+            failed: 0,
+            _samples: samples,
+            _events: events,
+        }
     }
 
     /// Copies `sample` into a loaned shared-memory sample, sends it and wakes the blocking
@@ -54,8 +61,14 @@ impl<T: Sample> Publisher<T> {
     }
 
     fn send(&self, sample: &T) -> Result<(), PublishError> {
-        let loaned = self.publisher.loan_uninit().map_err(|_| PublishError::Loan)?;
-        loaned.write_payload(*sample).send().map_err(|_| PublishError::Send)?;
+        let loaned = self
+            .publisher
+            .loan_uninit()
+            .map_err(|_| PublishError::Loan)?;
+        loaned
+            .write_payload(*sample)
+            .send()
+            .map_err(|_| PublishError::Send)?;
         // A failed notification only costs a blocking subscriber its wake-up; it still finds
         // the sample on its next wait, so it is not an error of the publication.
         let _ = self.notifier.notify();

@@ -21,7 +21,10 @@ impl RunId {
         if text.is_empty() || text.len() > 48 {
             return Err(RunIdError::Length(text.into()));
         }
-        if !text.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
+        if !text
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+        {
             return Err(RunIdError::Character(text.into()));
         }
         Ok(Self(text.into()))
@@ -34,7 +37,11 @@ impl RunId {
             .filter(|c| c.is_ascii_alphanumeric() || *c == '-' || *c == '_')
             .take(16)
             .collect();
-        let label = if label.is_empty() { "run".to_string() } else { label };
+        let label = if label.is_empty() {
+            "run".to_string()
+        } else {
+            label
+        };
         let nanos = stance_rt::MonotonicClock::now() % 1_000_000_000_000;
         Self(format!("{label}-{}-{nanos}", std::process::id()))
     }

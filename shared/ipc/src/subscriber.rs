@@ -56,7 +56,14 @@ impl<T: Sample> Subscriber<T> {
         samples: SampleService<T>,
         events: EventService,
     ) -> Self {
-        Self { subscriber, listener, strategy, stats: ReceiveStats::default(), _samples: samples, _events: events }
+        Self {
+            subscriber,
+            listener,
+            strategy,
+            stats: ReceiveStats::default(),
+            _samples: samples,
+            _events: events,
+        }
     }
 
     /// The wait strategy.

@@ -40,7 +40,14 @@ pub struct CanFrame {
 
 impl Default for CanFrame {
     fn default() -> Self {
-        Self { header: Header::default(), id: 0, flags: 0, len: 0, _reserved: 0, data: [0; CAN_FD_MAX_LEN] }
+        Self {
+            header: Header::default(),
+            id: 0,
+            flags: 0,
+            len: 0,
+            _reserved: 0,
+            data: [0; CAN_FD_MAX_LEN],
+        }
     }
 }
 

@@ -63,6 +63,9 @@ impl Command {
 
     /// Whether every number in the command is finite.
     pub fn is_finite(&self) -> bool {
-        self.torque.iter().chain(self.damping.iter()).all(|v| v.is_finite())
+        self.torque
+            .iter()
+            .chain(self.damping.iter())
+            .all(|v| v.is_finite())
     }
 }

@@ -23,7 +23,13 @@ pub struct Header {
 impl Header {
     /// A header for cycle `seq` stamped at `origin_ns` by `source`.
     pub const fn new(seq: u64, origin_ns: u64, source: Role) -> Self {
-        Self { seq, origin_ns, publish_ns: origin_ns, source: source.to_raw(), instance: 0 }
+        Self {
+            seq,
+            origin_ns,
+            publish_ns: origin_ns,
+            source: source.to_raw(),
+            instance: 0,
+        }
     }
 
     /// The publishing role, if the raw value is known.

@@ -165,7 +165,12 @@ mod tests {
             let s = T::default();
             let base = &s as *const T as usize;
             let head = s.header() as *const Header as usize;
-            assert_eq!(head, base, "{} header not first", core::any::type_name::<T>());
+            assert_eq!(
+                head,
+                base,
+                "{} header not first",
+                core::any::type_name::<T>()
+            );
             assert_eq!(core::mem::size_of::<T>() % 8, 0);
         }
         check::<SensorsRaw>();
@@ -183,7 +188,10 @@ mod tests {
     fn explicit_type_names() {
         // SAFETY: `type_name` is only unsafe because it may be overridden inconsistently.
         unsafe {
-            assert_eq!(<SensorsRaw as ZeroCopySend>::type_name(), "stance::SensorsRaw");
+            assert_eq!(
+                <SensorsRaw as ZeroCopySend>::type_name(),
+                "stance::SensorsRaw"
+            );
             assert_eq!(<Command as ZeroCopySend>::type_name(), "stance::Command");
             assert_eq!(<CanFrame as ZeroCopySend>::type_name(), "stance::CanFrame");
         }

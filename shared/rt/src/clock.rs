@@ -17,7 +17,10 @@ pub struct MonotonicClock;
 impl MonotonicClock {
     /// Current CLOCK_MONOTONIC time (ns). Free function form for code without a clock value.
     pub fn now() -> u64 {
-        let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+        let mut ts = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
         // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC always exists on Linux.
         unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
         (ts.tv_sec as u64) * 1_000_000_000 + ts.tv_nsec as u64
@@ -63,7 +66,9 @@ pub struct ManualClock {
 impl ManualClock {
     /// A manual clock starting at `start_ns`.
     pub fn new(start_ns: u64) -> Self {
-        Self { now: Cell::new(start_ns) }
+        Self {
+            now: Cell::new(start_ns),
+        }
     }
 
     /// Moves time forward by `dt_ns`.

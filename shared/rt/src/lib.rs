@@ -9,12 +9,14 @@
 //! caller marks it required.
 
 mod clock;
+mod gate;
 mod periodic;
 mod settings;
 mod signals;
 mod stats;
 
 pub use clock::{Clock, ManualClock, MonotonicClock};
+pub use gate::{CommandGate, GateDecision};
 pub use periodic::{PeriodicLoop, Tick};
 pub use settings::{RtError, RtGuard, RtSettings, rt_throttling_runtime_us};
 pub use signals::{TerminationFlag, install_termination_flag};

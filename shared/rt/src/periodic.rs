@@ -73,7 +73,8 @@ impl<C: Clock> PeriodicLoop<C> {
 
     /// Release time of cycle `k` (ns).
     pub const fn release_of(&self, k: u64) -> u64 {
-        self.start_ns.saturating_add(k.saturating_mul(self.period_ns))
+        self.start_ns
+            .saturating_add(k.saturating_mul(self.period_ns))
     }
 
     /// Sleeps until the next release and returns it. If that release has already passed by
@@ -98,7 +99,12 @@ impl<C: Clock> PeriodicLoop<C> {
         self.clock.sleep_until_ns(release_ns);
         let woke_ns = self.clock.now_ns();
         self.next_k = k + 1;
-        let tick = Tick { k, release_ns, woke_ns, skipped };
+        let tick = Tick {
+            k,
+            release_ns,
+            woke_ns,
+            skipped,
+        };
         self.wake_latency.record(tick.wake_latency_ns());
         tick
     }

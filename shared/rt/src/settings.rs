@@ -29,7 +29,9 @@ pub struct RtSettings {
 #[derive(Debug, thiserror::Error)]
 pub enum RtError {
     /// `sched_setscheduler` failed.
-    #[error("cannot set SCHED_FIFO priority {priority}: {source} (needs root or CAP_SYS_NICE; rtprio limit in /etc/security/limits.conf)")]
+    #[error(
+        "cannot set SCHED_FIFO priority {priority}: {source} (needs root or CAP_SYS_NICE; rtprio limit in /etc/security/limits.conf)"
+    )]
     Priority {
         /// Requested priority.
         priority: u8,
@@ -40,7 +42,9 @@ pub enum RtError {
     #[error("SCHED_FIFO priority {0} is out of range: allowed 1..=99")]
     PriorityRange(u8),
     /// `sched_setaffinity` failed.
-    #[error("cannot pin to CPU {cpu}: {source} (this machine has {online} online CPUs, numbered from 0)")]
+    #[error(
+        "cannot pin to CPU {cpu}: {source} (this machine has {online} online CPUs, numbered from 0)"
+    )]
     Affinity {
         /// Requested CPU.
         cpu: usize,
@@ -142,11 +146,16 @@ fn set_fifo(priority: u8) -> Result<(), RtError> {
     if !(1..=99).contains(&priority) {
         return Err(RtError::PriorityRange(priority));
     }
-    let param = libc::sched_param { sched_priority: i32::from(priority) };
+    let param = libc::sched_param {
+        sched_priority: i32::from(priority),
+    };
     // SAFETY: pid 0 = calling thread's process; `param` is a valid sched_param.
     let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
     if rc != 0 {
-        return Err(RtError::Priority { priority, source: std::io::Error::last_os_error() });
+        return Err(RtError::Priority {
+            priority,
+            source: std::io::Error::last_os_error(),
+        });
     }
     Ok(())
 }
@@ -173,7 +182,11 @@ fn set_affinity(cpu: usize) -> Result<(), RtError> {
         libc::sched_setaffinity(0, core::mem::size_of::<libc::cpu_set_t>(), &set)
     };
     if rc != 0 {
-        return Err(RtError::Affinity { cpu, online, source: std::io::Error::last_os_error() });
+        return Err(RtError::Affinity {
+            cpu,
+            online,
+            source: std::io::Error::last_os_error(),
+        });
     }
     Ok(())
 }
@@ -182,7 +195,9 @@ fn lock_memory() -> Result<(), RtError> {
     // SAFETY: mlockall has no memory-safety preconditions.
     let rc = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
     if rc != 0 {
-        return Err(RtError::LockMemory { source: std::io::Error::last_os_error() });
+        return Err(RtError::LockMemory {
+            source: std::io::Error::last_os_error(),
+        });
     }
     prefault_stack();
     Ok(())
@@ -205,6 +220,7 @@ fn hold_dma_latency() -> Result<File, RtError> {
         .open("/dev/cpu_dma_latency")
         .map_err(|source| RtError::DmaLatency { source })?;
     // The kernel reads a 32-bit binary value; 0 = no exit latency allowed.
-    f.write_all(&0i32.to_ne_bytes()).map_err(|source| RtError::DmaLatency { source })?;
+    f.write_all(&0i32.to_ne_bytes())
+        .map_err(|source| RtError::DmaLatency { source })?;
     Ok(f)
 }

@@ -43,7 +43,10 @@ impl LatencyStats {
             .expect("constant histogram bounds are valid");
         // Never grow (and so never allocate) while recording.
         histogram.auto(false);
-        Self { histogram, clamped: 0 }
+        Self {
+            histogram,
+            clamped: 0,
+        }
     }
 
     /// Records one latency (ns).

@@ -73,7 +73,10 @@ fn wake_latency_statistics_match_the_injected_lateness() {
             self.inner.set(deadline + extra);
         }
     }
-    let clock = LateClock { inner: ManualClock::new(0), n: 0.into() };
+    let clock = LateClock {
+        inner: ManualClock::new(0),
+        n: 0.into(),
+    };
     let mut lp = PeriodicLoop::starting_at(&clock, 2 * PERIOD, 2 * PERIOD);
     for _ in 0..1000 {
         lp.wait_next();

@@ -1,0 +1,15 @@
+//! Benchmarks of stance's transport and loop, and the stand-in processes they use:
+//!
+//! - `stance-bench-cycle`: a cycle owner (publishes `sensors/raw` at the loop period, waits
+//!   for the `command` of the same cycle until the deadline, applies the miss policy, reports
+//!   end-to-end latency in `health`);
+//! - `stance-bench-relay`: one hop of the chain (`--input` topic → `--output` topic, header
+//!   carried over);
+//! - `stance-ipc-bench`: two-process round-trip latency, raw iceoryx2 beside stance's `ipc` in
+//!   each wait strategy and a Unix datagram socket pair;
+//! - `stance-pipeline-bench`: the cycle owner plus N relays under the launcher, per wait
+//!   strategy.
+//!
+//! Results are printed as a table and written as JSON; no test asserts a timing.
+
+pub mod report;

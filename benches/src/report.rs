@@ -1,0 +1,55 @@
+//! Percentile tables shared by the bench binaries.
+
+use serde::Serialize;
+use stance_rt::LatencyStats;
+
+/// Percentiles of one measured series (µs).
+#[derive(Debug, Clone, Serialize)]
+pub struct Row {
+    /// What was measured.
+    pub name: String,
+    /// Samples.
+    pub count: u64,
+    /// Minimum (µs).
+    pub min_us: f64,
+    /// Median (µs).
+    pub p50_us: f64,
+    /// 99th percentile (µs).
+    pub p99_us: f64,
+    /// 99.9th percentile (µs).
+    pub p999_us: f64,
+    /// Maximum (µs).
+    pub max_us: f64,
+}
+
+impl Row {
+    /// A row from recorded statistics.
+    pub fn from_stats(name: &str, stats: &LatencyStats) -> Self {
+        let s = stats.summary();
+        let us = |ns: u64| ns as f64 / 1000.0;
+        Self {
+            name: name.into(),
+            count: s.count,
+            min_us: us(s.min_ns),
+            p50_us: us(s.p50_ns),
+            p99_us: us(s.p99_ns),
+            p999_us: us(s.p999_ns),
+            max_us: us(s.max_ns),
+        }
+    }
+}
+
+/// Prints rows as an aligned table.
+pub fn print_table(title: &str, rows: &[Row]) {
+    println!("{title}");
+    println!(
+        "  {:<28} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10}",
+        "series", "count", "min µs", "p50 µs", "p99 µs", "p99.9 µs", "max µs"
+    );
+    for r in rows {
+        println!(
+            "  {:<28} {:>9} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>10.2}",
+            r.name, r.count, r.min_us, r.p50_us, r.p99_us, r.p999_us, r.max_us
+        );
+    }
+}

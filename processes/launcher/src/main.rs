@@ -1,0 +1,43 @@
+//! `stance`: the command researchers type. `stance run <config>` starts a process set from one
+//! configuration file, supervises it and stops it in order, then prints a summary.
+
+mod child;
+mod run;
+mod summary;
+mod supervisor;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// stance: a multi-process real-time runtime for model-based prosthesis control.
+#[derive(Debug, Parser)]
+#[command(name = "stance", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Commands,
+}
+
+#[derive(Debug, Subcommand)]
+enum Commands {
+    /// Start the process set of a run configuration, supervise it, stop it in reverse order
+    /// and print a summary.
+    ///
+    /// Exit codes: 0 the run ended as asked (duration over, Ctrl-C or SIGTERM); 1 bad usage
+    /// or configuration; 2 a critical process died (or exhausted its restarts); 3 a process did
+    /// not come up.
+    Run(run::RunArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Commands::Run(args) => run::main(&args),
+    }
+}
+
+/// Makes a path absolute against the current directory (children may run elsewhere).
+fn absolute(path: &std::path::Path) -> PathBuf {
+    std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf())
+}

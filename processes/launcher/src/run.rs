@@ -1,0 +1,378 @@
+//! `stance run`: start in order, wait for `running`, supervise, stop in reverse order.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use stance_config::{BinarySearch, RestartPolicy, RunConfig};
+use stance_ipc::{Ipc, RunId, Subscriber, WaitStrategy};
+use stance_msgs::Health;
+use stance_rt::TerminationFlag;
+
+use crate::child::{self, Reaped};
+use crate::summary::{LatencyUs, ProcessSummary, Summary};
+use crate::supervisor::Managed;
+
+/// Exit code: bad usage or configuration.
+const EXIT_CONFIG: u8 = 1;
+/// Exit code: a critical process died.
+const EXIT_CRITICAL: u8 = 2;
+/// Exit code: a process did not come up.
+const EXIT_STARTUP: u8 = 3;
+
+/// How often the supervisor looks at its children.
+const POLL: Duration = Duration::from_millis(5);
+
+/// Arguments of `stance run`.
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    /// The run configuration (TOML).
+    config: PathBuf,
+    /// Stop after this many seconds (default: run until Ctrl-C or SIGTERM).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Also write the summary as JSON to this file.
+    #[arg(long)]
+    summary_json: Option<PathBuf>,
+    /// Run id (default: generated from the run name, the pid and the clock).
+    #[arg(long)]
+    run_id: Option<String>,
+}
+
+/// Entry point of `stance run`.
+pub fn main(args: &RunArgs) -> ExitCode {
+    stance_process::init_logging("stance");
+    match Launcher::prepare(args) {
+        Ok(mut l) => {
+            let code = l.execute();
+            ExitCode::from(code)
+        }
+        Err(e) => {
+            eprintln!("stance run: {e:#}");
+            ExitCode::from(EXIT_CONFIG)
+        }
+    }
+}
+
+struct Launcher {
+    config: RunConfig,
+    config_path: PathBuf,
+    run_id: RunId,
+    duration: Option<Duration>,
+    summary_json: Option<PathBuf>,
+    term: TerminationFlag,
+    processes: Vec<Managed>,
+    order: Vec<usize>,
+    health: Subscriber<Health>,
+    _ipc: Ipc,
+}
+
+/// Why the supervision ended.
+enum Ending {
+    Asked(String),
+    Critical(String),
+    Startup(String),
+}
+
+impl Launcher {
+    fn prepare(args: &RunArgs) -> anyhow::Result<Self> {
+        let config_path = crate::absolute(&args.config);
+        let config = stance_config::load(&config_path, &BinarySearch::from_environment())?;
+        let run_id = match &args.run_id {
+            Some(id) => RunId::new(id)?,
+            None => RunId::generate(&config.name),
+        };
+        let duration = match args.duration {
+            Some(d) if d.is_finite() && d > 0.0 => Some(Duration::from_secs_f64(d)),
+            Some(d) => anyhow::bail!("--duration {d}: must be a positive number of seconds"),
+            None => None,
+        };
+        let term = stance_rt::install_termination_flag()?;
+        let ipc = Ipc::open(&run_id, "launcher")?;
+        // The launcher polls (no listener): a deep buffer so that no heartbeat is lost between
+        // polls even when the cycle owner beats every cycle.
+        let health = ipc.subscriber::<Health>(stance_ipc::MAX_BUFFER, WaitStrategy::Spin)?;
+        let order = config.start_order();
+        let processes = config.processes.iter().cloned().map(Managed::new).collect();
+        Ok(Self {
+            config,
+            config_path,
+            run_id,
+            duration,
+            summary_json: args.summary_json.clone(),
+            term,
+            processes,
+            order,
+            health,
+            _ipc: ipc,
+        })
+    }
+
+    fn execute(&mut self) -> u8 {
+        let t0 = Instant::now();
+        tracing::info!("run {} from {}", self.run_id, self.config_path.display());
+        let ending = match self.start_all() {
+            Ok(()) => self.supervise(t0),
+            Err(e) => e,
+        };
+        self.shutdown();
+        let (code, reason) = match ending {
+            Ending::Asked(r) => (0, r),
+            Ending::Critical(r) => (EXIT_CRITICAL, r),
+            Ending::Startup(r) => (EXIT_STARTUP, r),
+        };
+        if code != 0 {
+            eprintln!("stance run: {reason}");
+        }
+        let summary = self.summary(&reason, code, t0.elapsed().as_secs_f64());
+        summary.print();
+        if let Some(path) = &self.summary_json {
+            let written = serde_json::to_string_pretty(&summary)
+                .map_err(std::io::Error::other)
+                .and_then(|json| std::fs::write(path, json + "\n"));
+            if let Err(e) = written {
+                eprintln!(
+                    "stance run: cannot write the summary to {}: {e}",
+                    path.display()
+                );
+            }
+        }
+        code
+    }
+
+    fn start_all(&mut self) -> Result<(), Ending> {
+        let timeout = Duration::from_millis(self.config.launcher.startup_timeout_ms);
+        for i in self.order.clone() {
+            self.spawn(i).map_err(Ending::Startup)?;
+            let deadline = Instant::now() + timeout;
+            loop {
+                self.drain_health();
+                if self.processes[i].is_running() {
+                    break;
+                }
+                if self.term.is_raised() {
+                    return Err(Ending::Asked("stopped during start-up (signal)".into()));
+                }
+                // Any started process that dies now fails the start-up.
+                for &j in &self.order {
+                    if let Some(pid) = self.processes[j].pid {
+                        if let Some(r) = child::try_reap(pid) {
+                            let name = self.processes[j].cfg.name.clone();
+                            self.processes[j].ended(r);
+                            return Err(Ending::Startup(format!(
+                                "process {name:?} ended during start-up ({})",
+                                r.exit
+                            )));
+                        }
+                    }
+                }
+                if Instant::now() > deadline {
+                    let m = &self.processes[i];
+                    let state = m
+                        .health
+                        .and_then(|h| h.state())
+                        .map(|s| s.name())
+                        .unwrap_or("no health report at all");
+                    return Err(Ending::Startup(format!(
+                        "process {:?} ({}) did not report running within {} ms (last state: {state}); see its log above",
+                        m.cfg.name,
+                        m.cfg.binary.display(),
+                        timeout.as_millis()
+                    )));
+                }
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            tracing::info!("process {:?} is running", self.processes[i].cfg.name);
+        }
+        Ok(())
+    }
+
+    fn spawn(&mut self, i: usize) -> Result<(), String> {
+        let m = &mut self.processes[i];
+        let pid = child::spawn(&m.cfg, &self.config_path, self.run_id.as_str()).map_err(|e| {
+            format!(
+                "cannot start process {:?} ({}): {e}",
+                m.cfg.name,
+                m.cfg.binary.display()
+            )
+        })?;
+        m.started(pid);
+        tracing::info!("started {:?} (pid {pid})", m.cfg.name);
+        Ok(())
+    }
+
+    fn drain_health(&mut self) {
+        let now = Instant::now();
+        while let Ok(Some(h)) = self.health.try_next() {
+            for m in &mut self.processes {
+                if m.offer(&h, now) {
+                    break;
+                }
+            }
+        }
+    }
+
+    fn supervise(&mut self, t0: Instant) -> Ending {
+        let heartbeat_timeout = Duration::from_millis(self.config.launcher.heartbeat_timeout_ms);
+        let started = Instant::now();
+        tracing::info!(
+            "all {} processes running (start-up took {:.2} s)",
+            self.processes.len(),
+            t0.elapsed().as_secs_f64()
+        );
+        loop {
+            if self.term.is_raised() {
+                return Ending::Asked("stopped by signal".into());
+            }
+            if let Some(d) = self.duration {
+                if started.elapsed() >= d {
+                    return Ending::Asked(format!("duration of {:.1} s elapsed", d.as_secs_f64()));
+                }
+            }
+            self.drain_health();
+            for i in self.order.clone() {
+                let Some(pid) = self.processes[i].pid else {
+                    continue;
+                };
+                if let Some(r) = child::try_reap(pid) {
+                    if let Some(ending) = self.on_exit(i, r) {
+                        return ending;
+                    }
+                    continue;
+                }
+                let m = &mut self.processes[i];
+                let last = m.last_beat.or(m.started).unwrap_or_else(Instant::now);
+                if !m.beat_lost && last.elapsed() > heartbeat_timeout {
+                    m.beat_lost = true;
+                    tracing::warn!(
+                        "process {:?} (pid {pid}): heartbeat stopped ({} ms without a health sample)",
+                        m.cfg.name,
+                        last.elapsed().as_millis()
+                    );
+                }
+            }
+            std::thread::sleep(POLL);
+        }
+    }
+
+    /// A child ended during supervision: restart it, give up on it, or stop the run.
+    fn on_exit(&mut self, i: usize, r: Reaped) -> Option<Ending> {
+        let m = &mut self.processes[i];
+        m.ended(r);
+        let name = m.cfg.name.clone();
+        tracing::warn!("process {name:?} ended: {}", r.exit);
+        let wants_restart = match m.cfg.restart {
+            RestartPolicy::Never => false,
+            RestartPolicy::OnFailure => r.exit.is_failure(),
+            RestartPolicy::Always => true,
+        };
+        if wants_restart && m.restarts < m.cfg.max_restarts {
+            m.restarts += 1;
+            tracing::info!(
+                "restarting {name:?} ({} of at most {})",
+                m.restarts,
+                m.cfg.max_restarts
+            );
+            if let Err(e) = self.spawn(i) {
+                tracing::error!("{e}");
+                return self.give_up(i, format!("process {name:?} could not be restarted: {e}"));
+            }
+            return None;
+        }
+        let why = if wants_restart {
+            format!(
+                "process {name:?} ended ({}) and used up its {} restarts",
+                r.exit, m.cfg.max_restarts
+            )
+        } else {
+            format!("process {name:?} ended ({})", r.exit)
+        };
+        self.give_up(i, why)
+    }
+
+    fn give_up(&mut self, i: usize, why: String) -> Option<Ending> {
+        let m = &mut self.processes[i];
+        m.given_up = true;
+        if m.cfg.critical {
+            Some(Ending::Critical(format!(
+                "critical {why}: stopping the run"
+            )))
+        } else {
+            tracing::warn!("{why}; it is not critical, the run goes on without it");
+            None
+        }
+    }
+
+    /// Stops every live child in reverse start order: SIGTERM, then SIGKILL after the
+    /// shutdown time-out.
+    fn shutdown(&mut self) {
+        let timeout = Duration::from_millis(self.config.launcher.shutdown_timeout_ms);
+        for i in self.order.clone().into_iter().rev() {
+            self.drain_health();
+            let Some(pid) = self.processes[i].pid else {
+                continue;
+            };
+            tracing::info!("stopping {:?} (pid {pid})", self.processes[i].cfg.name);
+            let r = child::stop(pid, timeout);
+            self.drain_health();
+            self.processes[i].ended(r);
+        }
+    }
+
+    fn summary(&self, reason: &str, exit_code: u8, wall_s: f64) -> Summary {
+        let us = |ns: u64| ns as f64 / 1000.0;
+        let mut processes = Vec::new();
+        let mut owner = None;
+        for &i in &self.order {
+            let m = &self.processes[i];
+            let lat = m
+                .last_health_seen()
+                .map(|h| LatencyUs {
+                    p50: us(h.latency_p50_ns),
+                    p99: us(h.latency_p99_ns),
+                    p999: us(h.latency_p999_ns),
+                    max: us(h.latency_max_ns),
+                })
+                .unwrap_or_default();
+            if m.cfg.role.owns_cycle() {
+                owner = Some((m, lat));
+            }
+            processes.push(ProcessSummary {
+                name: m.cfg.name.clone(),
+                role: m.cfg.role.name().into(),
+                restarts: m.restarts,
+                exits: m.exits.clone(),
+                cpu_s: m.cpu_ns as f64 * 1e-9,
+                cpu_percent: if m.alive_s > 0.0 {
+                    100.0 * m.cpu_ns as f64 * 1e-9 / m.alive_s
+                } else {
+                    0.0
+                },
+                cycles: m.totals.cycles,
+                rejected_inputs: m.totals.rejected_inputs,
+                dropped_samples: m.totals.dropped_samples,
+                last_state: m
+                    .last_health_seen()
+                    .and_then(|h| h.state())
+                    .map(|s| s.name())
+                    .unwrap_or("never reported")
+                    .into(),
+                latency_us: lat,
+            });
+        }
+        Summary {
+            config: self.config_path.display().to_string(),
+            run_id: self.run_id.to_string(),
+            reason: reason.into(),
+            exit_code,
+            wall_s,
+            cycle_owner: owner.map(|(m, _)| m.cfg.name.clone()),
+            cycles: owner.map(|(m, _)| m.totals.cycles).unwrap_or(0),
+            deadline_misses: owner.map(|(m, _)| m.totals.deadline_misses).unwrap_or(0),
+            safe_entries: owner.map(|(m, _)| m.totals.safe_entries).unwrap_or(0),
+            end_to_end_latency_us: owner.map(|(_, l)| l).unwrap_or_default(),
+            restarts: self.processes.iter().map(|m| m.restarts).sum(),
+            processes,
+        }
+    }
+}

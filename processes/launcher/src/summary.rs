@@ -1,0 +1,142 @@
+//! The run summary: printed as a table and optionally written as JSON.
+
+use serde::Serialize;
+
+/// Latency percentiles (µs).
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct LatencyUs {
+    /// Median.
+    pub p50: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// 99.9th percentile.
+    pub p999: f64,
+    /// Maximum.
+    pub max: f64,
+}
+
+/// One process in the summary.
+#[derive(Debug, Clone, Serialize)]
+pub struct ProcessSummary {
+    /// Name.
+    pub name: String,
+    /// Role.
+    pub role: String,
+    /// Restarts.
+    pub restarts: u32,
+    /// How incarnations ended, in order.
+    pub exits: Vec<String>,
+    /// CPU time (s).
+    pub cpu_s: f64,
+    /// CPU use: CPU time / wall time alive (% of one CPU).
+    pub cpu_percent: f64,
+    /// Cycles handled.
+    pub cycles: u64,
+    /// Rejected inputs.
+    pub rejected_inputs: u64,
+    /// Samples lost (sequence gaps).
+    pub dropped_samples: u64,
+    /// Last reported state.
+    pub last_state: String,
+    /// Own latency (publish − origin) of the last incarnation (µs).
+    pub latency_us: LatencyUs,
+}
+
+/// The whole run.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    /// Configuration file.
+    pub config: String,
+    /// Run id.
+    pub run_id: String,
+    /// Why the run ended.
+    pub reason: String,
+    /// Exit code of `stance run`.
+    pub exit_code: u8,
+    /// Wall time from the first start to the end of shutdown (s).
+    pub wall_s: f64,
+    /// Name of the cycle owner.
+    pub cycle_owner: Option<String>,
+    /// Cycles run by the cycle owner.
+    pub cycles: u64,
+    /// Deadline misses counted by the cycle owner.
+    pub deadline_misses: u64,
+    /// Safe-mode entries counted by the cycle owner.
+    pub safe_entries: u64,
+    /// End-to-end latency (command taken − t_k) of the cycle owner's last incarnation (µs).
+    pub end_to_end_latency_us: LatencyUs,
+    /// Restarts over all processes.
+    pub restarts: u32,
+    /// Per process, in start order.
+    pub processes: Vec<ProcessSummary>,
+}
+
+impl Summary {
+    /// The human-readable table.
+    pub fn print(&self) {
+        let l = &self.end_to_end_latency_us;
+        println!();
+        println!(
+            "stance run summary — {} (run id {})",
+            self.config, self.run_id
+        );
+        println!(
+            "  ended:            {} (exit code {})",
+            self.reason, self.exit_code
+        );
+        println!("  wall time:        {:.2} s", self.wall_s);
+        if let Some(owner) = &self.cycle_owner {
+            println!("  cycle owner:      {owner}");
+            println!("  cycles:           {}", self.cycles);
+            let share = if self.cycles > 0 {
+                100.0 * self.deadline_misses as f64 / self.cycles as f64
+            } else {
+                0.0
+            };
+            println!(
+                "  deadline misses:  {} ({share:.3} %)",
+                self.deadline_misses
+            );
+            println!("  safe-mode entries:{:>2}", self.safe_entries);
+            println!(
+                "  end-to-end latency (command taken − t_k): p50 {:.1} µs, p99 {:.1} µs, p99.9 {:.1} µs, max {:.1} µs",
+                l.p50, l.p99, l.p999, l.max
+            );
+        }
+        println!("  restarts:         {}", self.restarts);
+        println!();
+        println!(
+            "  {:<14} {:<12} {:>9} {:>8} {:>9} {:>8} {:>9} {:>10}  {}",
+            "process",
+            "role",
+            "cycles",
+            "cpu %",
+            "p50 µs",
+            "p99 µs",
+            "restarts",
+            "dropped",
+            "state / exits"
+        );
+        for p in &self.processes {
+            let exits = if p.exits.is_empty() {
+                String::new()
+            } else {
+                format!(" / {}", p.exits.join("; "))
+            };
+            println!(
+                "  {:<14} {:<12} {:>9} {:>8.1} {:>9.1} {:>8.1} {:>9} {:>10}  {}{}",
+                p.name,
+                p.role,
+                p.cycles,
+                p.cpu_percent,
+                p.latency_us.p50,
+                p.latency_us.p99,
+                p.restarts,
+                p.dropped_samples,
+                p.last_state,
+                exits
+            );
+        }
+        println!();
+    }
+}

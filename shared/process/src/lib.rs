@@ -1,0 +1,19 @@
+//! The imperative shell every stance process shares, so that each process's `main` stays thin:
+//!
+//! - the common arguments the launcher passes (`--config`, `--run-id`, `--name`);
+//! - start-up: logging, the termination flag, loading and validating the run configuration,
+//!   finding this process's entry, opening the transport, applying the real-time settings;
+//! - the health heartbeat (`starting` → `running` → `stopping`) with cycle statistics.
+//!
+//! Set-up may allocate and fail with a clear error; [`HealthReporter::publish`] and
+//! [`HealthReporter::beat_if_due`] are allocation-free and called from loops.
+
+mod args;
+mod context;
+mod health;
+mod logging;
+
+pub use args::ProcessArgs;
+pub use context::{ProcessContext, wait_strategy};
+pub use health::HealthReporter;
+pub use logging::init_logging;
