@@ -165,7 +165,7 @@ impl<T: Sample> Subscriber<T> {
             let result = if deadline_ns == u64::MAX {
                 listener.blocking_wait(|_| {})
             } else {
-                listener.timed_wait(|_| {}, Duration::from_nanos(deadline_ns - now))
+                listener.timed_wait(|_| {}, block_for(deadline_ns - now))
             };
             if result.is_err() {
                 return Err(ReceiveError::Wait);
@@ -182,5 +182,31 @@ impl<T: Sample> Subscriber<T> {
             _ => {}
         }
         self.stats.last_seq = Some(seq);
+    }
+}
+
+/// The time-out handed to the listener for `remaining_ns`, rounded *up* to whole
+/// microseconds. iceoryx2 0.10's Unix-datagram listener waits with `SO_RCVTIMEO`, which has
+/// microsecond resolution and treats zero as "no time-out": a remaining time below 1 µs
+/// truncated to zero would block forever (seen as a hung hybrid wait in `tests/no_alloc.rs`).
+fn block_for(remaining_ns: u64) -> Duration {
+    Duration::from_micros(remaining_ns.div_ceil(1000).max(1))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::block_for;
+    use std::time::Duration;
+
+    #[test]
+    fn listener_timeouts_never_round_to_zero() {
+        assert_eq!(block_for(1), Duration::from_micros(1));
+        assert_eq!(block_for(999), Duration::from_micros(1));
+        assert_eq!(block_for(1000), Duration::from_micros(1));
+        assert_eq!(block_for(1001), Duration::from_micros(2));
+        assert_eq!(
+            block_for(u64::MAX / 2).as_nanos() >= u128::from(u64::MAX / 2),
+            true
+        );
     }
 }
