@@ -1,0 +1,2 @@
+//! Criterion benches of the per-cycle model calls (placeholder until written).
+fn main() {}
