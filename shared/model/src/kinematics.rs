@@ -125,7 +125,7 @@ impl<const N: usize> Model<N> {
 
 impl<const N: usize> Kinematics<'_, N> {
     fn frame_point(&self, id: FrameId) -> Result<(usize, Vector2<f64>, f64), EvalError> {
-        let f = self.model.frames.get(id.0).ok_or(EvalError::BadFrame)?;
+        let f = self.model.frame_data(id).ok_or(EvalError::BadFrame)?;
         let b = f.body.min(N - 1);
         let p = self.pos[b] + rotate(self.cs[b], &f.placement.offset);
         Ok((b, p, self.angle[b] + f.placement.angle))

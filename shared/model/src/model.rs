@@ -1,5 +1,7 @@
 //! [`Model`]: the loaded chain in fixed-size arrays, its names and its frame handles.
 
+use std::sync::atomic::{AtomicU64, Ordering};
+
 use nalgebra::{SVector, Vector2};
 
 use crate::error::{FrameNotFound, ModelError};
@@ -16,8 +18,16 @@ pub const BASE_COORDINATES: [&str; 3] = ["base_x", "base_z", "base_pitch"];
 pub type Coords<const N: usize> = SVector<f64, N>;
 
 /// A handle to a named frame, looked up once with [`Model::frame`] and used per cycle.
+/// It carries the identity of the model it came from (clones of a model share it), so a
+/// handle from another model is refused with [`crate::EvalError::BadFrame`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub struct FrameId(pub(crate) usize);
+pub struct FrameId {
+    pub(crate) index: usize,
+    pub(crate) model: u64,
+}
+
+/// Source of model identities for [`FrameId`].
+static NEXT_MODEL_TAG: AtomicU64 = AtomicU64::new(1);
 
 /// The planar rigid-body model of a serial chain on a planar floating base, with
 /// `N = 3 + joints` coordinates `q = [x, z, pitch, joint_1, …]`.
@@ -36,6 +46,7 @@ pub struct Model<const N: usize> {
     pub(crate) frames: Vec<ChainFrame>,
     pub(crate) gravity: Vector2<f64>,
     pub(crate) total_mass: f64,
+    pub(crate) tag: u64,
 }
 
 impl<const N: usize> Model<N> {
@@ -87,6 +98,7 @@ impl<const N: usize> Model<N> {
             frames,
             gravity,
             total_mass,
+            tag: NEXT_MODEL_TAG.fetch_add(1, Ordering::Relaxed),
         })
     }
 
@@ -126,7 +138,10 @@ impl<const N: usize> Model<N> {
         self.frames
             .iter()
             .position(|f| f.name == name)
-            .map(FrameId)
+            .map(|index| FrameId {
+                index,
+                model: self.tag,
+            })
             .ok_or_else(|| FrameNotFound {
                 name: name.to_owned(),
                 available: self.frame_names().map(str::to_owned).collect(),
@@ -135,7 +150,15 @@ impl<const N: usize> Model<N> {
 
     /// The name of a frame handle (`None` for a handle from another model).
     pub fn frame_name(&self, id: FrameId) -> Option<&str> {
-        self.frames.get(id.0).map(|f| f.name.as_str())
+        self.frame_data(id).map(|f| f.name.as_str())
+    }
+
+    pub(crate) fn frame_data(&self, id: FrameId) -> Option<&ChainFrame> {
+        if id.model == self.tag {
+            self.frames.get(id.index)
+        } else {
+            None
+        }
     }
 
     /// Sum of all link masses, kg.
