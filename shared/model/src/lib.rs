@@ -28,8 +28,13 @@
 //!   frame origin in world axes (Pinocchio's LOCAL_WORLD_ALIGNED linear x, linear z and −
 //!   angular y); J̇q̇ is the classical acceleration of the frame origin at q̈ = 0.
 //! - **Planar inertia**: only each body's mass, CoM (x, z) and Iyy about the CoM enter the
-//!   motion in the x–z plane (see [`load`](crate) notes in the source: Ixy and Iyz only make
-//!   out-of-plane angular momentum, which the planar constraint holds and which does no work).
+//!   motion in the x–z plane. With ω = ω_y ŷ the angular momentum is I ω = ω_y (Ixy, Iyy,
+//!   Iyz): Ixy and Iyz only make out-of-plane angular momentum, which the planar constraint
+//!   holds and which does no work (T = ½ Iyy ω_y²). The full 3×3 tensor is still checked
+//!   to be positive definite, and an inertial frame rotated about x or z is honoured (it
+//!   mixes Iyy with the other entries before the planar part is taken).
+//! - **Units**: SI throughout — m, rad, kg, s; D in kg / kg·m / kg·m², H, G and τ in N or
+//!   N·m per coordinate, Jacobians in m/rad (1 for the angle rows), J̇q̇ in m/s² and rad/s².
 //!
 //! ## Use
 //!

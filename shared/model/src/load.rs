@@ -244,7 +244,7 @@ fn is_movable(t: &JointType) -> bool {
     matches!(t, JointType::Revolute | JointType::Continuous)
 }
 
-/// Parses and validates a URDF into a serial chain with `expected_joints` actuated joints.
+/// Parses and validates a URDF into a serial chain with `n - 3` actuated joints.
 pub(crate) fn load_chain(text: &str, n: usize) -> Result<Chain, ModelError> {
     if n < 3 {
         return Err(ModelError::TooFewCoordinates { n });

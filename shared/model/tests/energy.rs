@@ -1,7 +1,9 @@
 //! Energy conservation of the passive leg (no ground, no damping, zero torque): D q̈ = −H
 //! integrated for 1 s with classical RK4 at 0.1 ms. RK4's local error is O(dt⁵), so the
-//! exact dynamics conserve energy to ~1e-12 here; a wrong Coriolis, gravity or mass-matrix
-//! term breaks conservation at the 1e-3 level.
+//! exact dynamics conserve energy far below the 1e-6 bound; a wrong mass matrix, gravity or
+//! velocity-product acceleration term breaks conservation by percents (a 10 % error in the
+//! bias accelerations gives 2–20 %). Gyroscopic errors that do no work (v ×* I v is
+//! power-free) cannot show here: the Christoffel and Pinocchio tests catch those.
 
 mod common;
 
