@@ -1,0 +1,31 @@
+//! stance-gait: gait references for the prosthesis controllers (no I/O).
+//!
+//! Bézier polynomials in a state-based phase variable τ ∈ [0, 1], per walking domain
+//! (stance: prosthesis foot on the ground, heel strike → toe-off; swing: the rest):
+//!
+//! * [`bezier`]: Bernstein-form curves of any degree up to 12, value and two derivatives,
+//!   allocation-free.
+//! * [`fit`]: least-squares fit of coefficients to samples, with endpoint constraints.
+//! * [`phase`]: phase variables τ(q) and τ̇(q, q̇) — hip over ankle in stance, thigh angle in
+//!   swing — saturated to [0, 1], with a `Copy` error for bad input.
+//! * [`mod@reference`]: multi-output references per domain, evaluated in the cycle.
+//! * [`data`] and [`normative`]: references fitted to a normative stride table (Winter).
+//! * [`mod@file`]: the TOML coefficients file (the form FROST-like optimizers export).
+//!
+//! Coordinates: q = [x, z, pitch, knee, ankle, …], pitch the thigh angle from vertical
+//! (positive forward), knee flexion and ankle dorsiflexion positive, all in rad. Parsing
+//! takes text; the caller reads files.
+
+pub mod bezier;
+pub mod data;
+pub mod file;
+pub mod fit;
+pub mod normative;
+pub mod phase;
+pub mod reference;
+
+pub use bezier::{Bezier, BezierPoint, MAX_DEGREE};
+pub use fit::{Endpoint, Fit, fit_bezier};
+pub use normative::{BuildOptions, FitReport, OutputFit, build_from_gait_csv};
+pub use phase::{Phase, PhaseError, PhaseKind, PhaseVariable, Saturation};
+pub use reference::{DesiredOutput, Domain, DomainReference, EvalError, GaitReference, Joint};

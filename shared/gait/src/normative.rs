@@ -1,0 +1,308 @@
+//! References fitted to normative gait data (e.g. Winter's stride table).
+//!
+//! The data's hip angle is used as the thigh angle from vertical (pitch): pelvis tilt is
+//! neglected. Each sample gives q = [0, 0, hip, knee, ankle], from which the phase variables
+//! of [`crate::phase`] are computed, and knee/ankle are fitted as Bézier curves in τ:
+//!
+//! * **stance** (0 % → toe-off): hip-over-ankle θ, θ⁺ = θ(0 %), θ⁻ = θ(toe-off); all stance
+//!   samples are fitted, with the end values pinned to the heel-strike (0 %) and toe-off
+//!   postures so that stance and swing references meet.
+//! * **swing** (toe-off → 100 %): thigh angle, θ⁺ = thigh(toe-off), θ⁻ = thigh(100 %).
+//!   Samples from toe-off up to peak swing knee flexion (72 % in Winter's data, τ ≈ 0.73)
+//!   are fitted at their phase-variable τ. The curve starts at the toe-off posture and ends
+//!   (τ = 1, zero slope) at the heel-strike posture of 0 %, so the knee is extended once
+//!   the thigh reaches its heel-strike angle (~80 % of the stride) and is held there until
+//!   heel strike; between the knee peak and τ = 1 the shape is the polynomial's, not data
+//!   (the later samples cannot be resolved by any thigh-only τ: the thigh peaks and turns
+//!   back while the knee still extends). Along the real data the reference therefore leads
+//!   the knee in terminal swing; that deviation is reported as `replay_max_abs` (~50° at
+//!   the knee, by design). With 2 % sampling, swing allows degree ≤ 8 (8 interpolates).
+
+use crate::data::{CsvError, GaitData, parse_gait_csv};
+use crate::fit::{Endpoint, FitError, fit_bezier, fit_errors};
+use crate::phase::{PhaseKind, PhaseSetupError, PhaseVariable};
+use crate::reference::{Domain, DomainReference, GaitReference, Joint, Output, ReferenceError};
+use thiserror::Error;
+
+/// How to build references from gait data.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BuildOptions {
+    /// Bézier degree of every curve (3..=12).
+    pub degree: usize,
+    /// Stride percentage of toe-off (%); a sample must lie exactly there.
+    pub toe_off_percent: f64,
+    /// Thigh length L_t of the stance phase variable (m).
+    pub thigh_length: f64,
+    /// Shank length L_s of the stance phase variable (m).
+    pub shank_length: f64,
+}
+
+impl Default for BuildOptions {
+    /// Degree 7, toe-off at 60 %, Winter's segment lengths for a 1.70 m user
+    /// (thigh 0.245 H, shank 0.246 H).
+    fn default() -> Self {
+        Self {
+            degree: 7,
+            toe_off_percent: 60.0,
+            thigh_length: 0.4165,
+            shank_length: 0.4182,
+        }
+    }
+}
+
+/// Fit quality of one output of one domain (errors in rad).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OutputFit {
+    /// The domain.
+    pub domain: Domain,
+    /// The output.
+    pub joint: Joint,
+    /// Samples used in the fit.
+    pub samples: usize,
+    /// RMS error over the fitted samples (rad).
+    pub rms: f64,
+    /// Max |error| over the fitted samples (rad).
+    pub max_abs: f64,
+    /// Max |h(τ(q_i)) − y_i| over every sample of the domain, with τ saturated (rad).
+    pub replay_max_abs: f64,
+}
+
+/// Fit quality of every output.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FitReport {
+    /// One entry per (domain, output), stance first.
+    pub outputs: Vec<OutputFit>,
+}
+
+impl FitReport {
+    /// The entry of one output.
+    pub fn get(&self, domain: Domain, joint: Joint) -> Option<&OutputFit> {
+        self.outputs
+            .iter()
+            .find(|o| o.domain == domain && o.joint == joint)
+    }
+}
+
+/// Why references could not be built from the data.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum BuildError {
+    /// The CSV could not be read.
+    #[error(transparent)]
+    Csv(#[from] CsvError),
+    /// A required stride percentage has no sample.
+    #[error(
+        "gait data has no sample at {percent} % ({what}); samples must include 0 %, the toe-off percentage and 100 %"
+    )]
+    MissingSample {
+        /// The percentage looked for.
+        percent: f64,
+        /// What it is.
+        what: &'static str,
+    },
+    /// The phase variable does not increase over the domain's data.
+    #[error(
+        "{domain} phase variable is not monotonic in the gait data at {percent} % of the stride"
+    )]
+    NotMonotonic {
+        /// The domain.
+        domain: Domain,
+        /// Where it failed (%).
+        percent: f64,
+    },
+    /// The phase variable parameters were rejected.
+    #[error("{domain} phase variable: {source}")]
+    Phase {
+        /// The domain.
+        domain: Domain,
+        /// Why.
+        source: PhaseSetupError,
+    },
+    /// A fit failed.
+    #[error("fitting {domain} {}: {source}", joint.name())]
+    Fit {
+        /// The domain.
+        domain: Domain,
+        /// The output.
+        joint: Joint,
+        /// Why.
+        source: FitError,
+    },
+    /// The domain reference was rejected.
+    #[error(transparent)]
+    Reference(#[from] ReferenceError),
+}
+
+/// Builds stance and swing references from the gait CSV text (see [`crate::data`]).
+pub fn build_from_gait_csv(
+    text: &str,
+    opts: &BuildOptions,
+) -> Result<(GaitReference, FitReport), BuildError> {
+    build_from_gait_data(&parse_gait_csv(text)?, opts)
+}
+
+/// Builds stance and swing references from parsed gait data.
+pub fn build_from_gait_data(
+    data: &GaitData,
+    opts: &BuildOptions,
+) -> Result<(GaitReference, FitReport), BuildError> {
+    let find = |percent: f64, what| {
+        data.percent
+            .iter()
+            .position(|p| (p - percent).abs() < 1e-9)
+            .ok_or(BuildError::MissingSample { percent, what })
+    };
+    let i_hs = find(0.0, "heel strike")?;
+    let i_to = find(opts.toe_off_percent, "toe-off")?;
+    let i_end = find(100.0, "next heel strike")?;
+    let q = |i: usize| [0.0, 0.0, data.hip[i], data.knee[i], data.ankle[i]];
+    let joint_data = |j: Joint| match j {
+        Joint::Knee => &data.knee,
+        Joint::Ankle => &data.ankle,
+    };
+    let mut report = FitReport { outputs: vec![] };
+
+    // Stance: hip over ankle, every sample 0 % ..= toe-off.
+    let kind = PhaseKind::HipOverAnkle {
+        thigh_length: opts.thigh_length,
+        shank_length: opts.shank_length,
+    };
+    let theta = |i: usize| -> f64 {
+        let (p, k) = (data.hip[i], data.knee[i]);
+        -opts.thigh_length * p.sin() - opts.shank_length * (p - k).sin()
+    };
+    let stance_phase =
+        PhaseVariable::new(kind, theta(i_hs), theta(i_to)).map_err(|source| BuildError::Phase {
+            domain: Domain::Stance,
+            source,
+        })?;
+    let stance_idx: Vec<usize> = (i_hs..=i_to).collect();
+    let stance_tau = taus(&stance_phase, &stance_idx, q, data, Domain::Stance)?;
+    strictly_increasing(&stance_tau, &stance_idx, data, Domain::Stance)?;
+    let mut stance_out = vec![];
+    for joint in [Joint::Knee, Joint::Ankle] {
+        let y = joint_data(joint);
+        let ys: Vec<f64> = stance_idx.iter().map(|&i| y[i]).collect();
+        let start = Endpoint::Value(y[i_hs]);
+        let end = Endpoint::Value(y[i_to]);
+        let fit = fit_bezier(&stance_tau, &ys, opts.degree, start, end).map_err(|source| {
+            BuildError::Fit {
+                domain: Domain::Stance,
+                joint,
+                source,
+            }
+        })?;
+        report.outputs.push(OutputFit {
+            domain: Domain::Stance,
+            joint,
+            samples: ys.len(),
+            rms: fit.rms,
+            max_abs: fit.max_abs,
+            replay_max_abs: fit_errors(&fit.curve, &stance_tau, &ys).1,
+        });
+        stance_out.push(Output {
+            joint,
+            curve: fit.curve,
+        });
+    }
+
+    // Swing: thigh angle, toe-off → thigh at the next heel strike.
+    let swing_phase = PhaseVariable::new(PhaseKind::ThighAngle, data.hip[i_to], data.hip[i_end])
+        .map_err(|source| BuildError::Phase {
+            domain: Domain::Swing,
+            source,
+        })?;
+    let swing_idx: Vec<usize> = (i_to..=i_end).collect();
+    let swing_tau = taus(&swing_phase, &swing_idx, q, data, Domain::Swing)?;
+    // Over the whole swing τ must never go back (it may saturate at 1).
+    if let Some(w) = swing_tau.windows(2).position(|w| w[1] < w[0]) {
+        return Err(BuildError::NotMonotonic {
+            domain: Domain::Swing,
+            percent: data.percent[swing_idx[w + 1]],
+        });
+    }
+    // Fitted samples: toe-off up to peak knee flexion in swing, at their phase-variable τ.
+    // Later samples are not fitted: the thigh peaks and turns back while the knee extends,
+    // so no thigh-only τ resolves them (their deviation is the replay error).
+    let i_pk = (0..swing_idx.len())
+        .max_by(|&a, &b| data.knee[swing_idx[a]].total_cmp(&data.knee[swing_idx[b]]))
+        .unwrap_or(0);
+    let fit_idx = &swing_idx[..=i_pk];
+    let fit_tau = &swing_tau[..=i_pk];
+    strictly_increasing(fit_tau, fit_idx, data, Domain::Swing)?;
+    if let Some(k) = fit_tau.iter().position(|&t| t >= 1.0) {
+        return Err(BuildError::NotMonotonic {
+            domain: Domain::Swing,
+            percent: data.percent[fit_idx[k]],
+        });
+    }
+    let mut swing_out = vec![];
+    for joint in [Joint::Knee, Joint::Ankle] {
+        let y = joint_data(joint);
+        let ys: Vec<f64> = fit_idx.iter().map(|&i| y[i]).collect();
+        let start = Endpoint::Value(y[i_to]);
+        let end = Endpoint::ValueSlope(y[i_hs], 0.0);
+        let fit = fit_bezier(fit_tau, &ys, opts.degree, start, end).map_err(|source| {
+            BuildError::Fit {
+                domain: Domain::Swing,
+                joint,
+                source,
+            }
+        })?;
+        let all_y: Vec<f64> = swing_idx.iter().map(|&i| y[i]).collect();
+        report.outputs.push(OutputFit {
+            domain: Domain::Swing,
+            joint,
+            samples: ys.len(),
+            rms: fit.rms,
+            max_abs: fit.max_abs,
+            replay_max_abs: fit_errors(&fit.curve, &swing_tau, &all_y).1,
+        });
+        swing_out.push(Output {
+            joint,
+            curve: fit.curve,
+        });
+    }
+
+    let full = (0.0, 1.0);
+    let reference = GaitReference {
+        stance: DomainReference::new(Domain::Stance, stance_phase, full, stance_out)?,
+        swing: DomainReference::new(Domain::Swing, swing_phase, full, swing_out)?,
+    };
+    Ok((reference, report))
+}
+
+/// Saturated τ of the phase variable at the given samples.
+fn taus(
+    phase: &PhaseVariable,
+    idx: &[usize],
+    q: impl Fn(usize) -> [f64; 5],
+    data: &GaitData,
+    domain: Domain,
+) -> Result<Vec<f64>, BuildError> {
+    idx.iter()
+        .map(|&i| {
+            phase
+                .evaluate(&q(i), &[0.0; 5])
+                .map(|p| p.tau)
+                .map_err(|_| BuildError::NotMonotonic {
+                    domain,
+                    percent: data.percent[i],
+                })
+        })
+        .collect()
+}
+
+fn strictly_increasing(
+    tau: &[f64],
+    idx: &[usize],
+    data: &GaitData,
+    domain: Domain,
+) -> Result<(), BuildError> {
+    match tau.windows(2).position(|w| w[1] <= w[0]) {
+        Some(w) => Err(BuildError::NotMonotonic {
+            domain,
+            percent: data.percent[idx[w + 1]],
+        }),
+        None => Ok(()),
+    }
+}
