@@ -72,6 +72,11 @@ pub enum BezierError {
     },
 }
 
+/// Evaluation error: the parameter (or the result) is NaN or infinite.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]
+#[error("Bézier parameter or result is not finite")]
+pub struct NonFiniteParameter;
+
 /// A Bézier polynomial of runtime degree M ≤ [`MAX_DEGREE`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Bezier {
@@ -131,9 +136,22 @@ impl Bezier {
     }
 
     /// Value and derivatives at `s`. The polynomial is evaluated as written for any finite
-    /// `s` (callers clamp to [0, 1] where the reference must saturate); a non-finite `s`
-    /// gives a non-finite result, so callers check inputs first (see `reference`).
-    pub fn eval(&self, s: f64) -> BezierPoint {
+    /// `s` (callers clamp to [0, 1] where the reference must saturate); a non-finite `s`,
+    /// or a result that overflows, is an error. Allocation-free.
+    pub fn eval(&self, s: f64) -> Result<BezierPoint, NonFiniteParameter> {
+        if !s.is_finite() {
+            return Err(NonFiniteParameter);
+        }
+        let p = self.eval_finite(s);
+        if p.value.is_finite() && p.d1.is_finite() && p.d2.is_finite() {
+            Ok(p)
+        } else {
+            Err(NonFiniteParameter)
+        }
+    }
+
+    /// [`Bezier::eval`] without checks, for callers that validated `s` already.
+    pub(crate) fn eval_finite(&self, s: f64) -> BezierPoint {
         let m = self.degree;
         let u = 1.0 - s;
         // Powers s^k and (1−s)^k, k = 0..=M, on the stack.
@@ -187,11 +205,11 @@ mod tests {
     #[test]
     fn endpoints_interpolate_first_and_last_coefficient() {
         let b = Bezier::new(&[1.0, -2.0, 5.0, 3.0]).unwrap();
-        assert_eq!(b.eval(0.0).value, 1.0);
-        assert_eq!(b.eval(1.0).value, 3.0);
+        assert_eq!(b.eval(0.0).unwrap().value, 1.0);
+        assert_eq!(b.eval(1.0).unwrap().value, 3.0);
         // End tangents: M (α_1 − α_0) and M (α_M − α_{M−1}).
-        assert_eq!(b.eval(0.0).d1, 3.0 * (-3.0));
-        assert_eq!(b.eval(1.0).d1, 3.0 * (3.0 - 5.0));
+        assert_eq!(b.eval(0.0).unwrap().d1, 3.0 * (-3.0));
+        assert_eq!(b.eval(1.0).unwrap().d1, 3.0 * (3.0 - 5.0));
     }
 
     #[test]
@@ -201,12 +219,16 @@ mod tests {
         assert_eq!(e.degree(), 5);
         for i in 0..=10 {
             let s = i as f64 / 10.0;
-            let (p, q) = (b.eval(s), e.eval(s));
+            let (p, q) = (b.eval(s).unwrap(), e.eval(s).unwrap());
             assert!((p.value - q.value).abs() < 1e-14);
             assert!((p.d1 - q.d1).abs() < 1e-12);
             assert!((p.d2 - q.d2).abs() < 1e-11);
         }
         assert_eq!(b.elevated(1), b);
+        assert_eq!(b.eval(f64::NAN), Err(NonFiniteParameter));
+        assert_eq!(b.eval(f64::INFINITY), Err(NonFiniteParameter));
+        // Finite but overflowing: 1e200² is infinite.
+        assert_eq!(b.eval(1e200), Err(NonFiniteParameter));
     }
 
     #[test]

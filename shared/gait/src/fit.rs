@@ -197,7 +197,7 @@ pub fn fit_errors(curve: &Bezier, taus: &[f64], ys: &[f64]) -> (f64, f64) {
     let mut sq = 0.0;
     let mut max_abs: f64 = 0.0;
     for (t, y) in taus.iter().zip(ys) {
-        let r = curve.eval(*t).value - y;
+        let r = curve.eval_finite(*t).value - y;
         sq += r * r;
         max_abs = max_abs.max(r.abs());
     }

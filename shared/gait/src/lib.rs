@@ -24,7 +24,7 @@ pub mod normative;
 pub mod phase;
 pub mod reference;
 
-pub use bezier::{Bezier, BezierPoint, MAX_DEGREE};
+pub use bezier::{Bezier, BezierPoint, MAX_DEGREE, NonFiniteParameter};
 pub use fit::{Endpoint, Fit, fit_bezier};
 pub use normative::{BuildOptions, FitReport, OutputFit, build_from_gait_csv};
 pub use phase::{Phase, PhaseError, PhaseKind, PhaseVariable, Saturation};

@@ -121,6 +121,9 @@ pub enum EvalError {
     /// τ or its rates are not finite.
     #[error("non-finite τ, τ̇ or τ̈ bias")]
     NonFiniteTau,
+    /// A desired value overflowed (coefficients too large for their derivatives).
+    #[error("desired output or its rate is not finite")]
+    NonFiniteOutput,
     /// The output buffer does not have one slot per output.
     #[error("output buffer has {got} slots, the reference has {expected} outputs")]
     OutputBuffer {
@@ -259,7 +262,7 @@ impl DomainReference {
         let ds = if s_raw == s { 1.0 / w } else { 0.0 };
         let clamped = phase.saturation != Saturation::None;
         for (slot, o) in out.iter_mut().zip(&self.outputs) {
-            let p = o.curve.eval(s);
+            let p = o.curve.eval_finite(s);
             let d1 = p.d1 * ds;
             let d2 = p.d2 * ds * ds;
             let (y_dot, y_ddot_bias) = if clamped {
@@ -267,6 +270,12 @@ impl DomainReference {
             } else {
                 (d1 * tau_dot, d2 * tau_dot * tau_dot + d1 * bias)
             };
+            if ![p.value, d1, d2, y_dot, y_ddot_bias]
+                .iter()
+                .all(|v| v.is_finite())
+            {
+                return Err(EvalError::NonFiniteOutput);
+            }
             *slot = DesiredOutput {
                 y: p.value,
                 dy_dtau: d1,
@@ -331,6 +340,22 @@ mod tests {
         let q = [0.0, 0.0, 0.25, 0.0, 0.0];
         r.evaluate(&q, &qd, &mut out).unwrap();
         assert_eq!((out[0].y, out[0].dy_dtau, out[0].y_dot), (0.0, 0.0, 0.0));
+    }
+
+    #[test]
+    fn overflowing_rates_are_an_error_not_infinity() {
+        let huge = Output {
+            joint: Joint::Ankle,
+            curve: Bezier::new(&[-1e308, 1e308]).unwrap(),
+        };
+        let r =
+            DomainReference::new(Domain::Swing, thigh(0.0, 1.0), (0.0, 1.0), vec![huge]).unwrap();
+        let mut out = [DesiredOutput::default()];
+        let q = [0.0, 0.0, 0.5, 0.0, 0.0];
+        assert_eq!(
+            r.evaluate(&q, &[0.0; 5], &mut out),
+            Err(EvalError::NonFiniteOutput)
+        );
     }
 
     #[test]

@@ -58,14 +58,14 @@ proptest! {
     fn value_matches_de_casteljau(coeffs in coeffs_strategy(), s in 0.0f64..=1.0) {
         let b = Bezier::new(&coeffs).unwrap();
         let want = de_casteljau(&coeffs, s);
-        prop_assert!((b.eval(s).value - want).abs() < 1e-12, "{} vs {}", b.eval(s).value, want);
+        prop_assert!((b.eval(s).unwrap().value - want).abs() < 1e-12, "{} vs {}", b.eval(s).unwrap().value, want);
     }
 
     #[test]
     fn value_and_derivatives_match_power_basis(coeffs in coeffs_strategy(), s in 0.0f64..=1.0) {
         let b = Bezier::new(&coeffs).unwrap();
         let (v, d1, d2) = power_eval(&power_basis(&coeffs), s);
-        let p = b.eval(s);
+        let p = b.eval(s).unwrap();
         // Power-basis coefficients grow like 2^M C(M, M/2); scale the tolerance with them.
         let scale = power_basis(&coeffs).iter().map(|c| c.abs()).sum::<f64>().max(1.0);
         let m = (coeffs.len() - 1) as f64;
@@ -78,7 +78,7 @@ proptest! {
     fn derivatives_match_finite_differences(coeffs in coeffs_strategy(), s in 0.01f64..0.99) {
         let b = Bezier::new(&coeffs).unwrap();
         let h = 1e-5;
-        let (lo, mid, hi) = (b.eval(s - h), b.eval(s), b.eval(s + h));
+        let (lo, mid, hi) = (b.eval(s - h).unwrap(), b.eval(s).unwrap(), b.eval(s + h).unwrap());
         let fd1 = (hi.value - lo.value) / (2.0 * h);
         let fd2 = (hi.value - 2.0 * mid.value + lo.value) / (h * h);
         let fd2_from_d1 = (hi.d1 - lo.d1) / (2.0 * h);
@@ -136,7 +136,7 @@ proptest! {
         let max = res.iter().fold(0.0f64, |a, r| a.max(r.abs()));
         prop_assert!((f.rms - rms).abs() < 1e-12);
         prop_assert!((f.max_abs - max).abs() < 1e-12);
-        prop_assert_eq!(f.curve.eval(0.0).value, ys[0]);
+        prop_assert_eq!(f.curve.eval(0.0).unwrap().value, ys[0]);
         // Least squares: no perturbation of a free coefficient lowers the residual.
         if degree >= 1 {
             let mut c = f.curve.coefficients().to_vec();

@@ -60,7 +60,7 @@ fn evaluation_allocates_nothing() {
             let bad = [f64::NAN; 5];
             acc += r.stance.evaluate(&bad, &qd, &mut out).is_err() as u8 as f64;
             acc += r.stance.evaluate(&q, &qd, &mut out[..1]).is_err() as u8 as f64;
-            acc += r.stance.outputs()[0].curve.eval(t).d2;
+            acc += r.stance.outputs()[0].curve.eval(t).unwrap().d2;
         }
     });
     assert_eq!(n, 0, "evaluation allocated {n} times");

@@ -2,6 +2,7 @@
 //! phase-variable geometry and monotonicity on the data, τ̇ and ÿ_d against finite
 //! differences along a trajectory.
 
+use proptest::prelude::*;
 use stance_gait::data::parse_gait_csv;
 use stance_gait::normative::BuildError;
 use stance_gait::phase::PhaseSetupError;
@@ -124,7 +125,7 @@ fn fit_reproduces_the_data_within_the_reported_error() {
                 .iter()
                 .map(|&i| {
                     let tau = dr.phase().evaluate(&q[i], &[0.0; 5]).unwrap().tau;
-                    o.curve.eval(tau).value - q[i][col(o.joint)]
+                    o.curve.eval(tau).unwrap().value - q[i][col(o.joint)]
                 })
                 .collect();
             let rms = (res.iter().map(|x| x * x).sum::<f64>() / res.len() as f64).sqrt();
@@ -150,18 +151,18 @@ fn references_meet_at_toe_off_and_heel_strike_and_swing_ends_extended() {
         let st = r.stance.outputs()[k].curve;
         let sw = r.swing.outputs()[k].curve;
         let j = 3 + k;
-        assert!((st.eval(1.0).value - sw.eval(0.0).value).abs() < 1e-12);
-        assert!((sw.eval(1.0).value - st.eval(0.0).value).abs() < 1e-12);
-        assert!((st.eval(0.0).value - q[0][j]).abs() < 1e-12);
-        assert!((st.eval(1.0).value - q[30][j]).abs() < 1e-12);
-        assert!(sw.eval(1.0).d1.abs() < 1e-12);
+        assert!((st.eval(1.0).unwrap().value - sw.eval(0.0).unwrap().value).abs() < 1e-12);
+        assert!((sw.eval(1.0).unwrap().value - st.eval(0.0).unwrap().value).abs() < 1e-12);
+        assert!((st.eval(0.0).unwrap().value - q[0][j]).abs() < 1e-12);
+        assert!((st.eval(1.0).unwrap().value - q[30][j]).abs() < 1e-12);
+        assert!(sw.eval(1.0).unwrap().d1.abs() < 1e-12);
     }
     // Between the knee peak and τ = 1 the swing knee extends without overshoot
     // into hyperextension and without a second flexion bump.
     let knee = r.swing.outputs()[0].curve;
-    let mut prev = knee.eval(0.75).value;
+    let mut prev = knee.eval(0.75).unwrap().value;
     for i in 76..=100 {
-        let y = knee.eval(i as f64 / 100.0).value;
+        let y = knee.eval(i as f64 / 100.0).unwrap().value;
         assert!(
             y <= prev + 1e-12 && y > 0.0,
             "knee at τ={}: {}",
@@ -329,4 +330,33 @@ fn desired_output_rates_match_finite_differences() {
         }
     }
     assert!(checked > 200, "only {checked} unsaturated points");
+}
+
+proptest! {
+    /// τ̇ equals the directional derivative of τ along q̇ (central difference), for random
+    /// states and both kinds of phase variable.
+    #[test]
+    fn tau_dot_is_the_directional_derivative(
+        q in prop::array::uniform5(-1.2f64..1.2),
+        qd in prop::array::uniform5(-5.0f64..5.0),
+        hip_over_ankle in any::<bool>(),
+    ) {
+        let kind = if hip_over_ankle {
+            PhaseKind::HipOverAnkle { thigh_length: LT, shank_length: LS }
+        } else {
+            PhaseKind::ThighAngle
+        };
+        let ph = PhaseVariable::new(kind, -3.0, 3.0).unwrap();
+        let h = 1e-6;
+        let shifted = |sign: f64| {
+            let qs: Vec<f64> = q.iter().zip(&qd).map(|(a, b)| a + sign * h * b).collect();
+            ph.evaluate(&qs, &[0.0; 5]).unwrap().tau_raw
+        };
+        let fd = (shifted(1.0) - shifted(-1.0)) / (2.0 * h);
+        let p = ph.evaluate(&q, &qd).unwrap();
+        prop_assert!((p.tau_dot_raw - fd).abs() < 1e-7, "{} vs {}", p.tau_dot_raw, fd);
+        // The gradient gives the same rate.
+        let g: f64 = p.dtau_dq.iter().zip(&qd).map(|(a, b)| a * b).sum();
+        prop_assert!((g - p.tau_dot).abs() < 1e-12);
+    }
 }
