@@ -18,7 +18,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     std::fs::write(
         dir.join("winter_bezier.toml"),
-        to_toml_string(&reference, &source),
+        to_toml_string(&reference, &source)?,
     )?;
     for o in &report.outputs {
         println!(

@@ -293,7 +293,7 @@ fn validate_domain(domain: Domain, d: &RawDomain) -> Result<DomainReference, Loa
 
 /// Writes `reference` as a coefficients file; `source` goes into the `source` key.
 /// [`load_gait_reference`] reads it back exactly (floats are written round-trip).
-pub fn to_toml_string(reference: &GaitReference, source: &str) -> String {
+pub fn to_toml_string(reference: &GaitReference, source: &str) -> Result<String, toml::ser::Error> {
     let domains = [&reference.stance, &reference.swing];
     // One degree per domain in the file: lower-degree curves are elevated (exactly).
     let raw = RawFile {
@@ -302,12 +302,12 @@ pub fn to_toml_string(reference: &GaitReference, source: &str) -> String {
         source: Some(source.to_string()),
         domain: domains.iter().map(|d| raw_domain(d)).collect(),
     };
-    let body = toml::to_string(&raw).unwrap_or_default();
-    format!(
+    let body = toml::to_string(&raw)?;
+    Ok(format!(
         "# Bezier gait references for stance (see shared/gait/src/file.rs for the format).\n\
          # Angles in rad; q = [x, z, pitch, knee, ankle]; rows of `coefficients` follow `outputs`.\n\
          {body}"
-    )
+    ))
 }
 
 fn raw_domain(d: &DomainReference) -> RawDomain {

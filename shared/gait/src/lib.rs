@@ -12,6 +12,12 @@
 //! * [`data`] and [`normative`]: references fitted to a normative stride table (Winter).
 //! * [`mod@file`]: the TOML coefficients file (the form FROST-like optimizers export).
 //!
+//! Swing phase choice (details in [`phase`] and [`normative`]): the thigh angle, normalised
+//! from its toe-off value to its heel-strike value, saturated at 1 from the moment the
+//! thigh first reaches its heel-strike angle; the swing reference ends at the heel-strike
+//! posture there. It is a function of q only and never decreases over Winter's swing, at
+//! the price of extending the knee earlier than the able-bodied data do.
+//!
 //! Coordinates: q = [x, z, pitch, knee, ankle, …], pitch the thigh angle from vertical
 //! (positive forward), knee flexion and ankle dorsiflexion positive, all in rad. Parsing
 //! takes text; the caller reads files.

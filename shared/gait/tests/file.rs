@@ -33,7 +33,7 @@ fn committed_file_matches_a_fresh_fit_of_the_data() {
 #[test]
 fn writer_and_loader_round_trip_exactly() {
     let (fitted, _) = build_from_gait_csv(CSV, &BuildOptions::default()).unwrap();
-    let text = to_toml_string(&fitted, "test");
+    let text = to_toml_string(&fitted, "test").unwrap();
     let back = load_gait_reference(&text).unwrap();
     assert_eq!(back, fitted);
     // And the loaded reference evaluates identically.
