@@ -79,7 +79,11 @@ fn decode_signal<F: Copy>(s: &SignalSpec<F>, data: &[u8]) -> SignalValue<F> {
         raw as f64
     };
     let value = n * s.factor + s.offset;
-    let in_range = s.range.is_none_or(|(lo, hi)| (lo..=hi).contains(&value));
+    // DBC ranges are decimal text; allow float noise of a millionth of a count.
+    let tol = s.factor.abs() * 1e-6;
+    let in_range = s
+        .range
+        .is_none_or(|(lo, hi)| (lo - tol..=hi + tol).contains(&value));
     if value.is_finite() && in_range {
         SignalValue {
             field: s.field,
