@@ -429,3 +429,103 @@ fn cst_pdo_packing() {
     assert_eq!(len(&maps[1]), t2.len());
     assert_eq!(len(&CST_RPDO_MAP), f.len());
 }
+
+/// A drive's PDO object dictionary that enforces the CiA 301 rules for remapping
+/// independently of the crate: mapping entries and sub 0 may change only while the PDO
+/// COB-ID is invalid (bit 31), entries only while sub 0 is 0, and a count is accepted only
+/// if the mapped objects fit 64 bits.
+struct FakeOd {
+    od: std::collections::HashMap<(u16, u8), u32>,
+}
+
+impl FakeOd {
+    fn new(comm: u16, map: u16, cob: u32) -> Self {
+        let mut od = std::collections::HashMap::new();
+        od.insert((comm, 1), cob);
+        od.insert((map, 0), 1);
+        od.insert((map, 1), 0x1234_5610);
+        Self { od }
+    }
+
+    fn write(&mut self, index: u16, sub: u8, v: u32) -> Result<(), SdoAbortCode> {
+        // Mapping 0x1600/0x1A00 + k belongs to communication 0x1400/0x1800 + k.
+        let comm = index.wrapping_sub(0x200);
+        let is_map = (0x1600..0x1800).contains(&index) || (0x1A00..0x1C00).contains(&index);
+        if is_map {
+            let invalid = self.od.get(&(comm, 1)).copied().unwrap_or(0) & 0x8000_0000 != 0;
+            if !invalid {
+                return Err(SdoAbortCode::DeviceState);
+            }
+            let count = self.od.get(&(index, 0)).copied().unwrap_or(0);
+            if sub != 0 && count != 0 {
+                return Err(SdoAbortCode::DeviceState);
+            }
+            if sub == 0 && v != 0 {
+                let bits: u32 = (1..=v as u8)
+                    .map(|k| self.od.get(&(index, k)).copied().unwrap_or(0) & 0xFF)
+                    .sum();
+                if bits > 64 {
+                    return Err(SdoAbortCode::PdoTooLong);
+                }
+            }
+        }
+        self.od.insert((index, sub), v);
+        Ok(())
+    }
+}
+
+fn run_sequence(
+    od: &mut FakeOd,
+    seq: &[stance_can::canopen::pdo::PdoStep],
+) -> Result<(), CodecError> {
+    for step in seq {
+        let req = parse_request(&step.frame, n5())?;
+        let SdoRequest::Download {
+            index,
+            subindex,
+            data,
+            ..
+        } = req
+        else {
+            panic!("remap sequence sent a non-download: {req:?}");
+        };
+        assert_eq!((index, subindex), (step.index, step.subindex));
+        let answer = match od.write(index, subindex, u32::from_le_bytes(data)) {
+            Ok(()) => sdo::download_ack(n5(), index, subindex),
+            Err(code) => sdo::abort_response(n5(), index, subindex, code),
+        };
+        step.check_response(&answer, n5())?;
+    }
+    Ok(())
+}
+
+#[test]
+fn remap_sequences_satisfy_a_drive_enforcing_cia301() {
+    let mut od = FakeOd::new(0x1400, 0x1600, 0x205);
+    let seq = remap_sequence(n5(), PdoKind::Rpdo, PDO1, &CST_RPDO_MAP, Some(0xFF)).unwrap();
+    run_sequence(&mut od, &seq).unwrap();
+    assert_eq!(od.od[&(0x1600, 0)], 2);
+    assert_eq!(od.od[&(0x1600, 1)], 0x6040_0010);
+    assert_eq!(od.od[&(0x1600, 2)], 0x6071_0010);
+    assert_eq!(od.od[&(0x1400, 1)], 0x205);
+    assert_eq!(od.od[&(0x1400, 2)], 0xFF);
+
+    for (k, map) in cst_tpdo_maps().iter().enumerate() {
+        let num = if k == 0 { PDO1 } else { PDO2 };
+        let (comm, mapi) = (0x1800 + k as u16, 0x1A00 + k as u16);
+        let cob = 0x185 + 0x100 * k as u32;
+        let mut od = FakeOd::new(comm, mapi, cob);
+        let seq = remap_sequence(n5(), PdoKind::Tpdo, num, map, Some(1)).unwrap();
+        run_sequence(&mut od, &seq).unwrap();
+        assert_eq!(od.od[&(mapi, 0)], map.len() as u32);
+        assert_eq!(od.od[&(comm, 1)], cob);
+    }
+
+    // Skipping the invalidation is refused by the drive and reported as its abort code.
+    let mut od = FakeOd::new(0x1400, 0x1600, 0x205);
+    let seq = remap_sequence(n5(), PdoKind::Rpdo, PDO1, &CST_RPDO_MAP, None).unwrap();
+    assert_eq!(
+        run_sequence(&mut od, &seq[1..]),
+        Err(CodecError::SdoAborted(0x0800_0022))
+    );
+}

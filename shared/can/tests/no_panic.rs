@@ -10,7 +10,27 @@ use stance_can::dbc::{Binding, SensorCodec};
 use stance_can::mit::{AkModel, MitCodec, MitRanges};
 use stance_can::{CanFrame, FD_LENGTHS};
 
+const SENSORS: &str = include_str!("../../../config/can/sensors.dbc");
+
+fn sensors() -> &'static SensorCodec<u8> {
+    static CODEC: std::sync::OnceLock<SensorCodec<u8>> = std::sync::OnceLock::new();
+    CODEC.get_or_init(|| {
+        let b: Vec<_> = (1..=8u8)
+            .map(|i| Binding::by_name("Insole_Pressure", &format!("Cell{i}"), i))
+            .chain([
+                Binding::by_name("LoadCell_Force", "Fx", 20),
+                Binding::by_name("ThighImu_Gyro", "GyroZ", 21),
+                Binding::by_name("Insole_Total", "CopX", 22),
+            ])
+            .collect();
+        SensorCodec::from_dbc_text(SENSORS, &b).unwrap()
+    })
+}
+
 fn decode_everything(f: &CanFrame, node: u8, motor: u8) {
+    if let Ok(d) = sensors().decode(f) {
+        assert!(d.values().all(|v| v.value.is_finite()));
+    }
     for m in AkModel::ALL {
         let c = MitCodec::new(motor, MitRanges::for_model(m));
         let _ = c.decode_reply(f);
@@ -60,7 +80,7 @@ proptest! {
     /// id checks and meet every length and command byte.
     #[test]
     fn protocol_ids_any_bytes(
-        base in prop::sample::select(vec![0x000u32, 0x080, 0x180, 0x200, 0x280, 0x580, 0x600, 0x700]),
+        base in prop::sample::select(vec![0x000u32, 0x080, 0x110, 0x120, 0x130, 0x180, 0x200, 0x280, 0x580, 0x600, 0x700]),
         node in 0u8..=130,
         data in prop::collection::vec(any::<u8>(), 0..=8),
     ) {
@@ -68,6 +88,13 @@ proptest! {
         let f = CanFrame::new_standard(id, &data).unwrap();
         decode_everything(&f, node, node);
         decode_everything(&f, node, data.first().copied().unwrap_or(0));
+        // The same bytes as CAN FD frames of every length (padded), for the FD message.
+        for &n in FD_LENGTHS.iter() {
+            let mut d = data.clone();
+            d.resize(n, 0xA5);
+            let f = CanFrame::new_fd(0x130, false, &d).unwrap();
+            decode_everything(&f, node, node);
+        }
     }
 
     #[test]

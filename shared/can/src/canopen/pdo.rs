@@ -160,6 +160,20 @@ pub struct PdoStep {
     pub frame: CanFrame,
 }
 
+impl PdoStep {
+    /// Checks the drive's answer to this step: `Ok` on the download acknowledgement,
+    /// [`CodecError::SdoAborted`] with the drive's abort code, another error otherwise.
+    pub fn check_response(&self, frame: &CanFrame, node: NodeId) -> Result<(), CodecError> {
+        match sdo::parse_response(frame, node, self.index, self.subindex)? {
+            sdo::SdoResponse::Downloaded => Ok(()),
+            sdo::SdoResponse::Aborted(code) => Err(CodecError::SdoAborted(code.code())),
+            sdo::SdoResponse::Uploaded { .. } => Err(CodecError::UnknownCommand(
+                frame.data().first().copied().unwrap_or(0),
+            )),
+        }
+    }
+}
+
 /// The ordered SDO writes that remap PDO `num` of `node` to `entries` (CiA 301 procedure):
 /// 1. invalidate: COB-ID (comm. sub 1) with bit 31 set;
 /// 2. optionally the transmission type (comm. sub 2; e.g. 1 = on every SYNC);
