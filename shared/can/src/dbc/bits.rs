@@ -32,9 +32,9 @@ pub struct Placement {
 }
 
 impl Placement {
-    /// The placement of a signal, or `None` if `size` is not 1–64 or the signal would
-    /// start before byte 0 (Motorola) — bounds against a message length are checked by
-    /// the caller with [`Placement::last`].
+    /// The placement of a signal, or `None` if `size` is not 1–64 or `start` is past the
+    /// 512 bits of a 64-byte frame. Bounds against a message's length are the caller's
+    /// check, with [`Placement::last`].
     pub fn new(start: u32, size: u32, order: Order) -> Option<Self> {
         if !(1..=64).contains(&size) || start > 511 {
             return None;
