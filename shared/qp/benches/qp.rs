@@ -26,7 +26,7 @@ fn bench(c: &mut Criterion) {
     for settings in [QpSettings::tuned(), QpSettings::ClarabelDefaults] {
         let mut qp = DenseQp::new(sets[0].clone(), settings).unwrap();
         let mut k = 0;
-        let (mut iters, mut solves, mut unusable) = (0u64, 0u64, 0u64);
+        let (mut iters, mut solves, mut unusable, mut t_sum) = (0u64, 0u64, 0u64, 0.0f64);
         group.bench_function(settings.name(), |b| {
             b.iter(|| {
                 let d = &sets[k % sets.len()];
@@ -35,14 +35,17 @@ fn bench(c: &mut Criterion) {
                 let r = qp.solve().unwrap();
                 iters += u64::from(r.iterations);
                 solves += 1;
+                t_sum += r.solve_time_s;
                 unusable += u64::from(!r.status.is_usable());
                 std::hint::black_box(qp.solution()[0])
             })
         });
         eprintln!(
-            "{}: {solves} solves, mean {:.1} IP iterations, {unusable} not usable",
+            "{}: {solves} solves, mean {:.2} IP iterations, mean Clarabel-reported solve \
+             time {:.2} µs, {unusable} not usable",
             settings.name(),
-            iters as f64 / solves.max(1) as f64
+            iters as f64 / solves.max(1) as f64,
+            1e6 * t_sum / solves.max(1) as f64
         );
     }
     group.finish();

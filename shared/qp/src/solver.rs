@@ -10,6 +10,66 @@ use thiserror::Error;
 use crate::problem::QpProblem;
 use crate::settings::QpSettings;
 
+/// Builds Clarabel's solver for the data as it is now.
+fn build_solver(
+    problem: &QpProblem,
+    settings: QpSettings,
+) -> Result<DefaultSolver<f64>, QpSetupError> {
+    if !problem.all_finite() {
+        return Err(QpSetupError::NonFinite);
+    }
+    let (n, m) = (problem.n(), problem.m_total());
+    let p = CscMatrix::new(
+        n,
+        n,
+        problem.p_colptr.clone(),
+        problem.p_rowval.clone(),
+        problem.p_nz.clone(),
+    );
+    let a = CscMatrix::new(
+        m,
+        n,
+        problem.a_colptr.clone(),
+        problem.a_rowval.clone(),
+        problem.a_nz.clone(),
+    );
+    let mut cones = Vec::with_capacity(2);
+    if problem.m_eq() > 0 {
+        cones.push(ZeroConeT(problem.m_eq()));
+    }
+    if m > problem.m_eq() {
+        cones.push(NonnegativeConeT(m - problem.m_eq()));
+    }
+    let solver = DefaultSolver::new(
+        &p,
+        &problem.q,
+        &a,
+        &problem.b,
+        &cones,
+        settings.to_clarabel(),
+    )
+    .map_err(|e| QpSetupError::Clarabel(e.to_string()))?;
+    if !solver.is_data_update_allowed() {
+        return Err(QpSetupError::UpdatesNotAllowed);
+    }
+    Ok(solver)
+}
+
+/// Clarabel 0.11.1 takes "solve time" — both the reported `solve_time` and the value
+/// compared with `time_limit` — as the total of *all* its timers (`Info::update`,
+/// "solve time so far (includes setup)"). Only the "solve" timer is reset per solve; the
+/// "setup" timer of `new()` and the top-level "post-process" timer keep accumulating over
+/// re-solves, so a solver updated in place reports ever larger times and, with a finite
+/// `time_limit`, eventually stops every solve at iteration 0 with `MaxTime` (seen in the
+/// bench: after a few thousand solves, all of them). Resetting those two timers before
+/// each solve makes the time this solve's own. Neither key allocates once it exists.
+fn reset_accumulating_timers(s: &mut DefaultSolver<f64>) {
+    if let Some(t) = s.timers.as_mut() {
+        t.reset_timer("setup");
+        t.reset_timer("post-process");
+    }
+}
+
 /// Solver outcome.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum QpStatus {
@@ -65,7 +125,7 @@ pub struct QpResult {
     pub status: QpStatus,
     /// Interior-point iterations.
     pub iterations: u32,
-    /// Solve time as measured by Clarabel, s.
+    /// Solve time as measured by Clarabel's timers for this solve (update excluded), s.
     pub solve_time_s: f64,
     /// Primal objective ½xᵀPx + qᵀx (NaN when infeasible).
     pub objective: f64,
@@ -107,49 +167,22 @@ impl DenseQp {
     /// data once here and re-applies that scaling to every update, so the values written
     /// before this call should be representative of the cycles to come.
     pub fn new(problem: QpProblem, settings: QpSettings) -> Result<Self, QpSetupError> {
-        if !problem.all_finite() {
-            return Err(QpSetupError::NonFinite);
-        }
-        let (n, m) = (problem.n(), problem.m_total());
-        let p = CscMatrix::new(
-            n,
-            n,
-            problem.p_colptr.clone(),
-            problem.p_rowval.clone(),
-            problem.p_nz.clone(),
-        );
-        let a = CscMatrix::new(
-            m,
-            n,
-            problem.a_colptr.clone(),
-            problem.a_rowval.clone(),
-            problem.a_nz.clone(),
-        );
-        let mut cones = Vec::with_capacity(2);
-        if problem.m_eq() > 0 {
-            cones.push(ZeroConeT(problem.m_eq()));
-        }
-        if m > problem.m_eq() {
-            cones.push(NonnegativeConeT(m - problem.m_eq()));
-        }
-        let solver = DefaultSolver::new(
-            &p,
-            &problem.q,
-            &a,
-            &problem.b,
-            &cones,
-            settings.to_clarabel(),
-        )
-        .map_err(|e| QpSetupError::Clarabel(e.to_string()))?;
-        if !solver.is_data_update_allowed() {
-            return Err(QpSetupError::UpdatesNotAllowed);
-        }
+        let solver = build_solver(&problem, settings)?;
         Ok(Self {
-            x: vec![f64::NAN; n],
+            x: vec![f64::NAN; problem.n()],
             problem,
             solver,
             settings,
         })
+    }
+
+    /// Rebuilds Clarabel's solver from the current data so that its equilibration fits
+    /// that data again (measured: a stale equilibration can cost convergence with
+    /// Clarabel's defaults). Allocates — for set-up moments such as a change of domain,
+    /// not for the loop. On error the previous solver is kept.
+    pub fn rebuild(&mut self) -> Result<(), QpSetupError> {
+        self.solver = build_solver(&self.problem, self.settings)?;
+        Ok(())
     }
 
     /// The data, to read.
@@ -184,6 +217,7 @@ impl DenseQp {
             .map_err(|_| QpSolveError::UpdateRejected)?;
         s.update_b(&pr.b)
             .map_err(|_| QpSolveError::UpdateRejected)?;
+        reset_accumulating_timers(s);
         s.solve();
         let sol = &s.solution;
         let status = QpStatus::from_clarabel(sol.status);

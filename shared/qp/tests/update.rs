@@ -91,3 +91,26 @@ fn equality_rows_hold_at_the_solution() {
         );
     }
 }
+
+#[test]
+fn rebuild_re_equilibrates_a_stale_solver() {
+    // Seed pair found in the 300-seed survey: with Clarabel's defaults the solver set up on
+    // seed 250 and updated to seed 1250 stalls, a fresh one solves; rebuilding recovers.
+    let settings = QpSettings::ClarabelDefaults;
+    let mut qp = fresh(250, settings);
+    qp.solve().unwrap();
+    write_id_clf_qp_data(qp.problem_mut(), &mut Rng::new(1250));
+    let stale = qp.solve().unwrap();
+    let mut reference = fresh(1250, settings);
+    let r_ref = reference.solve().unwrap();
+    assert!(r_ref.status.is_usable(), "{r_ref:?}");
+    qp.rebuild().unwrap();
+    let rebuilt = qp.solve().unwrap();
+    assert!(
+        rebuilt.status.is_usable(),
+        "stale {stale:?}, rebuilt {rebuilt:?}"
+    );
+    for (a, b) in qp.solution().iter().zip(reference.solution()) {
+        assert!((a - b).abs() <= 1e-9 * (1.0 + b.abs()), "{a} vs {b}");
+    }
+}
