@@ -299,7 +299,7 @@ pub fn ess_term<const NY: usize, const K: usize>(
         .ok_or(ClfError::NonFiniteOutput)
 }
 
-/// F = [[0, I], [0, 0]] and G = [[0], [I]] of the output double integrators.
+/// `F = [[0, I], [0, 0]]` and `G = [[0], [I]]` of the output double integrators.
 pub fn output_dynamics<const NY: usize, const NX: usize>()
 -> (SMatrix<f64, NX, NX>, SMatrix<f64, NX, NY>) {
     let mut f = SMatrix::<f64, NX, NX>::zeros();

@@ -29,7 +29,7 @@ impl DensePattern {
     pub fn empty(rows: usize, cols: usize) -> Self {
         Self::from_fn(rows, cols, |_, _| false)
     }
-    /// Only the diagonal (of a square or rectangular matrix).
+    /// Only the diagonal of an n × n matrix.
     pub fn diagonal(n: usize) -> Self {
         Self::from_fn(n, n, |i, j| i == j)
     }
