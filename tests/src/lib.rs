@@ -1,0 +1,112 @@
+//! Helpers for the integration tests: where the workspace binaries are, scratch
+//! directories, and reading what the test processes recorded.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// The directory cargo puts the workspace binaries in (the parent of the test executable's
+/// `deps/` directory).
+pub fn bin_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    let deps = exe.parent().expect("deps dir");
+    deps.parent().expect("target profile dir").to_path_buf()
+}
+
+/// A workspace binary, which must have been built (`cargo test --workspace` builds them all).
+pub fn bin(name: &str) -> PathBuf {
+    let p = bin_dir().join(name);
+    assert!(
+        p.exists(),
+        "{} is not built: run the tests with `cargo test --workspace`",
+        p.display()
+    );
+    p
+}
+
+/// A fresh scratch directory for one test.
+pub fn scratch_dir(test: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!(
+        "stance-it-{test}-{}-{}",
+        std::process::id(),
+        stance_rt::MonotonicClock::now()
+    ));
+    std::fs::create_dir_all(&d).expect("scratch dir");
+    d
+}
+
+/// One line of a test process's event file: `<event> <name> <pid> <monotonic ns>`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Event {
+    /// `start`, `running`, `stop`, `crash`, `exit`.
+    pub what: String,
+    /// Process name.
+    pub name: String,
+    /// Its pid.
+    pub pid: u32,
+    /// CLOCK_MONOTONIC time (ns).
+    pub t_ns: u64,
+}
+
+/// Reads the events recorded so far.
+pub fn events(path: &Path) -> Vec<Event> {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    text.lines()
+        .filter_map(|l| {
+            let mut it = l.split_whitespace();
+            Some(Event {
+                what: it.next()?.into(),
+                name: it.next()?.into(),
+                pid: it.next()?.parse().ok()?,
+                t_ns: it.next()?.parse().ok()?,
+            })
+        })
+        .collect()
+}
+
+/// Waits until `cond` holds on the events, or panics after `timeout`.
+pub fn wait_for_events(
+    path: &Path,
+    timeout: Duration,
+    what: &str,
+    cond: impl Fn(&[Event]) -> bool,
+) -> Vec<Event> {
+    let end = Instant::now() + timeout;
+    loop {
+        let ev = events(path);
+        if cond(&ev) {
+            return ev;
+        }
+        assert!(
+            Instant::now() < end,
+            "timed out waiting for {what}; events so far: {ev:?}"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// Whether `pid` is gone (no such process, or a zombie nobody has reaped yet).
+pub fn is_gone(pid: u32) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Err(_) => true,
+        Ok(stat) => stat
+            .rsplit(')')
+            .next()
+            .is_some_and(|rest| rest.trim_start().starts_with('Z')),
+    }
+}
+
+/// Waits until every pid is gone, or panics naming the survivors.
+pub fn assert_all_gone(pids: &[u32], timeout: Duration) {
+    let end = Instant::now() + timeout;
+    loop {
+        let alive: Vec<u32> = pids.iter().copied().filter(|p| !is_gone(*p)).collect();
+        if alive.is_empty() {
+            return;
+        }
+        assert!(
+            Instant::now() < end,
+            "orphaned processes still alive: {alive:?}"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}

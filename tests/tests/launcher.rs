@@ -1,0 +1,361 @@
+//! `stance run` with real processes: start in order, restart per policy, stop the run when a
+//! critical process dies, shut down in reverse order on SIGTERM, exit codes as documented,
+//! and no process outlives the launcher — even when the launcher is killed.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+use stance_tests::{Event, assert_all_gone, bin, events, scratch_dir, wait_for_events};
+
+/// One `[[process]]` of a generated configuration.
+struct Proc {
+    name: &'static str,
+    mode: &'static str,
+    extra: &'static str,
+}
+
+fn proc(name: &'static str, mode: &'static str, extra: &'static str) -> Proc {
+    Proc { name, mode, extra }
+}
+
+/// Writes a run configuration of test processes; returns (config path, events path).
+fn write_config(dir: &Path, launcher: &str, procs: &[Proc]) -> (PathBuf, PathBuf) {
+    let events = dir.join("events.log");
+    let mut text = format!(
+        "[run]\nname = \"it\"\n\n[loop]\nperiod_us = 1000\n\n[launcher]\n{launcher}\n\n[rt]\nlock_memory = false\ndma_latency = false\n"
+    );
+    for p in procs {
+        text.push_str(&format!(
+            "\n[[process]]\nname = \"{}\"\nrole = \"bench-relay\"\nbinary = \"{}\"\nargs = [\"--events\", \"{}\", \"--mode\", \"{}\"]\n{}\n",
+            p.name,
+            bin("stance-test-proc").display(),
+            events.display(),
+            p.mode,
+            p.extra
+        ));
+    }
+    let cfg = dir.join("run.toml");
+    std::fs::write(&cfg, text).unwrap();
+    (cfg, events)
+}
+
+fn stance(args: &[&str]) -> Command {
+    let mut c = Command::new(bin("stance"));
+    c.args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    c
+}
+
+fn finish(child: Child) -> (i32, String, String) {
+    let out = child.wait_with_output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn summary(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).expect("summary json")).unwrap()
+}
+
+fn pids(ev: &[Event]) -> Vec<u32> {
+    ev.iter()
+        .filter(|e| e.what == "start")
+        .map(|e| e.pid)
+        .collect()
+}
+
+fn count(ev: &[Event], what: &str, name: &str) -> usize {
+    ev.iter()
+        .filter(|e| e.what == what && e.name == name)
+        .count()
+}
+
+const LAUNCH: &str = "startup_timeout_ms = 20000\nshutdown_timeout_ms = 3000";
+
+#[test]
+fn starts_in_order_and_stops_in_reverse_order_on_sigterm() {
+    let dir = scratch_dir("order");
+    let (cfg, ev_path) = write_config(
+        &dir,
+        LAUNCH,
+        &[
+            proc("a", "normal", ""),
+            proc("b", "normal", "after = [\"c\"]"),
+            proc("c", "normal", ""),
+        ],
+    );
+    let json = dir.join("summary.json");
+    let child = stance(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--summary-json",
+        json.to_str().unwrap(),
+    ])
+    .spawn()
+    .unwrap();
+    let pid = child.id();
+    wait_for_events(
+        &ev_path,
+        Duration::from_secs(30),
+        "three processes running",
+        |e| ["a", "b", "c"].iter().all(|n| count(e, "running", n) == 1),
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    // SAFETY: kill has no memory-safety preconditions.
+    unsafe { libc::kill(pid as i32, libc::SIGTERM) };
+    let (code, stdout, stderr) = finish(child);
+    assert_eq!(code, 0, "stdout: {stdout}\nstderr: {stderr}");
+    let ev = events(&ev_path);
+    let order = |what: &str| -> Vec<String> {
+        let mut v: Vec<&Event> = ev.iter().filter(|e| e.what == what).collect();
+        v.sort_by_key(|e| e.t_ns);
+        v.iter().map(|e| e.name.clone()).collect()
+    };
+    // File order a, b, c, but b is after c.
+    assert_eq!(order("running"), ["a", "c", "b"]);
+    // Each process is told to stop only after the one started after it has stopped.
+    assert_eq!(order("stop"), ["b", "c", "a"]);
+    let s = summary(&json);
+    assert_eq!(s["exit_code"], 0);
+    assert!(s["reason"].as_str().unwrap().contains("signal"), "{s}");
+    assert!(stdout.contains("stance run summary"), "{stdout}");
+    assert_all_gone(&pids(&ev), Duration::from_secs(5));
+}
+
+#[test]
+fn a_crashed_child_is_restarted_per_policy_and_the_run_goes_on() {
+    let dir = scratch_dir("restart");
+    let (cfg, ev_path) = write_config(
+        &dir,
+        LAUNCH,
+        &[
+            proc("a", "normal", ""),
+            proc(
+                "b",
+                "crash-once-after-ms:200",
+                "restart = \"on-failure\"\nmax_restarts = 2",
+            ),
+        ],
+    );
+    let json = dir.join("summary.json");
+    let child = stance(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--duration",
+        "2",
+        "--summary-json",
+        json.to_str().unwrap(),
+    ])
+    .spawn()
+    .unwrap();
+    let (code, stdout, stderr) = finish(child);
+    assert_eq!(code, 0, "stdout: {stdout}\nstderr: {stderr}");
+    let ev = events(&ev_path);
+    assert_eq!(count(&ev, "crash", "b"), 1);
+    assert_eq!(count(&ev, "start", "b"), 2, "{ev:?}");
+    let s = summary(&json);
+    let b = s["processes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == "b")
+        .unwrap();
+    assert_eq!(b["restarts"], 1);
+    assert!(b["exits"][0].as_str().unwrap().contains("signal 6"), "{b}");
+    assert!(s["reason"].as_str().unwrap().contains("duration"), "{s}");
+    assert_all_gone(&pids(&ev), Duration::from_secs(5));
+}
+
+#[test]
+fn a_critical_child_that_uses_up_its_restarts_stops_the_run_with_exit_code_2() {
+    let dir = scratch_dir("critical");
+    let (cfg, ev_path) = write_config(
+        &dir,
+        LAUNCH,
+        &[
+            proc("a", "normal", ""),
+            proc(
+                "b",
+                "crash-after-ms:150",
+                "restart = \"on-failure\"\nmax_restarts = 2\ncritical = true",
+            ),
+        ],
+    );
+    let json = dir.join("summary.json");
+    let child = stance(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--duration",
+        "30",
+        "--summary-json",
+        json.to_str().unwrap(),
+    ])
+    .spawn()
+    .unwrap();
+    let (code, _, stderr) = finish(child);
+    assert_eq!(code, 2, "stderr: {stderr}");
+    assert!(
+        stderr.contains("critical process \"b\"") && stderr.contains("used up its 2 restarts"),
+        "{stderr}"
+    );
+    let ev = events(&ev_path);
+    assert_eq!(
+        count(&ev, "crash", "b"),
+        3,
+        "first run + 2 restarts: {ev:?}"
+    );
+    assert_eq!(
+        count(&ev, "stop", "a"),
+        1,
+        "the rest of the set is stopped cleanly"
+    );
+    assert_eq!(summary(&json)["restarts"], 2);
+    assert_all_gone(&pids(&ev), Duration::from_secs(5));
+}
+
+#[test]
+fn a_non_critical_child_that_exits_does_not_stop_the_run() {
+    let dir = scratch_dir("noncritical");
+    let (cfg, ev_path) = write_config(
+        &dir,
+        LAUNCH,
+        &[
+            proc("a", "normal", ""),
+            proc("b", "exit-after-ms:100:3", "critical = false"),
+        ],
+    );
+    let json = dir.join("summary.json");
+    let child = stance(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--duration",
+        "1.5",
+        "--summary-json",
+        json.to_str().unwrap(),
+    ])
+    .spawn()
+    .unwrap();
+    let (code, _, stderr) = finish(child);
+    assert_eq!(code, 0, "stderr: {stderr}");
+    let s = summary(&json);
+    let b = s["processes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == "b")
+        .unwrap();
+    assert_eq!(b["exits"][0], "exit status 3");
+    assert_eq!(count(&events(&ev_path), "stop", "a"), 1);
+}
+
+#[test]
+fn a_process_that_never_reports_running_fails_start_up_naming_it() {
+    let dir = scratch_dir("neverready");
+    let (cfg, ev_path) = write_config(
+        &dir,
+        "startup_timeout_ms = 1000\nshutdown_timeout_ms = 2000",
+        &[
+            proc("a", "normal", ""),
+            proc("slowpoke", "never-ready", ""),
+            proc("c", "normal", ""),
+        ],
+    );
+    let child = stance(&["run", cfg.to_str().unwrap()]).spawn().unwrap();
+    let (code, _, stderr) = finish(child);
+    assert_eq!(code, 3, "stderr: {stderr}");
+    assert!(
+        stderr.contains("process \"slowpoke\"")
+            && stderr.contains("did not report running within 1000 ms"),
+        "{stderr}"
+    );
+    let ev = events(&ev_path);
+    assert_eq!(
+        count(&ev, "start", "c"),
+        0,
+        "nothing after the failed process is started"
+    );
+    assert_all_gone(&pids(&ev), Duration::from_secs(5));
+}
+
+#[test]
+fn a_child_that_ignores_sigterm_is_killed_after_the_shutdown_timeout() {
+    let dir = scratch_dir("ignoreterm");
+    let (cfg, ev_path) = write_config(
+        &dir,
+        "startup_timeout_ms = 20000\nshutdown_timeout_ms = 300",
+        &[proc("a", "normal", ""), proc("stubborn", "ignore-term", "")],
+    );
+    let json = dir.join("summary.json");
+    let child = stance(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--duration",
+        "0.5",
+        "--summary-json",
+        json.to_str().unwrap(),
+    ])
+    .spawn()
+    .unwrap();
+    let (code, _, stderr) = finish(child);
+    assert_eq!(code, 0, "stderr: {stderr}");
+    let s = summary(&json);
+    let p = s["processes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == "stubborn")
+        .unwrap();
+    assert!(p["exits"][0].as_str().unwrap().contains("signal 9"), "{p}");
+    assert_all_gone(&pids(&events(&ev_path)), Duration::from_secs(5));
+}
+
+#[test]
+fn a_stopped_heartbeat_is_reported() {
+    let dir = scratch_dir("heartbeat");
+    let (cfg, _) = write_config(
+        &dir,
+        "startup_timeout_ms = 20000\nheartbeat_timeout_ms = 200",
+        &[proc("quiet", "stop-beating-after-ms:100", "")],
+    );
+    let child = stance(&["run", cfg.to_str().unwrap(), "--duration", "1.2"])
+        .spawn()
+        .unwrap();
+    let (code, _, stderr) = finish(child);
+    assert_eq!(code, 0, "stderr: {stderr}");
+    assert!(
+        stderr.contains("process \"quiet\"") && stderr.contains("heartbeat stopped"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn no_child_outlives_a_launcher_killed_with_sigkill() {
+    let dir = scratch_dir("orphans");
+    let (cfg, ev_path) = write_config(
+        &dir,
+        LAUNCH,
+        &[proc("a", "normal", ""), proc("b", "ignore-term", "")],
+    );
+    let mut child = stance(&["run", cfg.to_str().unwrap()]).spawn().unwrap();
+    let ev = wait_for_events(&ev_path, Duration::from_secs(30), "both running", |e| {
+        count(e, "running", "a") == 1 && count(e, "running", "b") == 1
+    });
+    child.kill().unwrap(); // SIGKILL: the launcher gets no chance to clean up
+    child.wait().unwrap();
+    assert_all_gone(&pids(&ev), Duration::from_secs(5));
+}
+
+#[test]
+fn a_bad_configuration_exits_with_code_1_naming_the_file() {
+    let dir = scratch_dir("badcfg");
+    let cfg = dir.join("broken.toml");
+    std::fs::write(&cfg, "[loop]\nperiod_us = 5\n").unwrap();
+    let (code, _, stderr) = finish(stance(&["run", cfg.to_str().unwrap()]).spawn().unwrap());
+    assert_eq!(code, 1);
+    assert!(stderr.contains("broken.toml:2: loop.period_us"), "{stderr}");
+}
