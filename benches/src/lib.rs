@@ -13,3 +13,4 @@
 //! Results are printed as a table and written as JSON; no test asserts a timing.
 
 pub mod report;
+pub mod payload;

@@ -5,7 +5,7 @@
 use std::process::ExitCode;
 
 use clap::Parser;
-use stance_ipc::{Publisher, Subscriber};
+use stance_ipc::{Deadline, Publisher, Subscriber};
 use stance_msgs::{Command, Force, HealthDetail, Role, Sample, SensorsRaw, State};
 use stance_process::{ProcessArgs, ProcessContext};
 use stance_rt::{LatencyStats, MonotonicClock};
@@ -82,8 +82,7 @@ fn relay<In: Sample, Out: Sample>(mut ctx: ProcessContext, args: &Args) -> anyho
     let mut out = Out::default();
     let mut cycles = 0u64;
     while !ctx.term.is_raised() {
-        let now = MonotonicClock::now();
-        if let Ok(Some(sample)) = input.wait_latest(now + IDLE_NS) {
+        if let Ok(Some(sample)) = input.wait_latest(Deadline::In(IDLE_NS)) {
             *out.header_mut() = *sample.header();
             out.header_mut().source = Role::BenchRelay.to_raw();
             let t = MonotonicClock::now();

@@ -27,5 +27,5 @@ pub use errors::{IpcError, PublishError, ReceiveError};
 pub use publisher::Publisher;
 pub use qos::{MAX_BUFFER, MAX_NODES, MAX_PUBLISHERS, MAX_SUBSCRIBERS};
 pub use run_id::{RunId, RunIdError};
-pub use subscriber::{ReceiveStats, Subscriber};
+pub use subscriber::{Deadline, ReceiveStats, Subscriber};
 pub use wait::WaitStrategy;

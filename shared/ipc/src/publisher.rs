@@ -69,9 +69,14 @@ impl<T: Sample> Publisher<T> {
             .write_payload(*sample)
             .send()
             .map_err(|_| PublishError::Send)?;
+        // Only blocking subscribers have listeners; without any (all spinning) the notification
+        // would be pure cost (iceoryx2 locks and re-scans its connections on every notify).
         // A failed notification only costs a blocking subscriber its wake-up; it still finds
-        // the sample on its next wait, so it is not an error of the publication.
-        let _ = self.notifier.notify();
+        // the sample on its next wait (all waits have deadlines), so it is not an error of the
+        // publication.
+        if self._events.dynamic_config().number_of_listeners() > 0 {
+            let _ = self.notifier.notify();
+        }
         Ok(())
     }
 

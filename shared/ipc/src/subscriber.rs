@@ -11,6 +11,35 @@ use stance_rt::MonotonicClock;
 use crate::publisher::{EventService, SampleService};
 use crate::{ReceiveError, WaitStrategy};
 
+/// When a wait gives up.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Deadline {
+    /// At this CLOCK_MONOTONIC time (ns).
+    At(u64),
+    /// This long after the wait found nothing at once (ns). Resolved lazily, so a wait that
+    /// finds its sample at once never reads the clock.
+    In(u64),
+    /// Never.
+    Never,
+}
+
+impl Deadline {
+    fn resolve(self, now_ns: u64) -> u64 {
+        match self {
+            Deadline::At(t) => t,
+            Deadline::In(dt) => now_ns.saturating_add(dt),
+            Deadline::Never => u64::MAX,
+        }
+    }
+}
+
+impl From<u64> for Deadline {
+    /// An absolute CLOCK_MONOTONIC time (ns).
+    fn from(t: u64) -> Self {
+        Deadline::At(t)
+    }
+}
+
 /// What a subscriber has seen, counted from the samples' sequence numbers.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct ReceiveStats {
@@ -34,6 +63,8 @@ pub struct Subscriber<T: Sample> {
     listener: Option<Listener<ipc::Service>>,
     strategy: WaitStrategy,
     stats: ReceiveStats,
+    undrained: u32,
+    depth: usize,
     _samples: SampleService<T>,
     _events: EventService,
 }
@@ -56,11 +87,14 @@ impl<T: Sample> Subscriber<T> {
         samples: SampleService<T>,
         events: EventService,
     ) -> Self {
+        let depth = subscriber.buffer_size();
         Self {
             subscriber,
             listener,
             strategy,
             stats: ReceiveStats::default(),
+            undrained: 0,
+            depth,
             _samples: samples,
             _events: events,
         }
@@ -89,6 +123,11 @@ impl<T: Sample> Subscriber<T> {
 
     /// The newest sample in the buffer, if any; older ones are discarded (and counted).
     pub fn try_latest(&mut self) -> Result<Option<T>, ReceiveError> {
+        // With a buffer of one (safe overflow keeps the newest), the first sample is the
+        // newest: skip the extra, empty receive.
+        if self.depth == 1 {
+            return self.try_next();
+        }
         let mut newest = None;
         while let Some(s) = self.try_next()? {
             if newest.replace(s).is_some() {
@@ -100,23 +139,23 @@ impl<T: Sample> Subscriber<T> {
 
     /// Waits until a sample is available or `deadline_ns` (CLOCK_MONOTONIC) passes, and
     /// returns the newest one (`None` on time-out).
-    pub fn wait_latest(&mut self, deadline_ns: u64) -> Result<Option<T>, ReceiveError> {
-        self.wait_with(deadline_ns, Self::try_latest)
+    pub fn wait_latest(&mut self, deadline: impl Into<Deadline>) -> Result<Option<T>, ReceiveError> {
+        self.wait_with(deadline.into(), Self::try_latest)
     }
 
     /// Waits until a sample is available or `deadline_ns` passes, and returns the oldest one.
-    pub fn wait_next(&mut self, deadline_ns: u64) -> Result<Option<T>, ReceiveError> {
-        self.wait_with(deadline_ns, Self::try_next)
+    pub fn wait_next(&mut self, deadline: impl Into<Deadline>) -> Result<Option<T>, ReceiveError> {
+        self.wait_with(deadline.into(), Self::try_next)
     }
 
     /// Waits for the first sample that `accept` takes (for example `seq == k`), discarding
     /// (and counting) the ones it rejects, until `deadline_ns`.
     pub fn wait_until(
         &mut self,
-        deadline_ns: u64,
+        deadline: impl Into<Deadline>,
         mut accept: impl FnMut(&T) -> bool,
     ) -> Result<Option<T>, ReceiveError> {
-        self.wait_with(deadline_ns, |me| {
+        self.wait_with(deadline.into(), |me| {
             while let Some(s) = me.try_next()? {
                 if accept(&s) {
                     return Ok(Some(s));
@@ -129,23 +168,32 @@ impl<T: Sample> Subscriber<T> {
 
     fn wait_with(
         &mut self,
-        deadline_ns: u64,
+        deadline: Deadline,
         mut take: impl FnMut(&mut Self) -> Result<Option<T>, ReceiveError>,
     ) -> Result<Option<T>, ReceiveError> {
-        let start = MonotonicClock::now();
-        // Notifications that arrived while we were not waiting say nothing about the next
-        // sample; drop them so the listener's queue stays bounded.
-        if let Some(l) = &self.listener {
-            let _ = l.try_wait(|_| {});
+        // Fast path without touching the clock (a clock read costs as much as a poll).
+        if let Some(s) = take(self)? {
+            self.note_wait_without_blocking();
+            return Ok(Some(s));
         }
+        let start = MonotonicClock::now();
+        let deadline_ns = deadline.resolve(start);
         let spin_until = match self.strategy {
             WaitStrategy::Spin => u64::MAX,
             WaitStrategy::Event => start,
             WaitStrategy::Hybrid { spin_ns } => start.saturating_add(spin_ns),
         };
+        let mut polls = 0u32;
         loop {
             if let Some(s) = take(self)? {
+                self.note_wait_without_blocking();
                 return Ok(Some(s));
+            }
+            // While spinning, read the clock only every few polls: it costs as much as a poll.
+            polls = polls.wrapping_add(1);
+            if start < spin_until && polls % CLOCK_EVERY != 0 {
+                core::hint::spin_loop();
+                continue;
             }
             let now = MonotonicClock::now();
             if now >= deadline_ns {
@@ -159,9 +207,15 @@ impl<T: Sample> Subscriber<T> {
                 core::hint::spin_loop();
                 continue;
             };
-            // Block until the publisher's notification (sent after the sample) or the
-            // deadline. A sample published between `take` and here has left a notification
-            // behind, so it cannot be missed.
+            // About to block: drop notifications of samples already taken, then look once
+            // more. Every publication notifies *after* its sample is visible, so a sample
+            // published from here on leaves a fresh notification: no wake-up can be lost.
+            let _ = listener.try_wait(|_| {});
+            self.undrained = 0;
+            if let Some(s) = take(self)? {
+                return Ok(Some(s));
+            }
+            let Some(listener) = &self.listener else { continue };
             let result = if deadline_ns == u64::MAX {
                 listener.blocking_wait(|_| {})
             } else {
@@ -170,6 +224,18 @@ impl<T: Sample> Subscriber<T> {
             if result.is_err() {
                 return Err(ReceiveError::Wait);
             }
+        }
+    }
+
+    /// A wait that found its sample without blocking leaves the notification of that sample
+    /// in the listener's socket. Draining costs a system call, so it is done only before
+    /// blocking and, to keep the socket from filling up, every `DRAIN_EVERY` such waits.
+    fn note_wait_without_blocking(&mut self) {
+        let Some(listener) = &self.listener else { return };
+        self.undrained += 1;
+        if self.undrained >= DRAIN_EVERY {
+            let _ = listener.try_wait(|_| {});
+            self.undrained = 0;
         }
     }
 
@@ -184,6 +250,15 @@ impl<T: Sample> Subscriber<T> {
         self.stats.last_seq = Some(seq);
     }
 }
+
+/// Polls between clock reads while spinning: a deadline may be overshot by this many polls
+/// (a few microseconds at most), and the clock, which costs as much as a poll (~80 ns in a
+/// VM), stays off the hot path.
+const CLOCK_EVERY: u32 = 32;
+
+/// Waits that may end without blocking before the listener is drained anyway (well below
+/// the default Unix datagram queue length, so a notifier never finds the socket full).
+const DRAIN_EVERY: u32 = 32;
 
 /// The time-out handed to the listener for `remaining_ns`, rounded *up* to whole
 /// microseconds. iceoryx2 0.10's Unix-datagram listener waits with `SO_RCVTIMEO`, which has

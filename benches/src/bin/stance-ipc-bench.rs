@@ -1,0 +1,402 @@
+//! Two-process round-trip latency of a 256-byte sample, all in one run:
+//!
+//! - `raw-spin`, `raw-event`: iceoryx2 used directly (publisher, subscriber, and for
+//!   `raw-event` a notifier/listener pair), the baseline;
+//! - `stance-spin`, `stance-event`, `stance-hybrid`: the same through `stance-ipc`;
+//! - `uds`: a Unix datagram socket pair.
+//!
+//! The parent ("ping", CPU 0) sends sample i and waits for its echo from the child ("pong",
+//! CPU 1), re-executed from this binary. Ratios stance/raw compare the median round trip of
+//! each stance mode with the raw mode of the same kind (spin ↔ raw-spin, event ↔ raw-event,
+//! hybrid ↔ raw-spin, since a spin window longer than the hop makes hybrid spin).
+//!
+//! `cargo run --release -p stance-benches --bin stance-ipc-bench -- --samples 100000 --json out/ipc.json`
+
+use std::os::unix::net::UnixDatagram;
+use std::path::PathBuf;
+use std::process::{Command, ExitCode};
+use std::time::Duration;
+
+use clap::Parser;
+use iceoryx2::prelude::*;
+use serde::Serialize;
+use stance_benches::payload::BenchSample;
+use stance_benches::report::{Row, print_table};
+use stance_ipc::{Deadline, Ipc, RunId, WaitStrategy};
+use stance_msgs::Header;
+use stance_rt::{LatencyStats, MonotonicClock, RtSettings};
+
+const MODES: &[&str] = &["raw-spin", "raw-event", "stance-spin", "stance-event", "stance-hybrid", "uds"];
+
+#[derive(Debug, Parser)]
+struct Args {
+    /// Measured round trips per mode (after 2 000 warm-up round trips).
+    #[arg(long, default_value_t = 100_000)]
+    samples: u64,
+    /// Modes to run, comma-separated.
+    #[arg(long, default_value = "raw-spin,raw-event,stance-spin,stance-event,stance-hybrid,uds")]
+    modes: String,
+    /// Spin window of `stance-hybrid` (µs).
+    #[arg(long, default_value_t = 50)]
+    spin_us: u64,
+    /// SCHED_FIFO priority for the blocking modes (raw-event, stance-event, uds); spinning
+    /// modes run under the normal scheduler so RT throttling cannot stall them. 0 = none.
+    #[arg(long, default_value_t = 80)]
+    priority: u8,
+    /// Write results as JSON here.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Internal: the child's part.
+    #[arg(long, hide = true)]
+    pong: Option<String>,
+    /// Internal: the pairing id.
+    #[arg(long, hide = true, default_value = "")]
+    id: String,
+}
+
+#[derive(Debug, Serialize)]
+struct Output {
+    machine: String,
+    samples: u64,
+    payload_bytes: usize,
+    rows: Vec<Row>,
+    ratios_p50: Vec<(String, f64)>,
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let result = match &args.pong {
+        Some(mode) => pong(mode, &args),
+        None => ping_all(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("stance-ipc-bench: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn blocking(mode: &str) -> bool {
+    matches!(mode, "raw-event" | "stance-event" | "uds")
+}
+
+fn pin(cpu: usize, mode: &str, args: &Args) {
+    let settings = RtSettings {
+        priority: (blocking(mode) && args.priority > 0).then_some(args.priority),
+        cpu: Some(cpu),
+        lock_memory: true,
+        dma_latency: true,
+        spinning: !blocking(mode),
+        required: false,
+    };
+    // Leaked on purpose: the guard holds /dev/cpu_dma_latency for the process's life.
+    core::mem::forget(settings.apply());
+}
+
+fn ping_all(args: &Args) -> anyhow::Result<()> {
+    let modes: Vec<&str> = args.modes.split(',').map(str::trim).filter(|m| !m.is_empty()).collect();
+    for m in &modes {
+        anyhow::ensure!(MODES.contains(m), "unknown mode {m:?}: expected one of {MODES:?}");
+    }
+    let mut rows = Vec::new();
+    for mode in &modes {
+        let id = format!("ipcb{}-{}", std::process::id(), mode.replace('-', ""));
+        let mut child = Command::new(std::env::current_exe()?)
+            .args(["--pong", mode, "--id", &id, "--samples", &args.samples.to_string()])
+            .args(["--spin-us", &args.spin_us.to_string(), "--priority", &args.priority.to_string()])
+            .spawn()?;
+        pin(0, mode, args);
+        let stats = ping(mode, &id, args)?;
+        child.wait()?;
+        // Restore the normal scheduler between modes.
+        // SAFETY: plain syscall on the calling process.
+        unsafe {
+            let p = libc::sched_param { sched_priority: 0 };
+            libc::sched_setscheduler(0, libc::SCHED_OTHER, &p);
+        }
+        let row = Row::from_stats(mode, &stats);
+        eprintln!("{mode}: p50 {:.2} µs", row.p50_us);
+        rows.push(row);
+    }
+    let p50 = |n: &str| rows.iter().find(|r| r.name == n).map(|r| r.p50_us);
+    let mut ratios = Vec::new();
+    for (stance, raw) in [("stance-spin", "raw-spin"), ("stance-event", "raw-event"), ("stance-hybrid", "raw-spin")] {
+        if let (Some(s), Some(r)) = (p50(stance), p50(raw)) {
+            ratios.push((format!("{stance} / {raw}"), s / r));
+        }
+    }
+    print_table(&format!("ipc round trip, 256-byte sample, {} round trips per mode (µs)", args.samples), &rows);
+    println!("  median ratios (stance / raw iceoryx2):");
+    for (name, r) in &ratios {
+        println!("    {name:<28} {r:.3}");
+    }
+    if let Some(path) = &args.json {
+        let out = Output {
+            machine: machine(),
+            samples: args.samples,
+            payload_bytes: core::mem::size_of::<BenchSample>(),
+            rows,
+            ratios_p50: ratios,
+        };
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir)?;
+        }
+        std::fs::write(path, serde_json::to_string_pretty(&out)? + "\n")?;
+    }
+    Ok(())
+}
+
+/// `uname -nrm` and the CPU count, for the record.
+pub fn machine() -> String {
+    let cpus = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(0);
+    let model = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| t.lines().find(|l| l.starts_with("model name")).map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string()))
+        .unwrap_or_default();
+    format!("{cpus} CPUs, {model}")
+}
+
+const WARMUP: u64 = 2_000;
+
+fn sample(seq: u64) -> BenchSample {
+    let mut s = BenchSample { header: Header { seq, ..Header::default() }, ..BenchSample::default() };
+    s.data[0] = seq as u8;
+    s
+}
+
+/// Runs the ping side: send i, wait for echo i, record the round trip.
+fn ping(mode: &str, id: &str, args: &Args) -> anyhow::Result<LatencyStats> {
+    let mut stats = LatencyStats::new();
+    let total = WARMUP + args.samples;
+    let mut rt = |i: u64, send_and_wait: &mut dyn FnMut(u64) -> anyhow::Result<bool>| -> anyhow::Result<()> {
+        let t0 = MonotonicClock::now();
+        anyhow::ensure!(send_and_wait(i)?, "{mode}: no echo for round trip {i}");
+        if i >= WARMUP {
+            stats.record(MonotonicClock::now() - t0);
+        }
+        Ok(())
+    };
+    match mode {
+        "raw-spin" | "raw-event" => {
+            let mut raw = RawPair::open(id, "ping", "pong", mode == "raw-event")?;
+            raw.handshake()?;
+            for i in 0..total {
+                rt(i, &mut |i| raw.send_and_wait(i))?;
+            }
+        }
+        "stance-spin" | "stance-event" | "stance-hybrid" => {
+            let strategy = strategy_of(mode, args.spin_us);
+            let ipc = Ipc::open(&RunId::new(id)?, "ping")?;
+            let mut out = ipc.publisher_on::<BenchSample>("bench/ping")?;
+            let mut inp = ipc.subscriber_on::<BenchSample>("bench/pong", 1, strategy)?;
+            // Handshake: resend until the child answers.
+            loop {
+                out.publish(&sample(u64::MAX)).map_err(anyhow::Error::msg)?;
+                if let Some(s) = inp.wait_latest(MonotonicClock::now() + 20_000_000).map_err(anyhow::Error::msg)? {
+                    if s.header.seq == u64::MAX {
+                        break;
+                    }
+                }
+            }
+            for i in 0..total {
+                rt(i, &mut |i| {
+                    out.publish(&sample(i)).map_err(anyhow::Error::msg)?;
+                    let deadline = Deadline::In(1_000_000_000);
+                    Ok(inp.wait_until(deadline, |s| s.header.seq == i).map_err(anyhow::Error::msg)?.is_some())
+                })?;
+            }
+        }
+        "uds" => {
+            let (me, peer) = uds_paths(id);
+            let _ = std::fs::remove_file(&me);
+            let sock = UnixDatagram::bind(&me)?;
+            sock.set_read_timeout(Some(Duration::from_millis(20)))?;
+            let mut buf = [0u8; 256];
+            loop {
+                let hs = sample(u64::MAX);
+                if sock.send_to(bytes(&hs), &peer).is_ok() && sock.recv(&mut buf).is_ok() {
+                    break;
+                }
+            }
+            sock.set_read_timeout(Some(Duration::from_secs(1)))?;
+            for i in 0..total {
+                rt(i, &mut |i| {
+                    let s = sample(i);
+                    sock.send_to(bytes(&s), &peer)?;
+                    loop {
+                        let n = sock.recv(&mut buf)?;
+                        if n == 256 && u64::from_ne_bytes(buf[..8].try_into()?) == i {
+                            return Ok(true);
+                        }
+                    }
+                })?;
+            }
+            let _ = std::fs::remove_file(&me);
+        }
+        _ => unreachable!(),
+    }
+    Ok(stats)
+}
+
+/// The pong side: echo everything until the last round trip.
+fn pong(mode: &str, args: &Args) -> anyhow::Result<()> {
+    pin(1, mode, args);
+    let id = &args.id;
+    let last = WARMUP + args.samples - 1;
+    match mode {
+        "raw-spin" | "raw-event" => {
+            let raw = RawPair::open(id, "pong", "ping", mode == "raw-event")?;
+            loop {
+                let seq = raw.wait_any()?;
+                raw.send(seq)?;
+                if seq == last {
+                    break;
+                }
+            }
+        }
+        "stance-spin" | "stance-event" | "stance-hybrid" => {
+            let strategy = strategy_of(mode, args.spin_us);
+            let ipc = Ipc::open(&RunId::new(id)?, "pong")?;
+            let mut inp = ipc.subscriber_on::<BenchSample>("bench/ping", 1, strategy)?;
+            let mut out = ipc.publisher_on::<BenchSample>("bench/pong")?;
+            loop {
+                let Some(s) = inp.wait_latest(Deadline::In(10_000_000_000)).map_err(anyhow::Error::msg)? else {
+                    anyhow::bail!("pong: nothing received for 10 s");
+                };
+                out.publish(&s).map_err(anyhow::Error::msg)?;
+                if s.header.seq == last {
+                    break;
+                }
+            }
+        }
+        "uds" => {
+            let (peer, me) = uds_paths(id);
+            let _ = std::fs::remove_file(&me);
+            let sock = UnixDatagram::bind(&me)?;
+            let mut buf = [0u8; 256];
+            loop {
+                let n = sock.recv(&mut buf)?;
+                let _ = sock.send_to(&buf[..n], &peer);
+                if n >= 8 && u64::from_ne_bytes(buf[..8].try_into()?) == last {
+                    break;
+                }
+            }
+            let _ = std::fs::remove_file(&me);
+        }
+        m => anyhow::bail!("unknown mode {m}"),
+    }
+    Ok(())
+}
+
+fn strategy_of(mode: &str, spin_us: u64) -> WaitStrategy {
+    match mode {
+        "stance-spin" => WaitStrategy::Spin,
+        "stance-event" => WaitStrategy::Event,
+        _ => WaitStrategy::Hybrid { spin_ns: spin_us * 1000 },
+    }
+}
+
+fn uds_paths(id: &str) -> (PathBuf, PathBuf) {
+    let dir = std::env::temp_dir();
+    (dir.join(format!("{id}-ping.sock")), dir.join(format!("{id}-pong.sock")))
+}
+
+fn bytes(s: &BenchSample) -> &[u8] {
+    // SAFETY: BenchSample is repr(C) plain data without padding (256 bytes, asserted).
+    unsafe { core::slice::from_raw_parts((s as *const BenchSample).cast::<u8>(), 256) }
+}
+
+/// iceoryx2 used directly: the baseline the stance modes are compared with.
+struct RawPair {
+    _node: Node<ipc::Service>,
+    publisher: iceoryx2::port::publisher::Publisher<ipc::Service, BenchSample, ()>,
+    subscriber: iceoryx2::port::subscriber::Subscriber<ipc::Service, BenchSample, ()>,
+    notifier: Option<iceoryx2::port::notifier::Notifier<ipc::Service>>,
+    listener: Option<iceoryx2::port::listener::Listener<ipc::Service>>,
+}
+
+impl RawPair {
+    fn open(id: &str, me: &str, peer: &str, events: bool) -> anyhow::Result<Self> {
+        let node = NodeBuilder::new().signal_handling_mode(SignalHandlingMode::Disabled).create::<ipc::Service>()?;
+        let svc = |name: &str| -> anyhow::Result<_> {
+            let sn = ServiceName::new(&format!("raw/{id}/{name}"))?;
+            let mut last = None;
+            for _ in 0..200 {
+                match node.service_builder(&sn).publish_subscribe::<BenchSample>().enable_safe_overflow(true).open_or_create() {
+                    Ok(s) => return Ok(s),
+                    Err(e) => last = Some(format!("{e:?}")),
+                }
+                std::thread::sleep(Duration::from_millis(5));
+            }
+            anyhow::bail!("raw service {name}: {last:?}")
+        };
+        let ev = |name: &str| -> anyhow::Result<_> {
+            let sn = ServiceName::new(&format!("raw/{id}/{name}"))?;
+            let mut last = None;
+            for _ in 0..200 {
+                match node.service_builder(&sn).event().open_or_create() {
+                    Ok(s) => return Ok(s),
+                    Err(e) => last = Some(format!("{e:?}")),
+                }
+                std::thread::sleep(Duration::from_millis(5));
+            }
+            anyhow::bail!("raw event {name}: {last:?}")
+        };
+        let out = svc(me)?;
+        let inp = svc(peer)?;
+        let publisher = out.publisher_builder().create()?;
+        let subscriber = inp.subscriber_builder().buffer_size(1).create()?;
+        let (notifier, listener) = if events {
+            (Some(ev(me)?.notifier_builder().create()?), Some(ev(peer)?.listener_builder().create()?))
+        } else {
+            (None, None)
+        };
+        Ok(Self { _node: node, publisher, subscriber, notifier, listener })
+    }
+
+    fn send(&self, seq: u64) -> anyhow::Result<()> {
+        self.publisher.loan_uninit()?.write_payload(sample(seq)).send()?;
+        if let Some(n) = &self.notifier {
+            n.notify()?;
+        }
+        Ok(())
+    }
+
+    fn wait_any(&self) -> anyhow::Result<u64> {
+        loop {
+            if let Some(s) = self.subscriber.receive()? {
+                return Ok(s.payload().header.seq);
+            }
+            if let Some(l) = &self.listener {
+                l.timed_wait(|_| {}, Duration::from_millis(100))?;
+            } else {
+                core::hint::spin_loop();
+            }
+        }
+    }
+
+    fn handshake(&mut self) -> anyhow::Result<()> {
+        loop {
+            self.send(u64::MAX)?;
+            let end = MonotonicClock::now() + 20_000_000;
+            while MonotonicClock::now() < end {
+                if let Some(s) = self.subscriber.receive()? {
+                    if s.payload().header.seq == u64::MAX {
+                        return Ok(());
+                    }
+                }
+            }
+        }
+    }
+
+    fn send_and_wait(&mut self, seq: u64) -> anyhow::Result<bool> {
+        self.send(seq)?;
+        loop {
+            if self.wait_any()? == seq {
+                return Ok(true);
+            }
+        }
+    }
+}
