@@ -1,0 +1,394 @@
+//! Configuration of the fusion step and the force estimators: plain structs with defaults
+//! and `validate()` functions (the caller maps them from TOML).
+
+use stance_gait::PhaseVariable;
+use stance_msgs::{INSOLE_CELLS, N_JOINTS};
+
+use crate::residual::MAX_WINDOW;
+
+/// A configuration value outside what is allowed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConfigError {
+    /// A field holds a value outside its allowed range.
+    #[error("estimation config field `{field}` = {value} is not allowed: {allowed}")]
+    OutOfRange {
+        /// Dotted field name.
+        field: &'static str,
+        /// The offending value.
+        value: f64,
+        /// What is allowed.
+        allowed: &'static str,
+    },
+}
+
+/// Checks `lo < value < hi` (open bounds; ±∞ allowed as bounds) and finiteness.
+pub(crate) fn check(
+    field: &'static str,
+    value: f64,
+    ok: impl Fn(f64) -> bool,
+    allowed: &'static str,
+) -> Result<(), ConfigError> {
+    if value.is_finite() && ok(value) {
+        Ok(())
+    } else {
+        Err(ConfigError::OutOfRange {
+            field,
+            value,
+            allowed,
+        })
+    }
+}
+
+/// Residual-dynamics estimator.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ResidualConfig {
+    /// N of the moving average (1 = no averaging; 1 in simulation, ~10 on hardware).
+    pub window: usize,
+    /// Longest accepted t_k − t_k−1 (s); a longer gap restarts the history.
+    pub max_dt: f64,
+}
+
+impl Default for ResidualConfig {
+    /// N = 1, gaps above 20 ms (20 missed 1 kHz cycles) restart.
+    fn default() -> Self {
+        Self {
+            window: 1,
+            max_dt: 0.02,
+        }
+    }
+}
+
+impl ResidualConfig {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if self.window == 0 || self.window > MAX_WINDOW {
+            return Err(ConfigError::OutOfRange {
+                field: "residual.window",
+                value: self.window as f64,
+                allowed: "an integer from 1 to 64",
+            });
+        }
+        check(
+            "residual.max_dt",
+            self.max_dt,
+            |v| v > 0.0,
+            "a positive time in s",
+        )
+    }
+}
+
+/// Joint angle and velocity processing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointConfig {
+    /// Cut-off of the first-order low-pass on joint velocities (Hz).
+    pub velocity_cutoff_hz: f64,
+    /// Use the drives' velocity when its bit is valid; else differentiate the position.
+    pub use_drive_velocity: bool,
+    /// Accepted joint angle range, knee and ankle: (min, max) in rad. Outside → invalid.
+    pub position_range: [(f64, f64); N_JOINTS],
+    /// Largest accepted |velocity| (rad/s). Above → invalid.
+    pub max_velocity: f64,
+}
+
+impl Default for JointConfig {
+    /// 25 Hz cut-off (keeps the ~7 rad/s swing knee, removes encoder quantisation
+    /// noise); ranges are the URDF limits widened by 0.2 rad: knee [−0.2, 2.29],
+    /// ankle [−0.72, 0.55]; 20 rad/s (twice the knee speed limit).
+    fn default() -> Self {
+        Self {
+            velocity_cutoff_hz: 25.0,
+            use_drive_velocity: true,
+            position_range: [(-0.2, 2.2944), (-0.7236, 0.5491)],
+            max_velocity: 20.0,
+        }
+    }
+}
+
+/// The planar thigh-orientation filter (complementary / Mahony with bias estimation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PitchConfig {
+    /// Proportional gain on the accelerometer tilt error (1/s): the cross-over frequency
+    /// (rad/s) between gyro and accelerometer.
+    pub kp: f64,
+    /// Integral gain on the tilt error driving the gyro-bias estimate (1/s²).
+    pub ki: f64,
+    /// The accelerometer corrects only while | ‖f‖ − g | ≤ `accel_tolerance` · g (unitless):
+    /// during heel strike and fast swing the specific force is not gravity.
+    pub accel_tolerance: f64,
+    /// Gravity magnitude (m/s²).
+    pub gravity: f64,
+    /// Bound on |bias| (rad/s): the estimate is clamped to it.
+    pub max_bias: f64,
+    /// Largest accepted |gyro| (rad/s) and ‖accel‖ (in units of g); above → invalid.
+    pub max_rate: f64,
+    /// Largest accepted ‖accel‖ (m/s²).
+    pub max_accel: f64,
+}
+
+impl Default for PitchConfig {
+    /// kp = 2 /s (0.32 Hz cross-over: the gyro carries the stride-frequency motion, the
+    /// accelerometer the drift), ki = 0.5 /s² (error poles at the roots of s² + kp s + ki,
+    /// −0.29 and −1.71 /s: real, slowest time constant 3.4 s; ki ≤ kp²/4 = 1 keeps them
+    /// real), 15 % gate, g = 9.81, 0.2 rad/s bias bound, 35 rad/s (≈ 2000 °/s gyro range),
+    /// 160 m/s² (16 g).
+    fn default() -> Self {
+        Self {
+            kp: 2.0,
+            ki: 0.5,
+            accel_tolerance: 0.15,
+            gravity: 9.81,
+            max_bias: 0.2,
+            max_rate: 35.0,
+            max_accel: 160.0,
+        }
+    }
+}
+
+/// Stance / swing detection from the contact load.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DomainConfig {
+    /// Load above which swing becomes stance (N).
+    pub stance_on: f64,
+    /// Load below which stance becomes swing (N); must be below `stance_on`.
+    pub swing_off: f64,
+    /// Minimum time in a domain before it may switch (s).
+    pub min_dwell: f64,
+}
+
+impl Default for DomainConfig {
+    /// On at 60 N, off at 30 N (≈ 10 % and 5 % of a 62 kg body weight), 80 ms dwell
+    /// (shorter than the ~0.4 s swing and ~0.6 s stance of level walking).
+    fn default() -> Self {
+        Self {
+            stance_on: 60.0,
+            swing_off: 30.0,
+            min_dwell: 0.08,
+        }
+    }
+}
+
+/// The insole: cell geometry, ground reaction, terrain cue.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InsoleConfig {
+    /// Cell centres along the foot, in the foot frame relative to the ankle axis (m,
+    /// heel negative, toe positive), heel (0) to toe (last).
+    pub cell_x: [f64; INSOLE_CELLS],
+    /// Depth of the sole below the ankle axis (m, positive).
+    pub sole_depth: f64,
+    /// A cell carrying more than this is in contact (N).
+    pub cell_contact: f64,
+    /// Largest accepted cell or total force (N).
+    pub max_force: f64,
+    /// Loading rate (N/s) over the first `loading_window` s of stance above which the
+    /// terrain cue says firm ground; below it, compliant.
+    pub firm_loading_rate: f64,
+    /// Time after heel strike over which the loading rate is measured (s).
+    pub loading_window: f64,
+}
+
+impl Default for InsoleConfig {
+    /// Eight cells evenly from the heel (−0.0646 m) to the toe (+0.1938 m) of the shipped
+    /// foot, sole 0.0663 m below the ankle; 5 N contact; 3000 N (≈ 5 body weights);
+    /// firm above 8000 N/s over the first 50 ms (≈ 1 body weight in 75 ms).
+    fn default() -> Self {
+        let heel = -0.0646;
+        let toe = 0.1938;
+        let step = (toe - heel) / (INSOLE_CELLS as f64 - 1.0);
+        Self {
+            cell_x: core::array::from_fn(|i| heel + step * i as f64),
+            sole_depth: 0.0663,
+            cell_contact: 5.0,
+            max_force: 3000.0,
+            firm_loading_rate: 8000.0,
+            loading_window: 0.05,
+        }
+    }
+}
+
+/// Base position by stance-foot kinematics.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BaseConfig {
+    /// Height of the ground under the stance foot (m).
+    pub ground_height: f64,
+    /// Time constant of the low-pass on the stance hip velocity that is carried through
+    /// swing (s).
+    pub swing_velocity_tau: f64,
+}
+
+impl Default for BaseConfig {
+    /// Level ground at z = 0; 0.1 s.
+    fn default() -> Self {
+        Self {
+            ground_height: 0.0,
+            swing_velocity_tau: 0.1,
+        }
+    }
+}
+
+/// Everything the fusion step needs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FusionConfig {
+    /// Joint angles and rates.
+    pub joints: JointConfig,
+    /// Thigh pitch filter.
+    pub pitch: PitchConfig,
+    /// Domain detection.
+    pub domain: DomainConfig,
+    /// Insole.
+    pub insole: InsoleConfig,
+    /// Base position.
+    pub base: BaseConfig,
+    /// Longest accepted t_k − t_k−1 (s): a longer gap resets the filters.
+    pub max_dt: f64,
+    /// Phase variable of stance (usually the gait reference's).
+    pub stance_phase: PhaseVariable,
+    /// Phase variable of swing.
+    pub swing_phase: PhaseVariable,
+}
+
+impl FusionConfig {
+    /// Defaults for everything but the phase variables, which come from the gait
+    /// reference the controller tracks.
+    pub fn new(stance_phase: PhaseVariable, swing_phase: PhaseVariable) -> Self {
+        Self {
+            joints: JointConfig::default(),
+            pitch: PitchConfig::default(),
+            domain: DomainConfig::default(),
+            insole: InsoleConfig::default(),
+            base: BaseConfig::default(),
+            max_dt: 0.02,
+            stance_phase,
+            swing_phase,
+        }
+    }
+
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let pos = |v: f64| v > 0.0;
+        let j = &self.joints;
+        check(
+            "joints.velocity_cutoff_hz",
+            j.velocity_cutoff_hz,
+            pos,
+            "a positive frequency in Hz",
+        )?;
+        check(
+            "joints.max_velocity",
+            j.max_velocity,
+            pos,
+            "a positive rate in rad/s",
+        )?;
+        for (lo, hi) in j.position_range {
+            check(
+                "joints.position_range",
+                hi - lo,
+                pos,
+                "finite (min, max) with min < max, in rad",
+            )?;
+        }
+        let p = &self.pitch;
+        check("pitch.kp", p.kp, pos, "a positive gain in 1/s")?;
+        check("pitch.ki", p.ki, |v| v >= 0.0, "a gain ≥ 0 in 1/s²")?;
+        check(
+            "pitch.accel_tolerance",
+            p.accel_tolerance,
+            |v| v > 0.0 && v < 1.0,
+            "a fraction of g strictly between 0 and 1",
+        )?;
+        check(
+            "pitch.gravity",
+            p.gravity,
+            pos,
+            "a positive acceleration in m/s²",
+        )?;
+        check(
+            "pitch.max_bias",
+            p.max_bias,
+            |v| v >= 0.0,
+            "a rate ≥ 0 in rad/s",
+        )?;
+        check(
+            "pitch.max_rate",
+            p.max_rate,
+            pos,
+            "a positive rate in rad/s",
+        )?;
+        check(
+            "pitch.max_accel",
+            p.max_accel,
+            |v| v > p.gravity,
+            "an acceleration in m/s² above `pitch.gravity`",
+        )?;
+        let d = &self.domain;
+        check(
+            "domain.swing_off",
+            d.swing_off,
+            |v| v >= 0.0,
+            "a load ≥ 0 in N",
+        )?;
+        check(
+            "domain.stance_on",
+            d.stance_on,
+            |v| v > d.swing_off,
+            "a load in N above `domain.swing_off` (the hysteresis band)",
+        )?;
+        check(
+            "domain.min_dwell",
+            d.min_dwell,
+            |v| v >= 0.0,
+            "a time ≥ 0 in s",
+        )?;
+        let i = &self.insole;
+        for w in i.cell_x.windows(2) {
+            check(
+                "insole.cell_x",
+                w[1] - w[0],
+                pos,
+                "finite positions in m, strictly increasing heel to toe",
+            )?;
+        }
+        check(
+            "insole.sole_depth",
+            i.sole_depth,
+            |v| v >= 0.0,
+            "a depth ≥ 0 in m",
+        )?;
+        check(
+            "insole.cell_contact",
+            i.cell_contact,
+            |v| v >= 0.0,
+            "a force ≥ 0 in N",
+        )?;
+        check(
+            "insole.max_force",
+            i.max_force,
+            pos,
+            "a positive force in N",
+        )?;
+        check(
+            "insole.firm_loading_rate",
+            i.firm_loading_rate,
+            pos,
+            "a positive rate in N/s",
+        )?;
+        check(
+            "insole.loading_window",
+            i.loading_window,
+            pos,
+            "a positive time in s",
+        )?;
+        check(
+            "base.ground_height",
+            self.base.ground_height,
+            |_| true,
+            "a finite height in m",
+        )?;
+        check(
+            "base.swing_velocity_tau",
+            self.base.swing_velocity_tau,
+            pos,
+            "a positive time constant in s",
+        )?;
+        check("max_dt", self.max_dt, pos, "a positive time in s")
+    }
+}

@@ -1,0 +1,329 @@
+//! The fusion step: one `sensors/raw` sample and its time → [`State`].
+//!
+//! Order per step: time check → joints → pitch → contact load and domain → base x, z →
+//! phase τ → wrenches and terrain → scrub. Each part sets its validity bit only when all
+//! its inputs were valid, finite and in range; every field whose bit is clear is published
+//! as zero. A sample whose time does not advance is rejected whole (all bits clear).
+//!
+//! Contact load for the domain: the insole total when the insole is valid, else the axial
+//! compression −Fz of the socket load cell (socket frame, the human's action on the
+//! prosthesis, so compression is negative Fz), else none (domain unknown).
+
+use stance_model::{FrameId, Model};
+use stance_msgs::{Domain, Header, N_DOF, Role, SensorsRaw, State, sensor_valid, state_valid};
+
+use crate::base::BaseEstimator;
+use crate::config::{ConfigError, FusionConfig};
+use crate::domain::DomainDetector;
+use crate::joints::JointFilter;
+use crate::pitch::{ImuInput, PitchFilter};
+use crate::sensed::load_cell_to_world;
+use crate::wrench::{TerrainCue, ground_reaction, insole_total};
+
+/// Why a fusion stage could not be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum FusionSetupError {
+    /// The configuration is invalid.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The model lacks a frame fusion needs.
+    #[error(
+        "the model has no frame `{0}` (fusion needs `foot` on the ankle axis, `heel` and `socket`)"
+    )]
+    MissingFrame(&'static str),
+    /// The model could not be evaluated at the zero pose.
+    #[error("the model could not be evaluated at q = 0")]
+    Model,
+}
+
+/// Counts of what fusion refused, since construction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct FusionCounters {
+    /// Samples handled.
+    pub samples: u64,
+    /// Samples rejected whole: non-finite time or time not after the previous sample.
+    pub rejected_time: u64,
+    /// Gaps longer than `max_dt` (filters restarted).
+    pub gaps: u64,
+    /// Samples with invalid joint readings.
+    pub invalid_joints: u64,
+    /// Samples with no usable pitch.
+    pub invalid_pitch: u64,
+    /// Samples with no usable contact load.
+    pub invalid_contact: u64,
+    /// Samples with an invalid load cell.
+    pub invalid_load_cell: u64,
+    /// Samples with an invalid insole.
+    pub invalid_insole: u64,
+}
+
+/// The fusion stage: filters and their state.
+#[derive(Debug, Clone)]
+pub struct Fusion {
+    config: FusionConfig,
+    socket: FrameId,
+    foot: FrameId,
+    joints: JointFilter,
+    pitch: PitchFilter,
+    domain: DomainDetector,
+    base: BaseEstimator,
+    terrain: TerrainCue,
+    last_t: Option<f64>,
+    counters: FusionCounters,
+}
+
+impl Fusion {
+    /// Validates the configuration and looks up the model's frames (set-up; may fail).
+    pub fn new(model: &Model<N_DOF>, config: FusionConfig) -> Result<Self, FusionSetupError> {
+        config.validate()?;
+        let frame = |n: &'static str| {
+            model
+                .frame(n)
+                .map_err(|_| FusionSetupError::MissingFrame(n))
+        };
+        let socket = frame("socket")?;
+        let foot = frame("foot")?;
+        let heel = frame("heel")?;
+        let q0 = stance_model::Coords::<N_DOF>::zeros();
+        let f = model
+            .frame_pose(&q0, foot)
+            .map_err(|_| FusionSetupError::Model)?;
+        let h = model
+            .frame_pose(&q0, heel)
+            .map_err(|_| FusionSetupError::Model)?;
+        Ok(Self {
+            config,
+            socket,
+            foot,
+            joints: JointFilter::default(),
+            pitch: PitchFilter::default(),
+            domain: DomainDetector::default(),
+            base: BaseEstimator::new(foot, f.z - h.z),
+            terrain: TerrainCue::default(),
+            last_t: None,
+            counters: FusionCounters::default(),
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &FusionConfig {
+        &self.config
+    }
+
+    /// What was refused so far.
+    pub fn counters(&self) -> FusionCounters {
+        self.counters
+    }
+
+    /// The gyro-bias estimate on the pitch rate (rad/s).
+    pub fn pitch_bias(&self) -> f64 {
+        self.pitch.bias()
+    }
+
+    /// One step at time `t` (s; the fusion process passes `origin_ns` · 1e−9). Never
+    /// panics, never allocates, never outputs a non-finite number.
+    pub fn step(&mut self, model: &Model<N_DOF>, raw: &SensorsRaw, t: f64) -> State {
+        self.counters.samples += 1;
+        let mut s = State {
+            header: Header::new(raw.header.seq, raw.header.origin_ns, Role::Fusion),
+            domain: Domain::Unknown.to_raw(),
+            ..State::default()
+        };
+        let dt = match self.last_t {
+            _ if !t.is_finite() => None,
+            Some(last) if t <= last => None,
+            Some(last) => Some(t - last),
+            None => Some(0.0),
+        };
+        let Some(mut dt) = dt else {
+            self.counters.rejected_time += 1;
+            return s;
+        };
+        if dt > self.config.max_dt {
+            self.counters.gaps += 1;
+            self.joints.reset();
+            self.pitch.reset_pitch();
+            dt = 0.0;
+        }
+        let first = self.last_t.is_none() || dt == 0.0;
+        self.last_t = Some(t);
+        let bits = raw.valid;
+        let cfg = self.config;
+
+        // Joints.
+        let joints = self
+            .joints
+            .step(&cfg.joints, &raw.joints, bits, (!first).then_some(dt));
+        match joints {
+            Some(j) => {
+                for (i, e) in j.iter().enumerate() {
+                    if let (Some(q), Some(qd)) = (s.q.get_mut(3 + i), s.qd.get_mut(3 + i)) {
+                        *q = e.position;
+                        *qd = e.velocity;
+                    }
+                }
+                s.valid |= state_valid::JOINTS;
+            }
+            None => self.counters.invalid_joints += 1,
+        }
+
+        // Pitch.
+        let imu = &raw.imu;
+        let input = ImuInput {
+            gyro_y: (bits & sensor_valid::IMU_GYRO != 0).then_some(imu.angular_rate[1]),
+            accel_xz: (bits & sensor_valid::IMU_ACCEL != 0)
+                .then_some((imu.linear_acceleration[0], imu.linear_acceleration[2])),
+        };
+        match self.pitch.step(&cfg.pitch, input, dt) {
+            Some(p) => {
+                s.q[2] = p.pitch;
+                s.qd[2] = p.rate;
+                s.valid |= state_valid::PITCH;
+            }
+            None => self.counters.invalid_pitch += 1,
+        }
+
+        // Contact load and domain.
+        let insole = if bits & sensor_valid::INSOLE != 0 {
+            insole_total(&cfg.insole, &raw.insole)
+        } else {
+            None
+        };
+        if insole.is_none() {
+            self.counters.invalid_insole += 1;
+        }
+        let lc = &raw.load_cell;
+        let lc_ok = bits & sensor_valid::LOAD_CELL != 0
+            && lc
+                .iter()
+                .all(|v| v.is_finite() && v.abs() <= cfg.insole.max_force);
+        if !lc_ok {
+            self.counters.invalid_load_cell += 1;
+        }
+        let load = insole.or_else(|| lc_ok.then(|| -lc[2]));
+        if load.is_none() {
+            self.counters.invalid_contact += 1;
+        }
+        let d = self.domain.step(&cfg.domain, load, t);
+        s.domain = d.domain.to_raw();
+        s.domain_cycles = d.cycles;
+        if d.domain != Domain::Unknown {
+            s.valid |= state_valid::DOMAIN;
+        }
+
+        // Base position, phase: need joints and pitch.
+        let kin_ok = s.valid & (state_valid::JOINTS | state_valid::PITCH)
+            == (state_valid::JOINTS | state_valid::PITCH);
+        if kin_ok {
+            let angles = [s.q[2], s.q[3], s.q[4]];
+            let rates = [s.qd[2], s.qd[3], s.qd[4]];
+            if let Some(b) = self
+                .base
+                .step(model, &cfg.base, d.domain, angles, rates, dt)
+            {
+                s.q[0] = b.position.x;
+                s.q[1] = b.position.y;
+                s.qd[0] = b.velocity.x;
+                s.qd[1] = b.velocity.y;
+                s.valid |= state_valid::BASE_POSITION;
+            }
+            let phase = match d.domain {
+                Domain::Stance => Some(&cfg.stance_phase),
+                Domain::Swing => Some(&cfg.swing_phase),
+                Domain::Unknown => None,
+            };
+            if let Some(Ok(p)) = phase.map(|v| v.evaluate(s.q.as_slice(), s.qd.as_slice())) {
+                s.tau = p.tau;
+                s.tau_dot = p.tau_dot;
+                s.valid |= state_valid::PHASE;
+            }
+        } else {
+            // Without joints or pitch the kinematic chain is unknown: no anchor survives.
+            let _ = self
+                .base
+                .step(model, &cfg.base, Domain::Unknown, [0.0; 3], [0.0; 3], dt);
+        }
+
+        // Wrenches: the ground reaction needs the foot angle, the socket wrench the socket
+        // angle; both are frame angles of the model at the estimated q.
+        if s.valid & state_valid::PITCH != 0 {
+            let q = stance_model::Coords::<N_DOF>::from(s.q);
+            if lc_ok && let Ok(p) = model.frame_pose(&q, self.socket) {
+                s.socket_wrench = load_cell_to_world(lc, p.angle);
+                s.valid |= state_valid::SOCKET_WRENCH;
+            }
+            if insole.is_some()
+                && s.valid & state_valid::JOINTS != 0
+                && let Ok(p) = model.frame_pose(&q, self.foot)
+            {
+                s.ground_reaction = ground_reaction(&cfg.insole, &raw.insole, p.angle);
+                s.valid |= state_valid::GROUND_REACTION;
+            }
+        }
+        let heel_strike = d.switched && d.domain == Domain::Stance;
+        s.terrain = self.terrain.step(&cfg.insole, t, heel_strike, insole);
+        if s.terrain != crate::wrench::terrain::UNKNOWN {
+            s.valid |= state_valid::TERRAIN;
+        }
+        scrub(&mut s);
+        s
+    }
+}
+
+/// Zeroes every field whose bit is clear and clears the bit of any non-finite field.
+fn scrub(s: &mut State) {
+    fn finite(v: &[f64]) -> bool {
+        v.iter().all(|x| x.is_finite())
+    }
+    let groups: [(u32, bool); 5] = [
+        (
+            state_valid::BASE_POSITION,
+            finite(&s.q[..2]) && finite(&s.qd[..2]),
+        ),
+        (
+            state_valid::PITCH,
+            s.q[2].is_finite() && s.qd[2].is_finite(),
+        ),
+        (state_valid::JOINTS, finite(&s.q[3..]) && finite(&s.qd[3..])),
+        (
+            state_valid::PHASE,
+            s.tau.is_finite() && s.tau_dot.is_finite(),
+        ),
+        (
+            state_valid::GROUND_REACTION | state_valid::SOCKET_WRENCH,
+            finite(&s.ground_reaction) && finite(&s.socket_wrench),
+        ),
+    ];
+    for (bit, ok) in groups {
+        if !ok {
+            s.valid &= !bit;
+        }
+    }
+    let v = s.valid;
+    let keep = |bit: u32| v & bit != 0;
+    if !keep(state_valid::BASE_POSITION) {
+        s.q[..2].fill(0.0);
+        s.qd[..2].fill(0.0);
+    }
+    if !keep(state_valid::PITCH) {
+        s.q[2] = 0.0;
+        s.qd[2] = 0.0;
+    }
+    if !keep(state_valid::JOINTS) {
+        s.q[3..].fill(0.0);
+        s.qd[3..].fill(0.0);
+    }
+    if !keep(state_valid::PHASE) {
+        s.tau = 0.0;
+        s.tau_dot = 0.0;
+    }
+    if !keep(state_valid::GROUND_REACTION) || !finite(&s.ground_reaction) {
+        s.ground_reaction = [0.0; 3];
+    }
+    if !keep(state_valid::SOCKET_WRENCH) || !finite(&s.socket_wrench) {
+        s.socket_wrench = [0.0; 3];
+    }
+    if !keep(state_valid::TERRAIN) {
+        s.terrain = 0;
+    }
+}

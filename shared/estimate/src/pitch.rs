@@ -1,0 +1,94 @@
+//! Planar thigh pitch from the IMU: a Mahony-type complementary filter with gyro-bias
+//! estimation.
+//!
+//! The IMU frame is the thigh frame (x forward, z along the thigh towards the hip when
+//! upright). Pitch θ is the planar angle about −y, so the measured pitch rate is
+//! ω = −gyro_y. At rest the accelerometer reads the specific force (0, +g) of the world
+//! rotated into the thigh: f = (g sin θ, g cos θ), so θ_acc = atan2(f_x, f_z). The filter,
+//! with e = wrap(θ_acc − θ̂) and ω = ω_true + b (constant gyro bias b):
+//!
+//!   θ̂̇ = ω − b̂ + k_p e,    b̂̇ = −k_i e,
+//!
+//! linear error dynamics s² + k_p s + k_i for (θ̃, b̃): both converge for k_p, k_i > 0.
+//! The accelerometer is trusted only while | ‖f‖ − g | ≤ tol · g (otherwise e = 0 and the
+//! filter integrates the gyro alone). The device quaternion is not used: the planar filter
+//! keeps the bias estimate and the gains under this crate's control.
+
+use crate::config::PitchConfig;
+
+/// The filter's state.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PitchFilter {
+    pitch: Option<f64>,
+    bias: f64,
+}
+
+/// One IMU reading as the filter sees it; `None` for a reading whose bit is clear.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImuInput {
+    /// Gyro y (rad/s, about +y in the IMU frame).
+    pub gyro_y: Option<f64>,
+    /// Specific force x and z in the IMU frame (m/s²).
+    pub accel_xz: Option<(f64, f64)>,
+}
+
+/// Pitch and its rate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PitchEstimate {
+    /// Thigh pitch (rad, positive forward).
+    pub pitch: f64,
+    /// Pitch rate, bias-corrected (rad/s).
+    pub rate: f64,
+    /// Gyro-bias estimate b̂ on the pitch rate (rad/s).
+    pub bias: f64,
+}
+
+fn wrap(a: f64) -> f64 {
+    let two_pi = 2.0 * core::f64::consts::PI;
+    (a + core::f64::consts::PI).rem_euclid(two_pi) - core::f64::consts::PI
+}
+
+impl PitchFilter {
+    /// The current bias estimate (rad/s).
+    pub fn bias(&self) -> f64 {
+        self.bias
+    }
+
+    /// Forgets the pitch (re-initialised from the next trusted accelerometer reading);
+    /// keeps the bias, which changes slowly.
+    pub fn reset_pitch(&mut self) {
+        self.pitch = None;
+    }
+
+    /// Advances by `dt` (s, ≥ 0). `None` until initialised or while the gyro is invalid.
+    pub fn step(&mut self, cfg: &PitchConfig, imu: ImuInput, dt: f64) -> Option<PitchEstimate> {
+        let gyro = imu
+            .gyro_y
+            .filter(|g| g.is_finite() && g.abs() <= cfg.max_rate);
+        let tilt = imu.accel_xz.and_then(|(fx, fz)| {
+            let norm = fx.hypot(fz);
+            let ok = fx.is_finite()
+                && fz.is_finite()
+                && norm <= cfg.max_accel
+                && (norm - cfg.gravity).abs() <= cfg.accel_tolerance * cfg.gravity;
+            ok.then(|| fx.atan2(fz))
+        });
+        let g = gyro?;
+        let omega = -g;
+        let theta = match (self.pitch, tilt) {
+            (None, None) => return None,
+            (None, Some(t)) => t,
+            (Some(th), tilt) => {
+                let e = tilt.map_or(0.0, |t| wrap(t - th));
+                self.bias = (self.bias - cfg.ki * e * dt).clamp(-cfg.max_bias, cfg.max_bias);
+                wrap(th + (omega - self.bias + cfg.kp * e) * dt)
+            }
+        };
+        self.pitch = Some(theta);
+        Some(PitchEstimate {
+            pitch: theta,
+            rate: omega - self.bias,
+            bias: self.bias,
+        })
+    }
+}

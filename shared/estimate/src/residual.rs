@@ -1,0 +1,232 @@
+//! The residual-dynamics estimate of the interaction force F̂ (joint space).
+//!
+//! The plant obeys D(q) q̈ + H(q, q̇) = B τ + J_cᵀ λ + F. Between two samples k−1 and k the
+//! measured velocities give q̈_est,k−1 = (q̇_k − q̇_k−1)/(t_k − t_k−1); the model with the
+//! torque and constraint wrench used at k−1 gives D q̈_exp,k−1 = B τ + J_cᵀλ − H, so
+//!
+//! F̂_k−1 = D(q_k−1)(q̈_est − q̈_exp) = D(q_k−1) q̈_est − (B τ + J_cᵀλ − H(q_k−1, q̇_k−1)),
+//!
+//! computed in the second form: D is multiplied, never inverted or factorised (inverting
+//! the ill-conditioned floating-base D would amplify the velocity noise). The single
+//! estimates are averaged over the last `window` values in a fixed-capacity ring buffer.
+
+use nalgebra::SVector;
+use stance_model::{Coords, Model};
+use stance_msgs::{N_DOF, N_JOINTS};
+
+use crate::config::ResidualConfig;
+
+/// Most single estimates the moving average can hold.
+pub const MAX_WINDOW: usize = 64;
+
+/// Index of the first actuated joint in q (B = [0; I] maps joint torques there).
+const FIRST_JOINT: usize = N_DOF - N_JOINTS;
+
+/// One measured sample k with what the controller applied during [t_k, t_k+1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ResidualSample {
+    /// Time stamp t_k (s).
+    pub t: f64,
+    /// Configuration q_k (m, m, rad, rad, rad).
+    pub q: Coords<N_DOF>,
+    /// Measured velocity q̇_k (m/s, m/s, rad/s, rad/s, rad/s).
+    pub qd: Coords<N_DOF>,
+}
+
+/// The generalized forces the controller used at cycle k−1: its joint torques τ and its
+/// constraint wrench J_cᵀλ (zero if it modelled no contact).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Applied {
+    /// Joint torques, knee and ankle (N·m).
+    pub torque: [f64; N_JOINTS],
+    /// J_cᵀ λ in joint space (N, N, N·m, N·m, N·m).
+    pub constraint: Coords<N_DOF>,
+}
+
+impl Applied {
+    /// No torque, no constraint.
+    pub fn zero() -> Self {
+        Self {
+            torque: [0.0; N_JOINTS],
+            constraint: Coords::zeros(),
+        }
+    }
+
+    /// B τ + J_cᵀλ.
+    pub fn generalized(&self) -> Coords<N_DOF> {
+        let mut g = self.constraint;
+        for (j, t) in self.torque.iter().enumerate() {
+            g[FIRST_JOINT + j] += t;
+        }
+        g
+    }
+}
+
+/// Why a residual step gave no estimate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum ResidualError {
+    /// A number in the sample or in the applied forces is NaN or infinite.
+    #[error("non-finite sample or applied force")]
+    NonFinite,
+    /// t_k ≤ t_k−1 (time going backwards or a repeated stamp): the sample is rejected and
+    /// the previous one kept.
+    #[error("time stamp not after the previous one")]
+    TimeNotIncreasing,
+    /// t_k − t_k−1 exceeds the configured maximum: the history is restarted from this sample.
+    #[error("gap between samples longer than allowed")]
+    Gap,
+    /// The model evaluation failed (overflow from absurd magnitudes).
+    #[error("model evaluation failed")]
+    Model,
+}
+
+/// The force estimate of one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ResidualEstimate {
+    /// Moving average of the last `count` single estimates (N, N, N·m, N·m, N·m).
+    pub force: Coords<N_DOF>,
+    /// The single estimate F̂_k−1 of this step.
+    pub single: Coords<N_DOF>,
+    /// How many single estimates the average holds (≤ the configured window).
+    pub count: usize,
+    /// Time t_k−1 the estimate refers to (s).
+    pub t: f64,
+}
+
+/// The residual estimator: the previous sample and the ring buffer of single estimates.
+#[derive(Debug, Clone)]
+pub struct ResidualEstimator {
+    config: ResidualConfig,
+    prev: Option<ResidualSample>,
+    ring: [SVector<f64, N_DOF>; MAX_WINDOW],
+    head: usize,
+    len: usize,
+    rejected: u64,
+}
+
+impl ResidualEstimator {
+    /// An estimator with a validated configuration.
+    pub fn new(config: ResidualConfig) -> Result<Self, crate::config::ConfigError> {
+        config.validate()?;
+        Ok(Self {
+            config,
+            prev: None,
+            ring: [SVector::zeros(); MAX_WINDOW],
+            head: 0,
+            len: 0,
+            rejected: 0,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &ResidualConfig {
+        &self.config
+    }
+
+    /// Inputs rejected since construction.
+    pub fn rejected(&self) -> u64 {
+        self.rejected
+    }
+
+    /// Forgets the previous sample and the averaged values (e.g. after invalid state).
+    pub fn reset(&mut self) {
+        self.prev = None;
+        self.head = 0;
+        self.len = 0;
+    }
+
+    /// Takes sample k and the forces applied at k−1; returns F̂_k−1 averaged, or `Ok(None)`
+    /// on the first sample (nothing to difference yet). Allocation-free.
+    pub fn step(
+        &mut self,
+        model: &Model<N_DOF>,
+        sample: &ResidualSample,
+        applied_prev: &Applied,
+    ) -> Result<Option<ResidualEstimate>, ResidualError> {
+        let r = self.step_inner(model, sample, applied_prev);
+        if r.is_err() {
+            self.rejected += 1;
+        }
+        r
+    }
+
+    fn step_inner(
+        &mut self,
+        model: &Model<N_DOF>,
+        sample: &ResidualSample,
+        applied_prev: &Applied,
+    ) -> Result<Option<ResidualEstimate>, ResidualError> {
+        let finite = sample.t.is_finite()
+            && sample
+                .q
+                .iter()
+                .chain(sample.qd.iter())
+                .all(|v| v.is_finite())
+            && applied_prev.torque.iter().all(|v| v.is_finite())
+            && applied_prev.constraint.iter().all(|v| v.is_finite());
+        if !finite {
+            return Err(ResidualError::NonFinite);
+        }
+        let Some(prev) = self.prev else {
+            self.prev = Some(*sample);
+            return Ok(None);
+        };
+        let dt = sample.t - prev.t;
+        if dt <= 0.0 {
+            return Err(ResidualError::TimeNotIncreasing);
+        }
+        if dt > self.config.max_dt {
+            // Differencing across a gap would be wrong: restart from this sample.
+            self.reset();
+            self.prev = Some(*sample);
+            return Err(ResidualError::Gap);
+        }
+        self.prev = Some(*sample);
+        let single = single_estimate(model, &prev, sample.qd, dt, applied_prev)?;
+        Ok(Some(self.push(single, prev.t)))
+    }
+
+    fn push(&mut self, single: Coords<N_DOF>, t: f64) -> ResidualEstimate {
+        let window = self.config.window.clamp(1, MAX_WINDOW);
+        self.head = (self.head + 1) % MAX_WINDOW;
+        if let Some(slot) = self.ring.get_mut(self.head) {
+            *slot = single;
+        }
+        self.len = (self.len + 1).min(window);
+        let mut sum = SVector::<f64, N_DOF>::zeros();
+        for i in 0..self.len {
+            let idx = (self.head + MAX_WINDOW - i) % MAX_WINDOW;
+            if let Some(v) = self.ring.get(idx) {
+                sum += v;
+            }
+        }
+        ResidualEstimate {
+            force: sum / self.len as f64,
+            single,
+            count: self.len,
+            t,
+        }
+    }
+}
+
+/// F̂_k−1 = D(q_k−1) (q̇_k − q̇_k−1)/dt − (B τ + J_cᵀλ − H(q_k−1, q̇_k−1)), without D⁻¹.
+pub fn single_estimate(
+    model: &Model<N_DOF>,
+    prev: &ResidualSample,
+    qd_now: Coords<N_DOF>,
+    dt: f64,
+    applied_prev: &Applied,
+) -> Result<Coords<N_DOF>, ResidualError> {
+    let k = model
+        .kinematics(&prev.q, &prev.qd)
+        .map_err(|_| ResidualError::Model)?;
+    let d = k.mass_matrix();
+    let h = k.nonlinear_effects().map_err(|_| ResidualError::Model)?;
+    let qdd_est = (qd_now - prev.qd) / dt;
+    let f = d * qdd_est - (applied_prev.generalized() - h);
+    if f.iter().all(|v| v.is_finite()) {
+        Ok(f)
+    } else {
+        Err(ResidualError::Model)
+    }
+}

@@ -1,0 +1,96 @@
+//! The per-cycle calls allocate nothing (counting global allocator on this thread).
+
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use common::*;
+use stance_estimate::{
+    Applied, Fusion, ResidualConfig, ResidualEstimator, ResidualSample, sensed_force,
+};
+use stance_model::Coords;
+
+struct Counting;
+
+thread_local! {
+    static COUNT: Cell<usize> = const { Cell::new(0) };
+}
+
+// SAFETY: forwards to `System` unchanged; only counts calls on the current thread.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        COUNT.with(|c| c.set(c.get() + 1));
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        COUNT.with(|c| c.set(c.get() + 1));
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations_during(f: impl FnOnce()) -> usize {
+    let before = COUNT.with(Cell::get);
+    f();
+    COUNT.with(Cell::get) - before
+}
+
+#[test]
+fn per_cycle_calls_allocate_nothing() {
+    let m = model();
+    // The counter works: set-up allocates.
+    assert!(allocations_during(|| drop(model())) > 0);
+    let mut fusion = Fusion::new(&m, config()).unwrap();
+    let mut residual = ResidualEstimator::new(ResidualConfig {
+        window: 10,
+        ..ResidualConfig::default()
+    })
+    .unwrap();
+    let socket = m.frame("socket").unwrap();
+    let mut acc = 0.0;
+    let n = allocations_during(|| {
+        for k in 0..2000u64 {
+            let t = k as f64 * 1e-3;
+            let p = 0.3 * (6.0 * t).sin();
+            let load = if (k / 500) % 2 == 0 { 600.0 } else { 0.0 };
+            let mut r = reading(
+                k,
+                [p, 0.2, 0.2 - p],
+                [1.8 * (6.0 * t).cos(), 0.0, 0.0],
+                load,
+            );
+            if k % 97 == 0 {
+                r.joints[0].position = f64::NAN; // error paths too
+            }
+            let time = if k % 131 == 0 { t - 1.0 } else { t };
+            let s = fusion.step(&m, &r, time);
+            acc += s.q[0] + s.tau;
+            let sample = ResidualSample {
+                t,
+                q: Coords::from(s.q),
+                qd: Coords::from(s.qd),
+            };
+            let applied = Applied {
+                torque: [1.0, -2.0],
+                constraint: Coords::zeros(),
+            };
+            if let Ok(Some(e)) = residual.step(&m, &sample, &applied) {
+                acc += e.force[1];
+            }
+            if let Ok(f) = sensed_force(&m, socket, &sample.q, &s.socket_wrench) {
+                acc += f[2];
+            }
+        }
+    });
+    assert_eq!(n, 0, "per-cycle calls allocated {n} times");
+    assert!(acc.is_finite());
+}

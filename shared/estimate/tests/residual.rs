@@ -1,0 +1,260 @@
+//! The residual-dynamics estimator against a plant integrated in the test itself:
+//! D(q) q̈ + H(q, q̇) = B τ + J_cᵀλ + F_true(t), RK4 with 10 µs steps, sampled at 1 kHz.
+
+use nalgebra::SMatrix;
+use stance_estimate::residual::single_estimate;
+use stance_estimate::{Applied, ResidualConfig, ResidualError, ResidualEstimator, ResidualSample};
+use stance_model::{Coords, Model};
+
+type V = Coords<5>;
+
+fn model() -> Model<5> {
+    Model::from_urdf_str(include_str!("../../../config/model/prosthesis.urdf")).unwrap()
+}
+
+/// A known, time-varying interaction force: weight support on z plus sinusoids (N, N·m),
+/// small on the joints so that the light foot (≈ 0.007 kg·m² about the ankle) swings
+/// like a pendulum instead of spinning.
+fn f_true(m: &Model<5>, t: f64) -> V {
+    V::from([
+        15.0 * (2.0 * t).sin(),
+        m.total_mass() * 9.81 + 30.0 * (3.0 * t).cos(),
+        4.0 * (5.0 * t).sin(),
+        0.5 * (4.0 * t).cos(),
+        -0.03 * (6.0 * t).sin(),
+    ])
+}
+
+/// Torque held over each sampling interval (zero-order hold, as the drives apply it).
+fn torque_at(t: f64) -> [f64; 2] {
+    [1.0 * (3.0 * t).sin(), -0.05 * (5.0 * t).cos()]
+}
+
+/// A fixed "constraint wrench" the controller says it used, present in the plant too.
+fn constraint() -> V {
+    V::from([2.0, -1.0, 0.5, 0.3, -0.02])
+}
+
+/// The plant's acceleration. The TEST plant may factorise D; the estimator must not.
+fn qdd(m: &Model<5>, q: &V, qd: &V, t: f64, tau: [f64; 2]) -> V {
+    let d = m.mass_matrix(q).unwrap();
+    let h = m.nonlinear_effects(q, qd).unwrap();
+    let mut rhs = f_true(m, t) + constraint() - h;
+    rhs[3] += tau[0];
+    rhs[4] += tau[1];
+    d.cholesky().unwrap().solve(&rhs)
+}
+
+struct Trace {
+    t: Vec<f64>,
+    q: Vec<V>,
+    qd: Vec<V>,
+    tau: Vec<[f64; 2]>,
+}
+
+/// Simulates `samples` intervals of `dt` with `sub` RK4 steps each.
+fn simulate(m: &Model<5>, dt: f64, sub: usize, samples: usize) -> Trace {
+    let mut q = V::from([0.0, 0.9, 0.2, 0.4, -0.1]);
+    let mut qd = V::from([1.0, 0.1, -0.5, 1.5, 0.3]);
+    let mut tr = Trace {
+        t: vec![],
+        q: vec![],
+        qd: vec![],
+        tau: vec![],
+    };
+    let h = dt / sub as f64;
+    for k in 0..=samples {
+        let t0 = k as f64 * dt;
+        let tau = torque_at(t0);
+        tr.t.push(t0);
+        tr.q.push(q);
+        tr.qd.push(qd);
+        tr.tau.push(tau);
+        for s in 0..sub {
+            let t = t0 + s as f64 * h;
+            let k1v = qdd(m, &q, &qd, t, tau);
+            let k1q = qd;
+            let k2v = qdd(
+                m,
+                &(q + k1q * h / 2.0),
+                &(qd + k1v * h / 2.0),
+                t + h / 2.0,
+                tau,
+            );
+            let k2q = qd + k1v * h / 2.0;
+            let k3v = qdd(
+                m,
+                &(q + k2q * h / 2.0),
+                &(qd + k2v * h / 2.0),
+                t + h / 2.0,
+                tau,
+            );
+            let k3q = qd + k2v * h / 2.0;
+            let k4v = qdd(m, &(q + k3q * h), &(qd + k3v * h), t + h, tau);
+            let k4q = qd + k3v * h;
+            q += (k1q + 2.0 * k2q + 2.0 * k3q + k4q) * h / 6.0;
+            qd += (k1v + 2.0 * k2v + 2.0 * k3v + k4v) * h / 6.0;
+        }
+    }
+    tr
+}
+
+/// Runs the estimator over a trace; returns (t_{k−1}, averaged, single) per step.
+fn run(m: &Model<5>, tr: &Trace, window: usize) -> Vec<(f64, V, V, usize)> {
+    let mut est = ResidualEstimator::new(ResidualConfig {
+        window,
+        ..ResidualConfig::default()
+    })
+    .unwrap();
+    let mut out = vec![];
+    for k in 0..tr.t.len() {
+        let applied_prev = Applied {
+            torque: if k == 0 { [0.0; 2] } else { tr.tau[k - 1] },
+            constraint: constraint(),
+        };
+        let s = ResidualSample {
+            t: tr.t[k],
+            q: tr.q[k],
+            qd: tr.qd[k],
+        };
+        if let Some(e) = est.step(m, &s, &applied_prev).unwrap() {
+            out.push((e.t, e.force, e.single, e.count));
+        } else {
+            assert_eq!(k, 0, "only the first sample has no estimate");
+        }
+    }
+    out
+}
+
+fn max_error(m: &Model<5>, est: &[(f64, V, V, usize)]) -> f64 {
+    est.iter()
+        .map(|(t, f, _, _)| (f - f_true(m, *t)).amax())
+        .fold(0.0, f64::max)
+}
+
+/// With N = 1 the estimate at t_k−1 differs from the truth only by the finite difference:
+/// (q̇_k − q̇_k−1)/dt = q̈(t_k−1) + (dt/2) q⃛ + O(dt²), so F̂ − F = D (dt/2) q⃛ + O(dt²);
+/// the RK4 error (10 µs steps, O(h⁴) ≈ 1e-20 relative) is far below that. The test checks
+/// both the size (≤ 0.5 % of the largest force component at 1 kHz) and the order (halving
+/// dt halves the error).
+#[test]
+fn equals_the_true_force_to_first_order_in_dt() {
+    let m = model();
+    let coarse = run(&m, &simulate(&m, 1e-3, 100, 300), 1);
+    let fine = run(&m, &simulate(&m, 5e-4, 50, 600), 1);
+    let e1 = max_error(&m, &coarse);
+    let e2 = max_error(&m, &fine);
+    let scale = m.total_mass() * 9.81 + 30.0;
+    assert!(e1 < 5e-3 * scale, "error {e1} N at 1 kHz (scale {scale} N)");
+    let ratio = e1 / e2;
+    assert!(
+        (1.8..2.2).contains(&ratio),
+        "error should be O(dt): {e1} at 1 ms, {e2} at 0.5 ms, ratio {ratio}"
+    );
+}
+
+/// The moving average of N equals the mean of the last N single estimates (fewer while
+/// warming up).
+#[test]
+fn moving_average_is_the_mean_of_the_last_n_singles() {
+    let m = model();
+    let tr = simulate(&m, 1e-3, 20, 120);
+    let singles = run(&m, &tr, 1);
+    for n in [3, 10, 64] {
+        let avg = run(&m, &tr, n);
+        for (i, (_, f, single, count)) in avg.iter().enumerate() {
+            assert_eq!(*count, (i + 1).min(n));
+            assert!((single - singles[i].2).amax() < 1e-12);
+            let lo = (i + 1).saturating_sub(n);
+            let mean = singles[lo..=i].iter().map(|s| s.2).sum::<V>() / (i + 1 - lo) as f64;
+            assert!((f - mean).amax() < 1e-9, "N = {n}, step {i}");
+        }
+    }
+}
+
+/// The D-free form equals the textbook D(q̈_est − q̈_exp) with q̈_exp = D⁻¹(Bτ + J_cᵀλ − H)
+/// computed here by LU (the reference may invert; the estimator must not).
+#[test]
+fn equals_the_d_inverse_reference() {
+    let m = model();
+    let q = V::from([0.3, 0.85, -0.3, 1.1, 0.2]);
+    let qd = V::from([1.2, -0.2, 2.0, -3.0, 1.0]);
+    let qd_next = qd + V::from([0.01, -0.02, 0.03, 0.05, -0.04]);
+    let applied = Applied {
+        torque: [12.0, -40.0],
+        constraint: V::from([5.0, 300.0, -2.0, 1.0, 3.0]),
+    };
+    let prev = ResidualSample { t: 0.0, q, qd };
+    let f = single_estimate(&m, &prev, qd_next, 1e-3, &applied).unwrap();
+    let d: SMatrix<f64, 5, 5> = m.mass_matrix(&q).unwrap();
+    let h = m.nonlinear_effects(&q, &qd).unwrap();
+    let qdd_exp = d.lu().solve(&(applied.generalized() - h)).unwrap();
+    let reference = d * ((qd_next - qd) / 1e-3 - qdd_exp);
+    assert!((f - reference).amax() < 1e-9 * reference.amax().max(1.0));
+}
+
+/// A structural guard: the estimator source must not call an inverse or a factorisation
+/// (an implementation that did would still pass the equality test above within its
+/// tolerance, so the test reads the source).
+#[test]
+fn residual_source_never_factorises_d() {
+    let src = include_str!("../src/residual.rs");
+    let code: String = src
+        .lines()
+        .filter(|l| !l.trim_start().starts_with("//"))
+        .collect();
+    for banned in [
+        "inverse", ".lu(", "cholesky", ".solve", "qr(", "svd(", "pseudo",
+    ] {
+        assert!(!code.contains(banned), "residual.rs uses `{banned}`");
+    }
+}
+
+#[test]
+fn bad_inputs_are_errors_and_counted() {
+    let m = model();
+    let mut est = ResidualEstimator::new(ResidualConfig::default()).unwrap();
+    let good = ResidualSample {
+        t: 1.0,
+        q: V::from([0.0, 0.9, 0.1, 0.2, 0.0]),
+        qd: V::zeros(),
+    };
+    let z = Applied::zero();
+    assert_eq!(est.step(&m, &good, &z), Ok(None));
+    let mut nan = good;
+    nan.t = 1.001;
+    nan.qd[3] = f64::NAN;
+    assert_eq!(est.step(&m, &nan, &z), Err(ResidualError::NonFinite));
+    let mut back = good;
+    back.t = 0.999;
+    assert_eq!(
+        est.step(&m, &back, &z),
+        Err(ResidualError::TimeNotIncreasing)
+    );
+    let bad_tau = Applied {
+        torque: [f64::INFINITY, 0.0],
+        ..z
+    };
+    let mut next = good;
+    next.t = 1.001;
+    assert_eq!(est.step(&m, &next, &bad_tau), Err(ResidualError::NonFinite));
+    assert!(est.step(&m, &next, &z).unwrap().is_some());
+    let mut late = next;
+    late.t = 2.0;
+    assert_eq!(est.step(&m, &late, &z), Err(ResidualError::Gap));
+    assert_eq!(est.rejected(), 4);
+    // After the gap the history restarts from the late sample.
+    late.t = 2.001;
+    let e = est.step(&m, &late, &z).unwrap().unwrap();
+    assert_eq!(e.count, 1);
+    assert!(e.force.iter().all(|v| v.is_finite()));
+}
+
+#[test]
+fn config_is_validated() {
+    for (window, max_dt) in [(0, 0.02), (65, 0.02), (10, 0.0), (10, f64::NAN)] {
+        let e = ResidualEstimator::new(ResidualConfig { window, max_dt }).unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains("residual."), "{msg}");
+    }
+}
