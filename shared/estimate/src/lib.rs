@@ -25,6 +25,7 @@ pub mod joints;
 pub mod pitch;
 pub mod residual;
 pub mod sensed;
+pub mod wire;
 pub mod wrench;
 
 pub use config::{
@@ -36,3 +37,4 @@ pub use residual::{
     Applied, MAX_WINDOW, ResidualError, ResidualEstimate, ResidualEstimator, ResidualSample,
 };
 pub use sensed::{SensedError, load_cell_to_world, sensed_force};
+pub use wire::force_sample;
