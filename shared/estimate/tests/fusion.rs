@@ -206,6 +206,12 @@ fn a_walk_advances_x_and_fills_the_state() {
             let r = reading(k, [p, knee, knee - p], [pd, 0.0, -pd], load);
             last = f.step(&m, &r, k as f64 * dt);
             assert_clean(&last);
+            if last.domain() == Some(Domain::Stance) {
+                // Foot flat on level ground: the hip height is the ankle height minus the
+                // closed-form ankle offset (pitch estimated to < 2 mrad, hence 2 mm).
+                let (_, rz) = ankle_rel(p, knee);
+                assert!((last.q[1] - (ANKLE_HEIGHT - rz)).abs() < 2e-3, "{last:?}");
+            }
             k += 1;
         }
         assert_eq!(last.domain(), Some(Domain::Stance));
@@ -254,6 +260,21 @@ fn a_walk_advances_x_and_fills_the_state() {
         "{stride_x:?}"
     );
     assert_eq!(f.counters().rejected_time, 0);
+    assert_eq!(f.counters().gaps, 0);
+    // A 100 ms gap (> max_dt = 20 ms) restarts the filters: counted, and the ankle rate
+    // (differentiated when the drive's is missing) is not taken across the gap.
+    let mut r = reading(k, [0.1, 0.3, 0.2], [0.0; 3], 0.0);
+    r.valid &= !(sensor_valid::JOINT_VELOCITY << 1);
+    let s = f.step(&m, &r, k as f64 * dt + 0.1);
+    assert_eq!(f.counters().gaps, 1);
+    assert_eq!(s.valid & state_valid::JOINTS, 0);
+    assert_clean(&s);
+    let s = f.step(
+        &m,
+        &reading(k + 1, [0.1, 0.3, 0.2], [0.0; 3], 0.0),
+        k as f64 * dt + 0.101,
+    );
+    assert_ne!(s.valid & state_valid::JOINTS, 0);
 }
 
 #[test]
