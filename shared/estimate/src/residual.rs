@@ -9,6 +9,11 @@
 //! computed in the second form: D is multiplied, never inverted or factorised (inverting
 //! the ill-conditioned floating-base D would amplify the velocity noise). The single
 //! estimates are averaged over the last `window` values in a fixed-capacity ring buffer.
+//!
+//! D and H do not depend on the base x, z (translation invariance) nor on ẋ, ż (Galilean
+//! invariance), but the base rows of q̈_est are differences of the fused base velocity:
+//! where fusion propagates the base (swing) or re-anchors it (heel strike), those rows
+//! carry that estimate's error.
 
 use nalgebra::SVector;
 use stance_model::{Coords, Model};
@@ -31,6 +36,20 @@ pub struct ResidualSample {
     pub q: Coords<N_DOF>,
     /// Measured velocity q̇_k (m/s, m/s, rad/s, rad/s, rad/s).
     pub qd: Coords<N_DOF>,
+}
+
+impl ResidualSample {
+    /// The sample of a fused `state` at its cycle time (`origin_ns` · 1e−9 s), or `None`
+    /// unless every bit a model-based controller needs
+    /// ([`stance_msgs::state_valid::FOR_CONTROL`]) is set.
+    pub fn from_state(state: &stance_msgs::State) -> Option<Self> {
+        use stance_msgs::state_valid::FOR_CONTROL;
+        (state.valid & FOR_CONTROL == FOR_CONTROL).then(|| Self {
+            t: state.header.origin_ns as f64 * 1e-9,
+            q: Coords::from(state.q),
+            qd: Coords::from(state.qd),
+        })
+    }
 }
 
 /// The generalized forces the controller used at cycle k−1: its joint torques τ and its

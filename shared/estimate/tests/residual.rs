@@ -258,3 +258,19 @@ fn config_is_validated() {
         assert!(msg.contains("residual."), "{msg}");
     }
 }
+
+#[test]
+fn sample_from_state_needs_the_control_bits() {
+    use stance_msgs::{State, state_valid};
+    let mut st = State {
+        q: [0.1, 0.9, 0.2, 0.3, -0.1],
+        qd: [1.0, 0.0, -0.5, 2.0, 0.4],
+        ..State::default()
+    };
+    st.header.origin_ns = 1_500_000_000;
+    st.valid = state_valid::FOR_CONTROL & !state_valid::PHASE;
+    assert!(ResidualSample::from_state(&st).is_none());
+    st.valid = state_valid::FOR_CONTROL;
+    let s = ResidualSample::from_state(&st).unwrap();
+    assert_eq!((s.t, s.q[2], s.qd[3]), (1.5, 0.2, 2.0));
+}
