@@ -12,5 +12,5 @@
 //!
 //! Results are printed as a table and written as JSON; no test asserts a timing.
 
-pub mod report;
 pub mod payload;
+pub mod report;

@@ -18,7 +18,10 @@ pub struct BenchSample {
 
 impl Default for BenchSample {
     fn default() -> Self {
-        Self { header: Header::default(), data: [0; FILL] }
+        Self {
+            header: Header::default(),
+            data: [0; FILL],
+        }
     }
 }
 

@@ -26,7 +26,14 @@ use stance_ipc::{Deadline, Ipc, RunId, WaitStrategy};
 use stance_msgs::Header;
 use stance_rt::{LatencyStats, MonotonicClock, RtSettings};
 
-const MODES: &[&str] = &["raw-spin", "raw-event", "stance-spin", "stance-event", "stance-hybrid", "uds"];
+const MODES: &[&str] = &[
+    "raw-spin",
+    "raw-event",
+    "stance-spin",
+    "stance-event",
+    "stance-hybrid",
+    "uds",
+];
 
 #[derive(Debug, Parser)]
 struct Args {
@@ -34,7 +41,10 @@ struct Args {
     #[arg(long, default_value_t = 100_000)]
     samples: u64,
     /// Modes to run, comma-separated.
-    #[arg(long, default_value = "raw-spin,raw-event,stance-spin,stance-event,stance-hybrid,uds")]
+    #[arg(
+        long,
+        default_value = "raw-spin,raw-event,stance-spin,stance-event,stance-hybrid,uds"
+    )]
     modes: String,
     /// Spin window of `stance-hybrid` (µs).
     #[arg(long, default_value_t = 50)]
@@ -96,16 +106,36 @@ fn pin(cpu: usize, mode: &str, args: &Args) {
 }
 
 fn ping_all(args: &Args) -> anyhow::Result<()> {
-    let modes: Vec<&str> = args.modes.split(',').map(str::trim).filter(|m| !m.is_empty()).collect();
+    let modes: Vec<&str> = args
+        .modes
+        .split(',')
+        .map(str::trim)
+        .filter(|m| !m.is_empty())
+        .collect();
     for m in &modes {
-        anyhow::ensure!(MODES.contains(m), "unknown mode {m:?}: expected one of {MODES:?}");
+        anyhow::ensure!(
+            MODES.contains(m),
+            "unknown mode {m:?}: expected one of {MODES:?}"
+        );
     }
     let mut rows = Vec::new();
     for mode in &modes {
         let id = format!("ipcb{}-{}", std::process::id(), mode.replace('-', ""));
         let mut child = Command::new(std::env::current_exe()?)
-            .args(["--pong", mode, "--id", &id, "--samples", &args.samples.to_string()])
-            .args(["--spin-us", &args.spin_us.to_string(), "--priority", &args.priority.to_string()])
+            .args([
+                "--pong",
+                mode,
+                "--id",
+                &id,
+                "--samples",
+                &args.samples.to_string(),
+            ])
+            .args([
+                "--spin-us",
+                &args.spin_us.to_string(),
+                "--priority",
+                &args.priority.to_string(),
+            ])
             .spawn()?;
         pin(0, mode, args);
         let stats = ping(mode, &id, args)?;
@@ -122,12 +152,22 @@ fn ping_all(args: &Args) -> anyhow::Result<()> {
     }
     let p50 = |n: &str| rows.iter().find(|r| r.name == n).map(|r| r.p50_us);
     let mut ratios = Vec::new();
-    for (stance, raw) in [("stance-spin", "raw-spin"), ("stance-event", "raw-event"), ("stance-hybrid", "raw-spin")] {
+    for (stance, raw) in [
+        ("stance-spin", "raw-spin"),
+        ("stance-event", "raw-event"),
+        ("stance-hybrid", "raw-spin"),
+    ] {
         if let (Some(s), Some(r)) = (p50(stance), p50(raw)) {
             ratios.push((format!("{stance} / {raw}"), s / r));
         }
     }
-    print_table(&format!("ipc round trip, 256-byte sample, {} round trips per mode (µs)", args.samples), &rows);
+    print_table(
+        &format!(
+            "ipc round trip, 256-byte sample, {} round trips per mode (µs)",
+            args.samples
+        ),
+        &rows,
+    );
     println!("  median ratios (stance / raw iceoryx2):");
     for (name, r) in &ratios {
         println!("    {name:<28} {r:.3}");
@@ -150,10 +190,16 @@ fn ping_all(args: &Args) -> anyhow::Result<()> {
 
 /// `uname -nrm` and the CPU count, for the record.
 pub fn machine() -> String {
-    let cpus = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(0);
+    let cpus = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(0);
     let model = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
-        .and_then(|t| t.lines().find(|l| l.starts_with("model name")).map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string()))
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
         .unwrap_or_default();
     format!("{cpus} CPUs, {model}")
 }
@@ -161,7 +207,13 @@ pub fn machine() -> String {
 const WARMUP: u64 = 2_000;
 
 fn sample(seq: u64) -> BenchSample {
-    let mut s = BenchSample { header: Header { seq, ..Header::default() }, ..BenchSample::default() };
+    let mut s = BenchSample {
+        header: Header {
+            seq,
+            ..Header::default()
+        },
+        ..BenchSample::default()
+    };
     s.data[0] = seq as u8;
     s
 }
@@ -170,7 +222,9 @@ fn sample(seq: u64) -> BenchSample {
 fn ping(mode: &str, id: &str, args: &Args) -> anyhow::Result<LatencyStats> {
     let mut stats = LatencyStats::new();
     let total = WARMUP + args.samples;
-    let mut rt = |i: u64, send_and_wait: &mut dyn FnMut(u64) -> anyhow::Result<bool>| -> anyhow::Result<()> {
+    let mut rt = |i: u64,
+                  send_and_wait: &mut dyn FnMut(u64) -> anyhow::Result<bool>|
+     -> anyhow::Result<()> {
         let t0 = MonotonicClock::now();
         anyhow::ensure!(send_and_wait(i)?, "{mode}: no echo for round trip {i}");
         if i >= WARMUP {
@@ -194,7 +248,10 @@ fn ping(mode: &str, id: &str, args: &Args) -> anyhow::Result<LatencyStats> {
             // Handshake: resend until the child answers.
             loop {
                 out.publish(&sample(u64::MAX)).map_err(anyhow::Error::msg)?;
-                if let Some(s) = inp.wait_latest(MonotonicClock::now() + 20_000_000).map_err(anyhow::Error::msg)? {
+                if let Some(s) = inp
+                    .wait_latest(MonotonicClock::now() + 20_000_000)
+                    .map_err(anyhow::Error::msg)?
+                {
                     if s.header.seq == u64::MAX {
                         break;
                     }
@@ -204,7 +261,10 @@ fn ping(mode: &str, id: &str, args: &Args) -> anyhow::Result<LatencyStats> {
                 rt(i, &mut |i| {
                     out.publish(&sample(i)).map_err(anyhow::Error::msg)?;
                     let deadline = Deadline::In(1_000_000_000);
-                    Ok(inp.wait_until(deadline, |s| s.header.seq == i).map_err(anyhow::Error::msg)?.is_some())
+                    Ok(inp
+                        .wait_until(deadline, |s| s.header.seq == i)
+                        .map_err(anyhow::Error::msg)?
+                        .is_some())
                 })?;
             }
         }
@@ -262,7 +322,10 @@ fn pong(mode: &str, args: &Args) -> anyhow::Result<()> {
             let mut inp = ipc.subscriber_on::<BenchSample>("bench/ping", 1, strategy)?;
             let mut out = ipc.publisher_on::<BenchSample>("bench/pong")?;
             loop {
-                let Some(s) = inp.wait_latest(Deadline::In(10_000_000_000)).map_err(anyhow::Error::msg)? else {
+                let Some(s) = inp
+                    .wait_latest(Deadline::In(10_000_000_000))
+                    .map_err(anyhow::Error::msg)?
+                else {
                     anyhow::bail!("pong: nothing received for 10 s");
                 };
                 out.publish(&s).map_err(anyhow::Error::msg)?;
@@ -294,13 +357,18 @@ fn strategy_of(mode: &str, spin_us: u64) -> WaitStrategy {
     match mode {
         "stance-spin" => WaitStrategy::Spin,
         "stance-event" => WaitStrategy::Event,
-        _ => WaitStrategy::Hybrid { spin_ns: spin_us * 1000 },
+        _ => WaitStrategy::Hybrid {
+            spin_ns: spin_us * 1000,
+        },
     }
 }
 
 fn uds_paths(id: &str) -> (PathBuf, PathBuf) {
     let dir = std::env::temp_dir();
-    (dir.join(format!("{id}-ping.sock")), dir.join(format!("{id}-pong.sock")))
+    (
+        dir.join(format!("{id}-ping.sock")),
+        dir.join(format!("{id}-pong.sock")),
+    )
 }
 
 fn bytes(s: &BenchSample) -> &[u8] {
@@ -319,12 +387,19 @@ struct RawPair {
 
 impl RawPair {
     fn open(id: &str, me: &str, peer: &str, events: bool) -> anyhow::Result<Self> {
-        let node = NodeBuilder::new().signal_handling_mode(SignalHandlingMode::Disabled).create::<ipc::Service>()?;
+        let node = NodeBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()?;
         let svc = |name: &str| -> anyhow::Result<_> {
             let sn = ServiceName::new(&format!("raw/{id}/{name}"))?;
             let mut last = None;
             for _ in 0..200 {
-                match node.service_builder(&sn).publish_subscribe::<BenchSample>().enable_safe_overflow(true).open_or_create() {
+                match node
+                    .service_builder(&sn)
+                    .publish_subscribe::<BenchSample>()
+                    .enable_safe_overflow(true)
+                    .open_or_create()
+                {
                     Ok(s) => return Ok(s),
                     Err(e) => last = Some(format!("{e:?}")),
                 }
@@ -349,15 +424,27 @@ impl RawPair {
         let publisher = out.publisher_builder().create()?;
         let subscriber = inp.subscriber_builder().buffer_size(1).create()?;
         let (notifier, listener) = if events {
-            (Some(ev(me)?.notifier_builder().create()?), Some(ev(peer)?.listener_builder().create()?))
+            (
+                Some(ev(me)?.notifier_builder().create()?),
+                Some(ev(peer)?.listener_builder().create()?),
+            )
         } else {
             (None, None)
         };
-        Ok(Self { _node: node, publisher, subscriber, notifier, listener })
+        Ok(Self {
+            _node: node,
+            publisher,
+            subscriber,
+            notifier,
+            listener,
+        })
     }
 
     fn send(&self, seq: u64) -> anyhow::Result<()> {
-        self.publisher.loan_uninit()?.write_payload(sample(seq)).send()?;
+        self.publisher
+            .loan_uninit()?
+            .write_payload(sample(seq))
+            .send()?;
         if let Some(n) = &self.notifier {
             n.notify()?;
         }

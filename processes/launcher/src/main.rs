@@ -2,6 +2,7 @@
 //! configuration file, supervises it and stops it in order, then prints a summary.
 
 mod child;
+mod model_eval;
 mod run;
 mod summary;
 mod supervisor;
@@ -28,12 +29,22 @@ enum Commands {
     /// or configuration; 2 a critical process died (or exhausted its restarts); 3 a process did
     /// not come up.
     Run(run::RunArgs),
+    /// Model tools.
+    #[command(subcommand)]
+    Model(ModelCommand),
+}
+
+#[derive(Debug, Subcommand)]
+enum ModelCommand {
+    /// Print D, H, gravity, the heel/toe/socket Jacobians and J̇q̇ of a URDF at one state.
+    Eval(model_eval::EvalArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
         Commands::Run(args) => run::main(&args),
+        Commands::Model(ModelCommand::Eval(args)) => model_eval::main(&args),
     }
 }
 

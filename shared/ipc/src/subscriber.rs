@@ -139,7 +139,10 @@ impl<T: Sample> Subscriber<T> {
 
     /// Waits until a sample is available or `deadline_ns` (CLOCK_MONOTONIC) passes, and
     /// returns the newest one (`None` on time-out).
-    pub fn wait_latest(&mut self, deadline: impl Into<Deadline>) -> Result<Option<T>, ReceiveError> {
+    pub fn wait_latest(
+        &mut self,
+        deadline: impl Into<Deadline>,
+    ) -> Result<Option<T>, ReceiveError> {
         self.wait_with(deadline.into(), Self::try_latest)
     }
 
@@ -215,7 +218,9 @@ impl<T: Sample> Subscriber<T> {
             if let Some(s) = take(self)? {
                 return Ok(Some(s));
             }
-            let Some(listener) = &self.listener else { continue };
+            let Some(listener) = &self.listener else {
+                continue;
+            };
             let result = if deadline_ns == u64::MAX {
                 listener.blocking_wait(|_| {})
             } else {
@@ -231,7 +236,9 @@ impl<T: Sample> Subscriber<T> {
     /// in the listener's socket. Draining costs a system call, so it is done only before
     /// blocking and, to keep the socket from filling up, every `DRAIN_EVERY` such waits.
     fn note_wait_without_blocking(&mut self) {
-        let Some(listener) = &self.listener else { return };
+        let Some(listener) = &self.listener else {
+            return;
+        };
         self.undrained += 1;
         if self.undrained >= DRAIN_EVERY {
             let _ = listener.try_wait(|_| {});
