@@ -76,7 +76,7 @@ fn run(args: &Args) -> anyhow::Result<()> {
         h.safe_entries = gate.safe_entries();
         h.dropped_samples = commands.stats().seq_gaps;
         h.rejected_inputs = commands.stats().discarded;
-        if cycles % SUMMARY_EVERY == 0 {
+        if cycles.is_multiple_of(SUMMARY_EVERY) {
             ctx.health.set_latency(last_latency, &e2e);
         } else {
             ctx.health.health_mut().last_latency_ns = last_latency;

@@ -248,13 +248,11 @@ fn ping(mode: &str, id: &str, args: &Args) -> anyhow::Result<LatencyStats> {
             // Handshake: resend until the child answers.
             loop {
                 out.publish(&sample(u64::MAX)).map_err(anyhow::Error::msg)?;
-                if let Some(s) = inp
-                    .wait_latest(MonotonicClock::now() + 20_000_000)
-                    .map_err(anyhow::Error::msg)?
-                {
-                    if s.header.seq == u64::MAX {
-                        break;
-                    }
+                let echo = inp
+                    .wait_latest(Deadline::In(20_000_000))
+                    .map_err(anyhow::Error::msg)?;
+                if echo.is_some_and(|s| s.header.seq == u64::MAX) {
+                    break;
                 }
             }
             for i in 0..total {
@@ -469,10 +467,12 @@ impl RawPair {
             self.send(u64::MAX)?;
             let end = MonotonicClock::now() + 20_000_000;
             while MonotonicClock::now() < end {
-                if let Some(s) = self.subscriber.receive()? {
-                    if s.payload().header.seq == u64::MAX {
-                        return Ok(());
-                    }
+                if self
+                    .subscriber
+                    .receive()?
+                    .is_some_and(|s| s.payload().header.seq == u64::MAX)
+                {
+                    return Ok(());
                 }
             }
         }

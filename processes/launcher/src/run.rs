@@ -155,15 +155,15 @@ impl Launcher {
                 }
                 // Any started process that dies now fails the start-up.
                 for &j in &self.order {
-                    if let Some(pid) = self.processes[j].pid {
-                        if let Some(r) = child::try_reap(pid) {
-                            let name = self.processes[j].cfg.name.clone();
-                            self.processes[j].ended(r);
-                            return Err(Ending::Startup(format!(
-                                "process {name:?} ended during start-up ({})",
-                                r.exit
-                            )));
-                        }
+                    if let Some(pid) = self.processes[j].pid
+                        && let Some(r) = child::try_reap(pid)
+                    {
+                        let name = self.processes[j].cfg.name.clone();
+                        self.processes[j].ended(r);
+                        return Err(Ending::Startup(format!(
+                            "process {name:?} ended during start-up ({})",
+                            r.exit
+                        )));
                     }
                 }
                 if Instant::now() > deadline {
@@ -224,10 +224,10 @@ impl Launcher {
             if self.term.is_raised() {
                 return Ending::Asked("stopped by signal".into());
             }
-            if let Some(d) = self.duration {
-                if started.elapsed() >= d {
-                    return Ending::Asked(format!("duration of {:.1} s elapsed", d.as_secs_f64()));
-                }
+            if let Some(d) = self.duration
+                && started.elapsed() >= d
+            {
+                return Ending::Asked(format!("duration of {:.1} s elapsed", d.as_secs_f64()));
             }
             self.drain_health();
             for i in self.order.clone() {

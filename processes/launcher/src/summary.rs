@@ -106,16 +106,8 @@ impl Summary {
         println!("  restarts:         {}", self.restarts);
         println!();
         println!(
-            "  {:<14} {:<12} {:>9} {:>8} {:>9} {:>8} {:>9} {:>10}  {}",
-            "process",
-            "role",
-            "cycles",
-            "cpu %",
-            "p50 µs",
-            "p99 µs",
-            "restarts",
-            "dropped",
-            "state / exits"
+            "  {:<14} {:<12} {:>9} {:>8} {:>9} {:>8} {:>9} {:>10}  state / exits",
+            "process", "role", "cycles", "cpu %", "p50 µs", "p99 µs", "restarts", "dropped"
         );
         for p in &self.processes {
             let exits = if p.exits.is_empty() {

@@ -92,7 +92,7 @@ pub fn load_str(
     binaries: &BinarySearch,
 ) -> Result<RunConfig, ConfigError> {
     let src = Source { path, text };
-    let raw: RawFile = toml::from_str(text).map_err(|e| src.from_toml(&e))?;
+    let raw: RawFile = toml::from_str(text).map_err(|e| src.toml_error(&e))?;
     let Some(raw_loop) = &raw.loop_ else {
         return Err(src.error("loop", "missing section [loop]: period_us is required"));
     };

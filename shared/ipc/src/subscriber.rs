@@ -194,7 +194,7 @@ impl<T: Sample> Subscriber<T> {
             }
             // While spinning, read the clock only every few polls: it costs as much as a poll.
             polls = polls.wrapping_add(1);
-            if start < spin_until && polls % CLOCK_EVERY != 0 {
+            if start < spin_until && !polls.is_multiple_of(CLOCK_EVERY) {
                 core::hint::spin_loop();
                 continue;
             }
@@ -286,9 +286,6 @@ mod tests {
         assert_eq!(block_for(999), Duration::from_micros(1));
         assert_eq!(block_for(1000), Duration::from_micros(1));
         assert_eq!(block_for(1001), Duration::from_micros(2));
-        assert_eq!(
-            block_for(u64::MAX / 2).as_nanos() >= u128::from(u64::MAX / 2),
-            true
-        );
+        assert!(block_for(u64::MAX / 2).as_nanos() >= u128::from(u64::MAX / 2));
     }
 }

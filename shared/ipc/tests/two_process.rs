@@ -228,10 +228,10 @@ fn a_publisher_killed_with_sigkill_and_restarted_recovers() {
         let mut child = spawn_child("publish", &run, &marker.to_string());
         let end = Instant::now() + Duration::from_secs(20);
         let pid = loop {
-            if let Some(h) = sub.wait_next(MonotonicClock::now() + 10_000_000).unwrap() {
-                if h.header.instance == marker {
-                    break h.pid;
-                }
+            if let Some(h) = sub.wait_next(MonotonicClock::now() + 10_000_000).unwrap()
+                && h.header.instance == marker
+            {
+                break h.pid;
             }
             assert!(
                 Instant::now() < end,

@@ -118,17 +118,15 @@ impl RtSettings {
                 Ok(()) => guard.applied.push(format!("SCHED_FIFO {priority}")),
                 Err(e) => soft(&mut guard, e)?,
             }
-            if self.spinning {
-                if let Some(runtime) = rt_throttling_runtime_us() {
-                    let msg = format!(
-                        "RT throttling is on (/proc/sys/kernel/sched_rt_runtime_us = {runtime}, not -1): \
-                         a spinning SCHED_FIFO process is stalled for the rest of every period \
-                         once it used its budget (measured: ~50 ms every second). Use event \
-                         waiting, or `echo -1 > /proc/sys/kernel/sched_rt_runtime_us` (scripts/rt-tune.sh)."
-                    );
-                    tracing::warn!("{msg}");
-                    guard.warnings.push(msg);
-                }
+            if let Some(runtime) = rt_throttling_runtime_us().filter(|_| self.spinning) {
+                let msg = format!(
+                    "RT throttling is on (/proc/sys/kernel/sched_rt_runtime_us = {runtime}, not -1): \
+                     a spinning SCHED_FIFO process is stalled for the rest of every period \
+                     once it used its budget (measured: ~50 ms every second). Use event \
+                     waiting, or `echo -1 > /proc/sys/kernel/sched_rt_runtime_us` (scripts/rt-tune.sh)."
+                );
+                tracing::warn!("{msg}");
+                guard.warnings.push(msg);
             }
         }
         Ok(guard)

@@ -69,7 +69,11 @@ fn wake_latency_statistics_match_the_injected_lateness() {
         fn sleep_until_ns(&self, deadline: u64) {
             let n = self.n.get() + 1;
             self.n.set(n);
-            let extra = if n % 100 == 0 { 1_000_000 } else { 10_000 };
+            let extra = if n.is_multiple_of(100) {
+                1_000_000
+            } else {
+                10_000
+            };
             self.inner.set(deadline + extra);
         }
     }
