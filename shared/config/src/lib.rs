@@ -1,7 +1,7 @@
 //! The run configuration of stance: one TOML file describes a run — the loop (period,
 //! deadline, miss policy), the launcher's time-outs, the real-time defaults, and the process
 //! set (role, binary, arguments, priority, CPU, wait strategy, restart policy, criticality,
-//! start order).
+//! start order) — and, for simulation, the plant (`[sim]`, see [`sim`]).
 //!
 //! Loading happens in two stages, once, at start-up: the text is parsed into raw structs that
 //! reject unknown fields ([`raw`]), then validated into typed values ([`RunConfig`]). Every
@@ -14,9 +14,14 @@ mod error;
 mod process;
 pub mod raw;
 mod run;
+pub mod sim;
 mod source;
 
 pub use error::ConfigError;
 pub use process::{ProcessConfig, RestartPolicy, Wait};
 pub use run::{LauncherConfig, LoopConfig, MissPolicy, RtDefaults, RunConfig, load, load_str};
+pub use sim::{
+    FaultConfig, FaultJoint, FaultKind, HumanConfig, HumanMode, SensorGroup, SensorNoise,
+    SensorsConfig, SimClock, SimConfig, TerrainKind, TerrainParams,
+};
 pub use source::BinarySearch;

@@ -23,6 +23,8 @@ pub struct RawFile {
     /// `[[process]]`.
     #[serde(default)]
     pub process: Vec<RawProcess>,
+    /// `[sim]`: the simulated plant.
+    pub sim: Option<crate::sim::RawSim>,
 }
 
 /// `[run]`.

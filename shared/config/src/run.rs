@@ -6,6 +6,7 @@ use stance_msgs::Role;
 use toml::Spanned;
 
 use crate::raw::{RawFile, RawLauncher, RawLoop, RawProcess, RawRt};
+use crate::sim::{SimConfig, validate_sim};
 use crate::source::Source;
 use crate::{BinarySearch, ConfigError, ProcessConfig, RestartPolicy, Wait};
 
@@ -72,6 +73,8 @@ pub struct RunConfig {
     pub rt: RtDefaults,
     /// The process set, in file order.
     pub processes: Vec<ProcessConfig>,
+    /// `[sim]`, when the file has one.
+    pub sim: Option<SimConfig>,
 }
 
 /// Reads and validates the file at `path`.
@@ -92,7 +95,7 @@ pub fn load_str(
     binaries: &BinarySearch,
 ) -> Result<RunConfig, ConfigError> {
     let src = Source { path, text };
-    let raw: RawFile = toml::from_str(text).map_err(|e| src.from_toml(&e))?;
+    let raw: RawFile = toml::from_str(text).map_err(|e| src.toml_error(&e))?;
     let Some(raw_loop) = &raw.loop_ else {
         return Err(src.error("loop", "missing section [loop]: period_us is required"));
     };
@@ -122,6 +125,11 @@ pub fn load_str(
         processes.push(v);
     }
     check_set(&src, &raw.process, &processes)?;
+    let sim = raw
+        .sim
+        .as_ref()
+        .map(|s| validate_sim(&src, s))
+        .transpose()?;
     Ok(RunConfig {
         path: path.to_path_buf(),
         text: text.to_string(),
@@ -134,6 +142,7 @@ pub fn load_str(
         launcher,
         rt,
         processes,
+        sim,
     })
 }
 
@@ -167,6 +176,11 @@ impl RunConfig {
             }
         }
         order
+    }
+
+    /// Whether the set has a process with `role`.
+    pub fn has_role(&self, role: Role) -> bool {
+        self.processes.iter().any(|p| p.role == role)
     }
 
     /// The process that owns the cycle, if the set has one.

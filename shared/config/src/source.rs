@@ -49,7 +49,7 @@ impl Source<'_> {
 
     /// Converts a TOML parse or type error: its span gives the line, and the key written at
     /// the start of that line names the field when the message does not.
-    pub fn from_toml(&self, err: &toml::de::Error) -> ConfigError {
+    pub fn toml_error(&self, err: &toml::de::Error) -> ConfigError {
         let line = err.span().map(|s| self.line_of(s.start));
         let message = err.message().trim().to_string();
         let field = backticked(&message)

@@ -1,0 +1,97 @@
+//! Fault injection: configured windows of sensor dropout, NaN bursts, stuck encoders, a load
+//! cell offset and a joint torque disturbance, applied to the published readings and to the
+//! plant's joint torques.
+
+use stance_config::{FaultConfig, FaultKind, SensorGroup};
+use stance_msgs::SensorsRaw;
+
+use crate::sensors::{fill_group, group_bits};
+
+/// The configured faults and what they remember (stuck values, frozen offsets).
+#[derive(Debug, Clone)]
+pub struct Faults {
+    faults: Vec<FaultConfig>,
+    /// Per fault: whether it was active last cycle.
+    was_active: Vec<bool>,
+    /// Per fault: the held value (stuck encoder) or the offsets (load cell).
+    memory: Vec<[f64; 6]>,
+    /// Running minimum of each load-cell axis over the valid readings so far.
+    load_cell_min: [f64; 6],
+    /// Last published encoder values.
+    last_encoder: [f64; 2],
+}
+
+impl Faults {
+    /// The faults of a run (set-up allocates their state once).
+    pub fn new(faults: &[FaultConfig]) -> Self {
+        Self {
+            faults: faults.to_vec(),
+            was_active: vec![false; faults.len()],
+            memory: vec![[0.0; 6]; faults.len()],
+            load_cell_min: [f64::INFINITY; 6],
+            last_encoder: [0.0; 2],
+        }
+    }
+
+    fn active(f: &FaultConfig, t: f64) -> bool {
+        t >= f.start_s && t < f.start_s + f.duration_s
+    }
+
+    /// Applies the sensor faults active at time t (s) to a reading, in place.
+    pub fn apply_to_reading(&mut self, t: f64, r: &mut SensorsRaw) {
+        for (i, v) in r.load_cell.iter().enumerate() {
+            if v.is_finite() {
+                self.load_cell_min[i] = self.load_cell_min[i].min(*v);
+            }
+        }
+        for (i, f) in self.faults.iter().enumerate() {
+            let on = Self::active(f, t);
+            let onset = on && !self.was_active[i];
+            self.was_active[i] = on;
+            if !on {
+                continue;
+            }
+            match f.kind {
+                FaultKind::Dropout(g) => {
+                    fill_group(g, 0.0, r);
+                    r.valid &= !group_bits(g);
+                }
+                FaultKind::NanBurst(g) => fill_group(g, f64::NAN, r),
+                FaultKind::StuckEncoder(j) => {
+                    let j = j as usize;
+                    if onset {
+                        self.memory[i][0] = self.last_encoder[j];
+                    }
+                    r.joints[j].position = self.memory[i][0];
+                }
+                FaultKind::LoadCellOffset { fraction } => {
+                    if onset {
+                        for (m, lo) in self.memory[i].iter_mut().zip(self.load_cell_min) {
+                            *m = if lo.is_finite() { fraction * lo } else { 0.0 };
+                        }
+                    }
+                    for (v, m) in r.load_cell.iter_mut().zip(self.memory[i]) {
+                        *v += m;
+                    }
+                }
+                FaultKind::TorqueDisturbance { .. } => {}
+            }
+        }
+        if r.valid & group_bits(SensorGroup::Encoder) != 0 {
+            self.last_encoder = [r.joints[0].position, r.joints[1].position];
+        }
+    }
+
+    /// External joint torques (knee, ankle; N·m) of the disturbances active at time t.
+    pub fn torque_disturbance(&self, t: f64) -> [f64; 2] {
+        let mut out = [0.0; 2];
+        for f in &self.faults {
+            if let FaultKind::TorqueDisturbance { joint, torque } = f.kind
+                && Self::active(f, t)
+            {
+                out[joint as usize] += torque;
+            }
+        }
+        out
+    }
+}

@@ -1,0 +1,53 @@
+//! Time stepping: D(q) q̈ = τ − H(q, q̇) solved by Cholesky, then semi-implicit (symplectic)
+//! Euler, q̇ ← q̇ + h q̈, q ← q + h q̇.
+//!
+//! Why this scheme is enough for the stiff contact: semi-implicit Euler is stable for an
+//! undamped oscillator while ω h < 2 and keeps its energy bounded (it is symplectic). The
+//! stiffest mode of the plant is the toe on the rigid floor: the linearised contact stiffness
+//! dF/dδ = n F / δ is ≈ 1.7·10⁶ N/m under 600 N (δ ≈ 0.5 mm), on an effective mass of
+//! ≥ 0.15 kg (the foot rotating about the ankle), ω ≈ 3.4·10³ rad/s; with 20 sub-steps per
+//! 1 ms cycle (h = 50 µs) ω h ≈ 0.17, and the contact and friction damping rates c/m stay
+//! below 1/h as well. Softer terrains are further from the limit. RK4 would cost four model
+//! evaluations per sub-step for accuracy the contact model does not have.
+
+use stance_model::{Coords, Kinematics};
+
+use crate::{N, StepError};
+
+/// q̈ from the kinematics at (q, q̇) and the generalized force τ.
+pub fn accelerations(kin: &Kinematics<'_, N>, tau: &Coords<N>) -> Result<Coords<N>, StepError> {
+    let d = kin.mass_matrix();
+    let h = kin.nonlinear_effects().map_err(|_| StepError::Model)?;
+    let chol = d.cholesky().ok_or(StepError::SingularMassMatrix)?;
+    Ok(chol.solve(&(tau - h)))
+}
+
+/// One semi-implicit Euler step of length `h` (s).
+pub fn semi_implicit_euler(q: &mut Coords<N>, qd: &mut Coords<N>, qdd: &Coords<N>, h: f64) {
+    *qd += qdd * h;
+    *q += *qd * h;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A unit oscillator integrated for many periods: the amplitude stays within the scheme's
+    /// known bound.
+    #[test]
+    fn symplectic_euler_keeps_an_oscillator_bounded() {
+        let h = 0.1;
+        let (mut q, mut qd) = (Coords::<N>::zeros(), Coords::<N>::zeros());
+        q[0] = 1.0;
+        let e0 = q[0] * q[0] + qd[0] * qd[0] - h * q[0] * qd[0];
+        for _ in 0..100_000 {
+            let mut qdd = Coords::<N>::zeros();
+            qdd[0] = -q[0];
+            semi_implicit_euler(&mut q, &mut qd, &qdd, h);
+        }
+        // q² + q̇² − h q q̇ is an exact invariant of this velocity-first map for q̈ = −q.
+        let e1 = q[0] * q[0] + qd[0] * qd[0] - h * q[0] * qd[0];
+        assert!((e1 - e0).abs() < 1e-9, "{e0} {e1}");
+        assert!(q[0].abs() <= 1.1 && qd[0].abs() <= 1.1);
+    }
+}

@@ -1,0 +1,71 @@
+//! # stance-sim-plant — the simulated human–prosthesis plant
+//!
+//! The leg of the URDF (`shared/model`, q = [x, z, pitch, knee, ankle], floating base at the
+//! hip) on compliant ground, driven at the socket by a human the controller does not know,
+//! read by imperfect sensors. This library is the physics and is pure: no clock, file or
+//! socket; time advances by [`Plant::step`], the noise seed comes in with the configuration.
+//! The binary `stance-sim-plant` wires it to the transport and the clock.
+//!
+//! - [`terrain`]: Hunt–Crossley normal force and regularised Coulomb friction, four presets;
+//! - [`contact`]: heel and toe contact forces and their generalized force;
+//! - [`human`]: impedance toward a hip/thigh path from the gait data plus the weight-bearing
+//!   load, applied as a socket wrench (the interaction force);
+//! - [`integrator`]: semi-implicit Euler sub-steps (stability argument there);
+//! - [`sensors`]: quantised encoders, joint rate and torque, thigh IMU, load cell, insole,
+//!   with noise, bias and delay; [`faults`]: dropout, NaN burst, stuck encoder, load-cell
+//!   offset, torque disturbance;
+//! - [`plant`]: the cycle — sense, step with a zero-order-hold torque, truth.
+//!
+//! Units are SI (m, rad, N, N·m, s). Per-cycle calls allocate nothing (checked by
+//! `tests/no_alloc.rs`) and return a `Copy` [`StepError`] instead of panicking.
+
+// Index loops over the two joints and the eight cells read better than zipped iterators.
+#![allow(clippy::needless_range_loop)]
+
+pub mod contact;
+pub mod faults;
+pub mod human;
+pub mod integrator;
+pub mod plant;
+pub mod rng;
+pub mod sensors;
+pub mod terrain;
+
+pub use plant::{Plant, STANCE_THRESHOLD_N};
+
+/// Coordinates of the leg: base x, base z, base pitch, knee, ankle.
+pub const N: usize = 5;
+
+/// Why the plant could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum SetupError {
+    /// The URDF was rejected.
+    #[error("model: {0}")]
+    Model(#[from] stance_model::ModelError),
+    /// The URDF lacks a frame the plant needs (heel, toe, socket, foot).
+    #[error("model: {0}")]
+    Frame(#[from] stance_model::FrameNotFound),
+    /// The gait CSV was rejected.
+    #[error("gait data: {0}")]
+    Gait(#[from] stance_gait::data::CsvError),
+    /// The period is zero.
+    #[error("the cycle period must be > 0 ns")]
+    Period,
+    /// The initial posture could not be evaluated (non-finite gait data).
+    #[error("the initial posture from the gait data is not finite")]
+    InitialState,
+}
+
+/// Why a cycle failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum StepError {
+    /// The model rejected the state (non-finite values).
+    #[error("the model rejected the state (non-finite)")]
+    Model,
+    /// D(q) is not positive definite.
+    #[error("the mass matrix is not positive definite")]
+    SingularMassMatrix,
+    /// The state became non-finite.
+    #[error("the simulation diverged (non-finite state)")]
+    Diverged,
+}

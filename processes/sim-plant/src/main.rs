@@ -1,0 +1,212 @@
+//! `stance-sim-plant`: the simulated plant as a process. Owns the cycle in simulation:
+//! publishes `sensors/raw` and `sim/truth` every cycle, takes the `command` of the cycle
+//! (through the hold-then-safe gate) when the set has a controller, applies zero torque and
+//! says so in `health` when it has none. Clocks: `realtime` (absolute-deadline periodic loop)
+//! or `lockstep` (the next cycle starts as soon as this one's command is in).
+
+use std::process::ExitCode;
+
+use anyhow::{Context, bail};
+use clap::Parser;
+use stance_config::{SimClock, SimConfig};
+use stance_msgs::{Command, CommandMode, HealthDetail, ProcessState, Role, SensorsRaw, SimTruth};
+use stance_process::{ProcessArgs, ProcessContext};
+use stance_rt::{CommandGate, GateDecision, LatencyStats, MonotonicClock, PeriodicLoop};
+use stance_sim_plant::Plant;
+
+#[derive(Debug, Parser)]
+struct Args {
+    #[command(flatten)]
+    common: ProcessArgs,
+}
+
+/// Percentiles are recomputed every this many cycles (the HDR query walks the histogram).
+const SUMMARY_EVERY: u64 = 256;
+/// Lockstep without a deadline still gives up on a command after this long (ns), so a dead
+/// controller cannot hang the plant.
+const LOCKSTEP_TIMEOUT_NS: u64 = 1_000_000_000;
+
+fn main() -> ExitCode {
+    match run(&Args::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("stance-sim-plant: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn build_plant(sim: &SimConfig, period_ns: u64) -> anyhow::Result<Plant> {
+    let urdf = std::fs::read_to_string(&sim.model_path)
+        .with_context(|| format!("sim.model: cannot read {}", sim.model_path.display()))?;
+    let gait = std::fs::read_to_string(&sim.gait_path)
+        .with_context(|| format!("sim.gait: cannot read {}", sim.gait_path.display()))?;
+    Plant::from_texts(&urdf, &gait, sim, period_ns).context("building the plant")
+}
+
+/// The torque of a gate decision (N·m): the command's torque in torque mode, −d q̇ in damping
+/// mode, zero in safe mode or for a zero-torque command.
+fn torque_of(decision: &GateDecision<Command>, joint_rates: [f64; 2]) -> [f64; 2] {
+    let cmd = match decision {
+        GateDecision::Apply(c) | GateDecision::Hold(c) => c,
+        GateDecision::Safe => return [0.0; 2],
+    };
+    match CommandMode::from_raw(cmd.mode) {
+        Some(CommandMode::Torque) => cmd.torque,
+        Some(CommandMode::Damping) => [
+            -cmd.damping[0] * joint_rates[0],
+            -cmd.damping[1] * joint_rates[1],
+        ],
+        _ => [0.0; 2],
+    }
+}
+
+fn run(args: &Args) -> anyhow::Result<()> {
+    let mut ctx = ProcessContext::start(&args.common, Role::SimPlant)?;
+    let Some(sim) = ctx.run.sim.clone() else {
+        bail!(
+            "{}: no [sim] section: the simulated plant needs one",
+            ctx.run.path.display()
+        );
+    };
+    let lp = ctx.run.loop_;
+    let mut plant = build_plant(&sim, lp.period_ns)?;
+    let has_controller = ctx.run.has_role(Role::Controller);
+    let mut sensors = ctx.ipc.publisher::<SensorsRaw>()?;
+    let mut truth_pub = ctx.ipc.publisher::<SimTruth>()?;
+    let mut commands = ctx.ipc.subscriber::<Command>(4, ctx.wait_strategy())?;
+    let mut gate = CommandGate::<Command>::new(lp.hold_cycles, lp.rearm_cycles);
+    let mut e2e = LatencyStats::new();
+    let stop_after = sim
+        .stop_after_s
+        .map(|s| (s * 1e9 / lp.period_ns as f64).ceil() as u64);
+    ctx.apply_rt()?;
+    let detail = if has_controller {
+        HealthDetail::None
+    } else {
+        HealthDetail::NoController
+    };
+    ctx.running(detail);
+    tracing::info!(
+        "sim-plant: clock {:?}, terrain {}, {} sub-steps, seed {}, {}",
+        sim.clock,
+        plant.terrain().kind.name(),
+        sim.substeps,
+        sim.seed,
+        if has_controller {
+            "waiting for the controller's command each cycle"
+        } else {
+            "no controller in the set: zero torque"
+        }
+    );
+
+    let mut periodic = PeriodicLoop::new(MonotonicClock, lp.period_ns);
+    let mut misses = 0u64;
+    let mut last_latency = 0;
+    let mut failure = None;
+    while !ctx.term.is_raised() {
+        if stop_after.is_some_and(|n| plant.cycle() >= n) {
+            break;
+        }
+        let k = plant.cycle();
+        let t_k = match sim.clock {
+            SimClock::Realtime => {
+                periodic.wait_next();
+                MonotonicClock::now()
+            }
+            SimClock::Lockstep => MonotonicClock::now(),
+        };
+        let mut raw = match plant.sense() {
+            Ok(r) => r,
+            Err(e) => {
+                failure = Some(e);
+                break;
+            }
+        };
+        raw.header.origin_ns = t_k;
+        raw.header.publish_ns = MonotonicClock::now();
+        let published = sensors.publish(&raw).is_ok();
+        let (torque, detail) = if has_controller {
+            let deadline = match sim.clock {
+                SimClock::Realtime => t_k + lp.deadline_ns,
+                SimClock::Lockstep => t_k + LOCKSTEP_TIMEOUT_NS,
+            };
+            let cmd = if published {
+                commands
+                    .wait_until(deadline, |c| c.header.seq == k)
+                    .ok()
+                    .flatten()
+            } else {
+                None
+            };
+            let taken = MonotonicClock::now();
+            match cmd {
+                Some(_) => {
+                    last_latency = taken - t_k;
+                    e2e.record(last_latency);
+                }
+                None => misses += 1,
+            }
+            let decision = gate.on_cycle(cmd);
+            let (_, qd) = plant.state();
+            let detail = match decision {
+                GateDecision::Apply(_) => HealthDetail::None,
+                GateDecision::Hold(_) => HealthDetail::HoldingLastCommand,
+                GateDecision::Safe => HealthDetail::SafeCommandTimeout,
+            };
+            (torque_of(&decision, [qd[3], qd[4]]), detail)
+        } else {
+            ([0.0; 2], HealthDetail::NoController)
+        };
+        let mut truth = match plant.step(torque) {
+            Ok(t) => *t,
+            Err(e) => {
+                failure = Some(e);
+                break;
+            }
+        };
+        truth.header.origin_ns = t_k;
+        truth.header.publish_ns = MonotonicClock::now();
+        let _ = truth_pub.publish(&truth);
+
+        let state = if has_controller && gate.is_safe() {
+            ProcessState::Safe
+        } else {
+            ProcessState::Running
+        };
+        ctx.health.set_state(state, detail);
+        let h = ctx.health.health_mut();
+        h.header.seq = k;
+        h.cycles = k + 1;
+        h.deadline_misses = misses;
+        h.safe_entries = gate.safe_entries();
+        h.dropped_samples = commands.stats().seq_gaps;
+        h.rejected_inputs = commands.stats().discarded;
+        if (k + 1) % SUMMARY_EVERY == 0 {
+            ctx.health.set_latency(last_latency, &e2e);
+        } else {
+            ctx.health.health_mut().last_latency_ns = last_latency;
+        }
+        ctx.health.publish(MonotonicClock::now());
+    }
+    ctx.health.set_latency(last_latency, &e2e);
+    if let Some(e) = failure {
+        ctx.health
+            .set_state(ProcessState::Failed, HealthDetail::None);
+        bail!("cycle {}: {e}", plant.cycle());
+    }
+    ctx.stopping();
+    tracing::info!(
+        "sim-plant: {} cycles ({:.2} s simulated), {} deadline misses, {} overruns{}",
+        plant.cycle(),
+        plant.time(),
+        misses,
+        periodic.overruns(),
+        if has_controller {
+            ""
+        } else {
+            "; zero torque throughout (no controller)"
+        }
+    );
+    Ok(())
+}

@@ -1,0 +1,359 @@
+//! [`Plant`]: the leg of the URDF on its floating base at the hip, on compliant ground, driven
+//! by the human at the socket and by the joint torques, advanced one cycle at a time.
+//!
+//! Cycle k: [`Plant::sense`] gives the readings of the state at t_k; [`Plant::step`] takes
+//! the command for the cycle (zero-order hold over the whole period, clamped to the URDF
+//! effort limits), records the truth of cycle k (state at t_k, the forces there, the torque
+//! applied over the cycle) and integrates to t_{k+1} in sub-steps.
+
+use nalgebra::{Vector2, Vector3};
+use stance_config::{HumanMode, SimConfig};
+use stance_gait::data::GaitData;
+use stance_model::{Coords, FrameId, Kinematics, Model};
+use stance_msgs::{Domain, Header, Role, SensorsRaw, SimTruth};
+
+use crate::contact::{ContactForces, contact_forces};
+use crate::faults::Faults;
+use crate::human::Human;
+use crate::integrator::{accelerations, semi_implicit_euler};
+use crate::sensors::{SensorInput, SensorModel};
+use crate::terrain::Terrain;
+use crate::{N, SetupError, StepError};
+
+/// Joint range stops: stiffness (N·m/rad) and damping (N·m·s/rad) past the URDF limits.
+const STOP_STIFFNESS: f64 = 1000.0;
+const STOP_DAMPING: f64 = 10.0;
+/// Viscous friction of each joint (N·m·s/rad).
+const JOINT_VISCOUS: f64 = 0.1;
+/// Ground normal force (N) above which the foot counts as in stance.
+pub const STANCE_THRESHOLD_N: f64 = 20.0;
+
+/// Frames the plant uses, looked up once.
+#[derive(Debug, Clone, Copy)]
+struct Frames {
+    contacts: [FrameId; 2],
+    socket: FrameId,
+    ankle: FrameId,
+}
+
+/// The human's action at the socket at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Interaction {
+    /// World Fx (N), Fz (N), planar moment (N·m, about −y) at the socket frame.
+    wrench: Vector3<f64>,
+    /// Jᵀ_socket · wrench.
+    joint: Coords<N>,
+}
+
+/// The simulated plant.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    model: Model<N>,
+    frames: Frames,
+    terrain: Terrain,
+    human: Human,
+    sensors: SensorModel,
+    faults: Faults,
+    period_ns: u64,
+    substeps: u32,
+    effort: [f64; 2],
+    lower: [f64; 2],
+    upper: [f64; 2],
+    k: u64,
+    q: Coords<N>,
+    qd: Coords<N>,
+    qdd: Coords<N>,
+    contact: ContactForces,
+    interaction: Interaction,
+    motor: [f64; 2],
+    truth: SimTruth,
+}
+
+impl Plant {
+    /// Builds the plant from a loaded model, the parsed gait data and the `[sim]` section,
+    /// for a cycle of `period_ns`. The leg starts at heel strike of the gait (walking) or
+    /// standing on a flat foot, touching the ground.
+    pub fn new(
+        model: Model<N>,
+        gait: &GaitData,
+        cfg: &SimConfig,
+        period_ns: u64,
+    ) -> Result<Self, SetupError> {
+        if period_ns == 0 {
+            return Err(SetupError::Period);
+        }
+        let frames = Frames {
+            contacts: [model.frame("heel")?, model.frame("toe")?],
+            socket: model.frame("socket")?,
+            ankle: model.frame("foot")?,
+        };
+        let limits = model.joint_limits();
+        let effort = [limits[3].effort, limits[4].effort];
+        let lower = [limits[3].lower, limits[4].lower];
+        let upper = [limits[3].upper, limits[4].upper];
+        let human = Human::new(&cfg.human, gait, 0.0);
+        let mut q = Coords::<N>::zeros();
+        let mut qd = Coords::<N>::zeros();
+        if cfg.human.mode == HumanMode::Walk {
+            let target = human.target(0.0);
+            let (joints, rates) = human.joint_posture(0.0);
+            q[2] = target.pos[2];
+            qd[0] = target.vel[0];
+            qd[2] = target.vel[2];
+            for j in 0..2 {
+                q[3 + j] = joints[j].clamp(lower[j], upper[j]);
+                qd[3 + j] = rates[j];
+            }
+        }
+        // Lowest contact point on the ground.
+        let lowest = frames
+            .contacts
+            .iter()
+            .map(|id| model.frame_pose(&q, *id).map(|p| p.z))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|_| SetupError::InitialState)?
+            .into_iter()
+            .fold(f64::INFINITY, f64::min);
+        q[1] = -lowest;
+        let terrain = Terrain::new(cfg.terrain, *cfg.terrain_params());
+        let mut plant = Self {
+            model,
+            frames,
+            terrain,
+            human,
+            sensors: SensorModel::new(&cfg.sensors, cfg.seed),
+            faults: Faults::new(&cfg.faults),
+            period_ns,
+            substeps: cfg.substeps.max(1),
+            effort,
+            lower,
+            upper,
+            k: 0,
+            q,
+            qd,
+            qdd: Coords::<N>::zeros(),
+            contact: ContactForces::default(),
+            interaction: Interaction {
+                wrench: Vector3::zeros(),
+                joint: Coords::<N>::zeros(),
+            },
+            motor: [0.0; 2],
+            truth: SimTruth::default(),
+        };
+        // Forces at the initial state, so the first readings are consistent.
+        let kin = plant
+            .model
+            .kinematics(&plant.q, &plant.qd)
+            .map_err(|_| SetupError::InitialState)?;
+        let (contact, interaction) = plant
+            .forces(&kin, 0.0)
+            .map_err(|_| SetupError::InitialState)?;
+        plant.contact = contact;
+        plant.interaction = interaction;
+        Ok(plant)
+    }
+
+    /// Builds the plant from the URDF text and the gait CSV text.
+    pub fn from_texts(
+        urdf: &str,
+        gait_csv: &str,
+        cfg: &SimConfig,
+        period_ns: u64,
+    ) -> Result<Self, SetupError> {
+        let model = Model::<N>::from_urdf_str(urdf)?;
+        let gait = stance_gait::data::parse_gait_csv(gait_csv)?;
+        Self::new(model, &gait, cfg, period_ns)
+    }
+
+    /// The cycle about to run, k.
+    pub fn cycle(&self) -> u64 {
+        self.k
+    }
+
+    /// Simulated time t_k (s).
+    pub fn time(&self) -> f64 {
+        self.k as f64 * self.period_s()
+    }
+
+    fn period_s(&self) -> f64 {
+        self.period_ns as f64 * 1e-9
+    }
+
+    /// True q and q̇ now.
+    pub fn state(&self) -> (Coords<N>, Coords<N>) {
+        (self.q, self.qd)
+    }
+
+    /// The model the plant integrates.
+    pub fn model(&self) -> &Model<N> {
+        &self.model
+    }
+
+    /// The human.
+    pub fn human(&self) -> &Human {
+        &self.human
+    }
+
+    /// The terrain.
+    pub fn terrain(&self) -> &Terrain {
+        &self.terrain
+    }
+
+    /// Penetration of the heel and the toe now (m, > 0 inside the ground).
+    pub fn penetration(&self) -> [f64; 2] {
+        [self.contact.points[0].depth, self.contact.points[1].depth]
+    }
+
+    /// Truth of the last stepped cycle.
+    pub fn truth(&self) -> &SimTruth {
+        &self.truth
+    }
+
+    /// Torque limits of knee and ankle from the URDF (N·m).
+    pub fn effort_limits(&self) -> [f64; 2] {
+        self.effort
+    }
+
+    /// Contact and human forces at the state of `kin`, at time t.
+    fn forces(
+        &self,
+        kin: &Kinematics<'_, N>,
+        t: f64,
+    ) -> Result<(ContactForces, Interaction), StepError> {
+        let contact = contact_forces(kin, &self.qd, &self.frames.contacts, &self.terrain)?;
+        let base = [self.q[0], self.q[1], self.q[2]];
+        let base_v = [self.qd[0], self.qd[1], self.qd[2]];
+        let f = self
+            .human
+            .base_force(t, &base, &base_v, contact.normal_total());
+        // The human acts through the socket: find the socket wrench w whose generalized
+        // force Jᵀ_socket w is f on the base coordinates (the socket is on the base body, so
+        // the joint columns of its Jacobian are zero and the base block is unit triangular).
+        let j = kin
+            .frame_jacobian(self.frames.socket)
+            .map_err(|_| StepError::Model)?;
+        let wrench = Vector3::new(f[0], f[1], f[2] - j[(0, 2)] * f[0] - j[(1, 2)] * f[1]);
+        let joint = j.transpose() * wrench;
+        Ok((contact, Interaction { wrench, joint }))
+    }
+
+    /// Clamps a command to the effort limits; a non-finite entry becomes zero.
+    pub fn clamp_torque(&self, cmd: [f64; 2]) -> [f64; 2] {
+        let mut out = [0.0; 2];
+        for j in 0..2 {
+            out[j] = if cmd[j].is_finite() {
+                cmd[j].clamp(-self.effort[j], self.effort[j])
+            } else {
+                0.0
+            };
+        }
+        out
+    }
+
+    /// The readings of cycle k (state at t_k), with noise, bias, delay and faults.
+    pub fn sense(&mut self) -> Result<SensorsRaw, StepError> {
+        let kin = self
+            .model
+            .kinematics(&self.q, &self.qd)
+            .map_err(|_| StepError::Model)?;
+        let js = kin
+            .frame_jacobian(self.frames.socket)
+            .map_err(|_| StepError::Model)?;
+        let jdqd = kin
+            .frame_jdot_qdot(self.frames.socket)
+            .map_err(|_| StepError::Model)?;
+        let a = js * self.qdd + jdqd;
+        let input = SensorInput {
+            pitch: self.q[2],
+            pitch_rate: self.qd[2],
+            joint_pos: [self.q[3], self.q[4]],
+            joint_vel: [self.qd[3], self.qd[4]],
+            joint_torque: self.motor,
+            imu_accel_world: Vector2::new(a.x, a.y),
+            gravity: self.model.gravity(),
+            socket_force_world: Vector2::new(self.interaction.wrench.x, self.interaction.wrench.y),
+            socket_moment: self.interaction.wrench.z,
+            heel_toe_normal: [self.contact.points[0].fz, self.contact.points[1].fz],
+        };
+        let mut r = self.sensors.read(&input);
+        self.faults.apply_to_reading(self.time(), &mut r);
+        r.header = Header::new(self.k, self.k * self.period_ns, Role::SimPlant);
+        Ok(r)
+    }
+
+    /// Runs cycle k with the commanded joint torques (knee, ankle; N·m) and returns its truth.
+    pub fn step(&mut self, command: [f64; 2]) -> Result<&SimTruth, StepError> {
+        let motor = self.clamp_torque(command);
+        let t0 = self.time();
+        let disturbance = self.faults.torque_disturbance(t0);
+        let h = self.period_s() / f64::from(self.substeps);
+        for i in 0..self.substeps {
+            let t = t0 + f64::from(i) * h;
+            let kin = self
+                .model
+                .kinematics(&self.q, &self.qd)
+                .map_err(|_| StepError::Model)?;
+            let (contact, interaction) = self.forces(&kin, t)?;
+            let mut tau = contact.generalized + interaction.joint;
+            for j in 0..2 {
+                let (qj, vj) = (self.q[3 + j], self.qd[3 + j]);
+                let stop = if qj < self.lower[j] {
+                    STOP_STIFFNESS * (self.lower[j] - qj) - STOP_DAMPING * vj
+                } else if qj > self.upper[j] {
+                    STOP_STIFFNESS * (self.upper[j] - qj) - STOP_DAMPING * vj
+                } else {
+                    0.0
+                };
+                tau[3 + j] += motor[j] + disturbance[j] + stop - JOINT_VISCOUS * vj;
+            }
+            let qdd = accelerations(&kin, &tau)?;
+            if i == 0 {
+                let ankle = kin
+                    .frame_pose(self.frames.ankle)
+                    .map_err(|_| StepError::Model)?;
+                self.record_truth(
+                    &contact,
+                    &interaction,
+                    Vector2::new(ankle.x, ankle.z),
+                    motor,
+                );
+            }
+            self.contact = contact;
+            self.interaction = interaction;
+            self.qdd = qdd;
+            semi_implicit_euler(&mut self.q, &mut self.qd, &qdd, h);
+        }
+        if !(self.q.iter().chain(self.qd.iter()).all(|x| x.is_finite())) {
+            return Err(StepError::Diverged);
+        }
+        self.motor = motor;
+        self.k += 1;
+        Ok(&self.truth)
+    }
+
+    fn record_truth(
+        &mut self,
+        contact: &ContactForces,
+        interaction: &Interaction,
+        ankle: Vector2<f64>,
+        motor: [f64; 2],
+    ) {
+        let grf = contact.ground_reaction(&ankle);
+        let domain = if contact.normal_total() > STANCE_THRESHOLD_N {
+            Domain::Stance
+        } else {
+            Domain::Swing
+        };
+        self.truth = SimTruth {
+            header: Header::new(self.k, self.k * self.period_ns, Role::SimPlant),
+            q: self.q.into(),
+            qd: self.qd.into(),
+            interaction_wrench: interaction.wrench.into(),
+            interaction_joint: interaction.joint.into(),
+            ground_reaction: grf.into(),
+            applied_torque: motor,
+            terrain: self.terrain.kind.id(),
+            domain: domain.to_raw(),
+        };
+    }
+}

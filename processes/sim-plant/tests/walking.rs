@@ -1,0 +1,107 @@
+//! Whole-plant behaviour: quiet standing carries the supported weight, and a joint-space PD
+//! toward the gait references walks at least 10 strides without falling, deterministically.
+
+mod common;
+
+use common::*;
+use stance_config::TerrainKind;
+use stance_msgs::{Domain, SimTruth};
+
+/// Quiet standing with locked joints: at rest the ground carries the leg's weight plus the
+/// human's load, so the vertical ground reaction equals (m_leg + share · m_body) g (static
+/// balance of the free hip: its z stiffness is zero).
+#[test]
+fn quiet_standing_carries_the_supported_weight() {
+    let cfg = standing(TerrainKind::Rigid);
+    let mut p = plant(&cfg);
+    let supported =
+        (p.model().total_mass() + cfg.human.weight_share * cfg.human.body_mass_kg) * 9.81;
+    let mut fz = Vec::new();
+    for k in 0..3000 {
+        p.sense().unwrap();
+        let tau = lock(&p, [0.0, 0.0]);
+        let t = p.step(tau).unwrap();
+        if k >= 2500 {
+            fz.push(t.ground_reaction[1]);
+        }
+    }
+    let mean = fz.iter().sum::<f64>() / fz.len() as f64;
+    assert!(
+        ((mean - supported) / supported).abs() < 0.01,
+        "ground reaction {mean:.2} N vs supported weight {supported:.2} N"
+    );
+}
+
+struct Walk {
+    truths: Vec<SimTruth>,
+    strides: usize,
+    worst_hip_error: [f64; 2],
+}
+
+fn walk(seconds: f64) -> Walk {
+    let cfg = walking();
+    let mut p = plant(&cfg);
+    let pd = PdHarness::new();
+    let n = (seconds * 1000.0) as usize;
+    let mut truths = Vec::with_capacity(n);
+    let mut strides = 0;
+    let mut swing_cycles = 0;
+    let mut worst = [0.0f64; 2];
+    for _ in 0..n {
+        p.sense().unwrap();
+        let tau = pd.torque(&p);
+        let t = *p.step(tau).unwrap();
+        let target = p.human().target(t.header.seq as f64 * 1e-3);
+        worst[0] = worst[0].max((t.q[0] - target.pos[0]).abs());
+        worst[1] = worst[1].max((t.q[1] - target.pos[1]).abs());
+        // A stride starts at a heel strike: stance after at least 250 ms of swing (a swing
+        // lasts 40 % of the 1.2 s stride; toe scuffs shorter than that do not count).
+        if t.domain == Domain::Stance.to_raw() {
+            if swing_cycles >= 250 {
+                strides += 1;
+            }
+            swing_cycles = 0;
+        } else {
+            swing_cycles += 1;
+        }
+        truths.push(t);
+    }
+    Walk {
+        truths,
+        strides,
+        worst_hip_error: worst,
+    }
+}
+
+fn bits(t: &SimTruth) -> Vec<u64> {
+    t.q.iter()
+        .chain(&t.qd)
+        .chain(&t.interaction_wrench)
+        .chain(&t.interaction_joint)
+        .chain(&t.ground_reaction)
+        .chain(&t.applied_torque)
+        .map(|x| x.to_bits())
+        .chain([t.header.seq, u64::from(t.domain), u64::from(t.terrain)])
+        .collect()
+}
+
+#[test]
+fn pd_walking_makes_ten_strides_without_falling_and_repeats_bit_for_bit() {
+    let a = walk(13.0);
+    assert!(
+        a.strides >= 10,
+        "{} strides detected from contact",
+        a.strides
+    );
+    assert!(
+        a.worst_hip_error[0] < 0.15 && a.worst_hip_error[1] < 0.1,
+        "hip left its band: |x − x_ref| ≤ {:.3} m, |z − z_ref| ≤ {:.3} m",
+        a.worst_hip_error[0],
+        a.worst_hip_error[1]
+    );
+    let b = walk(13.0);
+    assert_eq!(a.truths.len(), b.truths.len());
+    for (x, y) in a.truths.iter().zip(&b.truths) {
+        assert_eq!(bits(x), bits(y), "cycle {} differs", x.header.seq);
+    }
+}
