@@ -353,10 +353,8 @@ impl Launcher {
                 dropped_samples: m.totals.dropped_samples,
                 last_state: m
                     .last_health_seen()
-                    .and_then(|h| h.state())
-                    .map(|s| s.name())
-                    .unwrap_or("never reported")
-                    .into(),
+                    .map(|h| state_with_detail(&h))
+                    .unwrap_or_else(|| "never reported".into()),
                 latency_us: lat,
             });
         }
@@ -367,6 +365,9 @@ impl Launcher {
             exit_code,
             wall_s,
             cycle_owner: owner.map(|(m, _)| m.cfg.name.clone()),
+            cycle_owner_no_controller: owner
+                .and_then(|(m, _)| m.last_health_seen())
+                .is_some_and(|h| h.detail == stance_msgs::HealthDetail::NoController.to_raw()),
             cycles: owner.map(|(m, _)| m.totals.cycles).unwrap_or(0),
             deadline_misses: owner.map(|(m, _)| m.totals.deadline_misses).unwrap_or(0),
             safe_entries: owner.map(|(m, _)| m.totals.safe_entries).unwrap_or(0),
@@ -374,5 +375,15 @@ impl Launcher {
             restarts: self.processes.iter().map(|m| m.restarts).sum(),
             processes,
         }
+    }
+}
+
+/// "running", or "running (no-controller)" when the process adds a detail.
+fn state_with_detail(h: &stance_msgs::Health) -> String {
+    let state = h.state().map(|s| s.name()).unwrap_or("unknown state");
+    match stance_msgs::HealthDetail::from_raw(h.detail) {
+        Some(stance_msgs::HealthDetail::None) => state.to_string(),
+        Some(d) => format!("{state} ({d})"),
+        None => format!("{state} (detail {})", h.detail),
     }
 }

@@ -57,6 +57,9 @@ pub struct Summary {
     pub wall_s: f64,
     /// Name of the cycle owner.
     pub cycle_owner: Option<String>,
+    /// The cycle owner reported that the set has no controller (it applied zero torque and
+    /// expected no command, so there is no end-to-end latency).
+    pub cycle_owner_no_controller: bool,
     /// Cycles run by the cycle owner.
     pub cycles: u64,
     /// Deadline misses counted by the cycle owner.
@@ -98,10 +101,16 @@ impl Summary {
                 self.deadline_misses
             );
             println!("  safe-mode entries:{:>2}", self.safe_entries);
-            println!(
-                "  end-to-end latency (command taken − t_k): p50 {:.1} µs, p99 {:.1} µs, p99.9 {:.1} µs, max {:.1} µs",
-                l.p50, l.p99, l.p999, l.max
-            );
+            if self.cycle_owner_no_controller {
+                println!(
+                    "  commands:         none — no controller in the set, zero torque applied (no end-to-end latency)"
+                );
+            } else {
+                println!(
+                    "  end-to-end latency (command taken − t_k): p50 {:.1} µs, p99 {:.1} µs, p99.9 {:.1} µs, max {:.1} µs",
+                    l.p50, l.p99, l.p999, l.max
+                );
+            }
         }
         println!("  restarts:         {}", self.restarts);
         println!();

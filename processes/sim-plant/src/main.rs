@@ -195,7 +195,13 @@ fn run(args: &Args) -> anyhow::Result<()> {
             .set_state(ProcessState::Failed, HealthDetail::None);
         bail!("cycle {}: {e}", plant.cycle());
     }
-    ctx.stopping();
+    // Keep the detail in the last heartbeat: the launcher's summary reports it.
+    let detail = if has_controller {
+        HealthDetail::None
+    } else {
+        HealthDetail::NoController
+    };
+    ctx.health.set_state(ProcessState::Stopping, detail);
     tracing::info!(
         "sim-plant: {} cycles ({:.2} s simulated), {} deadline misses, {} overruns{}",
         plant.cycle(),
