@@ -33,19 +33,24 @@ impl Faults {
         }
     }
 
-    fn active(f: &FaultConfig, t: f64) -> bool {
-        t >= f.start_s && t < f.start_s + f.duration_s
+    /// Active over [start, start + duration) in whole nanoseconds, so that a window of
+    /// 0.2 s + 0.1 s ends exactly at cycle 300 of a 1 ms loop (no floating-point edge).
+    fn active(f: &FaultConfig, t_ns: u64) -> bool {
+        let start = (f.start_s * 1e9).round() as u64;
+        let end = start.saturating_add((f.duration_s * 1e9).round() as u64);
+        t_ns >= start && t_ns < end
     }
 
-    /// Applies the sensor faults active at time t (s) to a reading, in place.
-    pub fn apply_to_reading(&mut self, t: f64, r: &mut SensorsRaw) {
+    /// Applies the sensor faults active at time `t_ns` (ns of simulated time) to a
+    /// reading, in place.
+    pub fn apply_to_reading(&mut self, t_ns: u64, r: &mut SensorsRaw) {
         for (i, v) in r.load_cell.iter().enumerate() {
             if v.is_finite() {
                 self.load_cell_min[i] = self.load_cell_min[i].min(*v);
             }
         }
         for (i, f) in self.faults.iter().enumerate() {
-            let on = Self::active(f, t);
+            let on = Self::active(f, t_ns);
             let onset = on && !self.was_active[i];
             self.was_active[i] = on;
             if !on {
@@ -82,12 +87,12 @@ impl Faults {
         }
     }
 
-    /// External joint torques (knee, ankle; N·m) of the disturbances active at time t.
-    pub fn torque_disturbance(&self, t: f64) -> [f64; 2] {
+    /// External joint torques (knee, ankle; N·m) of the disturbances active at `t_ns`.
+    pub fn torque_disturbance(&self, t_ns: u64) -> [f64; 2] {
         let mut out = [0.0; 2];
         for f in &self.faults {
             if let FaultKind::TorqueDisturbance { joint, torque } = f.kind
-                && Self::active(f, t)
+                && Self::active(f, t_ns)
             {
                 out[joint as usize] += torque;
             }

@@ -276,7 +276,8 @@ impl Plant {
             heel_toe_normal: [self.contact.points[0].fz, self.contact.points[1].fz],
         };
         let mut r = self.sensors.read(&input);
-        self.faults.apply_to_reading(self.time(), &mut r);
+        self.faults
+            .apply_to_reading(self.k.saturating_mul(self.period_ns), &mut r);
         r.header = Header::new(self.k, self.k * self.period_ns, Role::SimPlant);
         Ok(r)
     }
@@ -285,7 +286,9 @@ impl Plant {
     pub fn step(&mut self, command: [f64; 2]) -> Result<&SimTruth, StepError> {
         let motor = self.clamp_torque(command);
         let t0 = self.time();
-        let disturbance = self.faults.torque_disturbance(t0);
+        let disturbance = self
+            .faults
+            .torque_disturbance(self.k.saturating_mul(self.period_ns));
         let h = self.period_s() / f64::from(self.substeps);
         for i in 0..self.substeps {
             let t = t0 + f64::from(i) * h;
