@@ -298,3 +298,251 @@ fn shipped_configs_parse_as_toml() {
         }
     }
 }
+
+/// A `[sim]` section on top of the good file.
+const SIM: &str = r#"
+[sim]
+clock = "lockstep"
+seed = 7
+model = "model/leg.urdf"
+gait = "gait/walk.csv"
+terrain = "sand"
+substeps = 10
+
+[sim.terrains.sand]
+stiffness = 2.0e5
+dissipation = 3.0
+
+[sim.human]
+mode = "stand"
+speed_mps = 1.1
+stiffness = [1000.0, 0.0, 200.0]
+
+[sim.sensors.encoder]
+resolution_bits = 12
+[sim.sensors.gyro]
+noise = 0.01
+bias = 0.002
+delay_cycles = 2
+
+[[sim.fault]]
+kind = "load-cell-offset"
+start_s = 1.0
+duration_s = 0.5
+value = -0.1
+
+[[sim.fault]]
+kind = "torque-disturbance"
+start_s = 2.0
+duration_s = 0.1
+joint = "ankle"
+value = 5.0
+"#;
+
+#[test]
+fn a_good_sim_section_validates_to_typed_values() {
+    use stance_config::{
+        FaultJoint, FaultKind, HumanMode, SensorGroup, SimClock, TerrainKind, TerrainParams,
+    };
+    let cfg = check(&format!("{GOOD}{SIM}")).unwrap();
+    let sim = cfg.sim.expect("[sim] present");
+    assert_eq!(sim.clock, SimClock::Lockstep);
+    assert_eq!(sim.seed, 7);
+    // Paths are relative to the configuration file's directory.
+    assert_eq!(sim.model_path, Path::new("cfg/model/leg.urdf"));
+    assert_eq!(sim.gait_path, Path::new("cfg/gait/walk.csv"));
+    assert_eq!(sim.terrain, TerrainKind::Sand);
+    assert_eq!(sim.substeps, 10);
+    let sand = sim.terrain_params();
+    assert_eq!(sand.stiffness, 2.0e5);
+    assert_eq!(sand.dissipation, 3.0);
+    // Fields not written keep the preset's values.
+    assert_eq!(
+        sand.exponent,
+        TerrainParams::preset(TerrainKind::Sand).exponent
+    );
+    assert_eq!(sim.human.mode, HumanMode::Stand);
+    assert_eq!(sim.human.speed_mps, 1.1);
+    assert_eq!(sim.human.stiffness, [1000.0, 0.0, 200.0]);
+    assert_eq!(sim.sensors.encoder_bits, 12);
+    let gyro = sim.sensors.group(SensorGroup::Gyro);
+    assert_eq!((gyro.noise, gyro.bias, gyro.delay_cycles), (0.01, 0.002, 2));
+    assert_eq!(sim.faults.len(), 2);
+    assert_eq!(
+        sim.faults[0].kind,
+        FaultKind::LoadCellOffset { fraction: -0.1 }
+    );
+    assert_eq!(
+        sim.faults[1].kind,
+        FaultKind::TorqueDisturbance {
+            joint: FaultJoint::Ankle,
+            torque: 5.0
+        }
+    );
+    // A file without [sim] has none.
+    assert!(check(GOOD).unwrap().sim.is_none());
+}
+
+#[test]
+fn bad_sim_fields_name_file_line_field_and_what_is_allowed() {
+    let base = format!("{GOOD}{SIM}");
+    // (what, replace this, with this, the line holding this text, field, message fragment)
+    let cases: &[(&str, &str, &str, &str, &str, &str)] = &[
+        (
+            "clock",
+            "clock = \"lockstep\"",
+            "clock = \"fast\"",
+            "clock = ",
+            "sim.clock",
+            "\"realtime\", \"lockstep\"",
+        ),
+        (
+            "seed",
+            "seed = 7",
+            "seed = -1",
+            "seed = ",
+            "sim.seed",
+            "≥ 0",
+        ),
+        (
+            "terrain",
+            "terrain = \"sand\"",
+            "terrain = \"ice\"",
+            "terrain = ",
+            "sim.terrain",
+            "\"rigid\", \"rubber\", \"grass\", \"sand\"",
+        ),
+        (
+            "substeps",
+            "substeps = 10",
+            "substeps = 0",
+            "substeps = ",
+            "sim.substeps",
+            "1..=1000",
+        ),
+        (
+            "terrain preset name",
+            "[sim.terrains.sand]",
+            "[sim.terrains.mud]",
+            "[sim.terrains.mud]",
+            "sim.terrains",
+            "\"sand\"",
+        ),
+        (
+            "terrain stiffness",
+            "stiffness = 2.0e5",
+            "stiffness = -5.0",
+            "stiffness = -5.0",
+            "sim.terrains.sand.stiffness",
+            "allowed",
+        ),
+        (
+            "human mode",
+            "mode = \"stand\"",
+            "mode = \"run\"",
+            "mode = ",
+            "sim.human.mode",
+            "\"walk\", \"stand\"",
+        ),
+        (
+            "human speed",
+            "speed_mps = 1.1",
+            "speed_mps = 9.0",
+            "speed_mps = ",
+            "sim.human.speed_mps",
+            "0.1..=3 m/s",
+        ),
+        (
+            "human stiffness",
+            "stiffness = [1000.0, 0.0, 200.0]",
+            "stiffness = [1000.0, 0.0]",
+            "stiffness = [1000.0, 0.0]",
+            "sim.human.stiffness",
+            "3 numbers",
+        ),
+        (
+            "sensor group",
+            "[sim.sensors.gyro]",
+            "[sim.sensors.gps]",
+            "[sim.sensors.gps]",
+            "sim.sensors",
+            "\"gyro\"",
+        ),
+        (
+            "delay",
+            "delay_cycles = 2",
+            "delay_cycles = 99",
+            "delay_cycles = ",
+            "sim.sensors.gyro.delay_cycles",
+            "0..=50 cycles",
+        ),
+        (
+            "resolution on a non-encoder",
+            "noise = 0.01",
+            "resolution_bits = 10",
+            "resolution_bits = 10",
+            "sim.sensors.gyro.resolution_bits",
+            "only allowed in [sim.sensors.encoder]",
+        ),
+        (
+            "fault kind",
+            "kind = \"load-cell-offset\"",
+            "kind = \"meteor\"",
+            "kind = \"meteor\"",
+            "sim.fault.kind",
+            "\"dropout\"",
+        ),
+        (
+            "fault joint",
+            "joint = \"ankle\"",
+            "joint = \"hip\"",
+            "joint = ",
+            "sim.fault.joint",
+            "\"knee\", \"ankle\"",
+        ),
+        (
+            "fault without value",
+            "value = 5.0",
+            "",
+            "kind = \"torque-disturbance\"",
+            "sim.fault.value",
+            "needs `value`",
+        ),
+        (
+            "offset out of range",
+            "value = -0.1",
+            "value = -3.0",
+            "value = -3.0",
+            "sim.fault.value",
+            "-1..=1",
+        ),
+        (
+            "unknown sim field",
+            "substeps = 10",
+            "sub_steps = 10",
+            "sub_steps",
+            "sub_steps",
+            "unknown field",
+        ),
+    ];
+    for (what, from, to, marker, field, fragment) in cases {
+        assert!(base.contains(from), "{what}: {from:?} not in the base file");
+        let text = base.replacen(from, to, 1);
+        let at = text
+            .find(marker)
+            .unwrap_or_else(|| panic!("{what}: marker {marker:?}"));
+        let line = text[..at].matches('\n').count() + 1;
+        let err = match check(&text) {
+            Ok(_) => panic!("{what}: accepted a bad file"),
+            Err(e) => e,
+        };
+        assert_eq!(err.file, Path::new("cfg/run.toml"), "{what}: {err}");
+        assert_eq!(err.line, Some(line), "{what}: wrong line in {err}");
+        assert_eq!(err.field, *field, "{what}: wrong field in {err}");
+        assert!(
+            err.message.contains(fragment),
+            "{what}: message {:?} lacks {fragment:?}",
+            err.message
+        );
+    }
+}
