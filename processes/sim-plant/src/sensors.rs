@@ -18,7 +18,7 @@ const TEMPERATURE_C: f64 = 30.0;
 /// What the sensors see at t_k (true values).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SensorInput {
-    /// Thigh pitch (rad) and its rate (rad/s).
+    /// Thigh pitch (rad).
     pub pitch: f64,
     /// Pitch rate (rad/s).
     pub pitch_rate: f64,
@@ -40,7 +40,7 @@ pub struct SensorInput {
     pub heel_toe_normal: [f64; 2],
 }
 
-/// Indices of one group's channels are written by these helpers; validity bits per group.
+/// The validity bits of one sensor group.
 pub const fn group_bits(group: SensorGroup) -> u32 {
     use sensor_valid as v;
     match group {
