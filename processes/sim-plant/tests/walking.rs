@@ -35,11 +35,13 @@ fn quiet_standing_carries_the_supported_weight() {
 struct Walk {
     truths: Vec<SimTruth>,
     strides: usize,
+    deepest: f64,
     worst_hip_error: [f64; 2],
 }
 
-fn walk(seconds: f64) -> Walk {
-    let cfg = walking();
+fn walk(seconds: f64, terrain: TerrainKind) -> Walk {
+    let mut cfg = walking();
+    cfg.terrain = terrain;
     let mut p = plant(&cfg);
     let pd = PdHarness::new();
     let n = (seconds * 1000.0) as usize;
@@ -47,6 +49,7 @@ fn walk(seconds: f64) -> Walk {
     let mut strides = 0;
     let mut swing_cycles = 0;
     let mut worst = [0.0f64; 2];
+    let mut deepest = 0.0f64;
     for _ in 0..n {
         p.sense().unwrap();
         let tau = pd.torque(&p);
@@ -54,6 +57,7 @@ fn walk(seconds: f64) -> Walk {
         let target = p.human().target(t.header.seq as f64 * 1e-3);
         worst[0] = worst[0].max((t.q[0] - target.pos[0]).abs());
         worst[1] = worst[1].max((t.q[1] - target.pos[1]).abs());
+        deepest = p.penetration().iter().fold(deepest, |m, d| m.max(*d));
         // A stride starts at a heel strike: stance after at least 250 ms of swing (a swing
         // lasts 40 % of the 1.2 s stride; toe scuffs shorter than that do not count).
         if t.domain == Domain::Stance.to_raw() {
@@ -69,6 +73,7 @@ fn walk(seconds: f64) -> Walk {
     Walk {
         truths,
         strides,
+        deepest,
         worst_hip_error: worst,
     }
 }
@@ -87,7 +92,7 @@ fn bits(t: &SimTruth) -> Vec<u64> {
 
 #[test]
 fn pd_walking_makes_ten_strides_without_falling_and_repeats_bit_for_bit() {
-    let a = walk(13.0);
+    let a = walk(13.0, TerrainKind::Rigid);
     assert!(
         a.strides >= 10,
         "{} strides detected from contact",
@@ -99,9 +104,32 @@ fn pd_walking_makes_ten_strides_without_falling_and_repeats_bit_for_bit() {
         a.worst_hip_error[0],
         a.worst_hip_error[1]
     );
-    let b = walk(13.0);
+    let b = walk(13.0, TerrainKind::Rigid);
     assert_eq!(a.truths.len(), b.truths.len());
     for (x, y) in a.truths.iter().zip(&b.truths) {
         assert_eq!(bits(x), bits(y), "cycle {} differs", x.header.seq);
+    }
+}
+
+/// The same harness walks on every preset; the feet sink deeper the softer the ground.
+#[test]
+fn pd_walking_survives_every_terrain_and_sinks_deeper_on_softer_ground() {
+    let mut last = 0.0;
+    for terrain in TerrainKind::ALL {
+        let w = walk(13.0, terrain);
+        assert!(w.strides >= 10, "{}: {} strides", terrain.name(), w.strides);
+        assert!(
+            w.worst_hip_error[0] < 0.15 && w.worst_hip_error[1] < 0.1,
+            "{}: hip error {:?}",
+            terrain.name(),
+            w.worst_hip_error
+        );
+        assert!(
+            w.deepest > last,
+            "{}: deepest {} m",
+            terrain.name(),
+            w.deepest
+        );
+        last = w.deepest;
     }
 }
