@@ -5,9 +5,13 @@
 //! undamped oscillator while ω h < 2 and keeps its energy bounded (it is symplectic). The
 //! stiffest mode of the plant is the toe on the rigid floor: the linearised contact stiffness
 //! dF/dδ = n F / δ is ≈ 1.7·10⁶ N/m under 600 N (δ ≈ 0.5 mm), on an effective mass of
-//! ≥ 0.15 kg (the foot rotating about the ankle), ω ≈ 3.4·10³ rad/s; with 20 sub-steps per
-//! 1 ms cycle (h = 50 µs) ω h ≈ 0.17, and the contact and friction damping rates c/m stay
-//! below 1/h as well. Softer terrains are further from the limit. RK4 would cost four model
+//! ≥ 0.15 kg (the foot rotating about the ankle), ω ≈ 3.4·10³ rad/s; with the default 10
+//! sub-steps per 1 ms cycle (h = 100 µs) ω h ≈ 0.34. The friction's viscous slope
+//! μ F_n / v_ε ≈ 1.8·10⁴ N·s/m on the ≥ 1.5 kg horizontal effective mass at the sole gives
+//! c h / m ≈ 1.2 < 2. Convergence is checked in `tests/walking.rs` (10 vs 40 sub-steps agree
+//! within 1 cm / 10 mrad over two strides); raise `sim.substeps` for stiffer terrains. The
+//! joint PD of a controller runs at the cycle rate, not the sub-step rate: its damping must
+//! satisfy d T / I < 1 for the light foot (I ≈ 0.0065 kg·m²). RK4 would cost four model
 //! evaluations per sub-step for accuracy the contact model does not have.
 
 use stance_model::{Coords, Kinematics};

@@ -133,3 +133,29 @@ fn pd_walking_survives_every_terrain_and_sinks_deeper_on_softer_ground() {
         last = w.deepest;
     }
 }
+
+/// Sub-step convergence: 10 sub-steps per cycle (the default) and 40 give nearly the same
+/// walk, so the default step is inside the scheme's accurate range for the stiff contact.
+#[test]
+fn ten_substeps_agree_with_forty() {
+    let run = |substeps: u32| {
+        let mut cfg = walking();
+        cfg.substeps = substeps;
+        let mut p = plant(&cfg);
+        let pd = PdHarness::new();
+        let mut out = Vec::new();
+        for _ in 0..2400 {
+            p.sense().unwrap();
+            let tau = pd.torque(&p);
+            out.push(p.step(tau).unwrap().q);
+        }
+        out
+    };
+    let (coarse, fine) = (run(10), run(40));
+    let worst = coarse
+        .iter()
+        .zip(&fine)
+        .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs()))
+        .fold(0.0f64, f64::max);
+    assert!(worst < 0.01, "largest difference over two strides: {worst}");
+}

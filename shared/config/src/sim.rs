@@ -438,7 +438,7 @@ pub struct SimConfig {
 }
 
 impl Default for SimConfig {
-    /// Real time, seed 1, the shipped model and gait paths (relative), rigid floor, 20
+    /// Real time, seed 1, the shipped model and gait paths (relative), rigid floor, 10
     /// sub-steps, default human and ideal sensors, no faults.
     fn default() -> Self {
         Self {
@@ -448,7 +448,7 @@ impl Default for SimConfig {
             gait_path: PathBuf::from("gait/winter_gait_angles.csv"),
             terrain: TerrainKind::Rigid,
             terrains: TerrainKind::ALL.map(TerrainParams::preset),
-            substeps: 20,
+            substeps: 10,
             stop_after_s: None,
             human: HumanConfig::default(),
             sensors: SensorsConfig::default(),
