@@ -1,4 +1,4 @@
-//! One sim cycle (sense + step with 10 sub-steps (default)) of the walking plant under a joint PD, and
+//! One sim cycle (sense + step, default 10 sub-steps) of the plant under a joint PD, and
 //! the lockstep speed of the plant alone as a multiple of real time.
 
 use std::time::Instant;
@@ -24,7 +24,7 @@ fn lock(p: &Plant) -> [f64; 2] {
 
 fn cycle(c: &mut Criterion) {
     let mut p = plant();
-    c.bench_function("sim cycle (sense + step, 10 sub-steps (default))", |b| {
+    c.bench_function("sim cycle (sense + step, 10 sub-steps)", |b| {
         b.iter(|| {
             let r = p.sense().unwrap();
             let tau = lock(&p);
