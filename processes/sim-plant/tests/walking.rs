@@ -1,0 +1,161 @@
+//! Whole-plant behaviour: quiet standing carries the supported weight, and a joint-space PD
+//! toward the gait references walks at least 10 strides without falling, deterministically.
+
+mod common;
+
+use common::*;
+use stance_config::TerrainKind;
+use stance_msgs::{Domain, SimTruth};
+
+/// Quiet standing with locked joints: at rest the ground carries the leg's weight plus the
+/// human's load, so the vertical ground reaction equals (m_leg + share · m_body) g (static
+/// balance of the free hip: its z stiffness is zero).
+#[test]
+fn quiet_standing_carries_the_supported_weight() {
+    let cfg = standing(TerrainKind::Rigid);
+    let mut p = plant(&cfg);
+    let supported =
+        (p.model().total_mass() + cfg.human.weight_share * cfg.human.body_mass_kg) * 9.81;
+    let mut fz = Vec::new();
+    for k in 0..3000 {
+        p.sense().unwrap();
+        let tau = lock(&p, [0.0, 0.0]);
+        let t = p.step(tau).unwrap();
+        if k >= 2500 {
+            fz.push(t.ground_reaction[1]);
+        }
+    }
+    let mean = fz.iter().sum::<f64>() / fz.len() as f64;
+    assert!(
+        ((mean - supported) / supported).abs() < 0.01,
+        "ground reaction {mean:.2} N vs supported weight {supported:.2} N"
+    );
+}
+
+struct Walk {
+    truths: Vec<SimTruth>,
+    strides: usize,
+    deepest: f64,
+    worst_hip_error: [f64; 2],
+}
+
+fn walk(seconds: f64, terrain: TerrainKind) -> Walk {
+    let mut cfg = walking();
+    cfg.terrain = terrain;
+    let mut p = plant(&cfg);
+    let pd = PdHarness::new();
+    let n = (seconds * 1000.0) as usize;
+    let mut truths = Vec::with_capacity(n);
+    let mut strides = 0;
+    let mut swing_cycles = 0;
+    let mut worst = [0.0f64; 2];
+    let mut deepest = 0.0f64;
+    for _ in 0..n {
+        p.sense().unwrap();
+        let tau = pd.torque(&p);
+        let t = *p.step(tau).unwrap();
+        let target = p.human().target(t.header.seq as f64 * 1e-3);
+        worst[0] = worst[0].max((t.q[0] - target.pos[0]).abs());
+        worst[1] = worst[1].max((t.q[1] - target.pos[1]).abs());
+        deepest = p.penetration().iter().fold(deepest, |m, d| m.max(*d));
+        // A stride starts at a heel strike: stance after at least 250 ms of swing (a swing
+        // lasts 40 % of the 1.2 s stride; toe scuffs shorter than that do not count).
+        if t.domain == Domain::Stance.to_raw() {
+            if swing_cycles >= 250 {
+                strides += 1;
+            }
+            swing_cycles = 0;
+        } else {
+            swing_cycles += 1;
+        }
+        truths.push(t);
+    }
+    Walk {
+        truths,
+        strides,
+        deepest,
+        worst_hip_error: worst,
+    }
+}
+
+fn bits(t: &SimTruth) -> Vec<u64> {
+    t.q.iter()
+        .chain(&t.qd)
+        .chain(&t.interaction_wrench)
+        .chain(&t.interaction_joint)
+        .chain(&t.ground_reaction)
+        .chain(&t.applied_torque)
+        .map(|x| x.to_bits())
+        .chain([t.header.seq, u64::from(t.domain), u64::from(t.terrain)])
+        .collect()
+}
+
+#[test]
+fn pd_walking_makes_ten_strides_without_falling_and_repeats_bit_for_bit() {
+    let a = walk(13.0, TerrainKind::Rigid);
+    assert!(
+        a.strides >= 10,
+        "{} strides detected from contact",
+        a.strides
+    );
+    assert!(
+        a.worst_hip_error[0] < 0.15 && a.worst_hip_error[1] < 0.1,
+        "hip left its band: |x − x_ref| ≤ {:.3} m, |z − z_ref| ≤ {:.3} m",
+        a.worst_hip_error[0],
+        a.worst_hip_error[1]
+    );
+    let b = walk(13.0, TerrainKind::Rigid);
+    assert_eq!(a.truths.len(), b.truths.len());
+    for (x, y) in a.truths.iter().zip(&b.truths) {
+        assert_eq!(bits(x), bits(y), "cycle {} differs", x.header.seq);
+    }
+}
+
+/// The same harness walks on every preset; the feet sink deeper the softer the ground.
+#[test]
+fn pd_walking_survives_every_terrain_and_sinks_deeper_on_softer_ground() {
+    let mut last = 0.0;
+    for terrain in TerrainKind::ALL {
+        let w = walk(13.0, terrain);
+        assert!(w.strides >= 10, "{}: {} strides", terrain.name(), w.strides);
+        assert!(
+            w.worst_hip_error[0] < 0.15 && w.worst_hip_error[1] < 0.1,
+            "{}: hip error {:?}",
+            terrain.name(),
+            w.worst_hip_error
+        );
+        assert!(
+            w.deepest > last,
+            "{}: deepest {} m",
+            terrain.name(),
+            w.deepest
+        );
+        last = w.deepest;
+    }
+}
+
+/// Sub-step convergence: 10 sub-steps per cycle (the default) and 40 give nearly the same
+/// walk, so the default step is inside the scheme's accurate range for the stiff contact.
+#[test]
+fn ten_substeps_agree_with_forty() {
+    let run = |substeps: u32| {
+        let mut cfg = walking();
+        cfg.substeps = substeps;
+        let mut p = plant(&cfg);
+        let pd = PdHarness::new();
+        let mut out = Vec::new();
+        for _ in 0..2400 {
+            p.sense().unwrap();
+            let tau = pd.torque(&p);
+            out.push(p.step(tau).unwrap().q);
+        }
+        out
+    };
+    let (coarse, fine) = (run(10), run(40));
+    let worst = coarse
+        .iter()
+        .zip(&fine)
+        .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs()))
+        .fold(0.0f64, f64::max);
+    assert!(worst < 0.01, "largest difference over two strides: {worst}");
+}
