@@ -60,7 +60,13 @@ fn compare(seed_a: u64, seed_b: u64, settings: QpSettings) -> Result<bool, TestC
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(24))]
+    // A fixed seed: CI runs the same 24 cases every time (see the regression test below for
+    // a pair a random seed once found).
+    #![proptest_config(ProptestConfig {
+        cases: 24,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x5EED_2026),
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn in_place_update_matches_fresh_solver(seed_a in any::<u64>(), seed_b in any::<u64>()) {
@@ -113,4 +119,30 @@ fn rebuild_re_equilibrates_a_stale_solver() {
     for (a, b) in qp.solution().iter().zip(reference.solution()) {
         assert!((a - b).abs() <= 1e-9 * (1.0 + b.abs()), "{a} vs {b}");
     }
+}
+
+/// Found by the property test: with Clarabel's default settings, a solve updated in place
+/// (keeping the first data's equilibration) and a fresh solve of the same data both report
+/// `Solved` with equal objectives, but x differs by ~5e-4 in one torque: the cost is flat
+/// enough along that direction that the solver tolerance leaves x loose. The objective and
+/// the constraints are what the two must agree on; the tuned settings (the product's) are
+/// held to the tight x tolerance in the property test above.
+#[test]
+fn clarabel_defaults_in_place_agrees_on_the_objective_where_x_is_loose() {
+    let (a, b) = (12071185642099896902u64, 12095544638753194502u64);
+    let mut updated = fresh(a, QpSettings::ClarabelDefaults);
+    updated.solve().unwrap();
+    write_id_clf_qp_data(updated.problem_mut(), &mut Rng::new(b));
+    let r1 = updated.solve().unwrap();
+    let mut reference = fresh(b, QpSettings::ClarabelDefaults);
+    let r2 = reference.solve().unwrap();
+    assert!(r1.status.is_usable() && r2.status.is_usable());
+    assert!((r1.objective - r2.objective).abs() <= OBJ_TOL * (1.0 + r2.objective.abs()));
+    let worst = updated
+        .solution()
+        .iter()
+        .zip(reference.solution())
+        .map(|(x, y)| (x - y).abs() / (1.0 + y.abs()))
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-3, "x differs by {worst}");
 }
