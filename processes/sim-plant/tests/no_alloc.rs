@@ -1,37 +1,10 @@
 //! The per-cycle plant step (sense + step) allocates nothing after warm-up.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use stance_config::{FaultConfig, FaultKind, SensorGroup, SimConfig};
 use stance_sim_plant::Plant;
 
-struct Counting;
-
-thread_local! {
-    static COUNT: Cell<u64> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards to the system allocator; only counts on the current thread.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        COUNT.with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        COUNT.with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static ALLOC: Counting = Counting;
+static GLOBAL: stance_testkit::CountingAllocator = stance_testkit::CountingAllocator;
 
 #[test]
 fn a_cycle_allocates_nothing_after_warm_up() {
@@ -61,11 +34,11 @@ fn a_cycle_allocates_nothing_after_warm_up() {
         p.sense().unwrap();
         p.step([1.0, -1.0]).unwrap();
     }
-    let before = COUNT.with(Cell::get);
-    for _ in 0..300 {
-        std::hint::black_box(p.sense().unwrap());
-        std::hint::black_box(p.step([1.0, -1.0]).unwrap());
-    }
-    let after = COUNT.with(Cell::get);
-    assert_eq!(after - before, 0, "allocations in 300 cycles");
+    let n = stance_testkit::allocations_in(|| {
+        for _ in 0..300 {
+            std::hint::black_box(p.sense().unwrap());
+            std::hint::black_box(p.step([1.0, -1.0]).unwrap());
+        }
+    });
+    assert_eq!(n, 0, "allocations in 300 cycles");
 }

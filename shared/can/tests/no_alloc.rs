@@ -1,8 +1,6 @@
 //! Per-frame encode and decode allocate nothing: a counting global allocator watches the
 //! current thread while every per-cycle function runs (after set-up and one warm-up).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 
 use stance_can::CanFrame;
 use stance_can::canopen::nmt::{decode_heartbeat, heartbeat_frame, nmt_frame, sync_frame};
@@ -14,58 +12,15 @@ use stance_can::cia402::{TorqueScale, decode_statusword, next_controlword};
 use stance_can::dbc::{Binding, SensorCodec};
 use stance_can::mit::{AkModel, MitCodec, MitCommand, MitRanges, SpecialCommand};
 
-struct Counting;
-
-thread_local! {
-    static COUNT: Cell<Option<usize>> = const { Cell::new(None) };
-}
-
-// SAFETY: forwards to the system allocator; only counts, never changes a result.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        bump();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        bump();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        bump();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-fn bump() {
-    // try_with: the thread-local may be gone during thread teardown.
-    let _ = COUNT.try_with(|c| {
-        if let Some(n) = c.get() {
-            c.set(Some(n + 1));
-        }
-    });
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: stance_testkit::CountingAllocator = stance_testkit::CountingAllocator;
 
-/// Allocations made on this thread while `f` runs.
-fn allocations(f: impl FnOnce()) -> usize {
-    COUNT.with(|c| c.set(Some(0)));
-    f();
-    COUNT.with(|c| c.replace(None)).unwrap_or(0)
-}
+use stance_testkit::allocations_in;
 
 #[test]
 fn counter_sees_allocations() {
     // The instrument itself works: a Vec allocates.
-    let n = allocations(|| {
+    let n = allocations_in(|| {
         std::hint::black_box(vec![1u8; 16]);
     });
     assert!(n >= 1);
@@ -138,7 +93,7 @@ fn per_frame_paths_do_not_allocate() {
     };
 
     cycle(&mut drive, 0); // warm-up
-    let n = allocations(|| {
+    let n = allocations_in(|| {
         for k in 0..1000 {
             cycle(&mut drive, k);
         }

@@ -2,53 +2,22 @@
 
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use common::*;
 use stance_estimate::{
     Applied, Fusion, ResidualConfig, ResidualEstimator, ResidualSample, sensed_force,
 };
 use stance_model::Coords;
 
-struct Counting;
-
-thread_local! {
-    static COUNT: Cell<usize> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards to `System` unchanged; only counts calls on the current thread.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        COUNT.with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        COUNT.with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: stance_testkit::CountingAllocator = stance_testkit::CountingAllocator;
 
-fn allocations_during(f: impl FnOnce()) -> usize {
-    let before = COUNT.with(Cell::get);
-    f();
-    COUNT.with(Cell::get) - before
-}
+use stance_testkit::allocations_in;
 
 #[test]
 fn per_cycle_calls_allocate_nothing() {
     let m = model();
     // The counter works: set-up allocates.
-    assert!(allocations_during(|| drop(model())) > 0);
+    assert!(allocations_in(|| drop(model())) > 0);
     let mut fusion = Fusion::new(&m, config()).unwrap();
     let mut residual = ResidualEstimator::new(ResidualConfig {
         window: 10,
@@ -57,7 +26,7 @@ fn per_cycle_calls_allocate_nothing() {
     .unwrap();
     let socket = m.frame("socket").unwrap();
     let mut acc = 0.0;
-    let n = allocations_during(|| {
+    let n = allocations_in(|| {
         for k in 0..2000u64 {
             let t = k as f64 * 1e-3;
             let p = 0.3 * (6.0 * t).sin();

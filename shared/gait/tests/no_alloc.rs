@@ -1,42 +1,11 @@
 //! Evaluating phase variables and references allocates nothing (counting global allocator).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use stance_gait::{BuildOptions, DesiredOutput, build_from_gait_csv};
 
-struct Counting;
-
-thread_local! {
-    static COUNT: Cell<usize> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards to `System` unchanged; only counts calls on the current thread.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        COUNT.with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        COUNT.with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: stance_testkit::CountingAllocator = stance_testkit::CountingAllocator;
 
-fn allocations_during(f: impl FnOnce()) -> usize {
-    let before = COUNT.with(Cell::get);
-    f();
-    COUNT.with(Cell::get) - before
-}
+use stance_testkit::allocations_in;
 
 #[test]
 fn evaluation_allocates_nothing() {
@@ -44,9 +13,9 @@ fn evaluation_allocates_nothing() {
     let (r, _) = build_from_gait_csv(csv, &BuildOptions::default()).unwrap();
     let mut out = [DesiredOutput::default(); 2];
     // The counter works: set-up allocates.
-    assert!(allocations_during(|| drop(build_from_gait_csv(csv, &BuildOptions::default()))) > 0);
+    assert!(allocations_in(|| drop(build_from_gait_csv(csv, &BuildOptions::default()))) > 0);
     let mut acc = 0.0;
-    let n = allocations_during(|| {
+    let n = allocations_in(|| {
         for i in 0..1000 {
             let t = i as f64 / 1000.0;
             let q = [0.0, 0.9, 0.4 - 0.6 * t, 0.1 + 0.6 * t, 0.0, 0.0];

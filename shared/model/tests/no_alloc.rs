@@ -3,50 +3,19 @@
 
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::hint::black_box;
 
 use stance_model::{Coords, EvalError, TermFrames};
 
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards to the system allocator; the counter is a const-initialised
-// thread-local, so counting itself never allocates.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: stance_testkit::CountingAllocator = stance_testkit::CountingAllocator;
 
-fn allocations_during(f: impl FnOnce()) -> usize {
-    let before = ALLOCATIONS.with(Cell::get);
-    f();
-    ALLOCATIONS.with(Cell::get) - before
-}
+use stance_testkit::allocations_in;
 
 #[test]
 fn counter_sees_allocations() {
     // The measuring tool works: a Vec allocates.
-    assert!(allocations_during(|| drop(black_box(vec![1u8; 16]))) >= 1);
+    assert!(allocations_in(|| drop(black_box(vec![1u8; 16]))) >= 1);
 }
 
 #[test]
@@ -57,7 +26,7 @@ fn per_cycle_calls_do_not_allocate() {
     let qd = Coords::<5>::from([1.0, -0.2, 1.5, -3.0, 2.0]);
     let qdd = Coords::<5>::from([0.5, 3.0, -2.0, 10.0, -5.0]);
     let bad = Coords::<5>::from([f64::NAN, 0.0, 0.0, 0.0, 0.0]);
-    let n = allocations_during(|| {
+    let n = allocations_in(|| {
         for _ in 0..100 {
             let k = model.kinematics(black_box(&q), black_box(&qd)).unwrap();
             black_box(k.mass_matrix());

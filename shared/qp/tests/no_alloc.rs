@@ -11,58 +11,20 @@
 
 mod common;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use common::{Rng, id_clf_qp_structure, write_id_clf_qp_data};
 use stance_qp::{DenseQp, QpProblem, QpSettings};
 
-struct Counting;
-
-thread_local! {
-    static ARMED: Cell<bool> = const { Cell::new(false) };
-    static COUNT: Cell<usize> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards to `System`, only adding a thread-local counter.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if ARMED.with(Cell::get) {
-            COUNT.with(|c| c.set(c.get() + 1));
-        }
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if ARMED.with(Cell::get) {
-            COUNT.with(|c| c.set(c.get() + 1));
-        }
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: stance_testkit::CountingAllocator = stance_testkit::CountingAllocator;
 
-fn count_allocs(f: impl FnOnce()) -> usize {
-    COUNT.with(|c| c.set(0));
-    ARMED.with(|a| a.set(true));
-    f();
-    ARMED.with(|a| a.set(false));
-    COUNT.with(Cell::get)
-}
+use stance_testkit::allocations_in;
 
 /// Allocations per solve made by Clarabel's internal timers (see the module docs).
-const CLARABEL_TIMER_ALLOCS_PER_SOLVE: usize = 1;
+const CLARABEL_TIMER_ALLOCS_PER_SOLVE: u64 = 1;
 
 #[test]
 fn writes_and_solves_do_not_allocate_after_warm_up() {
-    assert!(count_allocs(|| drop(std::hint::black_box(vec![1u8; 64]))) > 0);
+    assert!(allocations_in(|| drop(std::hint::black_box(vec![1u8; 64]))) > 0);
     for settings in [
         common::TUNED_NO_TIME_LIMIT,
         QpSettings::tuned(),
@@ -87,15 +49,15 @@ fn writes_and_solves_do_not_allocate_after_warm_up() {
         let mut solve_allocs = 0;
         let mut iterations = 0;
         for d in &sets {
-            write_allocs += count_allocs(|| {
+            write_allocs += allocations_in(|| {
                 let pr = qp.problem_mut();
                 pr.fill_p(|i, j| d.p(i, j).unwrap_or(0.0)).unwrap();
                 for i in 0..pr.n() {
                     let _ = pr.set_q(i, 0.1 * i as f64);
                 }
             });
-            write_allocs += count_allocs(|| qp.problem_mut().copy_values_from(d).unwrap());
-            solve_allocs += count_allocs(|| {
+            write_allocs += allocations_in(|| qp.problem_mut().copy_values_from(d).unwrap());
+            solve_allocs += allocations_in(|| {
                 let r = qp.solve().unwrap();
                 iterations += r.iterations;
             });
@@ -107,7 +69,7 @@ fn writes_and_solves_do_not_allocate_after_warm_up() {
         );
         assert_eq!(write_allocs, 0, "writers allocated");
         assert!(
-            solve_allocs <= CLARABEL_TIMER_ALLOCS_PER_SOLVE * sets.len(),
+            solve_allocs <= CLARABEL_TIMER_ALLOCS_PER_SOLVE * sets.len() as u64,
             "in-place update + solve allocated {solve_allocs} times in {} solves",
             sets.len()
         );
