@@ -1,7 +1,6 @@
 //! Per-frame encode and decode allocate nothing: a counting global allocator watches the
 //! current thread while every per-cycle function runs (after set-up and one warm-up).
 
-
 use stance_can::CanFrame;
 use stance_can::canopen::nmt::{decode_heartbeat, heartbeat_frame, nmt_frame, sync_frame};
 use stance_can::canopen::pdo::{CstRpdo, CstTpdo1, CstTpdo2};
