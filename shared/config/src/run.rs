@@ -208,28 +208,13 @@ fn int_in(
     Ok(x as u64)
 }
 
-fn one_of<T: Copy>(
+pub(crate) fn one_of<T: Copy>(
     src: &Source<'_>,
     v: &Spanned<String>,
     field: &str,
     options: &[(&str, T)],
 ) -> Result<T, ConfigError> {
-    options
-        .iter()
-        .find(|(n, _)| *n == v.get_ref())
-        .map(|(_, t)| *t)
-        .ok_or_else(|| {
-            let names: Vec<String> = options.iter().map(|(n, _)| format!("{n:?}")).collect();
-            src.error_at(
-                v.span(),
-                field,
-                format!(
-                    "{:?} is not allowed: expected one of {}",
-                    v.get_ref(),
-                    names.join(", ")
-                ),
-            )
-        })
+    src.choice(v.get_ref(), v.span(), field, options)
 }
 
 fn validate_loop(src: &Source<'_>, raw: &RawLoop) -> Result<LoopConfig, ConfigError> {

@@ -9,6 +9,7 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use crate::ConfigError;
+use crate::run::one_of;
 use crate::source::Source;
 
 // ---------------------------------------------------------------- raw (as written)
@@ -499,30 +500,6 @@ fn opt_real(
     }
 }
 
-fn name_of<T: Copy>(
-    src: &Source<'_>,
-    v: &Spanned<String>,
-    field: &str,
-    options: &[(&str, T)],
-) -> Result<T, ConfigError> {
-    options
-        .iter()
-        .find(|(n, _)| *n == v.get_ref())
-        .map(|(_, t)| *t)
-        .ok_or_else(|| {
-            let names: Vec<String> = options.iter().map(|(n, _)| format!("{n:?}")).collect();
-            src.error_at(
-                v.span(),
-                field,
-                format!(
-                    "{:?} is not allowed: expected one of {}",
-                    v.get_ref(),
-                    names.join(", ")
-                ),
-            )
-        })
-}
-
 fn triple(
     src: &Source<'_>,
     v: &Option<Spanned<Vec<f64>>>,
@@ -563,27 +540,13 @@ fn key_of<T: Copy>(
     field: &str,
     options: &[(&'static str, T)],
 ) -> Result<T, ConfigError> {
-    options
-        .iter()
-        .find(|(n, _)| *n == key)
-        .map(|(_, t)| *t)
-        .ok_or_else(|| {
-            let names: Vec<String> = options.iter().map(|(n, _)| format!("{n:?}")).collect();
-            src.error_at(
-                span,
-                field,
-                format!(
-                    "{key:?} is not allowed: expected one of {}",
-                    names.join(", ")
-                ),
-            )
-        })
+    src.choice(key, span, field, options)
 }
 
 pub(crate) fn validate_sim(src: &Source<'_>, raw: &RawSim) -> Result<SimConfig, ConfigError> {
     let d = SimConfig::default();
     let clock = match &raw.clock {
-        Some(c) => name_of(
+        Some(c) => one_of(
             src,
             c,
             "sim.clock",
@@ -620,7 +583,7 @@ pub(crate) fn validate_sim(src: &Source<'_>, raw: &RawSim) -> Result<SimConfig, 
     let model_path = path_of(&raw.model, "sim.model")?;
     let gait_path = path_of(&raw.gait, "sim.gait")?;
     let terrain = match &raw.terrain {
-        Some(t) => name_of(src, t, "sim.terrain", &terrain_names())?,
+        Some(t) => one_of(src, t, "sim.terrain", &terrain_names())?,
         None => d.terrain,
     };
     let substeps = match &raw.substeps {
@@ -709,7 +672,7 @@ pub(crate) fn validate_sim(src: &Source<'_>, raw: &RawSim) -> Result<SimConfig, 
 fn validate_human(src: &Source<'_>, raw: &RawHuman) -> Result<HumanConfig, ConfigError> {
     let d = HumanConfig::default();
     let mode = match &raw.mode {
-        Some(m) => name_of(
+        Some(m) => one_of(
             src,
             m,
             "sim.human.mode",
@@ -846,7 +809,7 @@ fn validate_fault(src: &Source<'_>, raw: &RawFault) -> Result<FaultConfig, Confi
         Offset,
         Torque,
     }
-    let k = name_of(
+    let k = one_of(
         src,
         &raw.kind,
         "sim.fault.kind",
@@ -891,7 +854,7 @@ fn validate_fault(src: &Source<'_>, raw: &RawFault) -> Result<FaultConfig, Confi
             "sim.fault.joint",
             "joint = \"knee\" or \"ankle\"",
         )?;
-        name_of(
+        one_of(
             src,
             j,
             "sim.fault.joint",
@@ -919,7 +882,7 @@ fn validate_fault(src: &Source<'_>, raw: &RawFault) -> Result<FaultConfig, Confi
             "sim.fault.sensor",
             "sensor (a sensor group)",
         )?;
-        name_of(src, s, "sim.fault.sensor", &sensor_names())
+        one_of(src, s, "sim.fault.sensor", &sensor_names())
     };
     let kind = match k {
         K::Dropout => FaultKind::Dropout(sensor()?),

@@ -37,6 +37,31 @@ impl Source<'_> {
         }
     }
 
+    /// `key` as one of the named `options`, or an error at `span` that lists them.
+    pub fn choice<T: Copy>(
+        &self,
+        key: &str,
+        span: core::ops::Range<usize>,
+        field: &str,
+        options: &[(&str, T)],
+    ) -> Result<T, ConfigError> {
+        options
+            .iter()
+            .find(|(n, _)| *n == key)
+            .map(|(_, t)| *t)
+            .ok_or_else(|| {
+                let names: Vec<String> = options.iter().map(|(n, _)| format!("{n:?}")).collect();
+                self.error_at(
+                    span,
+                    field,
+                    format!(
+                        "{key:?} is not allowed: expected one of {}",
+                        names.join(", ")
+                    ),
+                )
+            })
+    }
+
     /// An error without a position (a missing section or field).
     pub fn error(&self, field: impl Into<String>, message: impl Into<String>) -> ConfigError {
         ConfigError {
