@@ -10,8 +10,8 @@ use anyhow::{Context, bail};
 use clap::Parser;
 use stance_config::{SimClock, SimConfig};
 use stance_msgs::{Command, CommandMode, HealthDetail, ProcessState, Role, SensorsRaw, SimTruth};
-use stance_process::{ProcessArgs, ProcessContext};
-use stance_rt::{CommandGate, GateDecision, LatencyStats, MonotonicClock, PeriodicLoop};
+use stance_process::{CommandIntake, ProcessArgs, ProcessContext};
+use stance_rt::{GateDecision, MonotonicClock, PeriodicLoop};
 use stance_sim_plant::Plant;
 
 #[derive(Debug, Parser)]
@@ -20,8 +20,6 @@ struct Args {
     common: ProcessArgs,
 }
 
-/// Percentiles are recomputed every this many cycles (the HDR query walks the histogram).
-const SUMMARY_EVERY: u64 = 256;
 /// Lockstep without a deadline still gives up on a command after this long (ns), so a dead
 /// controller cannot hang the plant.
 const LOCKSTEP_TIMEOUT_NS: u64 = 1_000_000_000;
@@ -74,9 +72,7 @@ fn run(args: &Args) -> anyhow::Result<()> {
     let has_controller = ctx.run.has_role(Role::Controller);
     let mut sensors = ctx.ipc.publisher::<SensorsRaw>()?;
     let mut truth_pub = ctx.ipc.publisher::<SimTruth>()?;
-    let mut commands = ctx.ipc.subscriber::<Command>(4, ctx.wait_strategy())?;
-    let mut gate = CommandGate::<Command>::new(lp.hold_cycles, lp.rearm_cycles);
-    let mut e2e = LatencyStats::new();
+    let mut intake = CommandIntake::new(&ctx.ipc, ctx.wait_strategy(), &lp)?;
     let stop_after = sim
         .stop_after_s
         .map(|s| (s * 1e9 / lp.period_ns as f64).ceil() as u64);
@@ -101,8 +97,6 @@ fn run(args: &Args) -> anyhow::Result<()> {
     );
 
     let mut periodic = PeriodicLoop::new(MonotonicClock, lp.period_ns);
-    let mut misses = 0u64;
-    let mut last_latency = 0;
     let mut failure = None;
     while !ctx.term.is_raised() {
         if stop_after.is_some_and(|n| plant.cycle() >= n) {
@@ -131,23 +125,7 @@ fn run(args: &Args) -> anyhow::Result<()> {
                 SimClock::Realtime => t_k + lp.deadline_ns,
                 SimClock::Lockstep => t_k + LOCKSTEP_TIMEOUT_NS,
             };
-            let cmd = if published {
-                commands
-                    .wait_until(deadline, |c| c.header.seq == k)
-                    .ok()
-                    .flatten()
-            } else {
-                None
-            };
-            let taken = MonotonicClock::now();
-            match cmd {
-                Some(_) => {
-                    last_latency = taken - t_k;
-                    e2e.record(last_latency);
-                }
-                None => misses += 1,
-            }
-            let decision = gate.on_cycle(cmd);
+            let decision = intake.take(k, t_k, deadline, published);
             let (_, qd) = plant.state();
             let detail = match decision {
                 GateDecision::Apply(_) => HealthDetail::None,
@@ -169,27 +147,16 @@ fn run(args: &Args) -> anyhow::Result<()> {
         truth.header.publish_ns = MonotonicClock::now();
         let _ = truth_pub.publish(&truth);
 
-        let state = if has_controller && gate.is_safe() {
+        let state = if has_controller && intake.is_safe() {
             ProcessState::Safe
         } else {
             ProcessState::Running
         };
         ctx.health.set_state(state, detail);
-        let h = ctx.health.health_mut();
-        h.header.seq = k;
-        h.cycles = k + 1;
-        h.deadline_misses = misses;
-        h.safe_entries = gate.safe_entries();
-        h.dropped_samples = commands.stats().seq_gaps;
-        h.rejected_inputs = commands.stats().discarded;
-        if (k + 1) % SUMMARY_EVERY == 0 {
-            ctx.health.set_latency(last_latency, &e2e);
-        } else {
-            ctx.health.health_mut().last_latency_ns = last_latency;
-        }
+        intake.fill_health(&mut ctx.health, k, k + 1);
         ctx.health.publish(MonotonicClock::now());
     }
-    ctx.health.set_latency(last_latency, &e2e);
+    intake.finish(&mut ctx.health);
     if let Some(e) = failure {
         ctx.health
             .set_state(ProcessState::Failed, HealthDetail::None);
@@ -206,7 +173,7 @@ fn run(args: &Args) -> anyhow::Result<()> {
         "sim-plant: {} cycles ({:.2} s simulated), {} deadline misses, {} overruns{}",
         plant.cycle(),
         plant.time(),
-        misses,
+        intake.misses(),
         periodic.overruns(),
         if has_controller {
             ""

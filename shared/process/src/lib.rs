@@ -11,9 +11,11 @@
 mod args;
 mod context;
 mod health;
+mod intake;
 mod logging;
 
 pub use args::ProcessArgs;
 pub use context::{ProcessContext, wait_strategy};
 pub use health::HealthReporter;
+pub use intake::CommandIntake;
 pub use logging::init_logging;

@@ -1,0 +1,102 @@
+//! The cycle owner's side of the command stream, shared by every cycle owner (the bench
+//! cycle, `sim-plant`, later `can-io`): wait for the command of cycle k until the deadline,
+//! record the end-to-end latency or count a miss, decide through the [`CommandGate`], and
+//! copy the counters into the health sample. Allocation-free after construction.
+
+use stance_config::LoopConfig;
+use stance_ipc::{Ipc, IpcError, Subscriber, WaitStrategy};
+use stance_msgs::Command;
+use stance_rt::{CommandGate, GateDecision, LatencyStats, MonotonicClock};
+
+use crate::HealthReporter;
+
+/// Percentiles are recomputed every this many cycles (the HDR query walks the histogram).
+const SUMMARY_EVERY: u64 = 256;
+
+/// Commands in, decisions out, with the statistics the launcher's summary reads.
+#[derive(Debug)]
+pub struct CommandIntake {
+    commands: Subscriber<Command>,
+    gate: CommandGate<Command>,
+    e2e: LatencyStats,
+    misses: u64,
+    last_latency_ns: u64,
+}
+
+impl CommandIntake {
+    /// Subscribes to `command` and sets the miss policy from `[loop]`.
+    pub fn new(ipc: &Ipc, strategy: WaitStrategy, loop_: &LoopConfig) -> Result<Self, IpcError> {
+        Ok(Self {
+            commands: ipc.subscriber::<Command>(4, strategy)?,
+            gate: CommandGate::new(loop_.hold_cycles, loop_.rearm_cycles),
+            e2e: LatencyStats::new(),
+            misses: 0,
+            last_latency_ns: 0,
+        })
+    }
+
+    /// Waits for the command with `seq == k` until `deadline_ns` (none is awaited when the
+    /// cycle's sensors could not be published), records command taken − `t_k` or counts a
+    /// miss, and returns the gate's decision. Commands for other cycles are discarded.
+    pub fn take(
+        &mut self,
+        k: u64,
+        t_k: u64,
+        deadline_ns: u64,
+        published: bool,
+    ) -> GateDecision<Command> {
+        let cmd = if published {
+            self.commands
+                .wait_until(deadline_ns, |c| c.header.seq == k)
+                .ok()
+                .flatten()
+        } else {
+            None
+        };
+        match cmd {
+            Some(_) => {
+                self.last_latency_ns = MonotonicClock::now().saturating_sub(t_k);
+                self.e2e.record(self.last_latency_ns);
+            }
+            None => self.misses += 1,
+        }
+        self.gate.on_cycle(cmd)
+    }
+
+    /// Whether the gate is in safe mode.
+    pub fn is_safe(&self) -> bool {
+        self.gate.is_safe()
+    }
+
+    /// Deadline misses so far.
+    pub fn misses(&self) -> u64 {
+        self.misses
+    }
+
+    /// End-to-end latency statistics.
+    pub fn e2e(&self) -> &LatencyStats {
+        &self.e2e
+    }
+
+    /// Copies cycle `k`'s counters into the health sample (percentiles every few hundred
+    /// cycles, the last latency every cycle). The caller publishes.
+    pub fn fill_health(&self, health: &mut HealthReporter, k: u64, cycles: u64) {
+        let h = health.health_mut();
+        h.header.seq = k;
+        h.cycles = cycles;
+        h.deadline_misses = self.misses;
+        h.safe_entries = self.gate.safe_entries();
+        h.dropped_samples = self.commands.stats().seq_gaps;
+        h.rejected_inputs = self.commands.stats().discarded;
+        if cycles.is_multiple_of(SUMMARY_EVERY) {
+            health.set_latency(self.last_latency_ns, &self.e2e);
+        } else {
+            health.health_mut().last_latency_ns = self.last_latency_ns;
+        }
+    }
+
+    /// Final percentiles into the health sample, before the last heartbeat.
+    pub fn finish(&self, health: &mut HealthReporter) {
+        health.set_latency(self.last_latency_ns, &self.e2e);
+    }
+}
