@@ -75,11 +75,7 @@ impl Ipc {
     pub fn publisher_on<T: Sample>(&self, topic: &str) -> Result<Publisher<T>, IpcError> {
         let service_name = self.run.service_name(topic);
         let (samples, events) = self.open_services::<T>(&service_name)?;
-        let port_err = |port, e: &dyn core::fmt::Debug| IpcError::Port {
-            port,
-            service: service_name.clone(),
-            detail: format!("{e:?}"),
-        };
+        let port_err = |port, e: &dyn core::fmt::Debug| IpcError::port(port, &service_name, e);
         let publisher = samples
             .publisher_builder()
             .max_loaned_samples(2)
@@ -114,11 +110,7 @@ impl Ipc {
         }
         let service_name = self.run.service_name(topic);
         let (samples, events) = self.open_services::<T>(&service_name)?;
-        let port_err = |port, e: &dyn core::fmt::Debug| IpcError::Port {
-            port,
-            service: service_name.clone(),
-            detail: format!("{e:?}"),
-        };
+        let port_err = |port, e: &dyn core::fmt::Debug| IpcError::port(port, &service_name, e);
         let subscriber = samples
             .subscriber_builder()
             .buffer_size(depth)

@@ -37,6 +37,17 @@ pub enum IpcError {
     RunId(#[from] crate::RunIdError),
 }
 
+impl IpcError {
+    /// A port of `service` could not be created.
+    pub(crate) fn port(port: &'static str, service: &str, e: &dyn core::fmt::Debug) -> Self {
+        IpcError::Port {
+            port,
+            service: service.into(),
+            detail: format!("{e:?}"),
+        }
+    }
+}
+
 /// Publishing failed; the sample was not delivered.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PublishError {
