@@ -195,6 +195,7 @@ impl Chain {
         };
         f.truth = self.last_truth.interaction_joint;
         f.truth_valid = u32::from(k > 0);
+        f.truth_seq = k.saturating_sub(1);
         f
     }
 }

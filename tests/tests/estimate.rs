@@ -23,6 +23,7 @@ fn state_and_force_samples_arrive_for_the_same_cycles() {
     let child = Command::new(bin("stance"))
         .args(["run", cfg.to_str().unwrap(), "--run-id", &run_id])
         .args(["--duration", "6"])
+        .args(["--set", "record.enabled=false"])
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())

@@ -1,5 +1,6 @@
 //! The main job's configuration walks in real time under `stance run`: every process comes up,
-//! the controller answers, the summary has the walking section.
+//! the controller answers, the summary has the walking section, and the run is recorded to
+//! the file the summary names.
 
 use std::process::Command;
 
@@ -9,10 +10,13 @@ use stance_tests::{bin, scratch_dir};
 fn the_shipped_simulation_walks_in_real_time() {
     let dir = scratch_dir("main-job");
     let json = dir.join("summary.json");
+    let mcap = dir.join("main.mcap");
     let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml");
     let out = Command::new(bin("stance"))
         .args(["run", config, "--duration", "4", "--summary-json"])
         .arg(&json)
+        .arg("--set")
+        .arg(format!("record.out={:?}", mcap.display().to_string()))
         .output()
         .expect("run stance");
     let stdout = String::from_utf8_lossy(&out.stdout);
@@ -25,9 +29,10 @@ fn the_shipped_simulation_walks_in_real_time() {
     assert!(stdout.contains("walking:"), "no walking section:\n{stdout}");
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
-    // Four processes, none restarted, all ended cleanly.
+    // Five processes (the logger [record] adds, first), none restarted, all ended cleanly.
     let procs = s["processes"].as_array().unwrap();
-    assert_eq!(procs.len(), 4);
+    assert_eq!(procs.len(), 5);
+    assert_eq!(procs[0]["role"], "logger");
     for p in procs {
         assert_eq!(p["restarts"], 0, "{}", p["name"]);
     }
@@ -49,4 +54,26 @@ fn the_shipped_simulation_walks_in_real_time() {
         walk["force"]["samples"].as_u64().unwrap() > 0,
         "no force estimate with its truth"
     );
+    // The summary names the recording; it holds the run (stance report reads it).
+    assert_eq!(s["recording"]["path"], mcap.display().to_string());
+    assert!(stdout.contains(&format!("recording:        {}", mcap.display())));
+    assert!(s["recording"]["bytes"].as_u64().unwrap() > 0);
+    assert!(s["recording"]["dropped_samples"].is_u64());
+    let report = Command::new(bin("stance"))
+        .args(["report", mcap.to_str().unwrap(), "--json"])
+        .arg(dir.join("report.json"))
+        .output()
+        .expect("run stance report");
+    assert!(
+        report.status.success(),
+        "{}",
+        String::from_utf8_lossy(&report.stderr)
+    );
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    assert!(r["walk"]["stance"]["cycles"].as_u64().unwrap() > 0, "{r}");
+    // The cycle owner publishes every cycle: the logger took every one of its samples. (Other
+    // topics may have gaps on a loaded machine: a late controller skips to the newest state.)
+    assert_eq!(r["dropped"]["sensors/raw"], "0", "{}", r["dropped"]);
+    assert_eq!(r["dropped"]["sim/truth"], "0", "{}", r["dropped"]);
 }

@@ -22,9 +22,10 @@
 //!   the lockstep chain. `estimate_seq = k − 1`.
 //!
 //! In every mode, when the truth of the cycle the estimate refers to (`estimate_seq`) is in
-//! hand, it fills `truth` with `truth_valid = 1`. For **sensed** that cycle is k, whose truth
-//! does not exist yet when force k is published: `truth_valid` stays 0 there (compare with
-//! `sim/truth` in the recording instead).
+//! hand, it fills `truth` with `truth_valid = 1` and `truth_seq`. For **sensed** that cycle
+//! is k, whose truth does not exist until the plant took command k; the truth beside it is
+//! the newest complete one, of cycle k−1 (`truth_seq = k − 1`: one period apart, the same
+//! age as the load cell's own one-cycle delay in the simulator).
 //!
 //! A state that is not newer than the previous one (seq or stamp) is stale: `valid = 0`,
 //! counted. [`RESTART_AFTER`] stale states in a row mean the cycle owner restarted; the
@@ -238,15 +239,18 @@ impl ForceStage {
         if out.valid == 1 {
             self.counters.valid += 1;
         }
-        let truth = self
-            .truths
-            .find(|t| t.header.seq == estimate_seq)
+        let truth_seq = match self.source {
+            ForceSource::Sensed => k.checked_sub(1),
+            _ => Some(estimate_seq),
+        };
+        let truth = truth_seq
+            .and_then(|want| self.truths.find(|t| t.header.seq == want))
             .filter(|t| t.interaction_joint.iter().all(|v| v.is_finite()));
         if let Some(t) = truth
             && !stale
-            && self.source != ForceSource::Sensed
         {
             out.truth = t.interaction_joint;
+            out.truth_seq = t.header.seq;
             out.truth_valid = 1;
         }
         out

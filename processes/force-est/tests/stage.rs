@@ -111,8 +111,9 @@ fn sensed_is_the_socket_wrench_through_the_jacobian_transpose() {
     let [fx, fz, _] = st.socket_wrench;
     assert!((f.joint_force[0] - fx).abs() < 1e-9 && (f.joint_force[1] - fz).abs() < 1e-9);
     assert_eq!((f.joint_force[3], f.joint_force[4]), (0.0, 0.0));
-    // Its cycle is k, whose truth does not exist yet: none beside it.
-    assert_eq!(f.truth_valid, 0);
+    // Its cycle is k, whose truth does not exist yet: the newest one, k−1, is beside it.
+    assert_eq!((f.truth_valid, f.truth_seq), (1, 2));
+    assert_eq!(f.truth, truth(2).interaction_joint);
     // Without the socket-wrench bit: no number.
     let mut st = state(4);
     st.valid &= !state_valid::SOCKET_WRENCH;
@@ -127,7 +128,7 @@ fn estimated_carries_the_truth_of_the_cycle_it_refers_to() {
     let _ = s.step(&state(0), 0);
     s.on_truth(&truth(1));
     let f = s.step(&state(1), 0);
-    assert_eq!((f.estimate_seq, f.truth_valid), (0, 1));
+    assert_eq!((f.estimate_seq, f.truth_valid, f.truth_seq), (0, 1, 0));
     assert_eq!(f.truth, truth(0).interaction_joint);
 }
 

@@ -6,7 +6,8 @@
 //! (exact / estimated / sensed; unchanged for pd and id-clf-qp); `sim.clock="lockstep"`;
 //! `sim.stop_after_s=<duration>`; a long `controller.force_wait_us` and
 //! `controller.qp.time_limit_us` (lockstep has no deadline, and a wait or a solve that timed
-//! out on a busy machine would make two runs differ; the QP's iteration cap still holds).
+//! out on a busy machine would make two runs differ; the QP's iteration cap still holds);
+//! `record.enabled=false` (the runs are not recorded).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -156,6 +157,7 @@ fn compare(args: &CompareArgs) -> anyhow::Result<u8> {
             set.push(format!("sim.stop_after_s={}", args.duration));
             set.push("controller.force_wait_us=200000".into());
             set.push("controller.qp.time_limit_us=1000000".into());
+            set.push("record.enabled=false".into());
             let run_id = format!("cmp-{}-{}-{seed}", std::process::id(), kind.to_raw());
             eprintln!(
                 "stance compare: {} — seed {seed}, {} simulated s in lockstep",
@@ -219,6 +221,11 @@ fn agg(rows: &[&CompareRow], f: impl Fn(&WalkSummary) -> f64, scale: f64, digits
     format!("{mean:.digits$}±{:.digits$}", (hi - lo) / 2.0)
 }
 
+/// A force-fit figure, or NaN (printed as "—") when the run had no estimate / truth pairs.
+fn fit_or_nan(fit: &stance_metrics::ForceFit, value: f64) -> f64 {
+    if fit.samples > 0 { value } else { f64::NAN }
+}
+
 fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow]) {
     let mut order: Vec<&str> = Vec::new();
     for r in rows {
@@ -249,7 +256,7 @@ fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow]) {
         println!("  (values: mean ± half the range over the seeds)");
     }
     println!();
-    let w = [22, 8, 12, 12, 12, 12, 9, 10, 10, 12, 8, 10];
+    let w = [22, 8, 12, 12, 12, 12, 9, 10, 10, 12, 12, 12, 8, 10];
     let head = [
         ("controller", ""),
         ("strides", ""),
@@ -260,7 +267,9 @@ fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow]) {
         ("peak N·m", "ankle"),
         ("CLF ok %", "planned"),
         ("V̇ ok %", "measured"),
-        ("F̂ swing", "R² z"),
+        ("F RMSE N", "z"),
+        ("F R²", "z"),
+        ("F swing", "R² z"),
         ("QP", "fails"),
         ("safe", "cmds"),
     ];
@@ -293,15 +302,11 @@ fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow]) {
             agg(&rs, |w| w.peak_torque[1], 1.0, 0),
             agg(&rs, |w| w.clf.planned, 100.0, 1),
             agg(&rs, |w| w.clf.measured, 100.0, 1),
+            agg(&rs, |w| fit_or_nan(&w.force, w.force.rmse[1]), 1.0, 1),
+            agg(&rs, |w| fit_or_nan(&w.force, w.force.r2[1]), 1.0, 2),
             agg(
                 &rs,
-                |w| {
-                    if w.force_swing.samples > 0 {
-                        w.force_swing.r2[1]
-                    } else {
-                        f64::NAN
-                    }
-                },
+                |w| fit_or_nan(&w.force_swing, w.force_swing.r2[1]),
                 1.0,
                 2,
             ),
@@ -320,7 +325,10 @@ fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow]) {
         "  CLF ok: stance QP solutions meeting V̇ ≤ −c V without relaxation; V̇ ok: stance cycles whose measured ΔV/Δt met the bound;"
     );
     println!(
-        "  F̂ swing R² z: force estimate against the simulator's truth, vertical row, in swing (no ground contact); deadline misses over all runs: {misses}."
+        "  F: the controller's force term against the simulator's truth, vertical (z) row, over all cycles and in swing (no ground contact);"
+    );
+    println!(
+        "  sensed is compared with the truth one cycle older (force-est's truth_seq); deadline misses over all runs: {misses}."
     );
     if !failed.is_empty() {
         println!("  failed runs: {}", failed.join("; "));

@@ -83,6 +83,31 @@ pub fn main(args: &RunArgs) -> ExitCode {
     }
 }
 
+/// Where the set's logger writes (absolute), passing `--out` to it unless its arguments
+/// already name a file: `[record] out` with the run id, or the logger's own default.
+fn point_logger_at_its_file(
+    processes: &mut [stance_config::ProcessConfig],
+    config: &RunConfig,
+    run_id: &str,
+) -> Option<PathBuf> {
+    let logger = processes
+        .iter_mut()
+        .find(|p| p.role == stance_msgs::Role::Logger)?;
+    if let Some(i) = logger.args.iter().position(|a| a == "--out") {
+        return logger.args.get(i + 1).map(|p| crate::absolute(p.as_ref()));
+    }
+    let out = match &config.record {
+        Some(r) => r.path_for(run_id),
+        None => PathBuf::from(
+            stance_config::record::DEFAULT_OUT.replace(stance_config::record::RUN_ID, run_id),
+        ),
+    };
+    let out = crate::absolute(&out);
+    logger.args.push("--out".into());
+    logger.args.push(out.display().to_string());
+    Some(out)
+}
+
 struct Launcher {
     config: RunConfig,
     config_path: PathBuf,
@@ -96,6 +121,8 @@ struct Launcher {
     health: Subscriber<Health>,
     observer: Option<crate::observe::Observer>,
     observed: crate::observe::Observed,
+    /// The MCAP file the set's logger writes, if it has one.
+    recording: Option<PathBuf>,
     _ipc: Ipc,
 }
 
@@ -141,7 +168,9 @@ impl Launcher {
             (args.warmup * 1e9) as u64,
         )?);
         let order = config.start_order();
-        let processes = config.processes.iter().cloned().map(Managed::new).collect();
+        let mut cfgs = config.processes.clone();
+        let recording = point_logger_at_its_file(&mut cfgs, &config, run_id.as_str());
+        let processes = cfgs.into_iter().map(Managed::new).collect();
         Ok(Self {
             config,
             config_path,
@@ -155,6 +184,7 @@ impl Launcher {
             health,
             observer,
             observed: crate::observe::Observed::default(),
+            recording,
             _ipc: ipc,
         })
     }
@@ -445,6 +475,14 @@ impl Launcher {
             walk: (self.observed.diag_samples > 0).then_some(self.observed.walk),
             observed_diag_samples: self.observed.diag_samples,
             observer_missed: self.observed.missed,
+            recording: self.recording.as_ref().map(|path| {
+                let logger = processes_of_role(&self.processes, stance_msgs::Role::Logger);
+                crate::summary::RecordingSummary {
+                    path: path.display().to_string(),
+                    bytes: std::fs::metadata(path).map(|m| m.len()).ok(),
+                    dropped_samples: logger.map(|m| m.totals.dropped_samples).unwrap_or(0),
+                }
+            }),
         }
     }
 }
@@ -457,4 +495,8 @@ fn state_with_detail(h: &stance_msgs::Health) -> String {
         Some(d) => format!("{state} ({d})"),
         None => format!("{state} (detail {})", h.detail),
     }
+}
+
+fn processes_of_role(processes: &[Managed], role: stance_msgs::Role) -> Option<&Managed> {
+    processes.iter().find(|m| m.cfg.role == role)
 }

@@ -78,6 +78,21 @@ pub struct Summary {
     pub observed_diag_samples: u64,
     /// Samples the observer missed (its metrics are over what it saw).
     pub observer_missed: u64,
+    /// The recording, when the set has a logger.
+    pub recording: Option<RecordingSummary>,
+}
+
+/// Where the run was recorded.
+#[derive(Debug, Clone, Serialize)]
+pub struct RecordingSummary {
+    /// The MCAP file (absolute).
+    pub path: String,
+    /// Its size after the run (bytes); absent if the logger wrote nothing.
+    pub bytes: Option<u64>,
+    /// Sequence gaps the logger saw over all topics (its last heartbeat): samples it could
+    /// not take, and cycles a publisher skipped (a late controller answers only the newest
+    /// state); `stance report` has them per topic.
+    pub dropped_samples: u64,
 }
 
 impl Summary {
@@ -119,6 +134,17 @@ impl Summary {
             }
         }
         println!("  restarts:         {}", self.restarts);
+        if let Some(r) = &self.recording {
+            match r.bytes {
+                Some(b) => println!(
+                    "  recording:        {} ({:.1} MB, {} sequence gaps) — stance report / stance plot it",
+                    r.path,
+                    b as f64 / 1e6,
+                    r.dropped_samples
+                ),
+                None => println!("  recording:        {} (not written)", r.path),
+            }
+        }
         if let Some(w) = &self.walk {
             print_walk(w, self.observer_missed);
         }

@@ -3,7 +3,8 @@
 //! set (role, binary, arguments, priority, CPU, wait strategy, restart policy, criticality,
 //! start order) — for simulation, the plant (`[sim]`, see [`sim`]) — and what the estimators
 //! load: the model (`[model]`, [`model`]), the gait reference (`[gait]`, [`gait`]), the fusion
-//! tunables (`[fusion]`, [`fusion`]) and the interaction-force source (`[force]`, [`force`]).
+//! tunables (`[fusion]`, [`fusion`]) and the interaction-force source (`[force]`, [`force`]);
+//! on hardware the CAN devices (`[can]`, [`can`]); and the recording (`[record]`, [`record`]).
 //!
 //! Loading happens in two stages, once, at start-up: the text is parsed into raw structs that
 //! reject unknown fields ([`raw`]), then validated into typed values ([`RunConfig`]). Every
@@ -22,6 +23,7 @@ pub mod model;
 mod overrides;
 mod process;
 pub mod raw;
+pub mod record;
 mod run;
 pub mod sim;
 mod source;
@@ -35,6 +37,7 @@ pub use gait::{GaitConfig, GaitSource};
 pub use model::ModelConfig;
 pub use overrides::{Override, load_with_overrides};
 pub use process::{ProcessConfig, RestartPolicy, Wait};
+pub use record::RecordConfig;
 pub use run::{LauncherConfig, LoopConfig, MissPolicy, RtDefaults, RunConfig, load, load_str};
 pub use sim::{
     FaultConfig, FaultJoint, FaultKind, HumanConfig, HumanMode, SensorGroup, SensorNoise,

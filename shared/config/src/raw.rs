@@ -38,6 +38,8 @@ pub struct RawFile {
     pub force: Option<crate::force::RawForce>,
     /// `[can]`: the hardware set of can-io.
     pub can: Option<crate::can::RawCan>,
+    /// `[record]`.
+    pub record: Option<crate::record::RawRecord>,
 }
 
 /// `[run]`.

@@ -88,6 +88,8 @@ pub struct RunConfig {
     pub force: crate::ForceConfig,
     /// `[can]`, when the file has one (required with a can-io process).
     pub can: Option<crate::CanConfig>,
+    /// `[record]`, when the file has one (its logger is then in `processes`, first).
+    pub record: Option<crate::RecordConfig>,
 }
 
 /// Reads and validates the file at `path`.
@@ -138,6 +140,21 @@ pub fn load_str(
         processes.push(v);
     }
     check_set(&src, &raw.process, &processes)?;
+    let record = crate::record::validate_record(&src, raw.record.as_ref())?;
+    if let Some(r) = record.as_ref().filter(|r| r.enabled)
+        && !processes.iter().any(|p| p.role == Role::Logger)
+    {
+        if processes
+            .iter()
+            .any(|p| p.name == crate::record::LOGGER_NAME)
+        {
+            return Err(src.error(
+                "record",
+                "[record] adds a process named \"logger\", but another process has that name: rename it, or list the logger yourself",
+            ));
+        }
+        processes.insert(0, crate::record::logger_process(&src, r, &rt, binaries)?);
+    }
     let sim = raw
         .sim
         .as_ref()
@@ -183,6 +200,7 @@ pub fn load_str(
         fusion,
         force,
         can,
+        record,
     })
 }
 

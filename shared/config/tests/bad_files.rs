@@ -10,7 +10,7 @@ use stance_msgs::Role;
 fn bin_dir() -> (PathBuf, BinarySearch) {
     let dir = std::env::temp_dir().join(format!("stance-config-test-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    for name in ["proc-a", "proc-b"] {
+    for name in ["proc-a", "proc-b", "stance-logger"] {
         let p = dir.join(name);
         std::fs::write(&p, "#!/bin/sh\n").unwrap();
         use std::os::unix::fs::PermissionsExt;
@@ -1325,4 +1325,82 @@ fn bad_can_fields_name_file_line_field_and_what_is_allowed() {
     let err = check(cut).unwrap_err();
     assert_eq!((err.field.as_str(), err.line), ("can.ankle", None), "{err}");
     assert!(err.message.contains("missing section [can.ankle]"), "{err}");
+}
+
+#[test]
+fn a_record_section_starts_a_logger_first_without_real_time_priority() {
+    let c = check(&format!(
+        "{GOOD}\n[record]\nout = \"rec/{{run_id}}.mcap\"\n"
+    ))
+    .unwrap();
+    let r = c.record.as_ref().unwrap();
+    assert!(r.enabled);
+    assert_eq!(r.path_for("sim-42"), Path::new("rec/sim-42.mcap"));
+    assert_eq!(c.processes.len(), 3);
+    let logger = &c.processes[0];
+    assert_eq!(
+        (logger.name.as_str(), logger.role),
+        ("logger", Role::Logger)
+    );
+    assert!(logger.binary.ends_with("stance-logger"));
+    // A recording that stops must not stop the leg, nor compete with the loop.
+    assert_eq!((logger.priority, logger.critical), (None, false));
+    assert_eq!(logger.restart, RestartPolicy::Never);
+    assert_eq!(
+        c.start_order()[0],
+        0,
+        "the logger starts before everything else"
+    );
+
+    // Defaults: runs/{run_id}.mcap.
+    let c = check(&format!("{GOOD}\n[record]\n")).unwrap();
+    assert_eq!(c.record.unwrap().path_for("x"), Path::new("runs/x.mcap"));
+    // The one line that turns it off; and no section, no logger.
+    let off = check(&format!("{GOOD}\n[record]\nenabled = false\n")).unwrap();
+    assert_eq!(off.processes.len(), 2);
+    assert!(!off.has_role(Role::Logger));
+    assert_eq!(check(GOOD).unwrap().processes.len(), 2);
+}
+
+#[test]
+fn a_listed_logger_is_not_doubled_by_the_record_section() {
+    let text = format!(
+        "{GOOD}\n[record]\n\n[[process]]\nname = \"rec\"\nrole = \"logger\"\nbinary = \"stance-logger\"\n"
+    );
+    let c = check(&text).unwrap();
+    let loggers: Vec<_> = c
+        .processes
+        .iter()
+        .filter(|p| p.role == Role::Logger)
+        .collect();
+    assert_eq!(loggers.len(), 1);
+    assert_eq!(loggers[0].name, "rec");
+}
+
+#[test]
+fn bad_record_fields_name_the_field_and_what_is_allowed() {
+    let cases = [
+        ("out = \"run.txt\"", "record.out", "ending in .mcap"),
+        ("out = \"\"", "record.out", "ending in .mcap"),
+        ("cpu = -1", "record.cpu", "0..=1023"),
+        ("enabled = \"yes\"", "enabled", "bool"),
+        ("level = 3", "level", "unknown field"),
+    ];
+    for (line, field, fragment) in cases {
+        let err = check(&format!("{GOOD}\n[record]\n{line}\n")).unwrap_err();
+        assert!(
+            err.field.contains(field) || err.message.contains(field),
+            "{line}: {err}"
+        );
+        assert!(err.message.contains(fragment), "{line}: {err}");
+        assert_eq!(err.file, Path::new("cfg/run.toml"));
+        assert!(err.line.is_some(), "{line}: no line in {err}");
+    }
+    // A process already called "logger" that is not one.
+    let clash = GOOD
+        .replace("name = \"relay\"", "name = \"logger\"")
+        .replace("after = [\"relay\"]", "after = [\"logger\"]");
+    let err = check(&format!("{clash}\n[record]\n")).unwrap_err();
+    assert_eq!(err.field, "record");
+    assert!(err.message.contains("named \"logger\""), "{err}");
 }

@@ -30,6 +30,10 @@ pub struct Force {
     pub truth: [f64; N_DOF],
     /// Cycle the estimate refers to (the residual method estimates cycle k−1 at cycle k).
     pub estimate_seq: u64,
+    /// Cycle of the simulator truth in `truth` (when `truth_valid = 1`): `estimate_seq` for
+    /// the estimated and exact sources; k−1 for the sensed one, whose own cycle k has no
+    /// truth yet when force k is published (the truth comes after the plant's step).
+    pub truth_seq: u64,
     /// Number of values averaged (N of the moving average; 1 = no averaging).
     pub window: u32,
     /// Raw [`ForceSource`].
