@@ -112,3 +112,27 @@ pub fn assert_all_gone(pids: &[u32], timeout: Duration) {
         std::thread::sleep(Duration::from_millis(10));
     }
 }
+
+/// The pid of the running `binary` (file name) started for run `run_id`, found in /proc.
+pub fn pid_of(binary: &str, run_id: &str) -> Option<i32> {
+    for entry in std::fs::read_dir("/proc").ok()? {
+        let entry = entry.ok()?;
+        let Ok(pid) = entry.file_name().to_string_lossy().parse::<i32>() else {
+            continue;
+        };
+        let Ok(cmd) = std::fs::read(entry.path().join("cmdline")) else {
+            continue;
+        };
+        let args: Vec<String> = cmd
+            .split(|&b| b == 0)
+            .map(|a| String::from_utf8_lossy(a).into_owned())
+            .collect();
+        let is_it = args
+            .first()
+            .is_some_and(|a| Path::new(a).file_name().is_some_and(|f| f == binary));
+        if is_it && args.iter().any(|a| a == run_id) {
+            return Some(pid);
+        }
+    }
+    None
+}
