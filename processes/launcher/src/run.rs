@@ -322,7 +322,7 @@ impl Launcher {
         let m = &mut self.processes[i];
         m.ended(r);
         let name = m.cfg.name.clone();
-        if m.cfg.role.owns_cycle() && !r.exit.is_failure() {
+        if m.cfg.owns_cycle && !r.exit.is_failure() {
             // e.g. sim.stop_after_s: the cycle owner decides when the run is over.
             return Some(Ending::Asked(format!(
                 "the cycle owner {name:?} finished its run"
@@ -402,7 +402,7 @@ impl Launcher {
                     max: us(h.latency_max_ns),
                 })
                 .unwrap_or_default();
-            if m.cfg.role.owns_cycle() {
+            if m.cfg.owns_cycle {
                 owner = Some((m, lat));
             }
             processes.push(ProcessSummary {

@@ -79,12 +79,25 @@ impl Faults {
                         *v += m;
                     }
                 }
-                FaultKind::TorqueDisturbance { .. } => {}
+                FaultKind::TorqueDisturbance { .. } | FaultKind::DriveSilent(_) => {}
             }
         }
         if r.valid & group_bits(SensorGroup::Encoder) != 0 {
             self.last_encoder = [r.joints[0].position, r.joints[1].position];
         }
+    }
+
+    /// Per joint (knee, ankle): whether a `drive-silent` fault is active at `t_ns`.
+    pub fn drive_silent(&self, t_ns: u64) -> [bool; 2] {
+        let mut out = [false; 2];
+        for f in &self.faults {
+            if let FaultKind::DriveSilent(joint) = f.kind
+                && Self::active(f, t_ns)
+            {
+                out[joint as usize] = true;
+            }
+        }
+        out
     }
 
     /// External joint torques (knee, ankle; N·m) of the disturbances active at `t_ns`.

@@ -14,7 +14,9 @@
 //! - [`sensors`]: quantised encoders, joint rate and torque, thigh IMU, load cell, insole,
 //!   with noise, bias and delay; [`faults`]: dropout, NaN burst, stuck encoder, load-cell
 //!   offset, torque disturbance;
-//! - [`plant`]: the cycle — sense, step with a zero-order-hold torque, truth.
+//! - [`plant`]: the cycle — sense, step with a zero-order-hold torque, truth;
+//! - [`emulation`]: the plant behind the virtual CAN bus as MIT drives and DBC sensors
+//!   (`sim.devices = "can"`), with can-io owning the cycle.
 //!
 //! Units are SI (m, rad, N, N·m, s). Per-cycle calls allocate nothing (checked by
 //! `tests/no_alloc.rs`) and return a `Copy` [`StepError`] instead of panicking.
@@ -23,6 +25,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod contact;
+pub mod emulation;
 pub mod faults;
 pub mod human;
 pub mod integrator;

@@ -1,18 +1,28 @@
-//! `stance-sim-plant`: the simulated plant as a process. Owns the cycle in simulation:
-//! publishes `sensors/raw` and `sim/truth` every cycle, takes the `command` of the cycle
-//! (through the hold-then-safe gate) when the set has a controller, applies zero torque and
-//! says so in `health` when it has none. Clocks: `realtime` (absolute-deadline periodic loop)
-//! or `lockstep` (the next cycle starts as soon as this one's command is in).
+//! `stance-sim-plant`: the simulated plant as a process. With `sim.devices = "direct"` it
+//! owns the cycle in simulation: publishes `sensors/raw` and `sim/truth` every cycle, takes
+//! the `command` of the cycle (through the hold-then-safe gate) when the set has a
+//! controller, applies zero torque and says so in `health` when it has none. Clocks:
+//! `realtime` (absolute-deadline periodic loop) or `lockstep` (the next cycle starts as soon
+//! as this one's command is in).
+//!
+//! With `sim.devices = "can"` it emulates the `[can]` drives and DBC sensors on the virtual
+//! bus and can-io owns the cycle: the plant steps when the cycle's commands arrive (see
+//! `stance_sim_plant::emulation` for the clock and reply timing), and still publishes
+//! `sim/truth` every step with the torques the emulated drives applied.
 
 use std::process::ExitCode;
 
 use anyhow::{Context, bail};
 use clap::Parser;
-use stance_config::{SimClock, SimConfig};
+use stance_config::{SimClock, SimConfig, SimDevices};
 use stance_msgs::{Command, CommandMode, HealthDetail, ProcessState, Role, SensorsRaw, SimTruth};
 use stance_process::{CommandIntake, ProcessArgs, ProcessContext};
 use stance_rt::{GateDecision, MonotonicClock, PeriodicLoop};
 use stance_sim_plant::Plant;
+use stance_sim_plant::emulation::Emulator;
+
+mod can_port;
+use can_port::CanPort;
 
 #[derive(Debug, Parser)]
 struct Args {
@@ -69,6 +79,9 @@ fn run(args: &Args) -> anyhow::Result<()> {
     };
     let lp = ctx.run.loop_;
     let mut plant = build_plant(&sim, lp.period_ns)?;
+    if sim.devices == SimDevices::Can {
+        return run_emulated(&mut ctx, &sim, plant);
+    }
     let has_controller = ctx.run.has_role(Role::Controller);
     let mut sensors = ctx.ipc.publisher::<SensorsRaw>()?;
     let mut truth_pub = ctx.ipc.publisher::<SimTruth>()?;
@@ -180,6 +193,124 @@ fn run(args: &Args) -> anyhow::Result<()> {
         } else {
             "; zero torque throughout (no controller)"
         }
+    );
+    Ok(())
+}
+
+/// Health heartbeat while no step happens (can-io starting or gone), ns.
+const IDLE_HEARTBEAT_NS: u64 = 10_000_000;
+
+/// `sim.devices = "can"`: the plant as emulated devices behind the virtual bus.
+fn run_emulated(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> anyhow::Result<()> {
+    let Some(can) = ctx.run.can.clone() else {
+        bail!(
+            "{}: sim.devices = \"can\" needs a [can] section",
+            ctx.run.path.display()
+        );
+    };
+    let dbc =
+        match &can.sensors {
+            Some(s) => Some(std::fs::read_to_string(&s.dbc_path).with_context(|| {
+                format!("can.sensors.dbc: cannot read {}", s.dbc_path.display())
+            })?),
+            None => None,
+        };
+    let mut emu = Emulator::new(&can, &sim.emulation, dbc.as_deref(), sim.seed)
+        .context("emulating the [can] devices")?;
+    let mut port = CanPort::open(&ctx.ipc, &can.bus, ctx.wait_strategy())?;
+    let mut truth_pub = ctx.ipc.publisher::<SimTruth>()?;
+    let stop_after = sim
+        .stop_after_s
+        .map(|s| (s * 1e9 / ctx.run.loop_.period_ns as f64).ceil() as u64);
+    ctx.apply_rt()?;
+    let mut raw = plant.sense()?;
+    emu.set_reading(&raw);
+    emu.set_silent(plant.drive_silent());
+    ctx.running(HealthDetail::None);
+    tracing::info!(
+        "sim-plant: emulating the [can] drives and sensors on virtual bus {:?} (reply delay {}–{} µs, step time-out {} µs, drive watchdog {} µs); can-io owns the cycle",
+        can.bus,
+        sim.emulation.reply_delay_ns.0 / 1000,
+        sim.emulation.reply_delay_ns.1 / 1000,
+        sim.emulation.step_timeout_ns / 1000,
+        sim.emulation.drive_watchdog_ns / 1000
+    );
+    let mut last_beat = MonotonicClock::now();
+    let mut failure = None;
+    while !ctx.term.is_raised() {
+        if stop_after.is_some_and(|n| plant.cycle() >= n) {
+            break;
+        }
+        let now = MonotonicClock::now();
+        while let Some(f) = emu.due_reply(now) {
+            let _ = port.send(&f);
+        }
+        if emu.step_due(now) {
+            let k = plant.cycle();
+            let torque = emu.take_step(now);
+            let mut truth = match plant.step(torque) {
+                Ok(t) => *t,
+                Err(e) => {
+                    failure = Some(e);
+                    break;
+                }
+            };
+            truth.header.origin_ns = now;
+            truth.header.publish_ns = MonotonicClock::now();
+            let _ = truth_pub.publish(&truth);
+            raw = match plant.sense() {
+                Ok(r) => r,
+                Err(e) => {
+                    failure = Some(e);
+                    break;
+                }
+            };
+            emu.set_reading(&raw);
+            emu.set_silent(plant.drive_silent());
+            emu.sensor_frames(&raw, |f| {
+                let _ = port.send(f);
+            });
+            let c = emu.counters();
+            ctx.health
+                .set_state(ProcessState::Running, HealthDetail::None);
+            let h = ctx.health.health_mut();
+            h.header.seq = k;
+            h.cycles = k + 1;
+            h.deadline_misses = c.timeout_steps;
+            h.dropped_samples = c.withheld_messages;
+            h.rejected_inputs = c.malformed;
+            last_beat = MonotonicClock::now();
+            ctx.health.publish(last_beat);
+            continue;
+        }
+        if now >= last_beat + IDLE_HEARTBEAT_NS {
+            last_beat = now;
+            ctx.health.publish(now);
+        }
+        let idle = last_beat + IDLE_HEARTBEAT_NS;
+        let deadline = emu.next_due().map_or(idle, |t| t.min(idle));
+        if let Some(f) = port.recv_until(deadline) {
+            emu.on_frame(&f, MonotonicClock::now());
+        }
+    }
+    if let Some(e) = failure {
+        ctx.health
+            .set_state(ProcessState::Failed, HealthDetail::None);
+        bail!("cycle {}: {e}", plant.cycle());
+    }
+    ctx.health
+        .set_state(ProcessState::Stopping, HealthDetail::None);
+    let c = emu.counters();
+    tracing::info!(
+        "sim-plant: {} steps ({:.2} s simulated) as emulated devices: {} on the cycle's commands, {} after the time-out; {} frames received, {} for other nodes, {} malformed, {} sensor messages withheld",
+        plant.cycle(),
+        plant.time(),
+        c.commanded_steps,
+        c.timeout_steps,
+        c.received,
+        c.not_mine,
+        c.malformed,
+        c.withheld_messages
     );
     Ok(())
 }

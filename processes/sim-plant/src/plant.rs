@@ -222,6 +222,13 @@ impl Plant {
         self.environment
     }
 
+    /// Per joint (knee, ankle): whether its emulated drive is off the bus now (a
+    /// `drive-silent` fault active at t_k).
+    pub fn drive_silent(&self) -> [bool; 2] {
+        self.faults
+            .drive_silent(self.k.saturating_mul(self.period_ns))
+    }
+
     /// Torque limits of knee and ankle from the URDF (N·m).
     pub fn effort_limits(&self) -> [f64; 2] {
         self.effort

@@ -42,3 +42,103 @@ fn a_cycle_allocates_nothing_after_warm_up() {
     });
     assert_eq!(n, 0, "allocations in 300 cycles");
 }
+
+/// The emulated devices' per-cycle path (frames in, step decision, torques, replies, sensor
+/// frames) allocates nothing after construction.
+#[test]
+fn the_emulated_devices_allocate_nothing_per_cycle() {
+    use stance_can::CanFrame;
+    use stance_can::mit::{AkModel, MitCodec, MitCommand, MitRanges, SpecialCommand};
+    use stance_config::{CanBackend, CanConfig, CanJoint, CanSafeMode, CanSensors, CanSignal};
+    use stance_config::{DriveProtocol, EmulationConfig};
+    use stance_msgs::{SensorsRaw, sensor_valid};
+    use stance_sim_plant::emulation::Emulator;
+
+    let joint = |id: u8, model: &str| CanJoint {
+        protocol: DriveProtocol::Mit,
+        node_id: id,
+        model: Some(model.into()),
+        gear_ratio: 2.0,
+        direction: -1.0,
+        zero_offset: 0.1,
+        torque_limit: 50.0,
+        range: (-1.0, 2.0),
+        max_temperature_c: 80.0,
+    };
+    let signals = [
+        ("LoadCell_Force", "Fz", "load_cell.fz"),
+        ("ThighImu_Gyro", "GyroY", "imu.gy"),
+        ("Insole_Total", "TotalForce", "insole.total"),
+    ]
+    .map(|(m, s, f)| CanSignal {
+        message: m.into(),
+        signal: s.into(),
+        field: f.into(),
+        scale: 1.0,
+    });
+    let can = CanConfig {
+        backend: CanBackend::Virtual,
+        bus: "leg0".into(),
+        reply_id: 0,
+        startup_timeout_ms: 100,
+        reply_window_ns: 100_000,
+        lost_after_cycles: 3,
+        safe_mode: CanSafeMode::ZeroTorque,
+        joints: [joint(1, "AK10-9"), joint(2, "AK80-64")],
+        sensors: Some(CanSensors {
+            dbc_path: "x".into(),
+            signals: signals.to_vec(),
+        }),
+    };
+    let mut e = Emulator::new(
+        &can,
+        &EmulationConfig::default(),
+        Some(include_str!("../../../config/can/sensors.dbc")),
+        1,
+    )
+    .unwrap();
+    let codecs = [
+        MitCodec::new(1, MitRanges::for_model(AkModel::Ak10_9)),
+        MitCodec::new(2, MitRanges::for_model(AkModel::Ak80_64)),
+    ];
+    let mut raw = SensorsRaw::default();
+    raw.valid = sensor_valid::LOAD_CELL | sensor_valid::IMU_GYRO | sensor_valid::INSOLE;
+    raw.load_cell[2] = -500.0;
+    for c in &codecs {
+        e.on_frame(&c.special(SpecialCommand::EnterMotorMode), 0);
+    }
+    let cmd: Vec<CanFrame> = codecs
+        .iter()
+        .map(|c| c.encode_command(&MitCommand::torque(3.0)).unwrap().0)
+        .collect();
+    let mut t = 1_000_000u64;
+    let cycle = |e: &mut Emulator, t: u64| {
+        for f in &cmd {
+            e.on_frame(f, t);
+        }
+        assert!(e.step_due(t));
+        std::hint::black_box(e.take_step(t));
+        e.set_reading(&raw);
+        e.set_silent([false, false]);
+        let mut n = 0;
+        e.sensor_frames(&raw, |f| {
+            std::hint::black_box(f);
+            n += 1;
+        });
+        while let Some(f) = e.due_reply(t + 400_000) {
+            std::hint::black_box(f);
+        }
+        std::hint::black_box((n, e.next_due()));
+    };
+    for _ in 0..10 {
+        cycle(&mut e, t);
+        t += 1_000_000;
+    }
+    let n = stance_testkit::allocations_in(|| {
+        for _ in 0..300 {
+            cycle(&mut e, t);
+            t += 1_000_000;
+        }
+    });
+    assert_eq!(n, 0, "allocations in 300 emulated cycles");
+}

@@ -37,7 +37,7 @@ pub use overrides::{Override, load_with_overrides};
 pub use process::{ProcessConfig, RestartPolicy, Wait};
 pub use run::{LauncherConfig, LoopConfig, MissPolicy, RtDefaults, RunConfig, load, load_str};
 pub use sim::{
-    FaultConfig, FaultJoint, FaultKind, HumanConfig, HumanMode, SensorGroup, SensorNoise,
-    SensorsConfig, SimClock, SimConfig, TerrainKind, TerrainParams,
+    EmulationConfig, FaultConfig, FaultJoint, FaultKind, HumanConfig, HumanMode, SensorGroup,
+    SensorNoise, SensorsConfig, SimClock, SimConfig, SimDevices, TerrainKind, TerrainParams,
 };
 pub use source::BinarySearch;

@@ -44,6 +44,9 @@ pub struct ProcessConfig {
     pub name: String,
     /// Role.
     pub role: Role,
+    /// Whether it owns the cycle clock: its role can ([`Role::owns_cycle`]) and, for a
+    /// sim-plant, it is not emulating CAN devices behind a can-io (`sim.devices = "can"`).
+    pub owns_cycle: bool,
     /// The executable, resolved.
     pub binary: PathBuf,
     /// Extra arguments, after the common ones (`--config`, `--run-id`, `--name`).

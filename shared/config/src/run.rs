@@ -137,12 +137,21 @@ pub fn load_str(
         }
         processes.push(v);
     }
-    check_set(&src, &raw.process, &processes)?;
     let sim = raw
         .sim
         .as_ref()
         .map(|s| validate_sim(&src, s))
         .transpose()?;
+    let emulates = sim
+        .as_ref()
+        .is_some_and(|s| s.devices == crate::sim::SimDevices::Can);
+    if emulates {
+        // The plant sits behind the bus; can-io owns the cycle.
+        for p in processes.iter_mut().filter(|p| p.role == Role::SimPlant) {
+            p.owns_cycle = false;
+        }
+    }
+    check_set(&src, &raw.process, &processes)?;
     let controller = validate_controller(&src, &raw.controller)?;
     if controller.law.kind == stance_msgs::ControllerKind::IdClfQpExact && sim.is_none() {
         return Err(src.error(
@@ -163,6 +172,23 @@ pub fn load_str(
             "can",
             "missing section [can]: a can-io process needs its back end, bus and drives",
         ));
+    }
+    if emulates {
+        match &can {
+            None => {
+                return Err(src.error(
+                    "sim.devices",
+                    "\"can\" emulates the devices of the [can] section: the file needs one (or use \"direct\")",
+                ));
+            }
+            Some(c) if c.backend != crate::can::CanBackend::Virtual => {
+                return Err(src.error(
+                    "sim.devices",
+                    "\"can\" emulates the devices on the virtual bus: it needs can.backend = \"virtual\"",
+                ));
+            }
+            Some(_) => {}
+        }
     }
     Ok(RunConfig {
         path: path.to_path_buf(),
@@ -225,7 +251,7 @@ impl RunConfig {
 
     /// The process that owns the cycle, if the set has one.
     pub fn cycle_owner(&self) -> Option<&ProcessConfig> {
-        self.processes.iter().find(|p| p.role.owns_cycle())
+        self.processes.iter().find(|p| p.owns_cycle)
     }
 }
 
@@ -429,6 +455,7 @@ fn validate_process(
     Ok(ProcessConfig {
         name: name.clone(),
         role,
+        owns_cycle: role.owns_cycle(),
         binary,
         args: raw.args.clone(),
         priority,
@@ -496,7 +523,7 @@ fn check_set(
     let owners: Vec<(&RawProcess, &ProcessConfig)> = raw
         .iter()
         .zip(processes)
-        .filter(|(_, p)| p.role.owns_cycle())
+        .filter(|(_, p)| p.owns_cycle)
         .collect();
     if owners.len() > 1 {
         return Err(src.error_at(

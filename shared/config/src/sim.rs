@@ -20,6 +20,11 @@ use crate::source::Source;
 pub struct RawSim {
     /// `realtime` or `lockstep`.
     pub clock: Option<Spanned<String>>,
+    /// `direct` (the plant publishes `sensors/raw`) or `can` (it emulates the `[can]`
+    /// devices behind the virtual bus).
+    pub devices: Option<Spanned<String>>,
+    /// `[sim.emulation]`: timing and watchdog of the emulated devices.
+    pub emulation: Option<Spanned<RawEmulation>>,
     /// Seed of the sensor-noise generator.
     pub seed: Option<Spanned<i64>>,
     /// URDF of the leg, relative to the configuration file.
@@ -44,6 +49,18 @@ pub struct RawSim {
     /// `[[sim.fault]]`.
     #[serde(default)]
     pub fault: Vec<RawFault>,
+}
+
+/// `[sim.emulation]` as written.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawEmulation {
+    /// [min, max] delay of a drive's reply after its command (µs).
+    pub reply_delay_us: Option<Spanned<Vec<i64>>>,
+    /// The plant steps without a full set of commands after this long (µs).
+    pub step_timeout_us: Option<Spanned<i64>>,
+    /// A drive without a command for this long applies zero torque (µs).
+    pub drive_watchdog_us: Option<Spanned<i64>>,
 }
 
 /// `[sim.terrains.<preset>]`.
@@ -127,6 +144,41 @@ pub enum SimClock {
     Realtime,
     /// Advance as soon as the command of the cycle arrives (or at once without controller).
     Lockstep,
+}
+
+/// How the plant meets the rest of the set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SimDevices {
+    /// The plant owns the cycle and publishes `sensors/raw`, takes `command`.
+    Direct,
+    /// The plant emulates the `[can]` drives and DBC sensors on the virtual bus; can-io owns
+    /// the cycle.
+    Can,
+}
+
+/// Timing and watchdog of the emulated CAN devices (`sim.devices = "can"`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EmulationConfig {
+    /// Shortest and longest delay of a drive's reply after its command (ns); each reply
+    /// draws uniformly in between (seeded).
+    pub reply_delay_ns: (u64, u64),
+    /// Without a command from every answering drive, the plant steps this long (ns) after
+    /// its last step with what the drives apply on their own.
+    pub step_timeout_ns: u64,
+    /// A drive that received no command for this long (ns) applies zero torque; until
+    /// then it keeps applying its last command (as AK firmware does).
+    pub drive_watchdog_ns: u64,
+}
+
+impl Default for EmulationConfig {
+    /// Replies 100–300 µs after the command, step time-out 2 ms, drive watchdog 20 ms.
+    fn default() -> Self {
+        Self {
+            reply_delay_ns: (100_000, 300_000),
+            step_timeout_ns: 2_000_000,
+            drive_watchdog_ns: 20_000_000,
+        }
+    }
 }
 
 /// Terrain presets. The discriminant is the terrain id on the wire (0 = unknown).
@@ -395,6 +447,9 @@ pub enum FaultKind {
         /// Torque (N·m).
         torque: f64,
     },
+    /// The joint's emulated drive is off the bus (`sim.devices = "can"` only): it neither
+    /// receives nor replies; its watchdog decides what it applies.
+    DriveSilent(FaultJoint),
 }
 
 /// One fault with its window.
@@ -416,6 +471,10 @@ pub const MAX_FAULTS: usize = 32;
 pub struct SimConfig {
     /// Clock.
     pub clock: SimClock,
+    /// Direct or behind the virtual CAN bus.
+    pub devices: SimDevices,
+    /// Emulated-device timing (used with [`SimDevices::Can`]).
+    pub emulation: EmulationConfig,
     /// Noise seed.
     pub seed: u64,
     /// URDF path (resolved against the configuration file's directory).
@@ -444,6 +503,8 @@ impl Default for SimConfig {
     fn default() -> Self {
         Self {
             clock: SimClock::Realtime,
+            devices: SimDevices::Direct,
+            emulation: EmulationConfig::default(),
             seed: 1,
             model_path: PathBuf::from("model/prosthesis.urdf"),
             gait_path: PathBuf::from("gait/winter_gait_angles.csv"),
@@ -557,6 +618,35 @@ pub(crate) fn validate_sim(src: &Source<'_>, raw: &RawSim) -> Result<SimConfig, 
         )?,
         None => d.clock,
     };
+    let devices = match &raw.devices {
+        Some(v) => one_of(
+            src,
+            v,
+            "sim.devices",
+            &[("direct", SimDevices::Direct), ("can", SimDevices::Can)],
+        )?,
+        None => d.devices,
+    };
+    if devices == SimDevices::Can && clock == SimClock::Lockstep {
+        let span = raw.clock.as_ref().map(|c| c.span()).unwrap_or_default();
+        return Err(src.error_at(
+            span,
+            "sim.clock",
+            "\"lockstep\" is not allowed with sim.devices = \"can\": can-io owns the cycle in real time (use \"realtime\")",
+        ));
+    }
+    let emulation = match &raw.emulation {
+        Some(e) => validate_emulation(src, e.get_ref())?,
+        None => d.emulation,
+    };
+    if raw.emulation.is_some() && devices != SimDevices::Can {
+        let span = raw.emulation.as_ref().map(|e| e.span()).unwrap_or_default();
+        return Err(src.error_at(
+            span,
+            "sim.emulation",
+            "[sim.emulation] is only used with sim.devices = \"can\": set it or remove the table",
+        ));
+    }
     let seed = match &raw.seed {
         Some(s) if *s.get_ref() >= 0 => *s.get_ref() as u64,
         Some(s) => {
@@ -654,8 +744,22 @@ pub(crate) fn validate_sim(src: &Source<'_>, raw: &RawSim) -> Result<SimConfig, 
         .iter()
         .map(|f| validate_fault(src, f))
         .collect::<Result<Vec<_>, _>>()?;
+    if devices == SimDevices::Direct
+        && let Some(f) = raw
+            .fault
+            .iter()
+            .find(|f| f.kind.get_ref() == "drive-silent")
+    {
+        return Err(src.error_at(
+            f.kind.span(),
+            "sim.fault.kind",
+            "\"drive-silent\" silences an emulated drive: it needs sim.devices = \"can\"",
+        ));
+    }
     Ok(SimConfig {
         clock,
+        devices,
+        emulation,
         seed,
         model_path,
         gait_path,
@@ -666,6 +770,56 @@ pub(crate) fn validate_sim(src: &Source<'_>, raw: &RawSim) -> Result<SimConfig, 
         human,
         sensors,
         faults,
+    })
+}
+
+fn validate_emulation(
+    src: &Source<'_>,
+    raw: &RawEmulation,
+) -> Result<EmulationConfig, ConfigError> {
+    let d = EmulationConfig::default();
+    let us = |v: &Option<Spanned<i64>>, field: &str, lo: i64, hi: i64, default: u64| match v {
+        None => Ok(default),
+        Some(x) if (lo..=hi).contains(x.get_ref()) => Ok(*x.get_ref() as u64 * 1000),
+        Some(x) => Err(src.error_at(
+            x.span(),
+            field,
+            format!("{} is out of range: allowed {lo}..={hi} µs", x.get_ref()),
+        )),
+    };
+    let reply_delay_ns = match &raw.reply_delay_us {
+        None => d.reply_delay_ns,
+        Some(v) => match v.get_ref().as_slice() {
+            [lo, hi] if 0 <= *lo && lo <= hi && *hi <= 100_000 => {
+                (*lo as u64 * 1000, *hi as u64 * 1000)
+            }
+            other => {
+                return Err(src.error_at(
+                    v.span(),
+                    "sim.emulation.reply_delay_us",
+                    format!("{other:?} is not allowed: give [min, max] µs with 0 <= min <= max <= 100000"),
+                ));
+            }
+        },
+    };
+    let step_timeout_ns = us(
+        &raw.step_timeout_us,
+        "sim.emulation.step_timeout_us",
+        100,
+        1_000_000,
+        d.step_timeout_ns,
+    )?;
+    let drive_watchdog_ns = us(
+        &raw.drive_watchdog_us,
+        "sim.emulation.drive_watchdog_us",
+        100,
+        10_000_000,
+        d.drive_watchdog_ns,
+    )?;
+    Ok(EmulationConfig {
+        reply_delay_ns,
+        step_timeout_ns,
+        drive_watchdog_ns,
     })
 }
 
@@ -808,6 +962,7 @@ fn validate_fault(src: &Source<'_>, raw: &RawFault) -> Result<FaultConfig, Confi
         Stuck,
         Offset,
         Torque,
+        Silent,
     }
     let k = one_of(
         src,
@@ -819,6 +974,7 @@ fn validate_fault(src: &Source<'_>, raw: &RawFault) -> Result<FaultConfig, Confi
             ("stuck-encoder", K::Stuck),
             ("load-cell-offset", K::Offset),
             ("torque-disturbance", K::Torque),
+            ("drive-silent", K::Silent),
         ],
     )?;
     let start_s = real_in(src, &raw.start_s, "sim.fault.start_s", 0.0, 1.0e6, "s")?;
@@ -895,6 +1051,7 @@ fn validate_fault(src: &Source<'_>, raw: &RawFault) -> Result<FaultConfig, Confi
             joint: joint(&raw.joint)?,
             torque: value(-500.0, 500.0, "N·m")?,
         },
+        K::Silent => FaultKind::DriveSilent(joint(&raw.joint)?),
     };
     Ok(FaultConfig {
         kind,

@@ -1,0 +1,281 @@
+//! Device emulation (`sim.devices = "can"`): the plant sits behind the virtual CAN bus as the
+//! `[can]` set's MIT drives ([`mit_drive`]) and DBC sensors ([`sensor_frames`]), so that
+//! can-io runs unchanged against it.
+//!
+//! **Who owns the clock.** can-io does, as on hardware: each period it reads the replies and
+//! sensor frames, publishes `sensors/raw`, and sends every drive its command. The plant
+//! steps its physics (one loop period) when every answering drive in motor mode has received
+//! a command since the last step — the cycle's commands — or, when they do not come (can-io
+//! dead, a cycle lost), `step_timeout` after the last step with what real drives would apply
+//! on their own: their last command until their watchdog expires, then zero torque. Before
+//! the first command frame the plant does not move (can-io is still starting).
+//!
+//! **Reply timing.** A drive replies to every frame addressed to it, `reply_delay` (uniform
+//! in [min, max], seeded) after receiving it, with its reading at the time the reply leaves:
+//! after the step the command triggered, i.e. the state at t_{k+1} that can-io reads in
+//! cycle k+1 — the same one-cycle sense → act → sense loop as the direct simulation. Sensor
+//! frames leave right after each step. A drive silenced by a `drive-silent` fault neither
+//! receives nor replies, and the plant steps without waiting for it.
+//!
+//! Pure: time (ns) and readings come in as arguments; no allocation after construction.
+
+pub mod mit_drive;
+pub mod sensor_frames;
+
+use stance_can::CanFrame;
+use stance_can::mit::{MitCodec, MitRanges, UnknownModel};
+use stance_config::{CanConfig, DriveProtocol, EmulationConfig};
+use stance_msgs::{N_JOINTS, SensorsRaw};
+
+use crate::rng::Rng;
+use mit_drive::{DriveMapping, FrameEffect, JointReading, MitDriveEmu};
+use sensor_frames::{SensorFrames, SensorFramesError};
+
+/// Joint names, by index, for errors.
+const JOINTS: [&str; N_JOINTS] = ["knee", "ankle"];
+
+/// Why the `[can]` set cannot be emulated.
+#[derive(Debug, thiserror::Error)]
+pub enum EmulationSetupError {
+    /// The emulator has MIT drives only.
+    #[error(
+        "can.{0}.protocol: \"cia402\" drives are not emulated yet (sim.devices = \"can\" emulates \"mit\" drives)"
+    )]
+    Cia402(&'static str),
+    /// Unknown MIT model.
+    #[error("can.{joint}.model: {source}")]
+    Model {
+        /// Joint name.
+        joint: &'static str,
+        /// The codec's error.
+        source: UnknownModel,
+    },
+    /// The DBC sensor set.
+    #[error(transparent)]
+    Sensors(#[from] SensorFramesError),
+    /// Sensors configured but no DBC text given.
+    #[error("can.sensors: the DBC file was not read")]
+    NoDbc,
+}
+
+/// Counters of the emulated bus side.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct EmulationCounters {
+    /// Frames received.
+    pub received: u64,
+    /// Frames no emulated device takes (other nodes' traffic, sensor ids).
+    pub not_mine: u64,
+    /// Frames addressed to a drive that it could not decode.
+    pub malformed: u64,
+    /// Plant steps triggered by a full set of commands.
+    pub commanded_steps: u64,
+    /// Plant steps after the time-out (commands missing).
+    pub timeout_steps: u64,
+    /// Sensor messages withheld (a reading invalid or not finite).
+    pub withheld_messages: u64,
+}
+
+/// The emulated device set.
+#[derive(Debug, Clone)]
+pub struct Emulator {
+    drives: [MitDriveEmu; N_JOINTS],
+    sensors: Option<SensorFrames>,
+    reply_id: u32,
+    cfg: EmulationConfig,
+    rng: Rng,
+    /// Per drive: when its owed reply leaves (ns).
+    reply_due: [Option<u64>; N_JOINTS],
+    silent: [bool; N_JOINTS],
+    started: bool,
+    last_step_ns: u64,
+    reading: [JointReading; N_JOINTS],
+    counters: EmulationCounters,
+}
+
+impl Emulator {
+    /// The devices of `can` (MIT drives; DBC sensors when `dbc_text` is given with
+    /// `can.sensors`), with the emulation timing and a seed for the reply delays.
+    pub fn new(
+        can: &CanConfig,
+        emu: &EmulationConfig,
+        dbc_text: Option<&str>,
+        seed: u64,
+    ) -> Result<Self, EmulationSetupError> {
+        let mut drives = Vec::with_capacity(N_JOINTS);
+        for (c, joint) in can.joints.iter().zip(JOINTS) {
+            if c.protocol == DriveProtocol::Cia402 {
+                return Err(EmulationSetupError::Cia402(joint));
+            }
+            let ranges = MitRanges::for_model_name(c.model.as_deref().unwrap_or(""))
+                .map_err(|source| EmulationSetupError::Model { joint, source })?;
+            drives.push(MitDriveEmu::new(
+                MitCodec::new(c.node_id, ranges),
+                DriveMapping {
+                    gear_ratio: c.gear_ratio,
+                    direction: c.direction,
+                    zero_offset: c.zero_offset,
+                },
+                emu.drive_watchdog_ns,
+            ));
+        }
+        let drives = [drives[0], drives[1]];
+        let sensors = match &can.sensors {
+            None => None,
+            Some(s) => Some(SensorFrames::new(
+                dbc_text.ok_or(EmulationSetupError::NoDbc)?,
+                &s.signals,
+            )?),
+        };
+        Ok(Self {
+            drives,
+            sensors,
+            reply_id: can.reply_id,
+            cfg: *emu,
+            rng: Rng::new(seed ^ 0x6361_6e5f_656d_75),
+            reply_due: [None; N_JOINTS],
+            silent: [false; N_JOINTS],
+            started: false,
+            last_step_ns: 0,
+            reading: [JointReading::default(); N_JOINTS],
+            counters: EmulationCounters::default(),
+        })
+    }
+
+    /// The emulated drives.
+    pub fn drives(&self) -> &[MitDriveEmu; N_JOINTS] {
+        &self.drives
+    }
+
+    /// Counters.
+    pub fn counters(&self) -> EmulationCounters {
+        self.counters
+    }
+
+    /// Whether the first command arrived (the plant runs from then on).
+    pub fn started(&self) -> bool {
+        self.started
+    }
+
+    /// Takes the drives off the bus (true) or back on it, per joint.
+    pub fn set_silent(&mut self, silent: [bool; N_JOINTS]) {
+        for j in 0..N_JOINTS {
+            if silent[j] && !self.silent[j] {
+                self.reply_due[j] = None;
+            }
+        }
+        self.silent = silent;
+    }
+
+    /// The joints' state as the drives measure it (from the plant's reading).
+    pub fn set_reading(&mut self, raw: &SensorsRaw) {
+        for (r, j) in self.reading.iter_mut().zip(raw.joints.iter()) {
+            *r = JointReading {
+                position: j.position,
+                velocity: j.velocity,
+                torque: j.torque,
+            };
+        }
+    }
+
+    fn delay(&mut self) -> u64 {
+        let (lo, hi) = self.cfg.reply_delay_ns;
+        lo + ((hi - lo) as f64 * self.rng.uniform()) as u64
+    }
+
+    /// Handles a frame received at `now_ns`.
+    pub fn on_frame(&mut self, f: &CanFrame, now_ns: u64) {
+        self.counters.received += 1;
+        for j in 0..N_JOINTS {
+            if self.silent[j] {
+                continue;
+            }
+            let reading = self.reading[j];
+            match self.drives[j].on_frame(f, now_ns, &reading) {
+                FrameEffect::NotMine => continue,
+                FrameEffect::Malformed => {
+                    self.counters.malformed += 1;
+                    return;
+                }
+                FrameEffect::Command => {
+                    if !self.started {
+                        self.started = true;
+                        self.last_step_ns = now_ns;
+                    }
+                }
+                FrameEffect::Special(_) | FrameEffect::Ignored => {}
+            }
+            if self.reply_due[j].is_none() {
+                let d = self.delay();
+                self.reply_due[j] = Some(now_ns.saturating_add(d));
+            }
+            return;
+        }
+        self.counters.not_mine += 1;
+    }
+
+    /// Whether the plant should step now: every answering drive in motor mode has its
+    /// command (at least one does), or the time-out after the last step passed.
+    pub fn step_due(&self, now_ns: u64) -> bool {
+        if !self.started {
+            return false;
+        }
+        let mut any = false;
+        let mut all = true;
+        for (d, silent) in self.drives.iter().zip(self.silent) {
+            if silent || !d.in_motor_mode() {
+                continue;
+            }
+            any |= d.has_fresh_command();
+            all &= d.has_fresh_command();
+        }
+        (any && all) || now_ns >= self.last_step_ns.saturating_add(self.cfg.step_timeout_ns)
+    }
+
+    /// The joint torques (knee, ankle; N·m) the drives apply at `now_ns`. Marks the
+    /// commands used and the step done: call once per plant step.
+    pub fn take_step(&mut self, now_ns: u64) -> [f64; N_JOINTS] {
+        let mut fresh = false;
+        let mut out = [0.0; N_JOINTS];
+        for j in 0..N_JOINTS {
+            out[j] = self.drives[j].joint_torque(now_ns, &self.reading[j]);
+            fresh |= self.drives[j].has_fresh_command();
+            self.drives[j].consume();
+        }
+        if fresh {
+            self.counters.commanded_steps += 1;
+        } else {
+            self.counters.timeout_steps += 1;
+        }
+        self.last_step_ns = now_ns;
+        out
+    }
+
+    /// Encodes the plant's reading into the sensor frames (sent right after a step).
+    pub fn sensor_frames(&mut self, raw: &SensorsRaw, send: impl FnMut(&CanFrame)) {
+        if let Some(s) = &self.sensors {
+            self.counters.withheld_messages += u64::from(s.encode(raw, send));
+        }
+    }
+
+    /// The next reply due at or before `now_ns`, if any (call until `None`).
+    pub fn due_reply(&mut self, now_ns: u64) -> Option<CanFrame> {
+        for j in 0..N_JOINTS {
+            if self.reply_due[j].is_some_and(|t| t <= now_ns) {
+                self.reply_due[j] = None;
+                if let Some(f) = self.drives[j].reply(&self.reading[j], self.reply_id) {
+                    return Some(f);
+                }
+            }
+        }
+        None
+    }
+
+    /// When something is next due (a reply or the step time-out), or `None` when only a
+    /// frame can wake the emulator.
+    pub fn next_due(&self) -> Option<u64> {
+        let step = self
+            .started
+            .then(|| self.last_step_ns.saturating_add(self.cfg.step_timeout_ns));
+        self.reply_due.iter().flatten().copied().chain(step).min()
+    }
+}

@@ -1,0 +1,395 @@
+//! The full set with can-io in the loop (`config/sim-can.toml`): sim-plant emulates the MIT
+//! drives and DBC sensors on the virtual bus, can-io owns the cycle. The walk tracks like
+//! the direct simulation; killing the controller puts can-io in safe mode within M + 1
+//! cycles and nothing of the dead controller is applied (checked from the torques the
+//! emulated drives applied, `sim/truth.applied_torque`); the restarted controller gets
+//! control back after the re-arm condition; a drive that goes silent is named and the
+//! leg goes to safe mode.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command as Proc, Stdio};
+use std::time::{Duration, Instant};
+
+use stance_ipc::{Ipc, RunId, WaitStrategy};
+use stance_msgs::{Command, Health, ProcessState, Role, SimTruth};
+use stance_tests::{bin, scratch_dir};
+
+fn config_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../config")
+}
+
+fn built() {
+    for b in [
+        "stance",
+        "stance-sim-plant",
+        "stance-can-io",
+        "stance-fusion",
+        "stance-force-est",
+        "stance-controller",
+    ] {
+        bin(b);
+    }
+}
+
+/// `config/sim-can.toml` with `edit` applied, written to `dir` with its relative file
+/// paths made absolute.
+fn variant(dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
+    let cfg = config_dir();
+    let text = std::fs::read_to_string(cfg.join("sim-can.toml")).unwrap();
+    let abs = |t: String, key: &str, sub: &str| {
+        t.replace(
+            &format!("{key} = \"{sub}/"),
+            &format!("{key} = \"{}/{sub}/", cfg.display()),
+        )
+    };
+    let text = abs(
+        abs(abs(text, "model", "model"), "gait", "gait"),
+        "dbc",
+        "can",
+    );
+    let path = dir.join("sim-can-variant.toml");
+    std::fs::write(&path, edit(text)).unwrap();
+    path
+}
+
+fn stance(args: &[&str]) -> Child {
+    Proc::new(bin("stance"))
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn finish(child: Child) -> (i32, String, String) {
+    let out = child.wait_with_output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn summary(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).expect("summary json")).unwrap()
+}
+
+/// Runs a config for `secs` and returns its summary (asserting a clean run).
+fn run_summary(config: &Path, secs: &str, dir: &Path, name: &str) -> (serde_json::Value, String) {
+    let json = dir.join(format!("{name}.json"));
+    let child = stance(&[
+        "run",
+        config.to_str().unwrap(),
+        "--duration",
+        secs,
+        "--summary-json",
+        json.to_str().unwrap(),
+    ]);
+    let (code, stdout, stderr) = finish(child);
+    assert_eq!(code, 0, "{name}: stdout: {stdout}\nstderr: {stderr}");
+    (summary(&json), stdout)
+}
+
+#[test]
+fn the_full_set_over_the_virtual_bus_walks_like_the_direct_simulation() {
+    built();
+    let dir = scratch_dir("sim-can-walk");
+    let (direct, _) = run_summary(&config_dir().join("sim.toml"), "8", &dir, "direct");
+    let (can, stdout) = run_summary(&config_dir().join("sim-can.toml"), "8", &dir, "can");
+    assert!(stdout.contains("walking:"), "no walking section:\n{stdout}");
+    assert_eq!(can["cycle_owner"], "can-io", "{can}");
+    let names: Vec<&str> = can["processes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        ["fusion", "force-est", "controller", "plant", "can-io"]
+    );
+    let cycles = can["cycles"].as_u64().unwrap();
+    assert!(cycles > 4000, "only {cycles} cycles of can-io in 8 s");
+    // can-io leaves safe mode once (the re-arm at start) and never enters it again.
+    assert_eq!(can["safe_entries"].as_u64().unwrap(), 0, "{can}");
+    let rms = |s: &serde_json::Value, d: &str| s["walk"][d]["knee_rms"].as_f64().unwrap();
+    let strides = can["walk"]["strides"].as_u64().unwrap();
+    assert!(strides >= 4, "{strides} strides in 8 s");
+    let (d, c) = (rms(&direct, "stance"), rms(&can, "stance"));
+    eprintln!(
+        "stance knee RMS: direct {:.4} rad, over CAN {:.4} rad; swing: direct {:.4}, CAN {:.4}",
+        d,
+        c,
+        rms(&direct, "swing"),
+        rms(&can, "swing")
+    );
+    // Over CAN the loop sees 12-bit velocity and torque and 16-bit position counts, the DBC
+    // sensors' counts, 100–300 µs reply delays, and a reply window that leaves the
+    // controller 100 µs less of the period: small, zero-mean perturbations of a loop whose
+    // stance knee error is a few hundredths of a radian. "Close" is: within 30 % of the
+    // direct run's error, or 0.01 rad (0.6°) — an estimator or mapping bug (a sign, a
+    // gear ratio, a lost sensor) gives tenths of a radian or no walk at all.
+    assert!(
+        (c - d).abs() <= (0.3 * d).max(0.01),
+        "stance knee RMS over CAN {c:.4} rad vs direct {d:.4} rad"
+    );
+}
+
+/// Everything the observer collected, with the time it saw each sample.
+#[derive(Default)]
+struct Seen {
+    truth: Vec<SimTruth>,
+    commands: Vec<Command>,
+    can_io: Vec<Health>,
+    controller_pid: Option<u32>,
+}
+
+struct Observer {
+    truth: stance_ipc::Subscriber<SimTruth>,
+    commands: stance_ipc::Subscriber<Command>,
+    health: stance_ipc::Subscriber<Health>,
+    seen: Seen,
+}
+
+impl Observer {
+    fn open(run_id: &str) -> Self {
+        let ipc = Ipc::open(&RunId::new(run_id).unwrap(), "observer").unwrap();
+        let o = Self {
+            truth: ipc
+                .subscriber::<SimTruth>(4096, WaitStrategy::Spin)
+                .unwrap(),
+            commands: ipc.subscriber::<Command>(4096, WaitStrategy::Spin).unwrap(),
+            health: ipc.subscriber::<Health>(4096, WaitStrategy::Spin).unwrap(),
+            seen: Seen::default(),
+        };
+        std::mem::forget(ipc);
+        o
+    }
+
+    fn drain(&mut self) {
+        while let Ok(Some(t)) = self.truth.try_next() {
+            self.seen.truth.push(t);
+        }
+        while let Ok(Some(c)) = self.commands.try_next() {
+            self.seen.commands.push(c);
+        }
+        while let Ok(Some(h)) = self.health.try_next() {
+            match h.header.role() {
+                Some(Role::CanIo) => self.seen.can_io.push(h),
+                Some(Role::Controller) => self.seen.controller_pid = Some(h.pid),
+                _ => {}
+            }
+        }
+    }
+
+    fn for_a_while(&mut self, d: Duration) {
+        let end = Instant::now() + d;
+        while Instant::now() < end {
+            self.drain();
+            std::thread::sleep(Duration::from_micros(500));
+        }
+    }
+}
+
+fn is_state(h: &Health, s: ProcessState) -> bool {
+    h.state() == Some(s)
+}
+
+#[test]
+fn killing_the_controller_puts_can_io_in_safe_mode_and_a_restart_rearms_it() {
+    built();
+    let dir = scratch_dir("sim-can-kill");
+    let cfg = variant(&dir, |t| {
+        t.replace(
+            "binary = \"stance-controller\"",
+            "binary = \"stance-controller\"\nrestart = \"on-failure\"\nmax_restarts = 2",
+        )
+    });
+    let run_id = format!("simcankill{}", std::process::id());
+    let json = dir.join("summary.json");
+    let child = stance(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--run-id",
+        &run_id,
+        "--duration",
+        "9",
+        "--summary-json",
+        json.to_str().unwrap(),
+    ]);
+    let mut o = Observer::open(&run_id);
+    // Walk until can-io is running (armed) for 2.5 s: mid-stride of the third stride.
+    let end = Instant::now() + Duration::from_secs(30);
+    let armed_at = loop {
+        o.drain();
+        if let Some(h) = o
+            .seen
+            .can_io
+            .iter()
+            .find(|h| is_state(h, ProcessState::Running))
+        {
+            break h.header.seq;
+        }
+        assert!(Instant::now() < end, "can-io never armed");
+        std::thread::sleep(Duration::from_millis(1));
+    };
+    while o
+        .seen
+        .can_io
+        .last()
+        .is_none_or(|h| h.header.seq < armed_at + 2500)
+    {
+        o.for_a_while(Duration::from_millis(5));
+        assert!(Instant::now() < end, "can-io stopped cycling");
+    }
+    let pid = o.seen.controller_pid.expect("the controller's health");
+    let kill_ns = stance_rt::MonotonicClock::now();
+    // SAFETY: kill has no memory-safety preconditions; pid is the controller's own.
+    assert_eq!(unsafe { libc::kill(pid as i32, libc::SIGKILL) }, 0);
+    o.for_a_while(Duration::from_secs(4));
+    let (code, stdout, stderr) = finish(child);
+    o.drain();
+    assert_eq!(code, 0, "stdout: {stdout}\nstderr: {stderr}");
+
+    let seen = &o.seen;
+    // The dead controller's last command: published before the kill (a command published
+    // in the microseconds the signal takes is still its own; a restarted controller needs
+    // far longer to load its model and publish).
+    let last_dead = seen
+        .commands
+        .iter()
+        .filter(|c| c.header.publish_ns < kill_ns + 200_000)
+        .map(|c| c.header.seq)
+        .max()
+        .expect("commands before the kill");
+    // The first safe-mode sample of can-io after it: the transition is published during
+    // the cycle it happens in, before that cycle's number is written (hence + 1).
+    let safe = seen
+        .can_io
+        .iter()
+        .find(|h| h.header.seq + 1 >= last_dead && is_state(h, ProcessState::Safe))
+        .expect("can-io entered safe mode");
+    let k_safe = safe.header.seq + 1;
+    let m = 3; // [loop] hold_cycles of sim-can.toml
+    eprintln!(
+        "last command of the dead controller: cycle {last_dead}; can-io safe at cycle {k_safe} ({} cycles later)",
+        k_safe - last_dead
+    );
+    assert!(
+        k_safe <= last_dead + m + 1,
+        "safe mode at cycle {k_safe}, last command {last_dead}, M = {m}"
+    );
+    // Back to control: can-io runs again after the restarted controller's re-arm.
+    let rearmed = seen
+        .can_io
+        .iter()
+        .find(|h| h.header.seq > k_safe && is_state(h, ProcessState::Running))
+        .expect("can-io back to control after the restart");
+    let first_new = seen
+        .commands
+        .iter()
+        .filter(|c| c.header.publish_ns > kill_ns + 200_000)
+        .map(|c| c.header.seq)
+        .min()
+        .expect("commands of the restarted controller");
+    let rearm = 10; // [loop] rearm_cycles
+    assert!(
+        rearmed.header.seq + 1 >= first_new + rearm - 1,
+        "re-armed at {} before {rearm} fresh commands from {first_new}",
+        rearmed.header.seq
+    );
+    // What the drives applied between the safe entry and the re-arm: can-io's damping
+    // (−d q̇ with d = [2, 1] N·m·s/rad), never a command. Allowance: the drives' measured
+    // velocity (sensor noise 0.01 rad/s, one 12-bit count) times d, plus one torque count.
+    let safe_from = safe.header.publish_ns + 1_500_000;
+    let safe_to = rearmed.header.publish_ns;
+    let window: Vec<&SimTruth> = seen
+        .truth
+        .iter()
+        .filter(|t| t.header.origin_ns > safe_from && t.header.origin_ns < safe_to)
+        .collect();
+    assert!(
+        window.len() > 50,
+        "{} truth samples in safe mode",
+        window.len()
+    );
+    let d = [2.0, 1.0];
+    let dead_torque = seen
+        .commands
+        .iter()
+        .find(|c| c.header.seq == last_dead)
+        .map(|c| c.torque);
+    for t in &window {
+        for j in 0..2 {
+            let damping = -d[j] * t.qd[3 + j];
+            assert!(
+                (t.applied_torque[j] - damping).abs() < 0.5,
+                "joint {j} applied {:.3} N·m in safe mode, damping {damping:.3} (dead command {dead_torque:?})",
+                t.applied_torque[j]
+            );
+        }
+    }
+    let s = summary(&json);
+    let ctl = s["processes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == "controller")
+        .unwrap();
+    assert_eq!(ctl["restarts"], 1, "{ctl}");
+    assert!(s["safe_entries"].as_u64().unwrap() >= 1, "{s}");
+}
+
+#[test]
+fn a_drive_that_stops_answering_puts_the_leg_in_safe_mode_and_is_named() {
+    built();
+    let dir = scratch_dir("sim-can-silent");
+    let cfg = variant(&dir, |t| {
+        t.replace(
+            "\n[force]",
+            "\n[[sim.fault]]\nkind = \"drive-silent\"\njoint = \"ankle\"\nstart_s = 2.0\nduration_s = 60.0\n\n[force]",
+        )
+    });
+    let run_id = format!("simcansilent{}", std::process::id());
+    let child = stance(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--run-id",
+        &run_id,
+        "--duration",
+        "4",
+    ]);
+    let mut o = Observer::open(&run_id);
+    o.for_a_while(Duration::from_secs(3));
+    let (code, stdout, stderr) = finish(child);
+    o.drain();
+    assert_eq!(code, 0, "stdout: {stdout}\nstderr: {stderr}");
+    assert!(
+        stderr.contains("ankle drive (MIT, CAN id 0x02) stopped answering"),
+        "no report naming the ankle drive:\n{stderr}"
+    );
+    let safe = o
+        .seen
+        .can_io
+        .iter()
+        .find(|h| is_state(h, ProcessState::Safe) && h.header.seq > 100);
+    assert!(safe.is_some(), "can-io never entered safe mode");
+    // The knee keeps stepping the plant alone: simulated time goes on.
+    let after: Vec<&SimTruth> = o
+        .seen
+        .truth
+        .iter()
+        .filter(|t| t.header.seq > 2500)
+        .collect();
+    assert!(after.len() > 100, "the plant stopped with the silent drive");
+    // The silent ankle drive (its watchdog is 20 ms) applies nothing once it expired.
+    let late: Vec<&SimTruth> = o
+        .seen
+        .truth
+        .iter()
+        .filter(|t| t.header.seq > 2100)
+        .collect();
+    assert!(!late.is_empty());
+    assert!(late.iter().all(|t| t.applied_torque[1] == 0.0));
+}
