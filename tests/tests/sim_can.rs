@@ -150,21 +150,20 @@ struct Observer {
     commands: stance_ipc::Subscriber<Command>,
     health: stance_ipc::Subscriber<Health>,
     seen: Seen,
+    /// The node the subscribers belong to (dropped after them).
+    _ipc: Ipc,
 }
 
 impl Observer {
     fn open(run_id: &str) -> Self {
         let ipc = Ipc::open(&RunId::new(run_id).unwrap(), "observer").unwrap();
-        let o = Self {
-            truth: ipc
-                .subscriber::<SimTruth>(4096, WaitStrategy::Spin)
-                .unwrap(),
-            commands: ipc.subscriber::<Command>(4096, WaitStrategy::Spin).unwrap(),
-            health: ipc.subscriber::<Health>(4096, WaitStrategy::Spin).unwrap(),
+        Self {
+            truth: ipc.subscriber::<SimTruth>(512, WaitStrategy::Spin).unwrap(),
+            commands: ipc.subscriber::<Command>(512, WaitStrategy::Spin).unwrap(),
+            health: ipc.subscriber::<Health>(512, WaitStrategy::Spin).unwrap(),
             seen: Seen::default(),
-        };
-        std::mem::forget(ipc);
-        o
+            _ipc: ipc,
+        }
     }
 
     fn drain(&mut self) {
@@ -392,4 +391,56 @@ fn a_drive_that_stops_answering_puts_the_leg_in_safe_mode_and_is_named() {
         .collect();
     assert!(!late.is_empty());
     assert!(late.iter().all(|t| t.applied_torque[1] == 0.0));
+}
+
+/// The shipped sim-can file with `edit` applied, validated (binaries pointed at /bin/true).
+fn load_variant(edit: impl Fn(String) -> String) -> Result<stance_config::RunConfig, String> {
+    let path = config_dir().join("sim-can.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let text: String = text
+        .lines()
+        .map(|l| {
+            if l.starts_with("binary = ") {
+                "binary = \"/bin/true\"".to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let bins = stance_config::BinarySearch { dirs: vec![] };
+    stance_config::load_str(&path, &edit(text), &bins).map_err(|e| e.to_string())
+}
+
+#[test]
+fn sim_devices_is_validated_and_makes_can_io_the_cycle_owner() {
+    let cfg = load_variant(|t| t).unwrap();
+    assert_eq!(cfg.cycle_owner().unwrap().name, "can-io");
+    let sim = cfg.sim.unwrap();
+    assert_eq!(sim.devices, stance_config::SimDevices::Can);
+    assert_eq!(sim.emulation.reply_delay_ns, (100_000, 300_000));
+    // The direct simulation with a can-io beside it has two cycle owners: refused.
+    let err = load_variant(|t| t.replace("devices = \"can\"", "devices = \"direct\"")).unwrap_err();
+    assert!(err.contains("a second cycle owner"), "{err}");
+    let err = load_variant(|t| t.replace("devices = \"can\"", "devices = \"cann\"")).unwrap_err();
+    assert!(
+        err.contains("sim-can.toml") && err.contains("sim.devices") && err.contains("\"direct\""),
+        "{err}"
+    );
+    let err =
+        load_variant(|t| t.replace("clock = \"realtime\"", "clock = \"lockstep\"")).unwrap_err();
+    assert!(
+        err.contains("sim.clock") && err.contains("can-io owns the cycle"),
+        "{err}"
+    );
+    let err =
+        load_variant(|t| t.replace("reply_delay_us = [100, 300]", "reply_delay_us = [300, 100]"))
+            .unwrap_err();
+    assert!(err.contains("sim.emulation.reply_delay_us"), "{err}");
+    let err = load_variant(|t| t.replace("backend = \"virtual\"", "backend = \"socketcan\""))
+        .unwrap_err();
+    assert!(
+        err.contains("sim.devices") && err.contains("virtual"),
+        "{err}"
+    );
 }
