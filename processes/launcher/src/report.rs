@@ -78,11 +78,15 @@ pub fn report_of(rec: &Recording, file: &str, warmup_s: f64) -> anyhow::Result<R
             m.push_diag(&diags[i].sample);
         }
     }
-    let owner = health
-        .iter()
-        .rev()
-        .map(|h| h.sample)
-        .find(|h| h.header.role().is_some_and(Role::owns_cycle));
+    // With can-io in the set it owns the cycle (an emulating sim-plant sits behind the bus).
+    let last_of = |want: &dyn Fn(Role) -> bool| {
+        health
+            .iter()
+            .rev()
+            .map(|h| h.sample)
+            .find(|h| h.header.role().is_some_and(want))
+    };
+    let owner = last_of(&|r| r == Role::CanIo).or_else(|| last_of(&Role::owns_cycle));
     let us = |ns: u64| ns as f64 / 1000.0;
     Ok(Report {
         file: file.to_string(),

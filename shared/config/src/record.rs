@@ -114,6 +114,7 @@ pub(crate) fn logger_process(
     Ok(ProcessConfig {
         name: LOGGER_NAME.into(),
         role: stance_msgs::Role::Logger,
+        owns_cycle: false,
         binary,
         args: Vec::new(),
         priority: None,
