@@ -2,6 +2,8 @@
 //! `(1699999999.123456) can0 123#DEADBEEF`. Standard ids are 3 hex digits, extended 8;
 //! `123#R` is a remote frame (`123#R4` with its length), `123##1DEAD` an FD frame with its
 //! flags nibble, and error frames carry `CAN_ERR_FLAG` (0x20000000) in an 8-digit id.
+//! A line may end in a direction, ` T` (sent) or ` R` (received), as `candump -l -x` and
+//! python-can's `CanutilsLogWriter` write; [`write_line`] writes none (plain `-l`).
 
 use core::fmt::{self, Write};
 
@@ -48,6 +50,15 @@ pub fn write_line(
     Ok(())
 }
 
+/// The direction a line may carry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Direction {
+    /// `T`: sent by the logging node.
+    Tx,
+    /// `R`: received.
+    Rx,
+}
+
 /// One parsed log line.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LogLine<'a> {
@@ -57,6 +68,8 @@ pub struct LogLine<'a> {
     pub interface: &'a str,
     /// The frame.
     pub frame: CanFrame,
+    /// The direction, when the line gives one.
+    pub direction: Option<Direction>,
 }
 
 /// Why a log line could not be parsed.
@@ -72,6 +85,53 @@ pub enum ParseError {
     Data,
 }
 
+impl fmt::Display for ParseError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Self::Layout => "not a candump line: expected `(seconds.micros) interface ID#DATA` with an optional ` T` / ` R`",
+            Self::Time => "bad time stamp: expected `(digits.digits)` with at most 9 fraction digits",
+            Self::Id => "bad identifier: expected 3 hex digits (standard) or 8 (extended / error frame), within 11 / 29 bits",
+            Self::Data => "bad data: expected pairs of hex digits, at most 8 bytes (classic) or a CAN FD length up to 64 (`ID##<flags><data>`), or `R[len]` for a remote frame",
+        })
+    }
+}
+
+impl std::error::Error for ParseError {}
+
+/// A line of a log file that did not parse: which file, which line (1-based), why.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{file}:{line}: {error}: {text:?}")]
+pub struct LineError {
+    /// The file, as given.
+    pub file: String,
+    /// Line number, from 1.
+    pub line: usize,
+    /// Why.
+    pub error: ParseError,
+    /// The line (at most 80 characters of it).
+    pub text: String,
+}
+
+/// Every non-blank line of a log file's text, with its 1-based number, parsed. `file` names
+/// the file in errors.
+pub fn parse_log<'a>(
+    file: &'a str,
+    text: &'a str,
+) -> impl Iterator<Item = (usize, Result<LogLine<'a>, LineError>)> + 'a {
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(move |(i, l)| {
+            let r = parse_line(l).map_err(|error| LineError {
+                file: file.to_string(),
+                line: i + 1,
+                error,
+                text: l.chars().take(80).collect(),
+            });
+            (i + 1, r)
+        })
+}
+
 fn hex_u32(s: &str) -> Option<u32> {
     if s.is_empty() || !s.bytes().all(|b| b.is_ascii_hexdigit()) {
         return None;
@@ -82,10 +142,20 @@ fn hex_u32(s: &str) -> Option<u32> {
 /// Parses one line written by candump (or by [`write_line`]).
 pub fn parse_line(line: &str) -> Result<LogLine<'_>, ParseError> {
     let mut parts = line.split_ascii_whitespace();
-    let (Some(t), Some(interface), Some(f), None) =
-        (parts.next(), parts.next(), parts.next(), parts.next())
-    else {
+    let (Some(t), Some(interface), Some(f), dir, None) = (
+        parts.next(),
+        parts.next(),
+        parts.next(),
+        parts.next(),
+        parts.next(),
+    ) else {
         return Err(ParseError::Layout);
+    };
+    let direction = match dir {
+        None => None,
+        Some("T" | "t") => Some(Direction::Tx),
+        Some("R" | "r") => Some(Direction::Rx),
+        Some(_) => return Err(ParseError::Layout),
     };
     let t = t
         .strip_prefix('(')
@@ -122,15 +192,23 @@ pub fn parse_line(line: &str) -> Result<LogLine<'_>, ParseError> {
         } else {
             r.parse::<u8>().map_err(|_| ParseError::Data)?
         };
-        let frame = CanFrame::new_remote(id, extended, len).map_err(|_| ParseError::Id)?;
+        let frame = CanFrame::new_remote(id, extended, len).map_err(|e| match e {
+            stance_can::CodecError::IdOutOfRange(_) => ParseError::Id,
+            _ => ParseError::Data,
+        })?;
         return Ok(LogLine {
             t_ns,
             interface,
             frame,
+            direction,
         });
     }
     let (fd, hex) = match rest.strip_prefix('#') {
-        Some(r) => (true, r.get(1..).ok_or(ParseError::Data)?),
+        // The flags nibble (BRS, ESI) is one hex digit; it is not kept.
+        Some(r) if r.bytes().next().is_some_and(|b| b.is_ascii_hexdigit()) => {
+            (true, r.get(1..).ok_or(ParseError::Data)?)
+        }
+        Some(_) => return Err(ParseError::Data),
         None => (false, rest),
     };
     if hex.len() % 2 != 0 || hex.len() / 2 > 64 {
@@ -150,5 +228,6 @@ pub fn parse_line(line: &str) -> Result<LogLine<'_>, ParseError> {
         t_ns,
         interface,
         frame,
+        direction,
     })
 }

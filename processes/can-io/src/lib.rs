@@ -9,6 +9,7 @@
 pub mod bus;
 pub mod candump;
 pub mod cycle;
+pub mod frame_log;
 pub mod joint;
 pub mod safety;
 pub mod sensors;

@@ -11,6 +11,7 @@ use clap::Parser;
 use stance_can::mit::{MitCommand, SpecialCommand};
 use stance_can_io::bus::Bus;
 use stance_can_io::cycle::CanCycle;
+use stance_can_io::frame_log::{FrameLog, LoggingBus};
 use stance_can_io::safety::SafetyAuthority;
 use stance_can_io::socketcan_bus::SocketCanBus;
 use stance_can_io::startup::enter_motor_mode;
@@ -52,23 +53,37 @@ fn run(args: &Args) -> anyhow::Result<()> {
             None => None,
         };
     let parts = stance_can_io::setup::build(&can, &ctx.run.loop_, dbc.as_deref())?;
-    match can.backend {
+    let (log, rec) = FrameLog::open_configured(&can, ctx.ipc.run().as_str())?.unzip();
+    let done = match can.backend {
         CanBackend::Virtual => {
             let bus = VirtualBus::open(&ctx.ipc, &can.bus, Role::CanIo, 0, ctx.wait_strategy())?;
-            run_with(&mut ctx, bus, parts, &can)
+            run_with(&mut ctx, LoggingBus::new(bus, rec), parts, &can)
         }
         CanBackend::SocketCan => {
             let bus = SocketCanBus::open(&can.bus).with_context(|| {
                 format!("can.bus: cannot open SocketCAN interface {:?}", can.bus)
             })?;
-            run_with(&mut ctx, bus, parts, &can)
+            run_with(&mut ctx, LoggingBus::new(bus, rec), parts, &can)
         }
+    };
+    if let Some(log) = log {
+        let path = log.path().map(|p| p.display().to_string());
+        let s = log.finish();
+        tracing::info!(
+            "can-io: frame log {}: {} frames written, {} dropped (queue full), {} lost to I/O{}",
+            path.unwrap_or_default(),
+            s.written,
+            s.dropped,
+            s.lost_to_io,
+            s.error.map(|e| format!(" ({e})")).unwrap_or_default()
+        );
     }
+    done
 }
 
 fn run_with<B: Bus>(
     ctx: &mut ProcessContext,
-    mut bus: B,
+    mut bus: LoggingBus<B>,
     parts: stance_can_io::setup::Parts,
     can: &stance_config::CanConfig,
 ) -> anyhow::Result<()> {
@@ -143,7 +158,8 @@ fn run_with<B: Bus>(
         h.deadline_misses = c.missing;
         h.rejected_inputs = c.rejected;
         h.safe_entries = c.safe_entries;
-        h.dropped_samples = cycle.counters().missing_replies;
+        // Missing drive replies and frames the frame log could not take.
+        h.dropped_samples = cycle.counters().missing_replies + cycle.bus_mut().log_dropped();
         ctx.health.publish(MonotonicClock::now());
         k += 1;
     }

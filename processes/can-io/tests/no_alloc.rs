@@ -92,3 +92,72 @@ fn a_cycle_allocates_nothing_after_construction() {
     assert_eq!(n, 0, "the cycle allocated {n} times");
     assert!(c.authority().counters().safe_entries > 0);
 }
+
+#[test]
+fn recording_every_frame_allocates_nothing_in_the_cycle() {
+    use stance_can_io::frame_log::{FrameLog, LoggingBus};
+    let drive = |id, model| MitDrive {
+        codec: MitCodec::new(id, MitRanges::for_model(model)),
+        map: JointMap::IDENTITY,
+        max_temperature_c: 80.0,
+    };
+    // The writer runs on its own thread (not counted); only the cycle's pushes are.
+    let (log, rec) = FrameLog::spawn(std::io::sink(), "can0", 64, 0).unwrap();
+    let bus = LoggingBus::new(
+        FakeBus::new(vec![
+            FakeDrive::new(1, AkModel::Ak10_9),
+            FakeDrive::new(2, AkModel::Ak80_9),
+        ]),
+        Some(rec),
+    );
+    let mut c = CanCycle::new(
+        bus,
+        [drive(1, AkModel::Ak10_9), drive(2, AkModel::Ak80_9)],
+        CycleSettings {
+            reply_id: REPLY_ID,
+            lost_after: 3,
+        },
+        None,
+        SafetyAuthority::new(SafetyConfig {
+            joints: [JointLimits {
+                torque_limit: 20.0,
+                position_min: -1.0,
+                position_max: 1.0,
+            }; 2],
+            safe_mode: SafeMode::ZeroTorque,
+            hold_cycles: 2,
+            rearm_cycles: 3,
+        }),
+    );
+    let err = CanFrame::from_parts(0x40, false, false, true, false, &[0; 8]).unwrap();
+    let junk = CanFrame::new_standard(0x555, &[1]).unwrap();
+    let run = |c: &mut CanCycle<LoggingBus<FakeBus>>, k: u64| {
+        c.bus_mut().inner_mut().inject(junk);
+        if k % 10 == 0 {
+            c.bus_mut().inner_mut().inject(err);
+        }
+        std::hint::black_box(c.sense(k, k * 1000, k * 1000 + 500));
+        let cmd = Command {
+            header: Header::new(k, 0, Role::Controller),
+            torque: [1.0, -1.0],
+            mode: CommandMode::Torque.to_raw(),
+            ..Command::default()
+        };
+        std::hint::black_box(c.act(k, Some(&cmd)));
+    };
+    for k in 0..20 {
+        run(&mut c, k);
+    }
+    // Enough frames to overrun the 64-frame queue at times: dropping must not allocate
+    // either.
+    let n = stance_testkit::allocations_in(|| {
+        for k in 20..2000 {
+            run(&mut c, k);
+        }
+    });
+    assert_eq!(n, 0, "the cycle with a frame log allocated {n} times");
+    let s = log.finish();
+    // Every frame of the measured cycles was either written or counted as dropped.
+    assert!(s.written + s.dropped >= 1980 * 5, "{s:?}");
+    assert_eq!(s.error, None);
+}

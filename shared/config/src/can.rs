@@ -12,6 +12,9 @@
 //! lost_after_cycles = 3        # a drive silent this many cycles counts as lost → safe mode
 //! safe_mode = "damping"        # damping | zero-torque
 //! safe_damping = [2.0, 1.0]    # knee, ankle (N·m·s/rad), with damping
+//! log = "runs/{run_id}.candump" # candump -l record of every frame sent / received;
+//!                              # omit for none; relative to the working directory
+//! log_queue = 8192             # frames in flight to the log writer before drops count
 //!
 //! [can.knee]                   # and [can.ankle]
 //! protocol = "mit"             # mit | cia402
@@ -102,6 +105,10 @@ pub struct RawCan {
     pub safe_mode: Spanned<String>,
     /// Damping per joint (N·m·s/rad).
     pub safe_damping: Option<Spanned<Vec<f64>>>,
+    /// Frame log path template (`{run_id}` is replaced).
+    pub log: Option<Spanned<String>>,
+    /// Frame log queue capacity (frames).
+    pub log_queue: Option<Spanned<i64>>,
     /// Knee drive.
     pub knee: Option<RawJoint>,
     /// Ankle drive.
@@ -231,6 +238,32 @@ pub struct CanSensors {
     pub signals: Vec<CanSignal>,
 }
 
+/// Default capacity of the frame log's queue (frames): a saturated 1 Mbit/s classic bus
+/// carries at most ≈ 9000 frames/s, so the writer may stall for almost a second before a
+/// frame is dropped (a leg at 1 kHz with two drives and a few sensors: ≈ 6000 frames/s).
+pub const DEFAULT_LOG_QUEUE: usize = 8192;
+
+/// The placeholder a frame log path may contain.
+pub const RUN_ID_PLACEHOLDER: &str = "{run_id}";
+
+/// `can.log` / `can.log_queue`, validated: where can-io records every frame in the candump
+/// `-l` format.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct CanLogConfig {
+    /// Path template, relative to the working directory unless absolute; every
+    /// `{run_id}` is replaced by the run id.
+    pub path: String,
+    /// Frames the cycle may hand to the writer before further frames are dropped (counted).
+    pub queue: usize,
+}
+
+impl CanLogConfig {
+    /// The log file of run `run_id`.
+    pub fn path_for(&self, run_id: &str) -> PathBuf {
+        PathBuf::from(self.path.replace(RUN_ID_PLACEHOLDER, run_id))
+    }
+}
+
 /// `[can]`, validated.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CanConfig {
@@ -252,6 +285,8 @@ pub struct CanConfig {
     pub joints: [CanJoint; N_JOINTS],
     /// DBC sensors, if any.
     pub sensors: Option<CanSensors>,
+    /// The candump frame log, if enabled (off by default).
+    pub log: Option<CanLogConfig>,
 }
 
 fn int(
@@ -408,6 +443,7 @@ pub(crate) fn validate_can(
         .as_ref()
         .map(|s| validate_sensors(src, s))
         .transpose()?;
+    let log = validate_log(src, raw)?;
     Ok(Some(CanConfig {
         backend,
         bus,
@@ -418,6 +454,44 @@ pub(crate) fn validate_can(
         safe_mode,
         joints: [knee, ankle],
         sensors,
+        log,
+    }))
+}
+
+fn validate_log(src: &Source<'_>, raw: &RawCan) -> Result<Option<CanLogConfig>, ConfigError> {
+    let Some(p) = &raw.log else {
+        if let Some(q) = &raw.log_queue {
+            return Err(src.error_at(
+                q.span(),
+                "can.log_queue",
+                "log_queue is only used with a frame log: set can.log = \"runs/{run_id}.candump\" or remove it",
+            ));
+        }
+        return Ok(None);
+    };
+    let path = p.get_ref();
+    // Braces only as the placeholder: a typo such as "{runid}" must not become a file name.
+    let rest = path.replace(RUN_ID_PLACEHOLDER, "");
+    if path.trim().is_empty() || rest.contains(['{', '}', '\0']) || path.ends_with('/') {
+        return Err(src.error_at(
+            p.span(),
+            "can.log",
+            format!(
+                "{path:?} is not allowed: give a file path (relative to the working directory), optionally with {RUN_ID_PLACEHOLDER}, e.g. \"runs/{RUN_ID_PLACEHOLDER}.candump\"; omit can.log for no frame log"
+            ),
+        ));
+    }
+    let queue = int(
+        src,
+        &raw.log_queue,
+        "can.log_queue",
+        (16, 1 << 20),
+        DEFAULT_LOG_QUEUE as i64,
+        "frames",
+    )? as usize;
+    Ok(Some(CanLogConfig {
+        path: path.clone(),
+        queue,
     }))
 }
 

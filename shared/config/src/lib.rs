@@ -26,7 +26,10 @@ mod run;
 pub mod sim;
 mod source;
 
-pub use can::{CanBackend, CanConfig, CanJoint, CanSafeMode, CanSensors, CanSignal, DriveProtocol};
+pub use can::{
+    CanBackend, CanConfig, CanJoint, CanLogConfig, CanSafeMode, CanSensors, CanSignal,
+    DriveProtocol,
+};
 pub use controller::ControllerConfig;
 pub use error::ConfigError;
 pub use force::ForceConfig;
