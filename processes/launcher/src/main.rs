@@ -1,6 +1,7 @@
 //! `stance`: the command researchers type. `stance run <config>` starts a process set from one
 //! configuration file, supervises it and stops it in order, then prints a summary.
 
+mod can_tools;
 mod child;
 mod compare;
 mod model_eval;
@@ -42,6 +43,9 @@ enum Commands {
     /// Model tools.
     #[command(subcommand)]
     Model(ModelCommand),
+    /// CAN tools: replay and decode candump logs (such as can-io's `can.log`).
+    #[command(subcommand)]
+    Can(can_tools::CanCommand),
 }
 
 #[derive(Debug, Subcommand)]
@@ -57,6 +61,7 @@ fn main() -> ExitCode {
         Commands::Compare(args) => compare::main(&args),
         Commands::Report(args) => report::main(&args),
         Commands::Model(ModelCommand::Eval(args)) => model_eval::main(&args),
+        Commands::Can(cmd) => can_tools::main(&cmd),
     }
 }
 

@@ -1,0 +1,207 @@
+//! The devices of a run configuration, as `stance can decode` sees them: MIT drives (codec
+//! and joint mapping, as can-io builds them), CiA 402 nodes (named by COB-ID only), and a
+//! DBC decoder bound to *every* plain integer signal of the DBC file, so a log shows all a
+//! sensor sends, not only the signals mapped into `sensors/raw`.
+
+use std::path::Path;
+
+use anyhow::Context;
+use can_dbc::{Dbc, MultiplexIndicator};
+use stance_can::CanFrame;
+use stance_can::dbc::{Binding, SensorCodec};
+use stance_can::mit::{MitCodec, MitRanges};
+use stance_can_io::cycle::JOINT_NAMES;
+use stance_can_io::joint::JointMap;
+use stance_config::{BinarySearch, CanConfig, DriveProtocol};
+
+/// One MIT drive.
+#[derive(Debug, Clone)]
+pub struct MitDevice {
+    /// Joint name (`knee`, `ankle`).
+    pub joint: &'static str,
+    /// AK model name.
+    pub model: String,
+    /// Codec (id and ranges).
+    pub codec: MitCodec,
+    /// Joint ↔ drive coordinates.
+    pub map: JointMap,
+}
+
+/// One DBC signal the decoder knows.
+#[derive(Debug, Clone)]
+pub struct SignalInfo {
+    /// Signal name.
+    pub name: String,
+    /// Unit from the DBC (may be empty).
+    pub unit: String,
+    /// Decimal places worth printing (from the factor).
+    pub decimals: usize,
+    /// The `sensors/raw` field and scale the run maps it to, if any.
+    pub field: Option<(String, f64)>,
+}
+
+/// Every plain integer signal of a DBC, decodable.
+#[derive(Debug)]
+pub struct DbcDevices {
+    /// Decoder; its field is an index into `signals`.
+    pub codec: SensorCodec<u16>,
+    /// Signal descriptions, by index.
+    pub signals: Vec<SignalInfo>,
+    /// Signals left out (multiplexed or float), as `Message.Signal`.
+    pub skipped: Vec<String>,
+}
+
+/// The devices of a run.
+#[derive(Debug, Default)]
+pub struct Devices {
+    /// MIT drives.
+    pub mit: Vec<MitDevice>,
+    /// The id MIT drives reply on.
+    pub reply_id: u32,
+    /// CiA 402 nodes: (joint, node id).
+    pub cia402: Vec<(&'static str, u8)>,
+    /// DBC sensors.
+    pub dbc: Option<DbcDevices>,
+}
+
+fn decimals_for(factor: f64) -> usize {
+    if !(factor.is_finite() && factor != 0.0) {
+        return 3;
+    }
+    (-factor.abs().log10()).ceil().clamp(0.0, 9.0) as usize
+}
+
+impl DbcDevices {
+    /// Binds every plain integer signal of `text`; `can` gives the run's mapping.
+    pub fn from_text(text: &str, can: Option<&CanConfig>) -> anyhow::Result<Self> {
+        let dbc = Dbc::try_from(text).map_err(|e| anyhow::anyhow!("DBC does not parse: {e}"))?;
+        let mut bindings = Vec::new();
+        let mut signals = Vec::new();
+        let mut skipped = Vec::new();
+        for m in &dbc.messages {
+            for s in &m.signals {
+                let b = Binding::by_name(&m.name, &s.name, signals.len() as u16);
+                let plain = s.multiplexer_indicator == MultiplexIndicator::Plain;
+                // One signal at a time first: an unsupported one is skipped, not fatal.
+                if !plain || SensorCodec::from_dbc(&dbc, std::slice::from_ref(&b)).is_err() {
+                    skipped.push(format!("{}.{}", m.name, s.name));
+                    continue;
+                }
+                let field = can
+                    .and_then(|c| c.sensors.as_ref())
+                    .and_then(|cs| {
+                        cs.signals
+                            .iter()
+                            .find(|x| x.message == m.name && x.signal == s.name)
+                    })
+                    .map(|x| (x.field.clone(), x.scale));
+                signals.push(SignalInfo {
+                    name: s.name.clone(),
+                    unit: s.unit.clone(),
+                    decimals: decimals_for(s.factor),
+                    field,
+                });
+                bindings.push(b);
+            }
+        }
+        let codec = SensorCodec::from_dbc(&dbc, &bindings)?;
+        Ok(Self {
+            codec,
+            signals,
+            skipped,
+        })
+    }
+
+    /// True when the DBC has a message with this frame's id.
+    pub fn knows(&self, f: &CanFrame) -> bool {
+        self.codec.message_by_id(f.id(), f.is_extended()).is_some()
+    }
+}
+
+impl Devices {
+    /// The devices of the run configuration at `path` (its `[can]` section).
+    pub fn load(path: &Path) -> anyhow::Result<Self> {
+        let run = stance_config::load(path, &BinarySearch::from_environment())?;
+        let Some(can) = run.can else {
+            anyhow::bail!(
+                "{}: no [can] section: nothing to decode the log with",
+                path.display()
+            );
+        };
+        Self::from_config(&can)
+    }
+
+    /// The devices of a validated `[can]` section (reads the DBC file).
+    pub fn from_config(can: &CanConfig) -> anyhow::Result<Self> {
+        let mut d = Self {
+            reply_id: can.reply_id,
+            ..Self::default()
+        };
+        for (j, c) in can.joints.iter().enumerate() {
+            let joint = JOINT_NAMES.get(j).copied().unwrap_or("joint");
+            match c.protocol {
+                DriveProtocol::Mit => {
+                    let model = c.model.clone().unwrap_or_default();
+                    let ranges = MitRanges::for_model_name(&model)
+                        .with_context(|| format!("can.{joint}.model"))?;
+                    d.mit.push(MitDevice {
+                        joint,
+                        model,
+                        codec: MitCodec::new(c.node_id, ranges),
+                        map: JointMap {
+                            gear_ratio: c.gear_ratio,
+                            direction: c.direction,
+                            zero_offset: c.zero_offset,
+                        },
+                    });
+                }
+                DriveProtocol::Cia402 => d.cia402.push((joint, c.node_id)),
+            }
+        }
+        if let Some(s) = &can.sensors {
+            let text = std::fs::read_to_string(&s.dbc_path).with_context(|| {
+                format!("can.sensors.dbc: cannot read {}", s.dbc_path.display())
+            })?;
+            d.dbc = Some(
+                DbcDevices::from_text(&text, Some(can))
+                    .with_context(|| format!("can.sensors.dbc: {}", s.dbc_path.display()))?,
+            );
+        }
+        Ok(d)
+    }
+
+    /// One line naming the devices, for the head of the output.
+    pub fn describe(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        for m in &self.mit {
+            out.push(format!(
+                "{}: MIT drive, CAN id {:#05x}, {} (gear {}, direction {:+}, zero offset {} rad); replies on {:#05x}",
+                m.joint,
+                m.codec.motor_id(),
+                m.model,
+                m.map.gear_ratio,
+                m.map.direction,
+                m.map.zero_offset,
+                self.reply_id
+            ));
+        }
+        for (j, n) in &self.cia402 {
+            out.push(format!(
+                "{j}: CiA 402 drive, node {n} (frames named by COB-ID, not decoded)"
+            ));
+        }
+        if let Some(dbc) = &self.dbc {
+            let msgs = dbc.codec.messages().count();
+            out.push(format!(
+                "sensors: DBC, {msgs} messages, {} signals{}",
+                dbc.signals.len(),
+                if dbc.skipped.is_empty() {
+                    String::new()
+                } else {
+                    format!(" (not decoded: {})", dbc.skipped.join(", "))
+                }
+            ));
+        }
+        out
+    }
+}
