@@ -7,6 +7,10 @@
 //! `sim.stop_after_s=<duration>`; a long `controller.force_wait_us` and
 //! `controller.qp.time_limit_us` (lockstep has no deadline, and a wait or a solve that timed
 //! out on a busy machine would make two runs differ; the QP's iteration cap still holds).
+//!
+//! `--record <dir>` also records every run with stance-logger into
+//! `<dir>/<controller>-seed<k>.mcap` (for `stance plot`): one more override, `process=[…]`,
+//! the file's process list with a logger first (or its own logger told where to write).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -45,6 +49,10 @@ pub struct CompareArgs {
     /// table shows the mean and the spread (default: the file's `sim.seed` only).
     #[arg(long, value_delimiter = ',')]
     seeds: Vec<u64>,
+    /// Record every run with the logger into `<DIR>/<controller>-seed<k>.mcap` (for
+    /// `stance plot`).
+    #[arg(long, value_name = "DIR")]
+    record: Option<PathBuf>,
 }
 
 /// One controller's run with one seed.
@@ -142,6 +150,15 @@ fn compare(args: &CompareArgs) -> anyhow::Result<u8> {
     } else {
         args.seeds.clone()
     };
+    let record = match &args.record {
+        Some(dir) => {
+            std::fs::create_dir_all(dir).map_err(|e| {
+                anyhow::anyhow!("--record {}: cannot create it: {e}", dir.display())
+            })?;
+            Some(crate::absolute(dir))
+        }
+        None => None,
+    };
     let mut rows = Vec::new();
     let mut runs = Vec::new();
     for kind in kinds {
@@ -156,6 +173,12 @@ fn compare(args: &CompareArgs) -> anyhow::Result<u8> {
             set.push(format!("sim.stop_after_s={}", args.duration));
             set.push("controller.force_wait_us=200000".into());
             set.push("controller.qp.time_limit_us=1000000".into());
+            let recording = record
+                .as_ref()
+                .map(|d| d.join(format!("{}-seed{seed}.mcap", kind.name())));
+            if let Some(path) = &recording {
+                set.push(with_logger(&base.text, path)?);
+            }
             let run_id = format!("cmp-{}-{}-{seed}", std::process::id(), kind.to_raw());
             eprintln!(
                 "stance compare: {} — seed {seed}, {} simulated s in lockstep",
@@ -164,6 +187,9 @@ fn compare(args: &CompareArgs) -> anyhow::Result<u8> {
             );
             let run_args = RunArgs::new(config.clone(), Some(run_id), set, args.warmup);
             let (code, summary) = run_summarized(&run_args, false)?;
+            if let Some(path) = &recording {
+                eprintln!("stance compare: recorded {}", path.display());
+            }
             rows.push(CompareRow {
                 controller: kind.name().into(),
                 seed,
@@ -197,6 +223,58 @@ fn compare(args: &CompareArgs) -> anyhow::Result<u8> {
     } else {
         2
     })
+}
+
+/// The override `process=[…]` that records a run into `out`: the process list of the
+/// configuration `text` with a logger first (it must see cycle 0), or, if the file has a
+/// logger, that one with `--out <out>` in place of its own.
+fn with_logger(text: &str, out: &std::path::Path) -> anyhow::Result<String> {
+    let table: toml::Table =
+        toml::from_str(text).map_err(|e| anyhow::anyhow!("--record: the configuration: {e}"))?;
+    let mut procs = match table.get("process") {
+        Some(toml::Value::Array(a)) => a.clone(),
+        _ => Vec::new(),
+    };
+    let out = toml::Value::String(out.display().to_string());
+    let role = |p: &toml::Table| p.get("role").and_then(toml::Value::as_str) == Some("logger");
+    if let Some(logger) = procs
+        .iter_mut()
+        .filter_map(toml::Value::as_table_mut)
+        .find(|p| role(p))
+    {
+        let old = match logger.get("args") {
+            Some(toml::Value::Array(a)) => a.clone(),
+            _ => Vec::new(),
+        };
+        // Its own arguments without a previous `--out <file>`.
+        let mut args = Vec::new();
+        let mut it = old.into_iter();
+        while let Some(a) = it.next() {
+            if a.as_str() == Some("--out") {
+                it.next();
+            } else {
+                args.push(a);
+            }
+        }
+        args.extend([toml::Value::String("--out".into()), out]);
+        logger.insert("args".into(), toml::Value::Array(args));
+    } else {
+        let mut t = toml::Table::new();
+        for (k, v) in [
+            ("name", "logger"),
+            ("role", "logger"),
+            ("binary", "stance-logger"),
+            ("wait", "event"),
+        ] {
+            t.insert(k.into(), toml::Value::String(v.into()));
+        }
+        t.insert(
+            "args".into(),
+            toml::Value::Array(vec![toml::Value::String("--out".into()), out]),
+        );
+        procs.insert(0, toml::Value::Table(t));
+    }
+    Ok(format!("process={}", toml::Value::Array(procs)))
 }
 
 /// Mean and half range of one metric over a controller's seeds ("—" when absent).
@@ -324,5 +402,59 @@ fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow]) {
     );
     if !failed.is_empty() {
         println!("  failed runs: {}", failed.join("; "));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn processes(set: &str) -> Vec<toml::Table> {
+        let o = stance_config::Override::parse(set).unwrap();
+        assert_eq!(o.key, "process");
+        o.value
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_table().unwrap().clone())
+            .collect()
+    }
+
+    #[test]
+    fn recording_puts_a_logger_first_and_keeps_every_process() {
+        let text = "[[process]]\nname = \"fusion\"\nrole = \"fusion\"\nbinary = \"stance-fusion\"\n\n\
+                    [[process]]\nname = \"plant\"\nrole = \"sim-plant\"\nbinary = \"stance-sim-plant\"\nafter = [\"fusion\"]\n";
+        let set = with_logger(text, std::path::Path::new("/tmp/r dir/pd-seed1.mcap")).unwrap();
+        let p = processes(&set);
+        let names: Vec<_> = p.iter().map(|t| t["name"].as_str().unwrap()).collect();
+        assert_eq!(names, ["logger", "fusion", "plant"]);
+        assert_eq!(p[0]["role"].as_str(), Some("logger"));
+        assert_eq!(p[0]["binary"].as_str(), Some("stance-logger"));
+        let args: Vec<_> = p[0]["args"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|a| a.as_str().unwrap())
+            .collect();
+        assert_eq!(args, ["--out", "/tmp/r dir/pd-seed1.mcap"]);
+        assert_eq!(
+            p[2]["after"].as_array().unwrap()[0].as_str(),
+            Some("fusion")
+        );
+    }
+
+    #[test]
+    fn a_logger_of_the_file_is_told_where_to_write() {
+        let text = "[[process]]\nname = \"rec\"\nrole = \"logger\"\nbinary = \"stance-logger\"\n\
+                    args = [\"--can-bus\", \"can0\", \"--out\", \"old.mcap\"]\n";
+        let p = processes(&with_logger(text, std::path::Path::new("/r/x.mcap")).unwrap());
+        assert_eq!(p.len(), 1);
+        let args: Vec<_> = p[0]["args"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|a| a.as_str().unwrap())
+            .collect();
+        assert_eq!(args, ["--can-bus", "can0", "--out", "/r/x.mcap"]);
     }
 }

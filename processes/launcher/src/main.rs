@@ -5,6 +5,7 @@ mod child;
 mod compare;
 mod model_eval;
 mod observe;
+mod plot;
 mod report;
 mod run;
 mod summary;
@@ -39,6 +40,10 @@ enum Commands {
     /// Read a recording (MCAP from stance-logger) and print its walking metrics, the cycle
     /// owner's deadline misses and latency, and the samples the logger could not take.
     Report(report::ReportArgs),
+    /// Draw a recording's figures as PNG files: knee and ankle against time and τ, V̇ against
+    /// its bound, torques, estimated against true force, latency histograms; several
+    /// recordings (e.g. `stance compare --record`) also side by side.
+    Plot(plot::PlotArgs),
     /// Model tools.
     #[command(subcommand)]
     Model(ModelCommand),
@@ -56,6 +61,7 @@ fn main() -> ExitCode {
         Commands::Run(args) => run::main(&args),
         Commands::Compare(args) => compare::main(&args),
         Commands::Report(args) => report::main(&args),
+        Commands::Plot(args) => plot::main(&args),
         Commands::Model(ModelCommand::Eval(args)) => model_eval::main(&args),
     }
 }

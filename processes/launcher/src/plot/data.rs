@@ -1,0 +1,475 @@
+//! What the figures draw, taken from the decoded samples of one recording: pure functions of
+//! the samples (no file, no clock), so each is tested against hand-built sequences.
+//!
+//! Time on every axis is the samples' own clock (`header.stamp_ns`: simulated time in
+//! sim-plant, the cycle stamp on hardware) in seconds from the first sample of the recording;
+//! samples stamped less than the warm-up after that are left out, as `stance report` does.
+
+use std::collections::HashMap;
+
+use stance_msgs::{ControllerDiag, ControllerKind, Domain, Force, Header, N_DOF, N_JOINTS};
+
+/// Names of the model DoFs, in `Force::joint_force` order.
+pub const DOF_NAMES: [&str; N_DOF] = ["base x", "base z", "base pitch", "knee", "ankle"];
+/// Units of the model DoFs' forces.
+pub const DOF_UNITS: [&str; N_DOF] = ["N", "N", "N·m", "N·m", "N·m"];
+
+/// The window of samples kept: stamps from `t0_ns + warmup_ns` on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Window {
+    /// First stamp of the recording (ns): time zero of every axis.
+    pub t0_ns: u64,
+    /// Warm-up left out (ns).
+    pub warmup_ns: u64,
+}
+
+impl Window {
+    /// Seconds from time zero of a sample stamped `stamp_ns`, or `None` inside the warm-up.
+    pub fn time(&self, stamp_ns: u64) -> Option<f64> {
+        let dt = stamp_ns.checked_sub(self.t0_ns)?;
+        (dt >= self.warmup_ns).then(|| dt as f64 * 1e-9)
+    }
+}
+
+/// One controller cycle, from `diag/controller`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cycle {
+    /// Time (s).
+    pub t: f64,
+    /// Phase variable τ of the domain (0..1).
+    pub tau: f64,
+    /// Domain the controller used.
+    pub domain: Option<Domain>,
+    /// Actual joint angles = desired + y, knee and ankle (rad).
+    pub actual: [f64; N_JOINTS],
+    /// Desired joint angles (rad).
+    pub desired: [f64; N_JOINTS],
+    /// Commanded torque, knee and ankle (N·m).
+    pub torque: [f64; N_JOINTS],
+    /// V̇ at the solution (1/s).
+    pub v_dot: f64,
+    /// The CLF bound −c V (1/s).
+    pub bound: f64,
+}
+
+/// The cycles of `diags` inside `w`, in the given order.
+pub fn cycles(diags: &[ControllerDiag], w: Window) -> Vec<Cycle> {
+    diags
+        .iter()
+        .filter_map(|d| {
+            let t = w.time(d.header.stamp_ns)?;
+            Some(Cycle {
+                t,
+                tau: d.tau,
+                domain: Domain::from_raw(d.domain),
+                actual: [d.desired[0] + d.y[0], d.desired[1] + d.y[1]],
+                desired: d.desired,
+                torque: d.torque,
+                v_dot: d.v_dot,
+                bound: d.bound,
+            })
+        })
+        .collect()
+}
+
+/// Index ranges of the maximal runs of consecutive cycles in `domain` (one per step of
+/// that domain).
+pub fn runs(cycles: &[Cycle], domain: Domain) -> Vec<std::ops::Range<usize>> {
+    let mut out = Vec::new();
+    let mut start = None;
+    for (i, c) in cycles.iter().enumerate() {
+        match (c.domain == Some(domain), start) {
+            (true, None) => start = Some(i),
+            (false, Some(s)) => {
+                out.push(s..i);
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    if let Some(s) = start {
+        out.push(s..cycles.len());
+    }
+    out
+}
+
+/// Time intervals of stance (s): each run of stance cycles, from its first cycle to the
+/// first cycle after it (to its own last cycle at the end of the recording).
+pub fn stance_intervals(cycles: &[Cycle]) -> Vec<(f64, f64)> {
+    runs(cycles, Domain::Stance)
+        .into_iter()
+        .map(|r| {
+            let end = cycles.get(r.end).unwrap_or(&cycles[r.end - 1]).t;
+            (cycles[r.start].t, end)
+        })
+        .collect()
+}
+
+/// Mean over τ bins of `value` in the cycles of `domain`: (bin centre, mean) for each of
+/// `bins` equal bins of [0, 1] that holds a sample (τ outside [0, 1] is left out).
+pub fn phase_mean(
+    cycles: &[Cycle],
+    domain: Domain,
+    bins: usize,
+    value: impl Fn(&Cycle) -> f64,
+) -> Vec<(f64, f64)> {
+    let mut sum = vec![(0.0, 0usize); bins];
+    for c in cycles.iter().filter(|c| c.domain == Some(domain)) {
+        let v = value(c);
+        if !(c.tau.is_finite() && (0.0..=1.0).contains(&c.tau) && v.is_finite()) {
+            continue;
+        }
+        let b = ((c.tau * bins as f64) as usize).min(bins - 1);
+        sum[b].0 += v;
+        sum[b].1 += 1;
+    }
+    sum.iter()
+        .enumerate()
+        .filter(|(_, (_, n))| *n > 0)
+        .map(|(i, (s, n))| ((i as f64 + 0.5) / bins as f64, s / *n as f64))
+        .collect()
+}
+
+/// The controller a recording shows: the kind most diagnostics of stance name, not counting
+/// fallback cycles (all diagnostics if there is no such stance cycle); `None` without any.
+pub fn controller_kind(diags: &[ControllerDiag]) -> Option<ControllerKind> {
+    let count = |stance_only: bool| {
+        let mut n: HashMap<u32, usize> = HashMap::new();
+        for d in diags {
+            if !stance_only || (d.domain == Domain::Stance.to_raw() && d.fallback == 0) {
+                *n.entry(d.controller).or_default() += 1;
+            }
+        }
+        // Ties go to the lower raw value, so the answer does not depend on hash order.
+        n.into_iter()
+            .max_by_key(|&(k, c)| (c, std::cmp::Reverse(k)))
+            .map(|(k, _)| k)
+    };
+    count(true)
+        .or_else(|| count(false))
+        .and_then(ControllerKind::from_raw)
+}
+
+/// One `force` sample with the simulator's truth beside it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ForcePoint {
+    /// Time (s).
+    pub t: f64,
+    /// The force term the controller was given (estimated, sensed or exact), per model DoF.
+    pub estimate: [f64; N_DOF],
+    /// The true force, per model DoF.
+    pub truth: [f64; N_DOF],
+}
+
+/// The `force` samples inside `w` that are valid and carry the truth.
+pub fn force_points(forces: &[Force], w: Window) -> Vec<ForcePoint> {
+    forces
+        .iter()
+        .filter(|f| f.valid == 1 && f.truth_valid == 1)
+        .filter_map(|f| {
+            Some(ForcePoint {
+                t: w.time(f.header.stamp_ns)?,
+                estimate: f.joint_force,
+                truth: f.truth,
+            })
+        })
+        .collect()
+}
+
+/// The model DoFs worth a panel: the knee and ankle always, a base DoF when its estimate or
+/// its truth is non-zero somewhere (the sensed and exact sources may leave the base out).
+pub fn force_dofs(points: &[ForcePoint]) -> Vec<usize> {
+    (0..N_DOF)
+        .filter(|&i| {
+            i >= 3
+                || points
+                    .iter()
+                    .any(|p| p.estimate[i] != 0.0 || p.truth[i] != 0.0)
+        })
+        .collect()
+}
+
+/// One latency stage: its name and one value per cycle (µs).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stage {
+    /// What it measures.
+    pub name: &'static str,
+    /// Latencies (µs).
+    pub us: Vec<f64>,
+}
+
+/// The header times of one run's pipeline, per topic (each in publish order).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Pipeline<'a> {
+    /// `sensors/raw` headers.
+    pub sensors: &'a [Header],
+    /// `state` headers.
+    pub state: &'a [Header],
+    /// `force` headers.
+    pub force: &'a [Header],
+    /// `command` headers.
+    pub command: &'a [Header],
+}
+
+/// Per-stage latencies from the header times of the same cycle (`seq`) on consecutive
+/// topics, and the end-to-end latency (command published − the cycle's `sensors/raw`
+/// origin), all in µs. A stage is measured on the cycles both its topics hold (the first
+/// sample of a seq on a topic counts), inside `w` by the later sample's stamp; a stage with
+/// a topic absent from the recording is left out. Negative differences (a sample published
+/// before its input: impossible on one clock) are left out too.
+pub fn latency(p: Pipeline<'_>, w: Window) -> Vec<Stage> {
+    let by_seq = |hs: &[Header]| {
+        let mut m: HashMap<u64, Header> = HashMap::with_capacity(hs.len());
+        for h in hs {
+            m.entry(h.seq).or_insert(*h);
+        }
+        m
+    };
+    let sensors = by_seq(p.sensors);
+    let state = by_seq(p.state);
+    let force = by_seq(p.force);
+    // (name, the earlier topic by seq and which of its times, the later topic)
+    type Time = fn(&Header) -> u64;
+    let publish: Time = |h| h.publish_ns;
+    let origin: Time = |h| h.origin_ns;
+    let stages: [(&'static str, &HashMap<u64, Header>, Time, &[Header]); 5] = [
+        (
+            "cycle owner: origin → sensors/raw",
+            &sensors,
+            origin,
+            p.sensors,
+        ),
+        ("fusion: sensors/raw → state", &sensors, publish, p.state),
+        ("force-est: state → force", &state, publish, p.force),
+        ("controller: force → command", &force, publish, p.command),
+        ("end to end: origin → command", &sensors, origin, p.command),
+    ];
+    let mut out = Vec::new();
+    for (name, from, time, later) in stages {
+        if from.is_empty() || later.is_empty() {
+            continue;
+        }
+        let mut seen = std::collections::HashSet::with_capacity(later.len());
+        let us: Vec<f64> = later
+            .iter()
+            .filter(|h| seen.insert(h.seq) && w.time(h.stamp_ns).is_some())
+            .filter_map(|h| {
+                let t0 = time(from.get(&h.seq)?);
+                h.publish_ns.checked_sub(t0).map(|d| d as f64 * 1e-3)
+            })
+            .collect();
+        out.push(Stage { name, us });
+    }
+    out
+}
+
+/// Equal-width histogram of `values` over [lo, hi): the count of each of `bins` bins, and
+/// how many values fell outside (non-finite ones included).
+pub fn histogram(values: &[f64], lo: f64, hi: f64, bins: usize) -> (Vec<u64>, u64) {
+    let mut counts = vec![0u64; bins];
+    let mut outside = 0;
+    let width = (hi - lo) / bins as f64;
+    for &v in values {
+        if v.is_finite() && v >= lo && v < hi && width > 0.0 {
+            let b = (((v - lo) / width) as usize).min(bins - 1);
+            counts[b] += 1;
+        } else {
+            outside += 1;
+        }
+    }
+    (counts, outside)
+}
+
+/// The `q`-quantile (0..1) of `values` by the nearest rank; `None` when empty.
+pub fn quantile(values: &[f64], q: f64) -> Option<f64> {
+    let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let rank = ((q.clamp(0.0, 1.0) * v.len() as f64).ceil() as usize).clamp(1, v.len());
+    Some(v[rank - 1])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MS: u64 = 1_000_000;
+
+    fn diag(k: u64, domain: Domain, tau: f64) -> ControllerDiag {
+        let mut d = ControllerDiag::default();
+        d.header.seq = k;
+        d.header.stamp_ns = k * MS;
+        d.domain = domain.to_raw();
+        d.tau = tau;
+        d.desired = [0.5, -0.1];
+        d.y = [0.01 * k as f64, -0.02];
+        d
+    }
+
+    fn header(seq: u64, origin: u64, publish: u64) -> Header {
+        Header {
+            seq,
+            origin_ns: origin,
+            publish_ns: publish,
+            stamp_ns: seq * MS,
+            ..Header::default()
+        }
+    }
+
+    const ALL: Window = Window {
+        t0_ns: 0,
+        warmup_ns: 0,
+    };
+
+    #[test]
+    fn actual_is_desired_plus_output_and_time_counts_from_t0_after_the_warmup() {
+        let ds: Vec<_> = (0..5).map(|k| diag(k, Domain::Stance, 0.1)).collect();
+        let w = Window {
+            t0_ns: 0,
+            warmup_ns: 2 * MS,
+        };
+        let c = cycles(&ds, w);
+        assert_eq!(c.len(), 3, "cycles 0 and 1 are inside the 2 ms warm-up");
+        assert_eq!(c[0].t, 0.002);
+        assert!((c[1].actual[0] - (0.5 + 0.03)).abs() < 1e-15);
+        assert!((c[1].actual[1] - (-0.12)).abs() < 1e-15);
+        assert_eq!(c[1].desired, [0.5, -0.1]);
+    }
+
+    #[test]
+    fn stance_intervals_follow_the_domain_changes() {
+        use Domain::{Stance, Swing};
+        // swing 0–1, stance 2–4, swing 5–6, stance 7–8 (to the end)
+        let doms = [
+            Swing, Swing, Stance, Stance, Stance, Swing, Swing, Stance, Stance,
+        ];
+        let ds: Vec<_> = doms
+            .iter()
+            .enumerate()
+            .map(|(k, &d)| diag(k as u64, d, 0.0))
+            .collect();
+        let c = cycles(&ds, ALL);
+        assert_eq!(runs(&c, Stance), vec![2..5, 7..9]);
+        assert_eq!(runs(&c, Swing), vec![0..2, 5..7]);
+        assert_eq!(stance_intervals(&c), vec![(0.002, 0.005), (0.007, 0.008)]);
+        assert!(stance_intervals(&c[..2]).is_empty());
+    }
+
+    #[test]
+    fn phase_mean_averages_each_bin_of_its_domain() {
+        let mut ds = vec![
+            diag(0, Domain::Stance, 0.05),
+            diag(1, Domain::Stance, 0.10),
+            diag(2, Domain::Stance, 0.95),
+            diag(3, Domain::Swing, 0.05),
+            diag(4, Domain::Stance, 1.5), // τ outside [0, 1]
+        ];
+        ds[0].torque = [2.0, 0.0];
+        ds[1].torque = [4.0, 0.0];
+        ds[2].torque = [10.0, 0.0];
+        ds[3].torque = [100.0, 0.0];
+        let m = phase_mean(&cycles(&ds, ALL), Domain::Stance, 5, |c| c.torque[0]);
+        assert_eq!(m, vec![(0.1, 3.0), (0.9, 10.0)]);
+    }
+
+    #[test]
+    fn the_controller_is_the_one_stance_names_without_fallbacks() {
+        let mut ds: Vec<_> = (0..10).map(|k| diag(k, Domain::Swing, 0.0)).collect();
+        for d in &mut ds {
+            d.controller = ControllerKind::Pd.to_raw();
+        }
+        for d in &mut ds[6..] {
+            d.domain = Domain::Stance.to_raw();
+            d.controller = ControllerKind::IdClfQpExact.to_raw();
+        }
+        ds[9].controller = ControllerKind::Pd.to_raw();
+        ds[9].fallback = 1;
+        assert_eq!(controller_kind(&ds), Some(ControllerKind::IdClfQpExact));
+        assert_eq!(controller_kind(&ds[..6]), Some(ControllerKind::Pd));
+        assert_eq!(controller_kind(&[]), None);
+    }
+
+    #[test]
+    fn force_points_need_valid_truth_and_base_dofs_show_only_when_nonzero() {
+        let mut f = Force::default();
+        f.header.stamp_ns = 3 * MS;
+        f.joint_force = [0.0, 0.0, 0.0, 1.5, -2.0];
+        f.truth = [0.0, 0.0, 0.0, 1.0, -2.5];
+        f.valid = 1;
+        let mut no_truth = f;
+        no_truth.truth_valid = 0;
+        f.truth_valid = 1;
+        let p = force_points(&[no_truth, f], ALL);
+        assert_eq!(p.len(), 1);
+        assert_eq!(
+            (p[0].t, p[0].estimate[3], p[0].truth[4]),
+            (0.003, 1.5, -2.5)
+        );
+        assert_eq!(force_dofs(&p), vec![3, 4]);
+        let mut g = f;
+        g.truth[1] = 300.0;
+        assert_eq!(force_dofs(&force_points(&[g], ALL)), vec![1, 3, 4]);
+    }
+
+    #[test]
+    fn stage_and_end_to_end_latency_match_cycles_by_seq() {
+        // Cycle k stamped at origin 1000k µs; sensors out 10 µs later, state 50 µs after
+        // that, force 30 µs, command 200 µs (cycle 2 has no force, cycle 3 no command).
+        let us = 1_000;
+        let o = |k: u64| k * 1_000 * us;
+        let sensors: Vec<_> = (0..4).map(|k| header(k, o(k), o(k) + 10 * us)).collect();
+        let state: Vec<_> = (0..4).map(|k| header(k, o(k), o(k) + 60 * us)).collect();
+        let force: Vec<_> = [0, 1, 3]
+            .iter()
+            .map(|&k| header(k, o(k), o(k) + 90 * us))
+            .collect();
+        // Commands arrive out of order and cycle 1's twice: the first one counts.
+        let command = vec![
+            header(1, o(1), o(1) + 290 * us),
+            header(0, o(0), o(0) + 290 * us),
+            header(1, o(1), o(1) + 999 * us),
+            header(2, o(2), o(2) + 400 * us),
+        ];
+        let p = Pipeline {
+            sensors: &sensors,
+            state: &state,
+            force: &force,
+            command: &command,
+        };
+        let s = latency(p, ALL);
+        let names: Vec<_> = s.iter().map(|s| s.name).collect();
+        assert_eq!(names.len(), 5, "{names:?}");
+        assert_eq!(s[0].us, vec![10.0; 4]);
+        assert_eq!(s[1].us, vec![50.0; 4]);
+        assert_eq!(s[2].us, vec![30.0; 3]);
+        // command − force: cycles 1 and 0 (cycle 2 has no force).
+        assert_eq!(s[3].us, vec![200.0, 200.0]);
+        // e2e = command publish − sensors origin of the same seq: 290, 290, 400.
+        assert_eq!(s[4].us, vec![290.0, 290.0, 400.0]);
+        // Without a force topic its two stages are left out; e2e stays.
+        let s = latency(Pipeline { force: &[], ..p }, ALL);
+        let names: Vec<_> = s.iter().map(|s| s.name).collect();
+        assert_eq!(names.len(), 3, "{names:?}");
+        assert_eq!(s[2].us, vec![290.0, 290.0, 400.0]);
+    }
+
+    #[test]
+    fn histogram_counts_each_bin_and_what_falls_outside() {
+        let v = [0.0, 0.5, 0.99, 1.0, 2.5, 3.99, 4.0, -1.0, f64::NAN];
+        let (c, out) = histogram(&v, 0.0, 4.0, 4);
+        assert_eq!(c, vec![3, 1, 1, 1]);
+        assert_eq!(out, 3);
+    }
+
+    #[test]
+    fn quantile_is_the_nearest_rank() {
+        let v: Vec<f64> = (1..=100).map(f64::from).collect();
+        assert_eq!(quantile(&v, 0.5), Some(50.0));
+        assert_eq!(quantile(&v, 0.99), Some(99.0));
+        assert_eq!(quantile(&v, 1.0), Some(100.0));
+        assert_eq!(quantile(&v, 0.0), Some(1.0));
+        assert_eq!(quantile(&[], 0.5), None);
+    }
+}
