@@ -46,7 +46,8 @@ pub fn init_font() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         // DejaVu Sans is a valid TrueType file; failing here is a broken build.
-        if plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular()).is_err() {
+        if plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular()).is_err()
+        {
             eprintln!("stance plot: the compiled-in font does not load; text will be missing");
         }
     });
@@ -288,6 +289,9 @@ mod tests {
         let mut v: Vec<f64> = (0..1000).map(|k| f64::from(k % 10)).collect();
         v[3] = -1e6;
         let r = span_robust(v);
-        assert!((r.start - (-0.45)).abs() < 1e-12 && (r.end - 9.45).abs() < 1e-12, "{r:?}");
+        assert!(
+            (r.start - (-0.45)).abs() < 1e-12 && (r.end - 9.45).abs() < 1e-12,
+            "{r:?}"
+        );
     }
 }
