@@ -16,10 +16,15 @@ pub fn force(dir: &Path, r: &Run, size: Size) -> anyhow::Result<FigureInfo> {
     );
     let dofs = force_dofs(&r.force);
     let path = dir.join(&file);
-    let mut fig = Figure::new(&path, &title, size, (dofs.len(), 1))?;
+    let (rows, cols) = if dofs.len() > 2 {
+        (dofs.len().div_ceil(2), 2)
+    } else {
+        (dofs.len(), 1)
+    };
+    let mut fig = Figure::new(&path, &title, size, (rows, cols))?;
     let (t0, t1) = (r.force[0].t, r.force[r.force.len() - 1].t);
     for (area, &i) in fig.panels.iter().zip(&dofs) {
-        let y = style::span(r.force.iter().flat_map(|p| [p.estimate[i], p.truth[i]]));
+        let y = style::span_robust(r.force.iter().flat_map(|p| [p.estimate[i], p.truth[i]]));
         let caption = format!("{} ({})", DOF_NAMES[i], DOF_UNITS[i]);
         let mut c = style::chart(
             area,
