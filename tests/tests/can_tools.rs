@@ -47,7 +47,7 @@ fn replay(bus: &str, extra: &[&str]) -> Vec<CanFrame> {
     let mut sub = ipc
         .subscriber_on::<CanFrame>(&format!("can/{bus}"), 512, WaitStrategy::Spin)
         .unwrap();
-    let mut child = Command::new(bin("stance"))
+    let child = Command::new(bin("stance"))
         .args(["can", "replay"])
         .arg(fixture("python_written.candump"))
         .args([
@@ -367,7 +367,7 @@ fn the_hardware_example_loads_and_validates() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/hardware.toml");
     let cfg = stance_config::load(&path, &stance_config::BinarySearch { dirs: vec![dir] })
         .unwrap_or_else(|e| panic!("{e}"));
-    let can = cfg.can.expect("[can]");
+    let can = cfg.can.clone().expect("[can]");
     assert_eq!(can.backend, stance_config::CanBackend::SocketCan);
     assert_eq!(can.bus, "can0");
     let j = &can.joints;

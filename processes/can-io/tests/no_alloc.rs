@@ -133,7 +133,7 @@ fn recording_every_frame_allocates_nothing_in_the_cycle() {
     let junk = CanFrame::new_standard(0x555, &[1]).unwrap();
     let run = |c: &mut CanCycle<LoggingBus<FakeBus>>, k: u64| {
         c.bus_mut().inner_mut().inject(junk);
-        if k % 10 == 0 {
+        if k.is_multiple_of(10) {
             c.bus_mut().inner_mut().inject(err);
         }
         std::hint::black_box(c.sense(k, k * 1000, k * 1000 + 500));

@@ -7,7 +7,8 @@
 //! `sim.stop_after_s=<duration>`; a long `controller.force_wait_us` and
 //! `controller.qp.time_limit_us` (lockstep has no deadline, and a wait or a solve that timed
 //! out on a busy machine would make two runs differ; the QP's iteration cap still holds);
-//! `record.enabled=false` (the runs are not recorded).
+//! `record.enabled=false` (the runs are not recorded), or with `--record <dir>`
+//! `record.enabled=true` and `record.out=<dir>/<controller>-seed<k>.mcap` (for `stance plot`).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -46,6 +47,10 @@ pub struct CompareArgs {
     /// table shows the mean and the spread (default: the file's `sim.seed` only).
     #[arg(long, value_delimiter = ',')]
     seeds: Vec<u64>,
+    /// Record every run with the logger into `<DIR>/<controller>-seed<k>.mcap` (for
+    /// `stance plot`).
+    #[arg(long, value_name = "DIR")]
+    record: Option<PathBuf>,
 }
 
 /// One controller's run with one seed.
@@ -143,6 +148,15 @@ fn compare(args: &CompareArgs) -> anyhow::Result<u8> {
     } else {
         args.seeds.clone()
     };
+    let record = match &args.record {
+        Some(dir) => {
+            std::fs::create_dir_all(dir).map_err(|e| {
+                anyhow::anyhow!("--record {}: cannot create it: {e}", dir.display())
+            })?;
+            Some(crate::absolute(dir))
+        }
+        None => None,
+    };
     let mut rows = Vec::new();
     let mut runs = Vec::new();
     for kind in kinds {
@@ -157,7 +171,16 @@ fn compare(args: &CompareArgs) -> anyhow::Result<u8> {
             set.push(format!("sim.stop_after_s={}", args.duration));
             set.push("controller.force_wait_us=200000".into());
             set.push("controller.qp.time_limit_us=1000000".into());
-            set.push("record.enabled=false".into());
+            let recording = record
+                .as_ref()
+                .map(|d| d.join(format!("{}-seed{seed}.mcap", kind.name())));
+            match &recording {
+                Some(path) => {
+                    set.push("record.enabled=true".into());
+                    set.push(format!("record.out={:?}", path.display().to_string()));
+                }
+                None => set.push("record.enabled=false".into()),
+            }
             let run_id = format!("cmp-{}-{}-{seed}", std::process::id(), kind.to_raw());
             eprintln!(
                 "stance compare: {} — seed {seed}, {} simulated s in lockstep",
@@ -166,6 +189,9 @@ fn compare(args: &CompareArgs) -> anyhow::Result<u8> {
             );
             let run_args = RunArgs::new(config.clone(), Some(run_id), set, args.warmup);
             let (code, summary) = run_summarized(&run_args, false)?;
+            if let Some(path) = &recording {
+                eprintln!("stance compare: recorded {}", path.display());
+            }
             rows.push(CompareRow {
                 controller: kind.name().into(),
                 seed,

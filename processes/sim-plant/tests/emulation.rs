@@ -198,8 +198,10 @@ fn can_io_decodes_the_emulated_sensor_frames_to_the_reading() {
     let cfg = config();
     let s = cfg.can.as_ref().unwrap().sensors.as_ref().unwrap();
     let frames = SensorFrames::new(DBC, &s.signals).unwrap();
-    let mut r = SensorsRaw::default();
-    r.load_cell = [12.34, -0.5, -612.0, 1.5, -33.21, 0.2];
+    let mut r = SensorsRaw {
+        load_cell: [12.34, -0.5, -612.0, 1.5, -33.21, 0.2],
+        ..SensorsRaw::default()
+    };
     r.imu.orientation = [0.9, 0.0, 0.4359, 0.0];
     r.imu.angular_rate = [0.01, -2.5, 0.0];
     r.imu.linear_acceleration = [3.2, 0.05, 9.81];

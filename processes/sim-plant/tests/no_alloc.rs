@@ -89,6 +89,7 @@ fn the_emulated_devices_allocate_nothing_per_cycle() {
             dbc_path: "x".into(),
             signals: signals.to_vec(),
         }),
+        log: None,
     };
     let mut e = Emulator::new(
         &can,
@@ -101,8 +102,10 @@ fn the_emulated_devices_allocate_nothing_per_cycle() {
         MitCodec::new(1, MitRanges::for_model(AkModel::Ak10_9)),
         MitCodec::new(2, MitRanges::for_model(AkModel::Ak80_64)),
     ];
-    let mut raw = SensorsRaw::default();
-    raw.valid = sensor_valid::LOAD_CELL | sensor_valid::IMU_GYRO | sensor_valid::INSOLE;
+    let mut raw = SensorsRaw {
+        valid: sensor_valid::LOAD_CELL | sensor_valid::IMU_GYRO | sensor_valid::INSOLE,
+        ..SensorsRaw::default()
+    };
     raw.load_cell[2] = -500.0;
     for c in &codecs {
         e.on_frame(&c.special(SpecialCommand::EnterMotorMode), 0);

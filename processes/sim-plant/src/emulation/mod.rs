@@ -131,7 +131,7 @@ impl Emulator {
             sensors,
             reply_id: can.reply_id,
             cfg: *emu,
-            rng: Rng::new(seed ^ 0x6361_6e5f_656d_75),
+            rng: Rng::new(seed ^ 0x0063_616e_5f65_6d75),
             reply_due: [None; N_JOINTS],
             silent: [false; N_JOINTS],
             started: false,
