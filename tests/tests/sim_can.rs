@@ -405,6 +405,9 @@ fn load_variant(edit: impl Fn(String) -> String) -> Result<stance_config::RunCon
         .map(|l| {
             if l.starts_with("binary = ") {
                 "binary = \"/bin/true\"".to_string()
+            } else if l.starts_with("enabled = true") {
+                // [record] would look for the logger binary.
+                "enabled = false".to_string()
             } else {
                 l.to_string()
             }

@@ -18,13 +18,16 @@ use stance_sim_plant::Plant;
 /// `[sim]` of the shipped `config/sim.toml`: realistic sensors (noise, bias, delay).
 fn shipped_sim() -> SimConfig {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config");
-    // Every process binary stands in as /bin/sh: only [sim] is wanted here.
+    // Every process binary stands in as /bin/sh and nothing is recorded: only [sim] is wanted.
     let text: String = std::fs::read_to_string(dir.join("sim.toml"))
         .unwrap()
         .lines()
         .map(|l| {
             if l.starts_with("binary = ") {
                 "binary = \"/bin/sh\"\n".to_string()
+            } else if l.starts_with("enabled = true") {
+                // [record] would look for the logger binary.
+                "enabled = false\n".to_string()
             } else {
                 format!("{l}\n")
             }

@@ -29,6 +29,9 @@ fn config() -> RunConfig {
         .map(|l| {
             if l.starts_with("binary = ") {
                 "binary = \"/bin/true\"".to_string()
+            } else if l.starts_with("enabled = true") {
+                // [record] would look for the logger binary.
+                "enabled = false".to_string()
             } else {
                 l.to_string()
             }

@@ -108,7 +108,7 @@ pub(crate) fn logger_process(
     let binary = binaries.resolve("stance-logger", src.path).map_err(|m| {
         src.error(
             "record",
-            format!("{m}; build it (cargo build --release --bins) or set record.enabled = false"),
+            format!("the logger: {m}; or set record.enabled = false"),
         )
     })?;
     Ok(ProcessConfig {
