@@ -399,21 +399,10 @@ fn a_drive_that_stops_answering_puts_the_leg_in_safe_mode_and_is_named() {
 /// The shipped sim-can file with `edit` applied, validated (binaries pointed at /bin/true).
 fn load_variant(edit: impl Fn(String) -> String) -> Result<stance_config::RunConfig, String> {
     let path = config_dir().join("sim-can.toml");
-    let text = std::fs::read_to_string(&path).unwrap();
-    let text: String = text
-        .lines()
-        .map(|l| {
-            if l.starts_with("binary = ") {
-                "binary = \"/bin/true\"".to_string()
-            } else if l.starts_with("enabled = true") {
-                // [record] would look for the logger binary.
-                "enabled = false".to_string()
-            } else {
-                l.to_string()
-            }
-        })
-        .collect::<Vec<_>>()
-        .join("\n");
+    let text = stance_testkit::with_stand_in_binaries(
+        &std::fs::read_to_string(&path).unwrap(),
+        "/bin/true",
+    );
     let bins = stance_config::BinarySearch { dirs: vec![] };
     stance_config::load_str(&path, &edit(text), &bins).map_err(|e| e.to_string())
 }

@@ -19,20 +19,10 @@ use stance_sim_plant::Plant;
 fn shipped_sim() -> SimConfig {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config");
     // Every process binary stands in as /bin/sh and nothing is recorded: only [sim] is wanted.
-    let text: String = std::fs::read_to_string(dir.join("sim.toml"))
-        .unwrap()
-        .lines()
-        .map(|l| {
-            if l.starts_with("binary = ") {
-                "binary = \"/bin/sh\"\n".to_string()
-            } else if l.starts_with("enabled = true") {
-                // [record] would look for the logger binary.
-                "enabled = false\n".to_string()
-            } else {
-                format!("{l}\n")
-            }
-        })
-        .collect();
+    let text = stance_testkit::with_stand_in_binaries(
+        &std::fs::read_to_string(dir.join("sim.toml")).unwrap(),
+        "/bin/sh",
+    );
     let cfg =
         stance_config::load_str(&dir.join("sim.toml"), &text, &BinarySearch::default()).unwrap();
     cfg.sim.unwrap()

@@ -23,21 +23,10 @@ const DBC: &str = include_str!("../../../config/can/sensors.dbc");
 /// The shipped sim-can configuration (its binaries pointed at /bin/true so it validates
 /// without a build).
 fn config() -> RunConfig {
-    let text = include_str!("../../../config/sim-can.toml");
-    let text: String = text
-        .lines()
-        .map(|l| {
-            if l.starts_with("binary = ") {
-                "binary = \"/bin/true\"".to_string()
-            } else if l.starts_with("enabled = true") {
-                // [record] would look for the logger binary.
-                "enabled = false".to_string()
-            } else {
-                l.to_string()
-            }
-        })
-        .collect::<Vec<_>>()
-        .join("\n");
+    let text = stance_testkit::with_stand_in_binaries(
+        include_str!("../../../config/sim-can.toml"),
+        "/bin/true",
+    );
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/sim-can.toml");
     stance_config::load_str(&path, &text, &BinarySearch { dirs: vec![] }).unwrap()
 }

@@ -65,3 +65,21 @@ pub fn allocations_in(f: impl FnOnce()) -> u64 {
     f();
     COUNT.with(|c| c.take()).unwrap_or(0)
 }
+
+/// A shipped run configuration's text made loadable without the built binaries: every
+/// `binary = …` line points at `stand_in` (e.g. `/bin/true`), and `[record]`'s
+/// `enabled = true` becomes false (the logger it adds is looked up by name).
+pub fn with_stand_in_binaries(text: &str, stand_in: &str) -> String {
+    text.lines()
+        .map(|l| {
+            if l.starts_with("binary = ") {
+                format!("binary = {stand_in:?}")
+            } else if l.starts_with("enabled = true") {
+                "enabled = false".to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
