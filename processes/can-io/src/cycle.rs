@@ -109,8 +109,11 @@ impl<B: Bus> CanCycle<B> {
         }
     }
 
-    /// Collects frames until `reply_deadline_ns` and returns `sensors/raw` of cycle `k`
+    /// Collects frames until every drive replied and every configured sensor signal
+    /// arrived (then only what is already queued), or until `reply_deadline_ns`, and returns `sensors/raw` of cycle `k`
     /// (stamped `t_k`). A reading that did not arrive is flagged invalid and left zero.
+    /// Stopping once complete keeps the window off the cycle's latency: on time, the
+    /// replies to the last commands are in before t_k.
     pub fn sense(&mut self, k: u64, t_k: u64, reply_deadline_ns: u64) -> &SensorsRaw {
         self.raw = SensorsRaw::default();
         self.raw.header = Header::new(k, t_k, Role::CanIo);
@@ -120,11 +123,19 @@ impl<B: Bus> CanCycle<B> {
             s.begin();
         }
         let mut got = [false; N_JOINTS];
+        let mut deadline = reply_deadline_ns;
         loop {
-            match self.bus.recv_until(reply_deadline_ns) {
+            match self.bus.recv_until(deadline) {
                 Ok(Some(f)) => {
                     self.counters.received += 1;
                     self.on_frame(&f, &mut got);
+                    // Complete: take what is already queued (an error frame, a late
+                    // sensor frame), wait no longer.
+                    if got.iter().all(|g| *g)
+                        && self.sensors.as_ref().is_none_or(SensorSet::complete)
+                    {
+                        deadline = 0;
+                    }
                 }
                 Ok(None) => break,
                 Err(BusError::BusOff) => {

@@ -174,6 +174,12 @@ impl SensorSet {
         true
     }
 
+    /// Every configured signal arrived this cycle (nothing more to wait for).
+    pub fn complete(&self) -> bool {
+        let all = self.bound.iter().fold(0, |a, m| a | m);
+        self.seen & all == all
+    }
+
     /// The validity bits of the groups complete this cycle.
     pub fn valid_bits(&self) -> u32 {
         let mut v = 0;

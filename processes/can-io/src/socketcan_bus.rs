@@ -1,14 +1,15 @@
 //! The SocketCAN back end (`can0`, `vcan0`): a CAN FD raw socket that also receives
-//! error frames, so bus-off and controller problems reach the cycle's counters.
+//! error frames, so bus-off and controller problems reach the cycle's counters. The socket is
+//! non-blocking: a send never waits, a receive waits only in `ppoll` up to its deadline.
 
-use std::time::Duration;
+use std::os::fd::AsRawFd;
 
 use socketcan::{
     CanAnyFrame, CanDataFrame, CanFdFrame, CanFdSocket, CanRemoteFrame, EmbeddedFrame, ExtendedId,
     Frame, Id, Socket, SocketOptions, StandardId,
 };
 use stance_can::CanFrame;
-use stance_rt::MonotonicClock;
+use stance_rt::{MonotonicClock, wait_readable};
 
 use crate::bus::{Bus, BusError};
 
@@ -28,6 +29,7 @@ impl SocketCanBus {
     pub fn open(interface: &str) -> std::io::Result<Self> {
         let socket = CanFdSocket::open(interface)?;
         socket.set_error_filter_accept_all()?;
+        socket.set_nonblocking(true)?;
         Ok(Self { socket })
     }
 }
@@ -85,7 +87,10 @@ impl Bus for SocketCanBus {
         };
         match self.socket.write_frame(&f) {
             Ok(()) => Ok(()),
-            Err(e) if errno(&e) == libc_enobufs() => Err(BusError::TxFull),
+            // Non-blocking socket: a full transmit queue is EAGAIN (or ENOBUFS), never a wait.
+            Err(e) if errno(&e) == libc_enobufs() || e.kind() == std::io::ErrorKind::WouldBlock => {
+                Err(BusError::TxFull)
+            }
             Err(e) if errno(&e) == libc_enetdown() => Err(BusError::BusOff),
             Err(e) => Err(BusError::Io(errno(&e))),
         }
@@ -93,26 +98,24 @@ impl Bus for SocketCanBus {
 
     fn recv_until(&mut self, deadline_ns: u64) -> Result<Option<CanFrame>, BusError> {
         loop {
-            let now = MonotonicClock::now();
-            if now >= deadline_ns {
-                return Ok(None);
-            }
-            let wait = Duration::from_nanos((deadline_ns - now).max(1_000));
-            match self.socket.read_frame_timeout(wait) {
+            // What is queued first (the socket is non-blocking), then wait in ppoll: the
+            // socketcan crate's own timed read polls in whole milliseconds, which turns a
+            // 100 µs reply window into no wait at all.
+            match self.socket.read_frame() {
                 Ok(f) => match from_socket(&f) {
                     Some(f) => return Ok(Some(f)),
                     None => continue,
                 },
-                Err(e)
-                    if matches!(
-                        e.kind(),
-                        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
-                    ) =>
-                {
-                    return Ok(None);
-                }
+                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {}
                 Err(e) if errno(&e) == libc_enetdown() => return Err(BusError::BusOff),
                 Err(e) => return Err(BusError::Io(errno(&e))),
+            }
+            let now = MonotonicClock::now();
+            if now >= deadline_ns {
+                return Ok(None);
+            }
+            if let Err(e) = wait_readable(self.socket.as_raw_fd(), Some(deadline_ns - now)) {
+                return Err(BusError::Io(e.0));
             }
         }
     }

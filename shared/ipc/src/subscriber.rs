@@ -1,7 +1,5 @@
 //! Typed subscriber with the configured wait strategy and sequence-gap accounting.
 
-use std::time::Duration;
-
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::subscriber::Subscriber as RawSubscriber;
 use iceoryx2::prelude::*;
@@ -221,12 +219,13 @@ impl<T: Sample> Subscriber<T> {
             let Some(listener) = &self.listener else {
                 continue;
             };
-            let result = if deadline_ns == u64::MAX {
-                listener.blocking_wait(|_| {})
-            } else {
-                listener.timed_wait(|_| {}, block_for(deadline_ns - now))
-            };
-            if result.is_err() {
+            // Block in ppoll on the listener's socket rather than in the listener's own
+            // timed wait: that one sets SO_RCVTIMEO, which the kernel rounds up to whole
+            // jiffies (1–10 ms), so a 100 µs deadline overran by milliseconds. ppoll's
+            // time-out is an hrtimer (no slack for SCHED_FIFO threads). The notification
+            // itself is taken by the `try_wait` above on the next round.
+            let remaining = (deadline_ns != u64::MAX).then(|| deadline_ns - now);
+            if poll_readable(listener, remaining).is_err() {
                 return Err(ReceiveError::Wait);
             }
         }
@@ -267,25 +266,13 @@ const CLOCK_EVERY: u32 = 32;
 /// the default Unix datagram queue length, so a notifier never finds the socket full).
 const DRAIN_EVERY: u32 = 32;
 
-/// The time-out handed to the listener for `remaining_ns`, rounded *up* to whole
-/// microseconds. iceoryx2 0.10's Unix-datagram listener waits with `SO_RCVTIMEO`, which has
-/// microsecond resolution and treats zero as "no time-out": a remaining time below 1 µs
-/// truncated to zero would block forever (seen as a hung hybrid wait in `tests/no_alloc.rs`).
-fn block_for(remaining_ns: u64) -> Duration {
-    Duration::from_micros(remaining_ns.div_ceil(1000).max(1))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::block_for;
-    use std::time::Duration;
-
-    #[test]
-    fn listener_timeouts_never_round_to_zero() {
-        assert_eq!(block_for(1), Duration::from_micros(1));
-        assert_eq!(block_for(999), Duration::from_micros(1));
-        assert_eq!(block_for(1000), Duration::from_micros(1));
-        assert_eq!(block_for(1001), Duration::from_micros(2));
-        assert!(block_for(u64::MAX / 2).as_nanos() >= u128::from(u64::MAX / 2));
-    }
+/// Blocks until `listener`'s socket is readable (a notification arrived) or
+/// `remaining_ns` passed (`None`: no time-out).
+fn poll_readable(listener: &Listener<ipc::Service>, remaining_ns: Option<u64>) -> Result<(), ()> {
+    // SAFETY: the descriptor stays owned by the listener, which outlives this call; it is
+    // only polled, never closed or read here.
+    let fd = unsafe { listener.file_descriptor().native_handle() };
+    stance_rt::wait_readable(fd, remaining_ns)
+        .map(|_| ())
+        .map_err(|_| ())
 }
