@@ -279,6 +279,11 @@ impl<B: Bus> CanCycle<B> {
         self.status.get(j).copied()
     }
 
+    /// What the cycle knows of every drive.
+    pub fn statuses(&self) -> [DriveStatus; N_JOINTS] {
+        self.status
+    }
+
     /// The drives.
     pub fn drives(&self) -> &[MitDrive; N_JOINTS] {
         &self.drives
@@ -292,32 +297,42 @@ impl<B: Bus> CanCycle<B> {
     /// A report naming every drive in trouble (lost, faulted, hot), or `None`. Allocates:
     /// for logs at a transition, not for every cycle.
     pub fn drive_report(&self) -> Option<String> {
-        let mut lines = Vec::new();
-        for (j, (d, s)) in self.drives.iter().zip(&self.status).enumerate() {
-            let name = JOINT_NAMES.get(j).copied().unwrap_or("joint");
-            let id = d.codec.motor_id();
-            if s.lost {
-                lines.push(format!(
-                    "{name} drive (MIT, CAN id {id:#04x}) stopped answering: no valid reply on id {:#05x} for {} cycles (expected one per cycle)",
-                    self.settings.reply_id, s.missing_in_row
-                ));
-            }
-            if let Some(f) = s.fault.filter(|f| f.is_fault()) {
-                lines.push(format!(
-                    "{name} drive (MIT, CAN id {id:#04x}) reports fault {}: {}",
-                    f.code(),
-                    f.meaning()
-                ));
-            }
-            if let Some(t) = s.temperature
-                && f64::from(t) >= d.max_temperature_c
-            {
-                lines.push(format!(
-                    "{name} drive (MIT, CAN id {id:#04x}) at {t} °C, limit {} °C",
-                    d.max_temperature_c
-                ));
-            }
-        }
-        (!lines.is_empty()).then(|| lines.join("; "))
+        drive_report(&self.drives, &self.settings, &self.status)
     }
+}
+
+/// A report naming every drive in trouble (lost, faulted, hot) from the drives' status, or
+/// `None`. Allocates: for logs, off the cycle thread.
+pub fn drive_report(
+    drives: &[MitDrive; N_JOINTS],
+    settings: &CycleSettings,
+    status: &[DriveStatus; N_JOINTS],
+) -> Option<String> {
+    let mut lines = Vec::new();
+    for (j, (d, s)) in drives.iter().zip(status).enumerate() {
+        let name = JOINT_NAMES.get(j).copied().unwrap_or("joint");
+        let id = d.codec.motor_id();
+        if s.lost {
+            lines.push(format!(
+                "{name} drive (MIT, CAN id {id:#04x}) stopped answering: no valid reply on id {:#05x} for {} cycles (expected one per cycle)",
+                settings.reply_id, s.missing_in_row
+            ));
+        }
+        if let Some(f) = s.fault.filter(|f| f.is_fault()) {
+            lines.push(format!(
+                "{name} drive (MIT, CAN id {id:#04x}) reports fault {}: {}",
+                f.code(),
+                f.meaning()
+            ));
+        }
+        if let Some(t) = s.temperature
+            && f64::from(t) >= d.max_temperature_c
+        {
+            lines.push(format!(
+                "{name} drive (MIT, CAN id {id:#04x}) at {t} °C, limit {} °C",
+                d.max_temperature_c
+            ));
+        }
+    }
+    (!lines.is_empty()).then(|| lines.join("; "))
 }

@@ -16,4 +16,5 @@ pub mod sensors;
 pub mod setup;
 pub mod socketcan_bus;
 pub mod startup;
+pub mod transitions;
 pub mod virtual_bus;

@@ -15,11 +15,67 @@ use stance_can_io::frame_log::{FrameLog, LoggingBus};
 use stance_can_io::safety::SafetyAuthority;
 use stance_can_io::socketcan_bus::SocketCanBus;
 use stance_can_io::startup::enter_motor_mode;
+use stance_can_io::transitions::{Transition, TransitionReporter};
 use stance_can_io::virtual_bus::VirtualBus;
 use stance_config::CanBackend;
+use stance_config::{LoopConfig, SimClock, SimConfig, SimDevices};
 use stance_msgs::{Command, ProcessState, Role, SensorsRaw};
 use stance_process::{ProcessArgs, ProcessContext};
-use stance_rt::{MonotonicClock, PeriodicLoop};
+use stance_rt::{LatencyStats, MonotonicClock, PeriodicLoop};
+
+/// Latency percentiles go into `health` every this many cycles (the HDR query walks the
+/// histogram).
+const LATENCY_EVERY: u64 = 256;
+
+/// How the cycle is paced: by the period (hardware, or the emulated devices in real time), or
+/// in lockstep with the emulated devices (`sim.clock = "lockstep"`), where each cycle waits for
+/// every reply and the command instead of a deadline, so a run is the same every time.
+#[derive(Debug, Clone, Copy)]
+struct Pacing {
+    lockstep: bool,
+    /// Replies wait this long after t_k (ns).
+    reply_window_ns: u64,
+    /// The command waits this long after t_k (ns).
+    command_wait_ns: u64,
+    /// `sim.stop_after_s` in cycles: can-io owns the cycle, so it ends the run.
+    stop_after: Option<u64>,
+    /// The devices are the simulator's (`sim.devices = "can"`): cycle k measures simulated
+    /// time k · period, which `sensors/raw` carries as its measurement stamp (the plant steps
+    /// one period per cycle, whatever the wall clock did; in lockstep the wall clock says
+    /// nothing about the physics).
+    period_ns: Option<u64>,
+}
+
+impl Pacing {
+    fn of(sim: Option<&SimConfig>, lp: &LoopConfig, reply_window_ns: u64) -> Self {
+        let lockstep = sim.is_some_and(|s| s.clock == SimClock::Lockstep);
+        Self {
+            lockstep,
+            reply_window_ns,
+            command_wait_ns: if lockstep {
+                SimClock::LOCKSTEP_TIMEOUT_NS
+            } else {
+                lp.deadline_ns
+            },
+            stop_after: sim
+                .and_then(|s| s.stop_after_s)
+                .map(|s| (s * 1e9 / lp.period_ns as f64).ceil() as u64),
+            period_ns: sim
+                .is_some_and(|s| s.devices == SimDevices::Can)
+                .then_some(lp.period_ns),
+        }
+    }
+
+    /// How long cycle `k` collects replies: the window, or in lockstep until all are in
+    /// (nothing is owed in cycle 0: no command was sent before it).
+    fn reply_wait_ns(&self, k: u64) -> u64 {
+        if self.lockstep && k > 0 {
+            SimClock::LOCKSTEP_TIMEOUT_NS
+        } else {
+            self.reply_window_ns
+        }
+    }
+}
 
 #[derive(Debug, Parser)]
 struct Args {
@@ -99,6 +155,7 @@ fn run_with<B: Bus>(
         can.bus,
         can.backend
     );
+    let (reporter, transitions) = TransitionReporter::start(parts.drives, parts.settings)?;
     let mut cycle = CanCycle::new(
         bus,
         parts.drives,
@@ -108,6 +165,7 @@ fn run_with<B: Bus>(
     );
     let mut sensors = ctx.ipc.publisher::<SensorsRaw>()?;
     let mut commands = ctx.ipc.subscriber::<Command>(4, ctx.wait_strategy())?;
+    let pacing = Pacing::of(ctx.run.sim.as_ref(), &lp, can.reply_window_ns);
     ctx.apply_rt()?;
     let first = cycle
         .authority()
@@ -118,36 +176,49 @@ fn run_with<B: Bus>(
             limited: [false; 2],
         });
     ctx.health.set_state(first.0, first.1);
+    if pacing.lockstep {
+        tracing::info!(
+            "can-io: lockstep with the emulated devices: each cycle waits for every reply and the command"
+        );
+    }
     let mut last_state = first;
+    let mut e2e = LatencyStats::new();
+    let mut last_latency_ns = 0;
     let mut periodic = PeriodicLoop::new(MonotonicClock, lp.period_ns);
     let mut k = 0u64;
-    while !ctx.term.is_raised() {
-        periodic.wait_next();
+    while !ctx.term.is_raised() && pacing.stop_after.is_none_or(|n| k < n) {
+        if !pacing.lockstep {
+            periodic.wait_next();
+        }
         let t_k = MonotonicClock::now();
-        let mut raw = *cycle.sense(k, t_k, t_k + can.reply_window_ns);
+        let mut raw = *cycle.sense(k, t_k, t_k + pacing.reply_wait_ns(k));
+        if let Some(p) = pacing.period_ns {
+            raw.header.stamp_ns = k.saturating_mul(p);
+        }
         raw.header.publish_ns = MonotonicClock::now();
         let published = sensors.publish(&raw).is_ok();
         let cmd = if published {
             commands
-                .wait_until(t_k + lp.deadline_ns, |c| c.header.seq == k)
+                .wait_until(t_k + pacing.command_wait_ns, |c| c.header.seq == k)
                 .ok()
                 .flatten()
         } else {
             None
         };
+        if cmd.is_some() {
+            last_latency_ns = MonotonicClock::now().saturating_sub(t_k);
+            e2e.record(last_latency_ns);
+        }
         let out = cycle.act(k, cmd.as_ref());
         let state = cycle.authority().health_state(&out);
         if state != last_state {
-            let report = cycle.drive_report().unwrap_or_default();
-            if state.0 == ProcessState::Safe && last_state.0 != ProcessState::Safe {
-                tracing::warn!("can-io: cycle {k}: safe mode ({}) {report}", state.1.name());
-            } else {
-                tracing::info!(
-                    "can-io: cycle {k}: {} ({}) {report}",
-                    state.0.name(),
-                    state.1.name()
-                );
-            }
+            transitions.send(Transition {
+                k,
+                from: last_state.0,
+                to: state.0,
+                detail: state.1,
+                drives: cycle.statuses(),
+            });
             last_state = state;
         }
         let c = cycle.authority().counters();
@@ -160,9 +231,15 @@ fn run_with<B: Bus>(
         h.safe_entries = c.safe_entries;
         // Missing drive replies and frames the frame log could not take.
         h.dropped_samples = cycle.counters().missing_replies + cycle.bus_mut().log_dropped();
+        if (k + 1).is_multiple_of(LATENCY_EVERY) {
+            ctx.health.set_latency(last_latency_ns, &e2e);
+        } else {
+            ctx.health.health_mut().last_latency_ns = last_latency_ns;
+        }
         ctx.health.publish(MonotonicClock::now());
         k += 1;
     }
+    ctx.health.set_latency(last_latency_ns, &e2e);
     for d in *cycle.drives() {
         if let Ok((f, _)) = d.codec.encode_command(&MitCommand::torque(0.0)) {
             let _ = cycle.bus_mut().send(&f);
@@ -173,15 +250,21 @@ fn run_with<B: Bus>(
     }
     ctx.health.set_state(ProcessState::Stopping, last_state.1);
     let n = cycle.counters();
+    let (logged, unlogged) = reporter.finish();
     tracing::info!(
-        "can-io: {k} cycles, {} safe entries, {} transitions, {} rejected, {} error frames, {} unknown ids, {} malformed, {} missing replies",
+        "can-io: {k} cycles ({} overruns), {} safe entries, {} transitions, {} rejected, {} limited (clamped or cut at a range end), {} error frames, {} unknown ids, {} malformed, {} missing replies",
+        periodic.overruns(),
         cycle.authority().counters().safe_entries,
         cycle.authority().counters().transitions,
         cycle.authority().counters().rejected,
+        cycle.authority().counters().limited,
         n.error_frames,
         n.unknown_ids,
         n.malformed,
         n.missing_replies
     );
+    if unlogged > 0 {
+        tracing::warn!("can-io: {logged} transitions logged, {unlogged} not (report queue full)");
+    }
     Ok(())
 }

@@ -32,7 +32,7 @@ struct Args {
 
 /// Lockstep without a deadline still gives up on a command after this long (ns), so a dead
 /// controller cannot hang the plant.
-const LOCKSTEP_TIMEOUT_NS: u64 = 1_000_000_000;
+const LOCKSTEP_TIMEOUT_NS: u64 = SimClock::LOCKSTEP_TIMEOUT_NS;
 
 fn main() -> ExitCode {
     match run(&Args::parse()) {
@@ -215,13 +215,32 @@ fn run_emulated(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> 
             })?),
             None => None,
         };
-    let mut emu = Emulator::new(&can, &sim.emulation, dbc.as_deref(), sim.seed)
+    let lockstep = sim.clock == SimClock::Lockstep;
+    let emulation = if lockstep {
+        // can-io waits for every reply instead of a window: reply at once (after the step),
+        // and step without commands only when can-io is gone for longer than it waits.
+        stance_config::EmulationConfig {
+            reply_delay_ns: (0, 0),
+            step_timeout_ns: 2 * LOCKSTEP_TIMEOUT_NS,
+            ..sim.emulation
+        }
+    } else {
+        sim.emulation
+    };
+    let mut emu = Emulator::new(&can, &emulation, dbc.as_deref(), sim.seed)
         .context("emulating the [can] devices")?;
     let mut port = CanPort::open(&ctx.ipc, &can.bus, ctx.wait_strategy())?;
     let mut truth_pub = ctx.ipc.publisher::<SimTruth>()?;
-    let stop_after = sim
-        .stop_after_s
-        .map(|s| (s * 1e9 / ctx.run.loop_.period_ns as f64).ceil() as u64);
+    // can-io's cycle numbers, only to number the truth like the direct simulation does (the
+    // truth of cycle k is the step that applied cycle k's commands): can-io publishes
+    // sensors/raw k before it sends those commands. Never used by the physics.
+    let mut cycles = ctx
+        .ipc
+        .subscriber::<SensorsRaw>(16, stance_ipc::WaitStrategy::Spin)?;
+    let mut last_k: Option<u64> = None;
+    let mut truth_seq_prev: Option<u64> = None;
+    let mut last_t_k = 0u64;
+    // sim.stop_after_s is can-io's to honour: it owns the cycle and ends the run.
     ctx.apply_rt()?;
     let mut raw = plant.sense()?;
     emu.set_reading(&raw);
@@ -238,12 +257,13 @@ fn run_emulated(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> 
     let mut last_beat = MonotonicClock::now();
     let mut failure = None;
     while !ctx.term.is_raised() {
-        if stop_after.is_some_and(|n| plant.cycle() >= n) {
-            break;
-        }
         let now = MonotonicClock::now();
-        while let Some(f) = emu.due_reply(now) {
-            let _ = port.send(&f);
+        // Step before replying: a reply due now carries the state after this step.
+        if emu.step_due(now) && emu.release_if_first(now) {
+            emu.sensor_frames(&raw, |f| {
+                let _ = port.send(f);
+            });
+            continue;
         }
         if emu.step_due(now) {
             let k = plant.cycle();
@@ -255,9 +275,25 @@ fn run_emulated(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> 
                     break;
                 }
             };
-            truth.header.origin_ns = now;
-            truth.header.publish_ns = MonotonicClock::now();
-            let _ = truth_pub.publish(&truth);
+            while let Ok(Some(r)) = cycles.try_next() {
+                last_k = Some(r.header.seq);
+                last_t_k = r.header.origin_ns;
+            }
+            // Never backwards, never twice (a step without can-io's cycle moves on by one).
+            // Steps on can-io's start-up frames, before its first cycle, have no number.
+            let seq = match (last_k, truth_seq_prev) {
+                (Some(k), Some(p)) => Some(k.max(p + 1)),
+                (Some(k), None) => Some(k),
+                (None, _) => None,
+            };
+            if let Some(seq) = seq {
+                truth_seq_prev = Some(seq);
+                truth.header.seq = seq;
+                // t_k of can-io's cycle, as the direct plant stamps its own.
+                truth.header.origin_ns = if Some(seq) == last_k { last_t_k } else { now };
+                truth.header.publish_ns = MonotonicClock::now();
+                let _ = truth_pub.publish(&truth);
+            }
             raw = match plant.sense() {
                 Ok(r) => r,
                 Err(e) => {
@@ -270,6 +306,9 @@ fn run_emulated(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> 
             emu.sensor_frames(&raw, |f| {
                 let _ = port.send(f);
             });
+            while let Some(f) = emu.due_reply(MonotonicClock::now()) {
+                let _ = port.send(&f);
+            }
             let c = emu.counters();
             ctx.health
                 .set_state(ProcessState::Running, HealthDetail::None);
@@ -282,6 +321,9 @@ fn run_emulated(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> 
             last_beat = MonotonicClock::now();
             ctx.health.publish(last_beat);
             continue;
+        }
+        while let Some(f) = emu.due_reply(now) {
+            let _ = port.send(&f);
         }
         if now >= last_beat + IDLE_HEARTBEAT_NS {
             last_beat = now;

@@ -137,13 +137,20 @@ pub struct RawFault {
 
 // ---------------------------------------------------------------- validated
 
-/// How the plant's cycle is clocked.
+/// How the simulated cycle is clocked (by the plant, or by can-io when the plant emulates
+/// the CAN devices).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SimClock {
     /// CLOCK_MONOTONIC, absolute-deadline periodic loop at the loop period.
     Realtime,
     /// Advance as soon as the command of the cycle arrives (or at once without controller).
     Lockstep,
+}
+
+impl SimClock {
+    /// In lockstep there is no deadline, but a wait for an input still gives up after this
+    /// long (ns), so a dead process cannot hang the chain.
+    pub const LOCKSTEP_TIMEOUT_NS: u64 = 1_000_000_000;
 }
 
 /// How the plant meets the rest of the set.
@@ -627,14 +634,6 @@ pub(crate) fn validate_sim(src: &Source<'_>, raw: &RawSim) -> Result<SimConfig, 
         )?,
         None => d.devices,
     };
-    if devices == SimDevices::Can && clock == SimClock::Lockstep {
-        let span = raw.clock.as_ref().map(|c| c.span()).unwrap_or_default();
-        return Err(src.error_at(
-            span,
-            "sim.clock",
-            "\"lockstep\" is not allowed with sim.devices = \"can\": can-io owns the cycle in real time (use \"realtime\")",
-        ));
-    }
     let emulation = match &raw.emulation {
         Some(e) => validate_emulation(src, e.get_ref())?,
         None => d.emulation,

@@ -7,8 +7,10 @@
 //! steps its physics (one loop period) when every answering drive in motor mode has received
 //! a command since the last step — the cycle's commands — or, when they do not come (can-io
 //! dead, a cycle lost), `step_timeout` after the last step with what real drives would apply
-//! on their own: their last command until their watchdog expires, then zero torque. Before
-//! the first command frame the plant does not move (can-io is still starting).
+//! on their own: their last command until their watchdog expires, then zero torque. Until
+//! the first full set of commands (can-io's start-up zero torques) the plant does not move;
+//! that set releases the leg without a step and the initial state's sensor frames go out, so
+//! can-io's cycle k reads the state the direct plant's cycle k reads.
 //!
 //! **Reply timing.** A drive replies to every frame addressed to it, `reply_delay` (uniform
 //! in [min, max], seeded) after receiving it, with its reading at the time the reply leaves:
@@ -87,6 +89,8 @@ pub struct Emulator {
     reply_due: [Option<u64>; N_JOINTS],
     silent: [bool; N_JOINTS],
     started: bool,
+    /// The first full command set has been taken (see [`Emulator::release_if_first`]).
+    released: bool,
     last_step_ns: u64,
     reading: [JointReading; N_JOINTS],
     counters: EmulationCounters,
@@ -135,6 +139,7 @@ impl Emulator {
             reply_due: [None; N_JOINTS],
             silent: [false; N_JOINTS],
             started: false,
+            released: false,
             last_step_ns: 0,
             reading: [JointReading::default(); N_JOINTS],
             counters: EmulationCounters::default(),
@@ -231,6 +236,23 @@ impl Emulator {
         (any && all) || now_ns >= self.last_step_ns.saturating_add(self.cfg.step_timeout_ns)
     }
 
+    /// The first full set of commands (can-io's start-up zero torques) lets the leg go
+    /// without a step, so can-io's cycle 0 reads the initial state, as the direct plant's
+    /// cycle 0 does, and cycle k's commands make step k. Returns true (once) when `step_due`
+    /// was that set: the commands are used up, the caller sends the sensor frames of the
+    /// initial state instead of stepping.
+    pub fn release_if_first(&mut self, now_ns: u64) -> bool {
+        if self.released {
+            return false;
+        }
+        self.released = true;
+        for d in &mut self.drives {
+            d.consume();
+        }
+        self.last_step_ns = now_ns;
+        true
+    }
+
     /// The joint torques (knee, ankle; N·m) the drives apply at `now_ns`. Marks the
     /// commands used and the step done: call once per plant step.
     pub fn take_step(&mut self, now_ns: u64) -> [f64; N_JOINTS] {
@@ -257,10 +279,13 @@ impl Emulator {
         }
     }
 
-    /// The next reply due at or before `now_ns`, if any (call until `None`).
+    /// The next reply due at or before `now_ns`, if any (call until `None`). A drive whose
+    /// command still waits for its step replies after that step: its reply carries the
+    /// state the command led to, as the module header says.
     pub fn due_reply(&mut self, now_ns: u64) -> Option<CanFrame> {
         for j in 0..N_JOINTS {
-            if self.reply_due[j].is_some_and(|t| t <= now_ns) {
+            if self.reply_due[j].is_some_and(|t| t <= now_ns) && !self.drives[j].has_fresh_command()
+            {
                 self.reply_due[j] = None;
                 if let Some(f) = self.drives[j].reply(&self.reading[j], self.reply_id) {
                     return Some(f);
@@ -276,6 +301,14 @@ impl Emulator {
         let step = self
             .started
             .then(|| self.last_step_ns.saturating_add(self.cfg.step_timeout_ns));
-        self.reply_due.iter().flatten().copied().chain(step).min()
+        // A reply held for its step is not due before a frame (the step's other command)
+        // or the time-out: waking for it would spin.
+        let replies = self
+            .reply_due
+            .iter()
+            .zip(&self.drives)
+            .filter(|(_, d)| !d.has_fresh_command())
+            .filter_map(|(t, _)| *t);
+        replies.chain(step).min()
     }
 }
