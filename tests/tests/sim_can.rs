@@ -75,66 +75,132 @@ fn summary(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).expect("summary json")).unwrap()
 }
 
-/// Runs a config for `secs` and returns its summary (asserting a clean run).
-fn run_summary(config: &Path, secs: &str, dir: &Path, name: &str) -> (serde_json::Value, String) {
+/// Runs a config with `extra` arguments and returns its summary (asserting a clean run).
+fn run_summary(
+    config: &Path,
+    extra: &[&str],
+    dir: &Path,
+    name: &str,
+) -> (serde_json::Value, String) {
     let json = dir.join(format!("{name}.json"));
-    let child = stance(&[
+    let rec = format!("record.out={}", dir.join(format!("{name}.mcap")).display());
+    let mut args = vec![
         "run",
         config.to_str().unwrap(),
-        "--duration",
-        secs,
         "--summary-json",
         json.to_str().unwrap(),
-    ]);
+        "--set",
+        &rec,
+    ];
+    args.extend_from_slice(extra);
+    let child = stance(&args);
     let (code, stdout, stderr) = finish(child);
     assert_eq!(code, 0, "{name}: stdout: {stdout}\nstderr: {stderr}");
     (summary(&json), stdout)
 }
 
+/// The overrides of a lockstep walk (as `stance compare` sets them): no deadline, so both
+/// runs are the same every time, whatever the machine is doing.
+const LOCKSTEP: [&str; 8] = [
+    "--set",
+    "sim.clock=lockstep",
+    "--set",
+    "sim.stop_after_s=6",
+    "--set",
+    "controller.force_wait_us=200000",
+    "--set",
+    "controller.qp.time_limit_us=1000000",
+];
+
 #[test]
-#[ignore = "issue 5, open: over the virtual bus the command misses can-io's reply window on most cycles (can-io alternates safe/rearming); not yet diagnosed"]
 fn the_full_set_over_the_virtual_bus_walks_like_the_direct_simulation() {
     built();
     let dir = scratch_dir("sim-can-walk");
-    let (direct, _) = run_summary(&config_dir().join("sim.toml"), "8", &dir, "direct");
-    let (can, stdout) = run_summary(&config_dir().join("sim-can.toml"), "8", &dir, "can");
-    assert!(stdout.contains("walking:"), "no walking section:\n{stdout}");
-    assert_eq!(can["cycle_owner"], "can-io", "{can}");
-    let names: Vec<&str> = can["processes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|p| p["name"].as_str().unwrap())
-        .collect();
-    assert_eq!(
-        names,
-        ["fusion", "force-est", "controller", "plant", "can-io"]
-    );
-    let cycles = can["cycles"].as_u64().unwrap();
-    assert!(cycles > 4000, "only {cycles} cycles of can-io in 8 s");
-    // can-io leaves safe mode once (the re-arm at start) and never enters it again.
-    assert_eq!(can["safe_entries"].as_u64().unwrap(), 0, "{can}");
-    let rms = |s: &serde_json::Value, d: &str| s["walk"][d]["knee_rms"].as_f64().unwrap();
-    let strides = can["walk"]["strides"].as_u64().unwrap();
-    assert!(strides >= 4, "{strides} strides in 8 s");
-    let (d, c) = (rms(&direct, "stance"), rms(&can, "stance"));
-    eprintln!(
-        "stance knee RMS: direct {:.4} rad, over CAN {:.4} rad; swing: direct {:.4}, CAN {:.4}",
-        d,
-        c,
-        rms(&direct, "swing"),
-        rms(&can, "swing")
-    );
-    // Over CAN the loop sees 12-bit velocity and torque and 16-bit position counts, the DBC
-    // sensors' counts, 100–300 µs reply delays, and a reply window that leaves the
-    // controller 100 µs less of the period: small, zero-mean perturbations of a loop whose
-    // stance knee error is a few hundredths of a radian. "Close" is: within 30 % of the
-    // direct run's error, or 0.01 rad (0.6°) — an estimator or mapping bug (a sign, a
-    // gear ratio, a lost sensor) gives tenths of a radian or no walk at all.
-    assert!(
-        (c - d).abs() <= (0.3 * d).max(0.01),
-        "stance knee RMS over CAN {c:.4} rad vs direct {d:.4} rad"
-    );
+    let rms = |s: &serde_json::Value, d: &str, j: &str| s["walk"][d][j].as_f64().unwrap();
+    let measures = [
+        ("stance", "knee_rms"),
+        ("swing", "knee_rms"),
+        ("swing", "ankle_rms"),
+    ];
+    // Per measure, per seed: (direct, over CAN).
+    let mut errors = vec![Vec::new(); measures.len()];
+    for seed in ["1", "2", "3"] {
+        let set_seed = format!("sim.seed={seed}");
+        let mut args = LOCKSTEP.to_vec();
+        args.extend(["--set", &set_seed]);
+        let (direct, _) = run_summary(
+            &config_dir().join("sim.toml"),
+            &args,
+            &dir,
+            &format!("direct-{seed}"),
+        );
+        let (can, stdout) = run_summary(
+            &config_dir().join("sim-can.toml"),
+            &args,
+            &dir,
+            &format!("can-{seed}"),
+        );
+        assert!(stdout.contains("walking:"), "no walking section:\n{stdout}");
+        assert_eq!(can["cycle_owner"], "can-io", "{can}");
+        let names: Vec<&str> = can["processes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| p["name"].as_str().unwrap())
+            .collect();
+        assert_eq!(
+            names,
+            [
+                "logger",
+                "fusion",
+                "force-est",
+                "controller",
+                "plant",
+                "can-io"
+            ]
+        );
+        // can-io ended the run after 6 s of simulated time, every cycle with its command
+        // and every drive's reply (can-io's dropped samples are missing replies).
+        assert_eq!(can["cycles"], 6000, "{can}");
+        assert_eq!(can["deadline_misses"], 0, "{can}");
+        let can_io = &can["processes"][5];
+        assert_eq!(can_io["dropped_samples"], 0, "{can_io}");
+        // can-io leaves safe mode once (the re-arm at start) and never enters it again.
+        assert_eq!(can["safe_entries"].as_u64().unwrap(), 0, "{can}");
+        let strides = can["walk"]["strides"].as_u64().unwrap();
+        assert!(strides >= 4, "seed {seed}: {strides} strides in 6 s");
+        // The force estimate has its truth beside it over CAN too (the truth is numbered
+        // by can-io's cycles).
+        assert!(
+            can["walk"]["force"]["samples"].as_u64().unwrap() > 4000,
+            "{}",
+            can["walk"]
+        );
+        for (e, (domain, joint)) in errors.iter_mut().zip(measures) {
+            e.push((rms(&direct, domain, joint), rms(&can, domain, joint)));
+        }
+    }
+    for (e, (domain, joint)) in errors.iter().zip(measures) {
+        let median = |pick: fn(&(f64, f64)) -> f64| {
+            let mut v: Vec<f64> = e.iter().map(pick).collect();
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        let (d, c) = (median(|p| p.0), median(|p| p.1));
+        eprintln!(
+            "{domain} {joint} (seeds 1–3 {e:?}): median direct {d:.4} rad, over CAN {c:.4} rad"
+        );
+        // Over CAN the loop sees 16-bit position and 12-bit velocity counts, the DBC
+        // sensors' counts and 12-bit torque commands: small perturbations of a walk whose
+        // errors are a few hundredths of a radian, but a walk is chaotic and one seed can
+        // stumble either way, hence the median over three seeds. "Close" is within 30 % of
+        // the direct median, or 0.01 rad (0.6°); a mapping or timing bug (a sign, a gear
+        // ratio, a reading one cycle off, a lost sensor) gives tenths of a radian.
+        assert!(
+            (c - d).abs() <= (0.3 * d).max(0.01),
+            "{domain} {joint}: median over CAN {c:.4} rad vs direct {d:.4} rad ({e:?})"
+        );
+    }
 }
 
 /// Everything the observer collected, with the time it saw each sample.
@@ -197,7 +263,6 @@ fn is_state(h: &Health, s: ProcessState) -> bool {
 }
 
 #[test]
-#[ignore = "issue 5, open: over the virtual bus the command misses can-io's reply window on most cycles (can-io alternates safe/rearming); not yet diagnosed"]
 fn killing_the_controller_puts_can_io_in_safe_mode_and_a_restart_rearms_it() {
     built();
     let dir = scratch_dir("sim-can-kill");
@@ -216,6 +281,8 @@ fn killing_the_controller_puts_can_io_in_safe_mode_and_a_restart_rearms_it() {
         &run_id,
         "--duration",
         "9",
+        "--set",
+        "record.enabled=false",
         "--summary-json",
         json.to_str().unwrap(),
     ]);
@@ -315,19 +382,26 @@ fn killing_the_controller_puts_can_io_in_safe_mode_and_a_restart_rearms_it() {
         "{} truth samples in safe mode",
         window.len()
     );
-    let d: [f64; 2] = [2.0, 1.0];
+    let d: [f64; 2] = [2.0, 1.0]; // can.safe_damping
     let dead_torque = seen
         .commands
         .iter()
         .find(|c| c.header.seq == last_dead)
         .map(|c| c.torque);
-    for t in &window {
-        for (j, dj) in d.iter().enumerate() {
-            let damping = -dj * t.qd[3 + j];
+    // Safe mode sends −d q̇ from the drive's latest reading (this cycle's, or up to
+    // lost_after = 3 cycles old when replies are late), or zero torque for a lost drive. On
+    // a loaded machine which reading that was cannot be told from outside, so the check is
+    // the bound every such torque obeys and no controller's command does: |τ| ≤ d · max |q̇|
+    // over the safe window, plus a torque count of slack.
+    for j in 0..2 {
+        let peak_rate = window.iter().map(|t| t.qd[3 + j].abs()).fold(0.0, f64::max);
+        let bound = d[j] * peak_rate + 0.1;
+        for t in &window {
+            let applied = t.applied_torque[j];
             assert!(
-                (t.applied_torque[j] - damping).abs() < 0.5,
-                "joint {j} applied {:.3} N·m in safe mode, damping {damping:.3} (dead command {dead_torque:?})",
-                t.applied_torque[j]
+                applied.abs() <= bound,
+                "joint {j} applied {applied:.3} N·m in safe mode (cycle {}), more than damping can give ({bound:.3} N·m; dead command {dead_torque:?})",
+                t.header.seq
             );
         }
     }
@@ -343,7 +417,6 @@ fn killing_the_controller_puts_can_io_in_safe_mode_and_a_restart_rearms_it() {
 }
 
 #[test]
-#[ignore = "issue 5, open: over the virtual bus the command misses can-io's reply window on most cycles (can-io alternates safe/rearming); not yet diagnosed"]
 fn a_drive_that_stops_answering_puts_the_leg_in_safe_mode_and_is_named() {
     built();
     let dir = scratch_dir("sim-can-silent");
@@ -360,10 +433,12 @@ fn a_drive_that_stops_answering_puts_the_leg_in_safe_mode_and_is_named() {
         "--run-id",
         &run_id,
         "--duration",
-        "4",
+        "6",
+        "--set",
+        "record.enabled=false",
     ]);
     let mut o = Observer::open(&run_id);
-    o.for_a_while(Duration::from_secs(3));
+    o.for_a_while(Duration::from_secs(5));
     let (code, stdout, stderr) = finish(child);
     o.drain();
     assert_eq!(code, 0, "stdout: {stdout}\nstderr: {stderr}");
@@ -377,21 +452,13 @@ fn a_drive_that_stops_answering_puts_the_leg_in_safe_mode_and_is_named() {
         .iter()
         .find(|h| is_state(h, ProcessState::Safe) && h.header.seq > 100);
     assert!(safe.is_some(), "can-io never entered safe mode");
-    // The knee keeps stepping the plant alone: simulated time goes on.
-    let after: Vec<&SimTruth> = o
-        .seen
-        .truth
-        .iter()
-        .filter(|t| t.header.seq > 2500)
-        .collect();
+    // The knee keeps stepping the plant alone: simulated time (the truth's stamp) goes on
+    // past the fault's start at 2 s.
+    let sim_s = |t: &SimTruth| t.header.stamp_ns as f64 * 1e-9;
+    let after: Vec<&SimTruth> = o.seen.truth.iter().filter(|t| sim_s(t) > 2.2).collect();
     assert!(after.len() > 100, "the plant stopped with the silent drive");
     // The silent ankle drive (its watchdog is 20 ms) applies nothing once it expired.
-    let late: Vec<&SimTruth> = o
-        .seen
-        .truth
-        .iter()
-        .filter(|t| t.header.seq > 2100)
-        .collect();
+    let late: Vec<&SimTruth> = o.seen.truth.iter().filter(|t| sim_s(t) > 2.1).collect();
     assert!(!late.is_empty());
     assert!(late.iter().all(|t| t.applied_torque[1] == 0.0));
 }
@@ -432,11 +499,13 @@ fn sim_devices_is_validated_and_makes_can_io_the_cycle_owner() {
         err.contains("sim-can.toml") && err.contains("sim.devices") && err.contains("\"direct\""),
         "{err}"
     );
-    let err =
-        load_variant(|t| t.replace("clock = \"realtime\"", "clock = \"lockstep\"")).unwrap_err();
-    assert!(
-        err.contains("sim.clock") && err.contains("can-io owns the cycle"),
-        "{err}"
+    // Lockstep is can-io's to pace: it stays the cycle owner.
+    let lockstep =
+        load_variant(|t| t.replace("clock = \"realtime\"", "clock = \"lockstep\"")).unwrap();
+    assert_eq!(lockstep.cycle_owner().unwrap().name, "can-io");
+    assert_eq!(
+        lockstep.sim.unwrap().clock,
+        stance_config::SimClock::Lockstep
     );
     let err =
         load_variant(|t| t.replace("reply_delay_us = [100, 300]", "reply_delay_us = [300, 100]"))

@@ -83,6 +83,10 @@ pub struct CanCycle<B: Bus> {
     feedback: [JointFeedback; N_JOINTS],
     raw: SensorsRaw,
     bus_off: bool,
+    /// Per drive: the last valid (position, velocity) reading (joint coordinates).
+    last_reading: [Option<(f64, f64)>; N_JOINTS],
+    /// The drives' replies are the last frames of a cycle (see [`CanCycle::set_replies_end_cycle`]).
+    replies_end_cycle: bool,
 }
 
 impl<B: Bus> CanCycle<B> {
@@ -106,7 +110,18 @@ impl<B: Bus> CanCycle<B> {
             feedback: [JointFeedback::default(); N_JOINTS],
             raw: SensorsRaw::default(),
             bus_off: false,
+            last_reading: [None; N_JOINTS],
+            replies_end_cycle: false,
         }
+    }
+
+    /// Declares the drives' replies the last frames of a cycle: once all are in, nothing
+    /// more is waited for, even if a sensor message did not come (the device emulator sends
+    /// its sensor frames before the replies and withholds a message whose reading is invalid,
+    /// e.g. a delayed channel before its first sample). On hardware sensors keep their own
+    /// rate, so the default (false) waits for every configured signal or the window.
+    pub fn set_replies_end_cycle(&mut self, yes: bool) {
+        self.replies_end_cycle = yes;
     }
 
     /// Collects frames until every drive replied and every configured sensor signal
@@ -132,7 +147,8 @@ impl<B: Bus> CanCycle<B> {
                     // Complete: take what is already queued (an error frame, a late
                     // sensor frame), wait no longer.
                     if got.iter().all(|g| *g)
-                        && self.sensors.as_ref().is_none_or(SensorSet::complete)
+                        && (self.replies_end_cycle
+                            || self.sensors.as_ref().is_none_or(SensorSet::complete))
                     {
                         deadline = 0;
                     }
@@ -147,15 +163,23 @@ impl<B: Bus> CanCycle<B> {
         }
         for (j, g) in got.iter().enumerate() {
             let s = &mut self.status[j];
+            let fb = &mut self.feedback[j];
             if *g {
                 s.missing_in_row = 0;
                 s.lost = false;
+                if let (Some(q), Some(v)) = (fb.position, fb.velocity) {
+                    self.last_reading[j] = Some((q, v));
+                }
             } else {
                 self.counters.missing_replies += 1;
                 s.missing_in_row = s.missing_in_row.saturating_add(1);
                 s.lost = s.missing_in_row >= self.settings.lost_after;
+                // Safe-mode damping may use the last reading while the drive is late but
+                // not yet lost (at most `lost_after` cycles old); sensors/raw still says
+                // the reading is missing.
+                fb.last_reading = if s.lost { None } else { self.last_reading[j] };
             }
-            self.feedback[j].lost = s.lost;
+            fb.lost = s.lost;
         }
         if let Some(s) = &self.sensors {
             self.raw.valid |= s.valid_bits();

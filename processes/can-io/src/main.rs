@@ -66,10 +66,10 @@ impl Pacing {
         }
     }
 
-    /// How long cycle `k` collects replies: the window, or in lockstep until all are in
-    /// (nothing is owed in cycle 0: no command was sent before it).
-    fn reply_wait_ns(&self, k: u64) -> u64 {
-        if self.lockstep && k > 0 {
+    /// How long a cycle collects replies: the window, or in lockstep until all are in (also
+    /// in cycle 0: the start-up's zero torques are owed their replies).
+    fn reply_wait_ns(&self) -> u64 {
+        if self.lockstep {
             SimClock::LOCKSTEP_TIMEOUT_NS
         } else {
             self.reply_window_ns
@@ -166,6 +166,7 @@ fn run_with<B: Bus>(
     let mut sensors = ctx.ipc.publisher::<SensorsRaw>()?;
     let mut commands = ctx.ipc.subscriber::<Command>(4, ctx.wait_strategy())?;
     let pacing = Pacing::of(ctx.run.sim.as_ref(), &lp, can.reply_window_ns);
+    cycle.set_replies_end_cycle(pacing.period_ns.is_some());
     ctx.apply_rt()?;
     let first = cycle
         .authority()
@@ -191,7 +192,7 @@ fn run_with<B: Bus>(
             periodic.wait_next();
         }
         let t_k = MonotonicClock::now();
-        let mut raw = *cycle.sense(k, t_k, t_k + pacing.reply_wait_ns(k));
+        let mut raw = *cycle.sense(k, t_k, t_k + pacing.reply_wait_ns());
         if let Some(p) = pacing.period_ns {
             raw.header.stamp_ns = k.saturating_mul(p);
         }

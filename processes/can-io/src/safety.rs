@@ -63,6 +63,11 @@ pub struct JointFeedback {
     pub over_temperature: bool,
     /// The drive has not answered for too long (the cycle decides how long).
     pub lost: bool,
+    /// While this cycle's reading is missing but the drive is not lost: its last valid
+    /// (position, velocity), at most a few cycles old. Only safe-mode damping uses it, so a
+    /// reply that was late (e.g. to a command sent at the deadline) does not turn damping
+    /// into zero torque; a command's torque still needs this cycle's position.
+    pub last_reading: Option<(f64, f64)>,
 }
 
 /// Everything the authority decides on, for cycle k.
@@ -236,7 +241,12 @@ impl SafetyAuthority {
         let mut torque = [0.0; N_JOINTS];
         let mut limited = [false; N_JOINTS];
         for j in 0..N_JOINTS {
-            let (t, l) = limit(raw[j], &self.cfg.joints[j], input.joints[j].position);
+            let fb = &input.joints[j];
+            let position = match applied {
+                Applied::Safe => fb.position.or(fb.last_reading.map(|r| r.0)),
+                Applied::Fresh | Applied::Held => fb.position,
+            };
+            let (t, l) = limit(raw[j], &self.cfg.joints[j], position);
             torque[j] = t;
             limited[j] = l;
         }
@@ -257,7 +267,8 @@ impl SafetyAuthority {
             SafeMode::Damping(d) => {
                 let mut t = [0.0; N_JOINTS];
                 for j in 0..N_JOINTS {
-                    t[j] = joints[j].velocity.map_or(0.0, |v| -d[j] * v);
+                    let v = joints[j].velocity.or(joints[j].last_reading.map(|r| r.1));
+                    t[j] = v.map_or(0.0, |v| -d[j] * v);
                 }
                 t
             }

@@ -131,6 +131,53 @@ fn a_stopped_stream_is_held_m_cycles_then_safe_damping() {
     assert!(a.counters().transitions >= 3);
 }
 
+/// A late reply (this cycle's reading missing, the drive not yet lost): safe-mode damping
+/// uses the drive's last reading instead of falling to zero torque, while a command's
+/// torque still needs this cycle's position (cut without it).
+#[test]
+fn late_replies_keep_safe_damping_but_cut_commands() {
+    let late = [
+        JointFeedback {
+            last_reading: Some((0.5, 1.0)),
+            ..Default::default()
+        },
+        JointFeedback {
+            last_reading: Some((0.0, -2.0)),
+            ..Default::default()
+        },
+    ];
+    let mut a = SafetyAuthority::new(cfg(SafeMode::Damping(D)));
+    let o = a.on_cycle(&SafetyInput {
+        seq: 0,
+        command: None,
+        joints: late,
+        bus_off: false,
+    });
+    assert_eq!(o.applied, Applied::Safe);
+    // τ = −d q̇ with the last q̇ = (1, −2), d = (2, 1.5).
+    assert_eq!(o.torque, [-2.0, 3.0]);
+    // Beyond a range end the last position still cuts damping that pushes further out.
+    let mut out_of_range = late;
+    out_of_range[1].last_reading = Some((10.0, -2.0));
+    let o = a.on_cycle(&SafetyInput {
+        seq: 1,
+        command: None,
+        joints: out_of_range,
+        bus_off: false,
+    });
+    assert_eq!(o.torque, [-2.0, 0.0]);
+    // Armed, a fresh command on a late drive is cut (its position this cycle is unknown).
+    let k = arm(&mut a, 2);
+    let o = a.on_cycle(&SafetyInput {
+        seq: k,
+        command: Some(&cmd(k, [7.0, -4.0])),
+        joints: late,
+        bus_off: false,
+    });
+    assert_eq!(o.applied, Applied::Fresh);
+    assert_eq!(o.torque, [0.0, 0.0]);
+}
+
 #[test]
 fn restart_rearms_after_r_fresh_and_an_interruption_restarts_the_count() {
     let mut a = SafetyAuthority::new(cfg(SafeMode::ZeroTorque));

@@ -218,11 +218,12 @@ fn run_emulated(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> 
     let lockstep = sim.clock == SimClock::Lockstep;
     let emulation = if lockstep {
         // can-io waits for every reply instead of a window: reply at once (after the step),
-        // and step without commands only when can-io is gone for longer than it waits.
+        // and step without commands (or let a drive's watchdog expire) only when can-io is
+        // gone for longer than it waits: a slow cycle must not change the physics.
         stance_config::EmulationConfig {
             reply_delay_ns: (0, 0),
             step_timeout_ns: 2 * LOCKSTEP_TIMEOUT_NS,
-            ..sim.emulation
+            drive_watchdog_ns: 2 * LOCKSTEP_TIMEOUT_NS,
         }
     } else {
         sim.emulation

@@ -206,6 +206,23 @@ pub fn load_str(
             }
             Some(_) => {}
         }
+        // A command sent at the deadline must have its replies in before the next cycle
+        // reads them; otherwise every miss costs the next cycle its joint readings too.
+        if let Some(sim) = &sim {
+            let latest_reply = loop_.deadline_ns + sim.emulation.reply_delay_ns.1;
+            if latest_reply > loop_.period_ns {
+                return Err(src.error(
+                    "loop.deadline_us",
+                    format!(
+                        "{} µs plus the emulated drives' largest reply delay (sim.emulation.reply_delay_us, {} µs) is past the period ({} µs): replies to a command sent at the deadline would miss the next cycle; allowed: deadline_us ≤ {} µs",
+                        loop_.deadline_ns / 1000,
+                        sim.emulation.reply_delay_ns.1 / 1000,
+                        loop_.period_ns / 1000,
+                        loop_.period_ns.saturating_sub(sim.emulation.reply_delay_ns.1) / 1000
+                    ),
+                ));
+            }
+        }
     }
     Ok(RunConfig {
         path: path.to_path_buf(),

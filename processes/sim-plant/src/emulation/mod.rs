@@ -10,7 +10,8 @@
 //! on their own: their last command until their watchdog expires, then zero torque. Until
 //! the first full set of commands (can-io's start-up zero torques) the plant does not move;
 //! that set releases the leg without a step and the initial state's sensor frames go out, so
-//! can-io's cycle k reads the state the direct plant's cycle k reads.
+//! can-io's cycle k reads the state the direct plant's cycle k reads; the step time-out runs
+//! from the first commanded step on.
 //!
 //! **Reply timing.** A drive replies to every frame addressed to it, `reply_delay` (uniform
 //! in [min, max], seeded) after receiving it, with its reading at the time the reply leaves:
@@ -233,7 +234,11 @@ impl Emulator {
             any |= d.has_fresh_command();
             all &= d.has_fresh_command();
         }
-        (any && all) || now_ns >= self.last_step_ns.saturating_add(self.cfg.step_timeout_ns)
+        // The time-out runs from can-io's first cycle on: between its start-up frames and
+        // that cycle (real-time set-up, tens of ms) the leg waits, as it does before them.
+        let timed_out = self.counters.commanded_steps > 0
+            && now_ns >= self.last_step_ns.saturating_add(self.cfg.step_timeout_ns);
+        (any && all) || timed_out
     }
 
     /// The first full set of commands (can-io's start-up zero torques) lets the leg go
@@ -298,8 +303,7 @@ impl Emulator {
     /// When something is next due (a reply or the step time-out), or `None` when only a
     /// frame can wake the emulator.
     pub fn next_due(&self) -> Option<u64> {
-        let step = self
-            .started
+        let step = (self.started && self.counters.commanded_steps > 0)
             .then(|| self.last_step_ns.saturating_add(self.cfg.step_timeout_ns));
         // A reply held for its step is not due before a frame (the step's other command)
         // or the time-out: waking for it would spin.
