@@ -393,9 +393,9 @@ fn killing_the_controller_puts_can_io_in_safe_mode_and_a_restart_rearms_it() {
     // a loaded machine which reading that was cannot be told from outside, so the check is
     // the bound every such torque obeys and no controller's command does: |τ| ≤ d · max |q̇|
     // over the safe window, plus a torque count of slack.
-    for j in 0..2 {
+    for (j, dj) in d.iter().enumerate() {
         let peak_rate = window.iter().map(|t| t.qd[3 + j].abs()).fold(0.0, f64::max);
-        let bound = d[j] * peak_rate + 0.1;
+        let bound = dj * peak_rate + 0.1;
         for t in &window {
             let applied = t.applied_torque[j];
             assert!(
