@@ -31,8 +31,11 @@ pub struct Observer {
 }
 
 impl Observer {
-    /// Subscribes (before any process starts, so nothing is missed) and starts the thread.
-    pub fn start(run: &RunId, warmup_ns: u64) -> anyhow::Result<Self> {
+    /// Subscribes (before any process starts, so nothing is missed) and starts the thread,
+    /// at SCHED_FIFO `priority` when given (below every process of the loop, so it never
+    /// delays the loop but is not starved by ordinary load either: a free-running lockstep
+    /// walk on a busy machine otherwise outran its buffers).
+    pub fn start(run: &RunId, warmup_ns: u64, priority: Option<u8>) -> anyhow::Result<Self> {
         let stop = Arc::new(AtomicBool::new(false));
         let flag = stop.clone();
         let run = run.clone();
@@ -42,6 +45,16 @@ impl Observer {
         let handle = std::thread::Builder::new()
             .name("observer".into())
             .spawn(move || {
+                // Applies to this thread only (SCHED_FIFO is per thread on Linux); a refusal
+                // is one warning and the observer runs on the normal scheduler.
+                let _rt = priority.and_then(|p| {
+                    stance_rt::RtSettings {
+                        priority: Some(p),
+                        ..Default::default()
+                    }
+                    .apply()
+                    .ok()
+                });
                 let opened = (|| -> anyhow::Result<_> {
                     let ipc = Ipc::open(&run, "launcher-observer")?;
                     let diags =

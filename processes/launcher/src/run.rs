@@ -163,9 +163,18 @@ impl Launcher {
         if !(args.warmup.is_finite() && args.warmup >= 0.0) {
             anyhow::bail!("--warmup {}: must be a number of seconds ≥ 0", args.warmup);
         }
+        // One below the loop's lowest SCHED_FIFO priority (none if the loop has none).
+        let observer_priority = config
+            .processes
+            .iter()
+            .filter_map(|p| p.priority)
+            .min()
+            .and_then(|p| p.checked_sub(1))
+            .filter(|p| *p >= 1);
         let observer = Some(crate::observe::Observer::start(
             &run_id,
             (args.warmup * 1e9) as u64,
+            observer_priority,
         )?);
         let order = config.start_order();
         let mut cfgs = config.processes.clone();
