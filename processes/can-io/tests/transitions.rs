@@ -10,7 +10,10 @@ use stance_msgs::{HealthDetail, ProcessState};
 #[global_allocator]
 static GLOBAL: stance_testkit::CountingAllocator = stance_testkit::CountingAllocator;
 
-fn reporter() -> (TransitionReporter, stance_can_io::transitions::TransitionSender) {
+fn reporter() -> (
+    TransitionReporter,
+    stance_can_io::transitions::TransitionSender,
+) {
     let drive = |id, model| MitDrive {
         codec: MitCodec::new(id, MitRanges::for_model(model)),
         map: JointMap::IDENTITY,
