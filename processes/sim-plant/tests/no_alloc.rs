@@ -64,6 +64,7 @@ fn the_emulated_devices_allocate_nothing_per_cycle() {
         torque_limit: 50.0,
         range: (-1.0, 2.0),
         max_temperature_c: 80.0,
+        counts_per_rev: None,
     };
     let signals = [
         ("LoadCell_Force", "Fz", "load_cell.fz"),

@@ -26,6 +26,8 @@
 //! torque_limit = 40.0          # |τ| sent at most (N·m, joint side)
 //! range = [-0.1, 2.0]          # allowed joint range (rad)
 //! max_temperature_c = 80       # over-temperature threshold (°C)
+//! counts_per_rev = 16384       # CiA 402 only (required there): position increments per
+//!                              # drive shaft revolution (0x6064; 0x606C in increments/s)
 //!
 //! [can.sensors]
 //! dbc = "can/sensors.dbc"      # relative to this file
@@ -139,6 +141,8 @@ pub struct RawJoint {
     pub range: Spanned<Vec<f64>>,
     /// Over-temperature threshold (°C).
     pub max_temperature_c: Option<Spanned<f64>>,
+    /// CiA 402: position increments per drive shaft revolution.
+    pub counts_per_rev: Option<Spanned<i64>>,
 }
 
 /// `[can.sensors]` as written.
@@ -214,6 +218,9 @@ pub struct CanJoint {
     pub range: (f64, f64),
     /// Over-temperature threshold (°C).
     pub max_temperature_c: f64,
+    /// CiA 402: position increments per revolution of the drive shaft (position actual
+    /// 0x6064 in increments, velocity actual 0x606C in increments/s); `None` for MIT.
+    pub counts_per_rev: Option<u32>,
 }
 
 /// One signal mapping, validated.
@@ -582,6 +589,31 @@ fn validate_joint(
         }
         (DriveProtocol::Cia402, None) => (None, None),
     };
+    let counts_per_rev = match (protocol, &raw.counts_per_rev) {
+        (DriveProtocol::Cia402, Some(c)) => Some(int(
+            src,
+            &Some(c.clone()),
+            &f("counts_per_rev"),
+            (1, 1 << 30),
+            1,
+            "increments per drive shaft revolution",
+        )? as u32),
+        (DriveProtocol::Cia402, None) => {
+            return Err(src.error_at(
+                raw.protocol.span(),
+                f("counts_per_rev"),
+                "protocol \"cia402\" needs counts_per_rev = <position increments per drive shaft revolution> (e.g. 4096 for a 12-bit encoder; 0x606C is read in increments/s)",
+            ));
+        }
+        (DriveProtocol::Mit, Some(c)) => {
+            return Err(src.error_at(
+                c.span(),
+                f("counts_per_rev"),
+                "counts_per_rev scales CiA 402 position and velocity and is not used with protocol \"mit\": remove it",
+            ));
+        }
+        (DriveProtocol::Mit, None) => None,
+    };
     let direction = match &raw.direction {
         Some(d) if *d.get_ref() == 1 || *d.get_ref() == -1 => *d.get_ref() as f64,
         Some(d) => {
@@ -645,6 +677,7 @@ fn validate_joint(
         torque_limit,
         range: (r[0], r[1]),
         max_temperature_c,
+        counts_per_rev,
     })
 }
 

@@ -1015,6 +1015,17 @@ fn a_good_can_section_validates_to_typed_values() {
         (s.signals[1].field.as_str(), s.signals[1].scale),
         ("insole.cell0", 0.0002)
     );
+    assert_eq!((k.counts_per_rev, a.counts_per_rev), (None, None));
+    // A CiA 402 ankle: no model, its encoder resolution instead.
+    let cia = format!("{GOOD}{CAN}").replace(
+        "protocol = \"mit\"\nnode_id = 2\nmodel = \"ak80-9\"",
+        "protocol = \"cia402\"\nnode_id = 2\ncounts_per_rev = 16384",
+    );
+    let a = &check(&cia).unwrap().can.unwrap().joints[1];
+    assert_eq!(
+        (a.protocol, a.node_id, a.model.as_deref(), a.counts_per_rev),
+        (DriveProtocol::Cia402, 2, None, Some(16384))
+    );
     // Without [can] there is none; zero-torque needs no damping.
     assert!(check(GOOD).unwrap().can.is_none());
     let zt = format!("{GOOD}{CAN}")
@@ -1191,6 +1202,30 @@ fn bad_can_fields_name_file_line_field_and_what_is_allowed() {
             "model = \"ak80-9\"",
             "can.ankle.model",
             "not used with protocol \"cia402\"",
+        ),
+        (
+            "cia402 without counts_per_rev",
+            "protocol = \"mit\"\nnode_id = 2\nmodel = \"ak80-9\"",
+            "protocol = \"cia402\"\nnode_id = 2",
+            "protocol = \"cia402\"",
+            "can.ankle.counts_per_rev",
+            "needs counts_per_rev",
+        ),
+        (
+            "cia402 counts_per_rev out of range",
+            "protocol = \"mit\"\nnode_id = 2\nmodel = \"ak80-9\"",
+            "protocol = \"cia402\"\nnode_id = 2\ncounts_per_rev = 0",
+            "counts_per_rev = 0",
+            "can.ankle.counts_per_rev",
+            "allowed 1..=1073741824",
+        ),
+        (
+            "mit with counts_per_rev",
+            "model = \"ak80-9\"",
+            "model = \"ak80-9\"\ncounts_per_rev = 4096",
+            "counts_per_rev = 4096",
+            "can.ankle.counts_per_rev",
+            "not used with protocol \"mit\"",
         ),
         (
             "gear ratio",
