@@ -1,13 +1,21 @@
-//! One cycle on hardware, MIT drives: collect replies and sensor frames until the reply
-//! deadline and build `sensors/raw` ([`CanCycle::sense`]); then let the safety authority
-//! decide on the controller's command and send every drive its frame ([`CanCycle::act`]).
+//! One cycle on hardware, MIT and CiA 402 drives: collect replies (MIT) or TPDOs (CiA 402)
+//! and sensor frames until the reply deadline and build `sensors/raw`
+//! ([`CanCycle::sense`]); then let the safety authority decide on the controller's command
+//! and send every drive its frame — MIT command, or CiA 402 RPDO1 followed by one SYNC for
+//! the cycle ([`CanCycle::act`]). A CiA 402 drive whose statusword leaves "operation
+//! enabled" (fault, quick stop, disabled) or whose heartbeat leaves "operational" is a
+//! drive fault for the safety authority and is held disabled (controlword "disable
+//! voltage", zero torque) until can-io restarts: the cycle never resets a fault.
 //! Allocation-free after construction; bus trouble is counted, never fatal.
 
 use stance_can::CanFrame;
+use stance_can::canopen::{CstTpdo1, CstTpdo2, Emcy, NmtState, decode_heartbeat, sync_frame};
+use stance_can::cia402::{DriveState, controlword, decode_statusword};
 use stance_can::mit::{MitCodec, MitCommand, MitFault, MitReply};
 use stance_msgs::{Command, Header, N_JOINTS, Role, SensorsRaw, sensor_valid};
 
 use crate::bus::{Bus, BusError};
+use crate::drive::{Cia402Drive, Drive};
 use crate::joint::JointMap;
 use crate::safety::{JointFeedback, SafetyAuthority, SafetyInput, SafetyOutput};
 use crate::sensors::SensorSet;
@@ -53,8 +61,13 @@ pub struct BusCounters {
     pub send_errors: u64,
     /// Cycles spent bus-off.
     pub bus_off_cycles: u64,
-    /// Valid drive replies missing (one per drive and cycle).
+    /// Valid drive replies missing (one per drive and cycle; for CiA 402: TPDO1 and
+    /// TPDO2 not both in).
     pub missing_replies: u64,
+    /// CiA 402 emergency (EMCY) messages received.
+    pub emcy: u64,
+    /// CANopen heartbeats received.
+    pub heartbeats: u64,
 }
 
 /// What the cycle knows of one drive.
@@ -68,13 +81,27 @@ pub struct DriveStatus {
     pub fault: Option<MitFault>,
     /// Last temperature reported (°C).
     pub temperature: Option<u8>,
+    /// CiA 402: the last statusword and its state.
+    pub statusword: Option<(u16, Option<DriveState>)>,
+    /// CiA 402: the NMT state of the last heartbeat.
+    pub nmt: Option<NmtState>,
+    /// CiA 402: the last emergency message, and how many came since start.
+    pub emcy: Option<(Emcy, u32)>,
+    /// CiA 402: the drive left "operation enabled" (or "operational") during the cycle and
+    /// is held disabled until can-io restarts.
+    pub latched_off: bool,
 }
+
+/// What of a drive's feedback arrived this cycle (MIT: the reply is both parts).
+const TPDO1_IN: u8 = 1;
+const TPDO2_IN: u8 = 2;
+const COMPLETE: u8 = TPDO1_IN | TPDO2_IN;
 
 /// The cycle: bus, drives, sensors and the safety authority.
 #[derive(Debug)]
 pub struct CanCycle<B: Bus> {
     bus: B,
-    drives: [MitDrive; N_JOINTS],
+    drives: [Drive; N_JOINTS],
     settings: CycleSettings,
     sensors: Option<SensorSet>,
     authority: SafetyAuthority,
@@ -86,18 +113,17 @@ pub struct CanCycle<B: Bus> {
 }
 
 impl<B: Bus> CanCycle<B> {
-    /// A cycle over `bus` (the drives must already be in motor mode, see
-    /// [`crate::startup`]).
-    pub fn new(
+    /// A cycle over `bus` (the drives must already be up, see [`crate::drive::bring_up`]).
+    pub fn new<D: Into<Drive>>(
         bus: B,
-        drives: [MitDrive; N_JOINTS],
+        drives: [D; N_JOINTS],
         settings: CycleSettings,
         sensors: Option<SensorSet>,
         authority: SafetyAuthority,
     ) -> Self {
         Self {
             bus,
-            drives,
+            drives: drives.map(Into::into),
             settings,
             sensors,
             authority,
@@ -122,7 +148,7 @@ impl<B: Bus> CanCycle<B> {
         if let Some(s) = self.sensors.as_mut() {
             s.begin();
         }
-        let mut got = [false; N_JOINTS];
+        let mut got = [0u8; N_JOINTS];
         let mut deadline = reply_deadline_ns;
         loop {
             match self.bus.recv_until(deadline) {
@@ -131,7 +157,7 @@ impl<B: Bus> CanCycle<B> {
                     self.on_frame(&f, &mut got);
                     // Complete: take what is already queued (an error frame, a late
                     // sensor frame), wait no longer.
-                    if got.iter().all(|g| *g)
+                    if got.iter().all(|g| *g == COMPLETE)
                         && self.sensors.as_ref().is_none_or(SensorSet::complete)
                     {
                         deadline = 0;
@@ -147,7 +173,7 @@ impl<B: Bus> CanCycle<B> {
         }
         for (j, g) in got.iter().enumerate() {
             let s = &mut self.status[j];
-            if *g {
+            if *g == COMPLETE {
                 s.missing_in_row = 0;
                 s.lost = false;
             } else {
@@ -156,6 +182,8 @@ impl<B: Bus> CanCycle<B> {
                 s.lost = s.missing_in_row >= self.settings.lost_after;
             }
             self.feedback[j].lost = s.lost;
+            // A CiA 402 drive held disabled stays a fault, readings or not.
+            self.feedback[j].fault |= s.latched_off;
         }
         if let Some(s) = &self.sensors {
             self.raw.valid |= s.valid_bits();
@@ -163,7 +191,7 @@ impl<B: Bus> CanCycle<B> {
         &self.raw
     }
 
-    fn on_frame(&mut self, f: &CanFrame, got: &mut [bool; N_JOINTS]) {
+    fn on_frame(&mut self, f: &CanFrame, got: &mut [u8; N_JOINTS]) {
         if f.is_error() {
             self.counters.error_frames += 1;
             if f.id() & CAN_ERR_BUSOFF != 0 {
@@ -179,31 +207,145 @@ impl<B: Bus> CanCycle<B> {
             }
             return;
         }
-        if f.is_extended() || f.id() != self.settings.reply_id {
+        if f.is_extended() {
             self.counters.unknown_ids += 1;
             return;
         }
+        if f.id() == self.settings.reply_id
+            && self.drives.iter().any(|d| matches!(d, Drive::Mit(_)))
+        {
+            self.on_mit_frame(f, got);
+            return;
+        }
+        self.on_canopen_frame(f, got);
+    }
+
+    fn on_mit_frame(&mut self, f: &CanFrame, got: &mut [u8; N_JOINTS]) {
         let Some(&motor) = f.data().first() else {
             self.counters.malformed += 1;
             return;
         };
-        let Some(j) = self.drives.iter().position(|d| d.codec.motor_id() == motor) else {
+        let found = self.drives.iter().enumerate().find_map(|(j, d)| match d {
+            Drive::Mit(m) if m.codec.motor_id() == motor => Some((j, *m)),
+            _ => None,
+        });
+        let Some((j, m)) = found else {
             self.counters.unknown_ids += 1;
             return;
         };
-        match self.drives[j].codec.decode_reply(f) {
+        match m.codec.decode_reply(f) {
             Ok(r) => {
-                self.on_reply(j, &r);
-                got[j] = true;
+                self.on_reply(j, &m, &r);
+                if let Some(g) = got.get_mut(j) {
+                    *g = COMPLETE;
+                }
             }
             Err(_) => self.counters.malformed += 1,
         }
     }
 
-    fn on_reply(&mut self, j: usize, r: &MitReply) {
-        let d = &self.drives[j];
+    /// TPDO1 / TPDO2, EMCY, heartbeat or a late SDO response of a CiA 402 drive.
+    fn on_canopen_frame(&mut self, f: &CanFrame, got: &mut [u8; N_JOINTS]) {
+        let id = f.id();
+        let node = (id & 0x7F) as u8;
+        let found = self.drives.iter().enumerate().find_map(|(j, d)| match d {
+            Drive::Cia402(c) if c.node.get() == node => Some((j, *c)),
+            _ => None,
+        });
+        let (Some((j, c)), Some(g)) = (found, found.and_then(|(j, _)| got.get_mut(j))) else {
+            self.counters.unknown_ids += 1;
+            return;
+        };
+        match id & !0x7F {
+            0x180 => match CstTpdo1::decode(f, c.node) {
+                Ok(t) => {
+                    self.on_tpdo1(j, &c, &t);
+                    *g |= TPDO1_IN;
+                }
+                Err(_) => self.counters.malformed += 1,
+            },
+            0x280 => match CstTpdo2::decode(f, c.node) {
+                Ok(t) => {
+                    self.on_tpdo2(j, &c, &t);
+                    *g |= TPDO2_IN;
+                }
+                Err(_) => self.counters.malformed += 1,
+            },
+            0x080 => match Emcy::decode(f) {
+                Ok(e) => {
+                    self.counters.emcy += 1;
+                    if let Some(s) = self.status.get_mut(j) {
+                        let n = s.emcy.map_or(0, |(_, n)| n);
+                        s.emcy = Some((e, n.saturating_add(1)));
+                    }
+                }
+                Err(_) => self.counters.malformed += 1,
+            },
+            0x700 => match decode_heartbeat(f) {
+                Ok((_, state)) => {
+                    self.counters.heartbeats += 1;
+                    if let Some(s) = self.status.get_mut(j) {
+                        s.nmt = Some(state);
+                        if state != NmtState::Operational {
+                            s.latched_off = true;
+                        }
+                    }
+                }
+                Err(_) => self.counters.malformed += 1,
+            },
+            // An SDO response after start-up (a late answer): nothing to do.
+            0x580 => {}
+            _ => self.counters.unknown_ids += 1,
+        }
+    }
+
+    fn on_tpdo1(&mut self, j: usize, c: &Cia402Drive, t: &CstTpdo1) {
+        let (Some(jr), Some(fb), Some(s)) = (
+            self.raw.joints.get_mut(j),
+            self.feedback.get_mut(j),
+            self.status.get_mut(j),
+        ) else {
+            return;
+        };
+        jr.position = c.joint_position(t);
+        self.raw.valid |= sensor_valid::JOINT_POSITION << j;
+        fb.position = Some(jr.position);
+        let state = decode_statusword(t.statusword).ok();
+        s.statusword = Some((t.statusword, state));
+        if state != Some(DriveState::OperationEnabled) {
+            s.latched_off = true;
+        }
+        jr.fault_bits = if s.latched_off {
+            u32::from(t.statusword)
+        } else {
+            0
+        };
+        fb.fault |= s.latched_off;
+    }
+
+    fn on_tpdo2(&mut self, j: usize, c: &Cia402Drive, t: &CstTpdo2) {
+        let (Some(jr), Some(fb)) = (self.raw.joints.get_mut(j), self.feedback.get_mut(j)) else {
+            return;
+        };
+        let (v, tau) = c.joint_velocity_torque(t);
+        jr.velocity = v;
+        fb.velocity = Some(v);
+        self.raw.valid |= sensor_valid::JOINT_VELOCITY << j;
+        if let Some(tau) = tau {
+            jr.torque = tau;
+            self.raw.valid |= sensor_valid::JOINT_TORQUE << j;
+        }
+    }
+
+    fn on_reply(&mut self, j: usize, d: &MitDrive, r: &MitReply) {
         let m = &d.map;
-        let jr = &mut self.raw.joints[j];
+        let (Some(jr), Some(fb), Some(s)) = (
+            self.raw.joints.get_mut(j),
+            self.feedback.get_mut(j),
+            self.status.get_mut(j),
+        ) else {
+            return;
+        };
         jr.position = m.position(r.position);
         jr.velocity = m.velocity(r.velocity);
         jr.torque = m.torque(r.torque);
@@ -211,7 +353,6 @@ impl<B: Bus> CanCycle<B> {
             | sensor_valid::JOINT_VELOCITY
             | sensor_valid::JOINT_TORQUE)
             << j;
-        let fb = &mut self.feedback[j];
         fb.position = Some(jr.position);
         fb.velocity = Some(jr.velocity);
         if let Some(t) = r.temperature {
@@ -227,7 +368,6 @@ impl<B: Bus> CanCycle<B> {
                 _ => fb.fault = true,
             }
         }
-        let s = &mut self.status[j];
         s.fault = r.fault;
         s.temperature = r.temperature;
     }
@@ -244,22 +384,34 @@ impl<B: Bus> CanCycle<B> {
         if self.bus_off {
             self.counters.bus_off_cycles += 1;
         }
-        for (d, t) in self.drives.iter().zip(out.torque) {
-            let frame = d
-                .codec
-                .encode_command(&MitCommand::torque(d.map.motor_torque(t)));
-            let sent = match frame {
-                Ok((f, _)) => self.bus.send(&f),
-                Err(_) => Err(BusError::Io(0)),
-            };
-            match sent {
-                Ok(()) => {}
-                Err(BusError::BusOff) => {
-                    self.counters.send_errors += 1;
-                    self.bus_off = true;
+        let mut sync = false;
+        for ((d, t), s) in self.drives.iter().zip(out.torque).zip(&self.status) {
+            let frame = match d {
+                Drive::Mit(m) => m
+                    .codec
+                    .encode_command(&MitCommand::torque(m.map.motor_torque(t)))
+                    .map(|(f, _)| f)
+                    .ok(),
+                Drive::Cia402(c) => {
+                    sync = true;
+                    Some(if s.latched_off {
+                        c.rpdo(controlword::DISABLE_VOLTAGE, 0.0)
+                    } else {
+                        c.rpdo(controlword::ENABLE_OPERATION, t)
+                    })
                 }
-                Err(_) => self.counters.send_errors += 1,
-            }
+            };
+            let sent = match frame {
+                Some(f) => self.bus.send(&f),
+                None => Err(BusError::Io(0)),
+            };
+            count_send(sent, &mut self.counters, &mut self.bus_off);
+        }
+        // One SYNC per cycle, after every RPDO: the drives take their targets and answer
+        // with TPDO1 and TPDO2.
+        if sync {
+            let sent = self.bus.send(&sync_frame());
+            count_send(sent, &mut self.counters, &mut self.bus_off);
         }
         out
     }
@@ -280,7 +432,7 @@ impl<B: Bus> CanCycle<B> {
     }
 
     /// The drives.
-    pub fn drives(&self) -> &[MitDrive; N_JOINTS] {
+    pub fn drives(&self) -> &[Drive; N_JOINTS] {
         &self.drives
     }
 
@@ -295,29 +447,81 @@ impl<B: Bus> CanCycle<B> {
         let mut lines = Vec::new();
         for (j, (d, s)) in self.drives.iter().zip(&self.status).enumerate() {
             let name = JOINT_NAMES.get(j).copied().unwrap_or("joint");
-            let id = d.codec.motor_id();
-            if s.lost {
-                lines.push(format!(
-                    "{name} drive (MIT, CAN id {id:#04x}) stopped answering: no valid reply on id {:#05x} for {} cycles (expected one per cycle)",
-                    self.settings.reply_id, s.missing_in_row
-                ));
-            }
-            if let Some(f) = s.fault.filter(|f| f.is_fault()) {
-                lines.push(format!(
-                    "{name} drive (MIT, CAN id {id:#04x}) reports fault {}: {}",
-                    f.code(),
-                    f.meaning()
-                ));
-            }
-            if let Some(t) = s.temperature
-                && f64::from(t) >= d.max_temperature_c
-            {
-                lines.push(format!(
-                    "{name} drive (MIT, CAN id {id:#04x}) at {t} °C, limit {} °C",
-                    d.max_temperature_c
-                ));
+            match d {
+                Drive::Mit(m) => self.mit_report(name, m, s, &mut lines),
+                Drive::Cia402(c) => cia402_report(name, c, s, &mut lines),
             }
         }
         (!lines.is_empty()).then(|| lines.join("; "))
+    }
+
+    fn mit_report(&self, name: &str, d: &MitDrive, s: &DriveStatus, lines: &mut Vec<String>) {
+        let id = d.codec.motor_id();
+        if s.lost {
+            lines.push(format!(
+                "{name} drive (MIT, CAN id {id:#04x}) stopped answering: no valid reply on id {:#05x} for {} cycles (expected one per cycle)",
+                self.settings.reply_id, s.missing_in_row
+            ));
+        }
+        if let Some(f) = s.fault.filter(|f| f.is_fault()) {
+            lines.push(format!(
+                "{name} drive (MIT, CAN id {id:#04x}) reports fault {}: {}",
+                f.code(),
+                f.meaning()
+            ));
+        }
+        if let Some(t) = s.temperature
+            && f64::from(t) >= d.max_temperature_c
+        {
+            lines.push(format!(
+                "{name} drive (MIT, CAN id {id:#04x}) at {t} °C, limit {} °C",
+                d.max_temperature_c
+            ));
+        }
+    }
+}
+
+fn count_send(sent: Result<(), BusError>, counters: &mut BusCounters, bus_off: &mut bool) {
+    match sent {
+        Ok(()) => {}
+        Err(BusError::BusOff) => {
+            counters.send_errors += 1;
+            *bus_off = true;
+        }
+        Err(_) => counters.send_errors += 1,
+    }
+}
+
+fn cia402_report(name: &str, c: &Cia402Drive, s: &DriveStatus, lines: &mut Vec<String>) {
+    let n = c.node.get();
+    let who = format!("{name} drive (CiA 402, node {n:#04x})");
+    if s.lost {
+        lines.push(format!(
+            "{who} stopped answering: TPDO1 {:#05x} and TPDO2 {:#05x} not both in for {} cycles (expected both after every SYNC)",
+            0x180 + u32::from(n),
+            0x280 + u32::from(n),
+            s.missing_in_row
+        ));
+    }
+    if let Some((sw, state)) = s.statusword
+        && state != Some(DriveState::OperationEnabled)
+    {
+        let st = state.map_or_else(|| "no CiA 402 state".to_string(), |st| format!("{st:?}"));
+        lines.push(format!(
+            "{who} left \"operation enabled\": statusword {sw:#06x} ({st}); held disabled until can-io restarts"
+        ));
+    }
+    if let Some(state) = s.nmt.filter(|st| *st != NmtState::Operational) {
+        lines.push(format!(
+            "{who} heartbeat reports NMT {state:?} (expected operational); held disabled until can-io restarts"
+        ));
+    }
+    if let Some((e, count)) = s.emcy.filter(|(e, _)| e.error_code != 0) {
+        lines.push(format!(
+            "{who} sent EMCY {:#06x} ({}, error register {:#04x}), {count} since start",
+            e.error_code,
+            e.class().text(),
+            e.error_register
+        ));
     }
 }

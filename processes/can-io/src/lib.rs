@@ -3,12 +3,16 @@
 //! frames until the reply deadline, and publishes `sensors/raw`. Between the controller's
 //! command and the drives sits the [`safety`] authority, the last line of safety.
 //!
+//! Drives are MIT-mode actuators or CANopen CiA 402 drives in cyclic synchronous torque
+//! ([`drive`]), brought up by [`startup`] and [`startup_cia402`].
+//!
 //! The per-cycle logic is driven through the [`bus::Bus`] trait, so it runs the same over
 //! SocketCAN, over the project's virtual bus, and over a scripted bus in tests.
 
 pub mod bus;
 pub mod candump;
 pub mod cycle;
+pub mod drive;
 pub mod frame_log;
 pub mod joint;
 pub mod safety;
@@ -16,4 +20,5 @@ pub mod sensors;
 pub mod setup;
 pub mod socketcan_bus;
 pub mod startup;
+pub mod startup_cia402;
 pub mod virtual_bus;

@@ -1,20 +1,21 @@
-//! `stance-can-io`: the hardware cycle owner. Brings the MIT drives up, then each period
+//! `stance-can-io`: the hardware cycle owner. Brings the drives up (MIT: motor mode; CiA 402:
+//! PDO map, CST, operation enabled), then each period
 //! reads replies and sensor frames, publishes `sensors/raw`, waits for the controller's
 //! command of the cycle until the deadline, and sends the torques the safety authority
 //! allows. Every safety transition is logged (naming the drive at fault) and published in
-//! `health`. On shutdown the drives are sent zero torque and "exit motor mode".
+//! `health`. On shutdown the drives are sent zero torque and "exit motor mode" (MIT) or
+//! "disable voltage" and NMT stop (CiA 402).
 
 use std::process::ExitCode;
 
 use anyhow::{Context, bail};
 use clap::Parser;
-use stance_can::mit::{MitCommand, SpecialCommand};
 use stance_can_io::bus::Bus;
 use stance_can_io::cycle::CanCycle;
+use stance_can_io::drive::bring_up;
 use stance_can_io::frame_log::{FrameLog, LoggingBus};
 use stance_can_io::safety::SafetyAuthority;
 use stance_can_io::socketcan_bus::SocketCanBus;
-use stance_can_io::startup::enter_motor_mode;
 use stance_can_io::virtual_bus::VirtualBus;
 use stance_config::CanBackend;
 use stance_msgs::{Command, ProcessState, Role, SensorsRaw};
@@ -84,18 +85,18 @@ fn run(args: &Args) -> anyhow::Result<()> {
 fn run_with<B: Bus>(
     ctx: &mut ProcessContext,
     mut bus: LoggingBus<B>,
-    parts: stance_can_io::setup::Parts,
+    mut parts: stance_can_io::setup::Parts,
     can: &stance_config::CanConfig,
 ) -> anyhow::Result<()> {
     let lp = ctx.run.loop_;
-    enter_motor_mode(
+    bring_up(
         &mut bus,
-        &parts.drives,
+        &mut parts.drives,
         parts.settings.reply_id,
         can.startup_timeout_ms * 1_000_000,
     )?;
     tracing::info!(
-        "can-io: drives in motor mode on {:?} ({:?})",
+        "can-io: drives up (MIT: motor mode, CiA 402: operation enabled) on {:?} ({:?})",
         can.bus,
         can.backend
     );
@@ -164,12 +165,9 @@ fn run_with<B: Bus>(
         k += 1;
     }
     for d in *cycle.drives() {
-        if let Ok((f, _)) = d.codec.encode_command(&MitCommand::torque(0.0)) {
-            let _ = cycle.bus_mut().send(&f);
-        }
-        let _ = cycle
-            .bus_mut()
-            .send(&d.codec.special(SpecialCommand::ExitMotorMode));
+        d.shutdown_frames(|f| {
+            let _ = cycle.bus_mut().send(f);
+        });
     }
     ctx.health.set_state(ProcessState::Stopping, last_state.1);
     let n = cycle.counters();

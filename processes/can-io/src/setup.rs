@@ -6,7 +6,10 @@ use stance_can::mit::{MitCodec, MitRanges, UnknownModel};
 use stance_config::{CanConfig, CanSafeMode, DriveProtocol, LoopConfig, MissPolicy};
 use stance_msgs::N_JOINTS;
 
+use stance_can::canopen::NodeId;
+
 use crate::cycle::{CycleSettings, JOINT_NAMES, MitDrive};
+use crate::drive::{Cia402Drive, Drive};
 use crate::joint::JointMap;
 use crate::safety::{JointLimits, SafeMode, SafetyConfig};
 use crate::sensors::{SensorField, SensorMapping, SensorSet};
@@ -14,13 +17,14 @@ use crate::sensors::{SensorField, SensorMapping, SensorSet};
 /// Why the configuration cannot make a cycle.
 #[derive(Debug, thiserror::Error)]
 pub enum SetupError {
-    /// CiA 402 drives are validated in config but not yet driven by can-io.
-    #[error(
-        "can.{joint}: protocol \"cia402\" is not supported by can-io yet (the codecs exist in shared/can): use \"mit\""
-    )]
-    Cia402NotSupported {
+    /// A CiA 402 drive without what its scaling needs (the config validation makes this
+    /// unreachable from a file).
+    #[error("can.{joint}: {what}")]
+    Cia402 {
         /// Joint name.
         joint: &'static str,
+        /// What is wrong.
+        what: String,
     },
     /// The MIT model name is not known to shared/can.
     #[error("can.{joint}.model: {source}")]
@@ -45,7 +49,7 @@ pub enum SetupError {
 #[derive(Debug, Clone)]
 pub struct Parts {
     /// Knee and ankle drives.
-    pub drives: [MitDrive; N_JOINTS],
+    pub drives: [Drive; N_JOINTS],
     /// Cycle settings.
     pub settings: CycleSettings,
     /// Safety settings.
@@ -68,19 +72,35 @@ pub fn build(
     }; N_JOINTS];
     for (j, c) in can.joints.iter().enumerate() {
         let joint = JOINT_NAMES.get(j).copied().unwrap_or("joint");
-        if c.protocol == DriveProtocol::Cia402 {
-            return Err(SetupError::Cia402NotSupported { joint });
-        }
-        let ranges = MitRanges::for_model_name(c.model.as_deref().unwrap_or(""))
-            .map_err(|source| SetupError::Model { joint, source })?;
-        drives.push(MitDrive {
-            codec: MitCodec::new(c.node_id, ranges),
-            map: JointMap {
-                gear_ratio: c.gear_ratio,
-                direction: c.direction,
-                zero_offset: c.zero_offset,
-            },
-            max_temperature_c: c.max_temperature_c,
+        let map = JointMap {
+            gear_ratio: c.gear_ratio,
+            direction: c.direction,
+            zero_offset: c.zero_offset,
+        };
+        drives.push(match c.protocol {
+            DriveProtocol::Mit => {
+                let ranges = MitRanges::for_model_name(c.model.as_deref().unwrap_or(""))
+                    .map_err(|source| SetupError::Model { joint, source })?;
+                Drive::Mit(MitDrive {
+                    codec: MitCodec::new(c.node_id, ranges),
+                    map,
+                    max_temperature_c: c.max_temperature_c,
+                })
+            }
+            DriveProtocol::Cia402 => Drive::Cia402(Cia402Drive {
+                node: NodeId::new(c.node_id).map_err(|e| SetupError::Cia402 {
+                    joint,
+                    what: format!("node_id: {e}"),
+                })?,
+                map,
+                counts_per_rev: c.counts_per_rev.ok_or_else(|| SetupError::Cia402 {
+                    joint,
+                    what:
+                        "counts_per_rev is missing (position increments per drive shaft revolution)"
+                            .into(),
+                })?,
+                torque: None,
+            }),
         });
         joints[j] = JointLimits {
             torque_limit: c.torque_limit,
@@ -88,7 +108,7 @@ pub fn build(
             position_max: c.range.1,
         };
     }
-    let drives: [MitDrive; N_JOINTS] = [drives[0], drives[1]];
+    let drives: [Drive; N_JOINTS] = [drives[0], drives[1]];
     let sensors = match &can.sensors {
         None => None,
         Some(s) => {

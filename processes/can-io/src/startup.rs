@@ -51,57 +51,62 @@ pub enum StartupError {
     },
 }
 
+/// Sends "enter motor mode" to one drive and waits (at most `timeout_ns`) for its reply.
+/// Frames from other devices met while waiting are dropped.
+pub fn enter_motor_mode_one<B: Bus>(
+    bus: &mut B,
+    joint: &'static str,
+    d: &MitDrive,
+    reply_id: u32,
+    timeout_ns: u64,
+) -> Result<MitReply, StartupError> {
+    let node_id = d.codec.motor_id();
+    bus.send(&d.codec.special(SpecialCommand::EnterMotorMode))
+        .map_err(|error| StartupError::Bus {
+            joint,
+            node_id,
+            error,
+        })?;
+    let deadline = bus.now_ns().saturating_add(timeout_ns);
+    let mut reply = None;
+    while let Ok(Some(f)) = bus.recv_until(deadline) {
+        if f.is_error() || f.is_extended() || f.id() != reply_id {
+            continue;
+        }
+        if let Ok(r) = d.codec.decode_reply(&f) {
+            reply = Some(r);
+            break;
+        }
+    }
+    let Some(r) = reply else {
+        return Err(StartupError::NoAnswer {
+            joint,
+            node_id,
+            reply_id,
+            timeout_ms: timeout_ns / 1_000_000,
+        });
+    };
+    if let Some(f) = r.fault.filter(|f| f.is_fault()) {
+        return Err(StartupError::Fault {
+            joint,
+            node_id,
+            code: f.code(),
+            meaning: f.meaning(),
+        });
+    }
+    Ok(r)
+}
+
 /// Sends "enter motor mode" to every drive and waits for each one's reply (at most
 /// `timeout_ns` each), then a zero-torque command so the first cycle has readings.
-/// Frames from other devices met while waiting are dropped.
+/// Frames from other devices met while waiting are dropped. (A set with CiA 402 drives
+/// is brought up by [`crate::drive::bring_up`].)
 pub fn enter_motor_mode<B: Bus>(
     bus: &mut B,
     drives: &[MitDrive; N_JOINTS],
     reply_id: u32,
     timeout_ns: u64,
 ) -> Result<[MitReply; N_JOINTS], StartupError> {
-    let mut replies = [None; N_JOINTS];
-    for (j, d) in drives.iter().enumerate() {
-        let joint = JOINT_NAMES.get(j).copied().unwrap_or("joint");
-        let node_id = d.codec.motor_id();
-        bus.send(&d.codec.special(SpecialCommand::EnterMotorMode))
-            .map_err(|error| StartupError::Bus {
-                joint,
-                node_id,
-                error,
-            })?;
-        let deadline = bus.now_ns().saturating_add(timeout_ns);
-        while let Ok(Some(f)) = bus.recv_until(deadline) {
-            if f.is_error() || f.is_extended() || f.id() != reply_id {
-                continue;
-            }
-            if let Ok(r) = d.codec.decode_reply(&f) {
-                replies[j] = Some(r);
-                break;
-            }
-        }
-        let Some(r) = replies[j] else {
-            return Err(StartupError::NoAnswer {
-                joint,
-                node_id,
-                reply_id,
-                timeout_ms: timeout_ns / 1_000_000,
-            });
-        };
-        if let Some(f) = r.fault.filter(|f| f.is_fault()) {
-            return Err(StartupError::Fault {
-                joint,
-                node_id,
-                code: f.code(),
-                meaning: f.meaning(),
-            });
-        }
-    }
-    for d in drives {
-        if let Ok((f, _)) = d.codec.encode_command(&MitCommand::torque(0.0)) {
-            let _ = bus.send(&f);
-        }
-    }
     let mut out = [MitReply {
         motor_id: 0,
         position: 0.0,
@@ -110,9 +115,13 @@ pub fn enter_motor_mode<B: Bus>(
         temperature: None,
         fault: None,
     }; N_JOINTS];
-    for (o, r) in out.iter_mut().zip(replies) {
-        if let Some(r) = r {
-            *o = r;
+    for (j, (d, o)) in drives.iter().zip(out.iter_mut()).enumerate() {
+        let joint = JOINT_NAMES.get(j).copied().unwrap_or("joint");
+        *o = enter_motor_mode_one(bus, joint, d, reply_id, timeout_ns)?;
+    }
+    for d in drives {
+        if let Ok((f, _)) = d.codec.encode_command(&MitCommand::torque(0.0)) {
+            let _ = bus.send(&f);
         }
     }
     Ok(out)

@@ -14,7 +14,7 @@ use std::sync::{Arc, Condvar, Mutex};
 
 use common::{FakeBus, FakeDrive, REPLY_ID};
 use stance_can::CanFrame;
-use stance_can::mit::{AkModel, MitCodec, MitCommand, MitRanges, SpecialCommand};
+use stance_can::mit::{AkModel, MitCodec, MitRanges};
 use stance_can_io::bus::Bus;
 use stance_can_io::candump::parse_line;
 use stance_can_io::cycle::{CanCycle, CycleSettings, MitDrive};
@@ -270,11 +270,7 @@ fn record_session() -> (String, u64) {
     }
     // Shutdown as can-io's main: zero torque, exit motor mode.
     for d in *c.drives() {
-        let (f, _) = d.codec.encode_command(&MitCommand::torque(0.0)).unwrap();
-        c.bus_mut().send(&f).unwrap();
-        c.bus_mut()
-            .send(&d.codec.special(SpecialCommand::ExitMotorMode))
-            .unwrap();
+        d.shutdown_frames(|f| c.bus_mut().send(f).unwrap());
     }
     let commands: u64 = c
         .bus_mut()

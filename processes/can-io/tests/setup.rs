@@ -60,13 +60,11 @@ fn config_to_parts() {
     let can = cfg.can.unwrap();
     let dbc = include_str!("../../../config/can/sensors.dbc");
     let p = stance_can_io::setup::build(&can, &cfg.loop_, Some(dbc)).unwrap();
-    assert_eq!(p.drives[0].codec.motor_id(), 1);
-    assert_eq!(p.drives[0].codec.ranges().torque.max(), 65.0);
-    assert_eq!(p.drives[1].codec.ranges().torque.max(), 18.0);
-    assert_eq!(
-        (p.drives[0].map.direction, p.drives[1].map.gear_ratio),
-        (-1.0, 2.0)
-    );
+    let mit = p.drives.map(|d| *d.as_mit().unwrap());
+    assert_eq!(mit[0].codec.motor_id(), 1);
+    assert_eq!(mit[0].codec.ranges().torque.max(), 65.0);
+    assert_eq!(mit[1].codec.ranges().torque.max(), 18.0);
+    assert_eq!((mit[0].map.direction, mit[1].map.gear_ratio), (-1.0, 2.0));
     assert_eq!((p.safety.hold_cycles, p.safety.rearm_cycles), (5, 7));
     assert_eq!(p.safety.safe_mode, SafeMode::Damping([2.0, 1.0]));
     assert_eq!(
@@ -88,10 +86,11 @@ fn config_to_parts() {
     let e =
         stance_can_io::setup::build(cfg.can.as_ref().unwrap(), &cfg.loop_, Some(dbc)).unwrap_err();
     assert!(e.to_string().contains("Fw"), "{e}");
-    // CiA 402 is validated but not driven yet: said so.
+    // A CiA 402 ankle becomes a CiA 402 drive with its node id, mapping and encoder
+    // resolution; the rated torque is read from the drive at start-up.
     let cia = FILE.replace(
         "protocol = \"mit\"\nnode_id = 2\nmodel = \"AK80-9\"",
-        "protocol = \"cia402\"\nnode_id = 2",
+        "protocol = \"cia402\"\nnode_id = 2\ncounts_per_rev = 4096",
     );
     let cfg = load_str(
         Path::new("/x/run.toml"),
@@ -99,13 +98,25 @@ fn config_to_parts() {
         &BinarySearch { dirs: vec![] },
     )
     .unwrap();
-    let e =
-        stance_can_io::setup::build(cfg.can.as_ref().unwrap(), &cfg.loop_, Some(dbc)).unwrap_err();
-    assert!(
-        e.to_string()
-            .contains("can.ankle: protocol \"cia402\" is not supported"),
-        "{e}"
+    let parts =
+        stance_can_io::setup::build(cfg.can.as_ref().unwrap(), &cfg.loop_, Some(dbc)).unwrap();
+    let a = parts.drives[1].as_cia402().expect("a CiA 402 ankle");
+    assert_eq!((a.node.get(), a.counts_per_rev, a.torque), (2, 4096, None));
+    assert_eq!(
+        parts.drives[1].map(),
+        &cfg.can
+            .as_ref()
+            .map(|c| {
+                let j = &c.joints[1];
+                stance_can_io::joint::JointMap {
+                    gear_ratio: j.gear_ratio,
+                    direction: j.direction,
+                    zero_offset: j.zero_offset,
+                }
+            })
+            .unwrap()
     );
+    assert!(parts.drives[0].as_mit().is_some());
 }
 
 #[test]

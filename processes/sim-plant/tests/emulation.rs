@@ -350,9 +350,12 @@ fn can_io_runs_unchanged_against_the_emulated_devices() {
     };
     let parts = stance_can_io::setup::build(can, &cfg.loop_, Some(DBC)).unwrap();
     // can-io's start-up: "enter motor mode" answered by both drives, with the joint angles.
-    let replies = enter_motor_mode(&mut bus, &parts.drives, can.reply_id, 100_000_000).unwrap();
+    let mit = parts
+        .drives
+        .map(|d| *d.as_mit().expect("sim-can.toml has MIT drives"));
+    let replies = enter_motor_mode(&mut bus, &mit, can.reply_id, 100_000_000).unwrap();
     for (j, r) in replies.iter().enumerate() {
-        let q = parts.drives[j].map.position(r.position);
+        let q = mit[j].map.position(r.position);
         // One 16-bit count of ±12.5 rad through the 2:1 knee (1:1 ankle), plus the plant's
         // 14-bit encoder already in the reading.
         assert!(

@@ -1,33 +1,41 @@
 //! Device emulation (`sim.devices = "can"`): the plant sits behind the virtual CAN bus as the
-//! `[can]` set's MIT drives ([`mit_drive`]) and DBC sensors ([`sensor_frames`]), so that
-//! can-io runs unchanged against it.
+//! `[can]` set's drives — MIT ([`mit_drive`]) or CANopen CiA 402 ([`cia402_drive`]), per
+//! joint — and DBC sensors ([`sensor_frames`]), so that can-io runs unchanged against it.
 //!
 //! **Who owns the clock.** can-io does, as on hardware: each period it reads the replies and
 //! sensor frames, publishes `sensors/raw`, and sends every drive its command. The plant
-//! steps its physics (one loop period) when every answering drive in motor mode has received
-//! a command since the last step — the cycle's commands — or, when they do not come (can-io
+//! steps its physics (one loop period) when every answering drive in motor mode (MIT) or NMT
+//! operational (CiA 402) has received a command since the last step — the cycle's commands:
+//! MIT command frames, CiA 402 RPDOs (the cycle's SYNC follows them) — or, when they do not come (can-io
 //! dead, a cycle lost), `step_timeout` after the last step with what real drives would apply
-//! on their own: their last command until their watchdog expires, then zero torque. Before
-//! the first command frame the plant does not move (can-io is still starting).
+//! on their own: their last command until their watchdog expires, then zero torque (a CiA
+//! 402 drive also enters fault, with EMCY 0x8250). Before the first command frame the plant
+//! does not move (can-io is still starting).
 //!
 //! **Reply timing.** A drive replies to every frame addressed to it, `reply_delay` (uniform
 //! in [min, max], seeded) after receiving it, with its reading at the time the reply leaves:
 //! after the step the command triggered, i.e. the state at t_{k+1} that can-io reads in
-//! cycle k+1 — the same one-cycle sense → act → sense loop as the direct simulation. Sensor
+//! cycle k+1 — the same one-cycle sense → act → sense loop as the direct simulation. A CiA
+//! 402 drive answers each SDO request, and sends its TPDOs after each SYNC, with the same
+//! delay (its TPDOs built when they leave). Its rated torque 0x6076 is the joint's torque
+//! limit at the drive (torque_limit / gear_ratio), so 1000 ‰ is the limit. Sensor
 //! frames leave right after each step. A drive silenced by a `drive-silent` fault neither
 //! receives nor replies, and the plant steps without waiting for it.
 //!
 //! Pure: time (ns) and readings come in as arguments; no allocation after construction.
 
+pub mod cia402_drive;
 pub mod mit_drive;
 pub mod sensor_frames;
 
 use stance_can::CanFrame;
+use stance_can::canopen::NodeId;
 use stance_can::mit::{MitCodec, MitRanges, UnknownModel};
 use stance_config::{CanConfig, DriveProtocol, EmulationConfig};
 use stance_msgs::{N_JOINTS, SensorsRaw};
 
 use crate::rng::Rng;
+use cia402_drive::{Cia402DriveEmu, Cia402Effect};
 use mit_drive::{DriveMapping, FrameEffect, JointReading, MitDriveEmu};
 use sensor_frames::{SensorFrames, SensorFramesError};
 
@@ -37,11 +45,14 @@ const JOINTS: [&str; N_JOINTS] = ["knee", "ankle"];
 /// Why the `[can]` set cannot be emulated.
 #[derive(Debug, thiserror::Error)]
 pub enum EmulationSetupError {
-    /// The emulator has MIT drives only.
-    #[error(
-        "can.{0}.protocol: \"cia402\" drives are not emulated yet (sim.devices = \"can\" emulates \"mit\" drives)"
-    )]
-    Cia402(&'static str),
+    /// A CiA 402 drive without what the emulation needs (unreachable from a validated file).
+    #[error("can.{joint}: {what}")]
+    Cia402 {
+        /// Joint name.
+        joint: &'static str,
+        /// What is missing.
+        what: &'static str,
+    },
     /// Unknown MIT model.
     #[error("can.{joint}.model: {source}")]
     Model {
@@ -75,10 +86,62 @@ pub struct EmulationCounters {
     pub withheld_messages: u64,
 }
 
+/// One joint's emulated drive.
+// Two of them, held inline: no heap behind the per-frame path.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum EmulatedDrive {
+    /// An AK drive in MIT mode.
+    Mit(MitDriveEmu),
+    /// A CiA 402 drive in cyclic synchronous torque.
+    Cia402(Cia402DriveEmu),
+}
+
+impl EmulatedDrive {
+    /// Takes part in the cycle: in motor mode (MIT) or NMT operational (CiA 402).
+    fn active(&self) -> bool {
+        match self {
+            Self::Mit(d) => d.in_motor_mode(),
+            Self::Cia402(d) => d.active(),
+        }
+    }
+
+    fn has_fresh_command(&self) -> bool {
+        match self {
+            Self::Mit(d) => d.has_fresh_command(),
+            Self::Cia402(d) => d.has_fresh_command(),
+        }
+    }
+
+    /// The MIT drive, if it is one.
+    pub fn as_mit(&self) -> Option<&MitDriveEmu> {
+        match self {
+            Self::Mit(d) => Some(d),
+            Self::Cia402(_) => None,
+        }
+    }
+
+    /// The CiA 402 drive, if it is one.
+    pub fn as_cia402(&self) -> Option<&Cia402DriveEmu> {
+        match self {
+            Self::Mit(_) => None,
+            Self::Cia402(d) => Some(d),
+        }
+    }
+
+    /// The CiA 402 drive, mutable (tests inject faults).
+    pub fn as_cia402_mut(&mut self) -> Option<&mut Cia402DriveEmu> {
+        match self {
+            Self::Mit(_) => None,
+            Self::Cia402(d) => Some(d),
+        }
+    }
+}
+
 /// The emulated device set.
 #[derive(Debug, Clone)]
 pub struct Emulator {
-    drives: [MitDriveEmu; N_JOINTS],
+    drives: [EmulatedDrive; N_JOINTS],
     sensors: Option<SensorFrames>,
     reply_id: u32,
     cfg: EmulationConfig,
@@ -103,20 +166,40 @@ impl Emulator {
     ) -> Result<Self, EmulationSetupError> {
         let mut drives = Vec::with_capacity(N_JOINTS);
         for (c, joint) in can.joints.iter().zip(JOINTS) {
-            if c.protocol == DriveProtocol::Cia402 {
-                return Err(EmulationSetupError::Cia402(joint));
-            }
-            let ranges = MitRanges::for_model_name(c.model.as_deref().unwrap_or(""))
-                .map_err(|source| EmulationSetupError::Model { joint, source })?;
-            drives.push(MitDriveEmu::new(
-                MitCodec::new(c.node_id, ranges),
-                DriveMapping {
-                    gear_ratio: c.gear_ratio,
-                    direction: c.direction,
-                    zero_offset: c.zero_offset,
-                },
-                emu.drive_watchdog_ns,
-            ));
+            let map = DriveMapping {
+                gear_ratio: c.gear_ratio,
+                direction: c.direction,
+                zero_offset: c.zero_offset,
+            };
+            drives.push(match c.protocol {
+                DriveProtocol::Mit => {
+                    let ranges = MitRanges::for_model_name(c.model.as_deref().unwrap_or(""))
+                        .map_err(|source| EmulationSetupError::Model { joint, source })?;
+                    EmulatedDrive::Mit(MitDriveEmu::new(
+                        MitCodec::new(c.node_id, ranges),
+                        map,
+                        emu.drive_watchdog_ns,
+                    ))
+                }
+                DriveProtocol::Cia402 => {
+                    let node = NodeId::new(c.node_id).map_err(|_| EmulationSetupError::Cia402 {
+                        joint,
+                        what: "node_id must be 1..=127",
+                    })?;
+                    let cpr = c.counts_per_rev.ok_or(EmulationSetupError::Cia402 {
+                        joint,
+                        what: "counts_per_rev is missing",
+                    })?;
+                    let rated = (c.torque_limit / c.gear_ratio * 1000.0).round().max(1.0) as u32;
+                    EmulatedDrive::Cia402(Cia402DriveEmu::new(
+                        node,
+                        map,
+                        cpr,
+                        rated,
+                        emu.drive_watchdog_ns,
+                    ))
+                }
+            });
         }
         let drives = [drives[0], drives[1]];
         let sensors = match &can.sensors {
@@ -142,8 +225,13 @@ impl Emulator {
     }
 
     /// The emulated drives.
-    pub fn drives(&self) -> &[MitDriveEmu; N_JOINTS] {
+    pub fn drives(&self) -> &[EmulatedDrive; N_JOINTS] {
         &self.drives
+    }
+
+    /// The emulated drives, mutable (tests inject faults).
+    pub fn drives_mut(&mut self) -> &mut [EmulatedDrive; N_JOINTS] {
+        &mut self.drives
     }
 
     /// Counters.
@@ -161,6 +249,9 @@ impl Emulator {
         for j in 0..N_JOINTS {
             if silent[j] && !self.silent[j] {
                 self.reply_due[j] = None;
+                if let EmulatedDrive::Cia402(d) = &mut self.drives[j] {
+                    d.clear_outbox();
+                }
             }
         }
         self.silent = silent;
@@ -185,32 +276,59 @@ impl Emulator {
     /// Handles a frame received at `now_ns`.
     pub fn on_frame(&mut self, f: &CanFrame, now_ns: u64) {
         self.counters.received += 1;
+        let mut taken = false;
         for j in 0..N_JOINTS {
             if self.silent[j] {
                 continue;
             }
             let reading = self.reading[j];
-            match self.drives[j].on_frame(f, now_ns, &reading) {
-                FrameEffect::NotMine => continue,
-                FrameEffect::Malformed => {
-                    self.counters.malformed += 1;
-                    return;
-                }
-                FrameEffect::Command => {
-                    if !self.started {
-                        self.started = true;
-                        self.last_step_ns = now_ns;
+            match &mut self.drives[j] {
+                EmulatedDrive::Mit(d) => match d.on_frame(f, now_ns, &reading) {
+                    FrameEffect::NotMine => continue,
+                    FrameEffect::Malformed => {
+                        self.counters.malformed += 1;
+                        return;
                     }
+                    effect => {
+                        if effect == FrameEffect::Command {
+                            self.start(now_ns);
+                        }
+                        if self.reply_due[j].is_none() {
+                            let d = self.delay();
+                            self.reply_due[j] = Some(now_ns.saturating_add(d));
+                        }
+                        return;
+                    }
+                },
+                EmulatedDrive::Cia402(d) => {
+                    if !d.addressed(f) {
+                        continue;
+                    }
+                    // NMT and SYNC are broadcast: every CiA 402 drive sees them.
+                    let delay = self.delay();
+                    let EmulatedDrive::Cia402(d) = &mut self.drives[j] else {
+                        continue;
+                    };
+                    match d.on_frame(f, now_ns, delay, &reading) {
+                        Cia402Effect::NotMine => continue,
+                        Cia402Effect::Malformed => self.counters.malformed += 1,
+                        Cia402Effect::Rpdo => self.start(now_ns),
+                        _ => {}
+                    }
+                    taken = true;
                 }
-                FrameEffect::Special(_) | FrameEffect::Ignored => {}
             }
-            if self.reply_due[j].is_none() {
-                let d = self.delay();
-                self.reply_due[j] = Some(now_ns.saturating_add(d));
-            }
-            return;
         }
-        self.counters.not_mine += 1;
+        if !taken {
+            self.counters.not_mine += 1;
+        }
+    }
+
+    fn start(&mut self, now_ns: u64) {
+        if !self.started {
+            self.started = true;
+            self.last_step_ns = now_ns;
+        }
     }
 
     /// Whether the plant should step now: every answering drive in motor mode has its
@@ -222,7 +340,7 @@ impl Emulator {
         let mut any = false;
         let mut all = true;
         for (d, silent) in self.drives.iter().zip(self.silent) {
-            if silent || !d.in_motor_mode() {
+            if silent || !d.active() {
                 continue;
             }
             any |= d.has_fresh_command();
@@ -237,9 +355,18 @@ impl Emulator {
         let mut fresh = false;
         let mut out = [0.0; N_JOINTS];
         for j in 0..N_JOINTS {
-            out[j] = self.drives[j].joint_torque(now_ns, &self.reading[j]);
             fresh |= self.drives[j].has_fresh_command();
-            self.drives[j].consume();
+            out[j] = match &mut self.drives[j] {
+                EmulatedDrive::Mit(d) => {
+                    d.consume();
+                    d.joint_torque(now_ns, &self.reading[j])
+                }
+                EmulatedDrive::Cia402(d) => {
+                    d.tick(now_ns);
+                    d.consume();
+                    d.joint_torque(now_ns)
+                }
+            };
         }
         if fresh {
             self.counters.commanded_steps += 1;
@@ -260,22 +387,47 @@ impl Emulator {
     /// The next reply due at or before `now_ns`, if any (call until `None`).
     pub fn due_reply(&mut self, now_ns: u64) -> Option<CanFrame> {
         for j in 0..N_JOINTS {
-            if self.reply_due[j].is_some_and(|t| t <= now_ns) {
-                self.reply_due[j] = None;
-                if let Some(f) = self.drives[j].reply(&self.reading[j], self.reply_id) {
-                    return Some(f);
+            match &mut self.drives[j] {
+                EmulatedDrive::Mit(d) => {
+                    if self.reply_due[j].is_some_and(|t| t <= now_ns) {
+                        self.reply_due[j] = None;
+                        if let Some(f) = d.reply(&self.reading[j], self.reply_id) {
+                            return Some(f);
+                        }
+                    }
+                }
+                EmulatedDrive::Cia402(d) => {
+                    if self.silent[j] {
+                        continue;
+                    }
+                    d.tick(now_ns);
+                    if let Some(f) = d.pop_due(now_ns, &self.reading[j]) {
+                        return Some(f);
+                    }
                 }
             }
         }
         None
     }
 
-    /// When something is next due (a reply or the step time-out), or `None` when only a
-    /// frame can wake the emulator.
+    /// When something is next due (a reply, a CiA 402 drive's heartbeat or watchdog, or
+    /// the step time-out), or `None` when only a frame can wake the emulator.
     pub fn next_due(&self) -> Option<u64> {
         let step = self
             .started
             .then(|| self.last_step_ns.saturating_add(self.cfg.step_timeout_ns));
-        self.reply_due.iter().flatten().copied().chain(step).min()
+        let cia = self
+            .drives
+            .iter()
+            .zip(self.silent)
+            .filter(|(_, s)| !s)
+            .filter_map(|(d, _)| d.as_cia402().and_then(Cia402DriveEmu::next_due));
+        self.reply_due
+            .iter()
+            .flatten()
+            .copied()
+            .chain(cia)
+            .chain(step)
+            .min()
     }
 }

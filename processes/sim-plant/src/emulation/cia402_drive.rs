@@ -1,0 +1,810 @@
+//! One emulated CANopen CiA 402 drive in cyclic synchronous torque (PROTOCOLS.md), seen
+//! from the drive's side of the bus:
+//!
+//! - **NMT**: pre-operational after power-up; start / stop / pre-operational / reset
+//!   (a reset restores the default PDO map and sends the boot-up message). Leaving
+//!   operational while enabled disables the drive (power stage off).
+//! - **SDO server** (expedited) for the objects a host's start-up touches: 0x1000 device
+//!   type, 0x1001 error register, 0x1017 producer heartbeat time, PDO communication and
+//!   mapping 0x1400–0x1403 / 0x1600–0x1603 / 0x1800–0x1803 / 0x1A00–0x1A03, 0x603F error
+//!   code, 0x6040 controlword, 0x6041 statusword, 0x6060 / 0x6061 modes of operation (CST
+//!   only), 0x6064 / 0x606C / 0x6077 actual values, 0x6071 target torque, 0x6076 rated
+//!   torque. Unknown objects abort with 0x0602_0000, unknown subindices 0x0609_0011,
+//!   writes to read-only objects 0x0601_0002, wrong lengths 0x0607_0012 / 0x0607_0013;
+//!   a map is changed only while its PDO is invalid and its sub 0 is 0 (else 0x0604_0043),
+//!   with mappable objects of their own length (else 0x0604_0041) and at most 64 bits
+//!   (else 0x0604_0042).
+//! - **Default map** (before a host remaps): RPDO1 = controlword, TPDO1 = statusword, both
+//!   event-driven (transmission type 255: not sent on SYNC); the other PDOs invalid. So a
+//!   host that does not remap gets no CST process data.
+//! - **Process data**: in operational, a valid RPDO writes its mapped objects (controlword
+//!   → the state machine of `stance_can::cia402::drive`, target torque); after each SYNC
+//!   every valid TPDO with transmission type 1–240 (every n-th SYNC) is sent, with the
+//!   reading at the time it leaves.
+//! - **Torque**: the target torque (per mille of rated) applied at the joint through the
+//!   `[can]` mapping, only in operation enabled with mode 10; zero otherwise.
+//! - **Watchdog**: once RPDOs flow, an enabled drive that receives none for the watchdog
+//!   time enters fault (EMCY 0x8250, RPDO time-out) and applies zero torque; the cause is
+//!   gone with the next RPDO, so a fault reset can clear it.
+//!
+//! Pure and allocation-free: time comes in as an argument (ns).
+
+use stance_can::CanFrame;
+use stance_can::canopen::sdo::{self, SdoRequest};
+use stance_can::canopen::{Emcy, NmtCommand, NmtState, NodeId, SdoAbortCode, cob, decode_nmt};
+use stance_can::cia402::drive::DriveModel;
+use stance_can::cia402::{DriveState, object};
+
+use super::mit_drive::{DriveMapping, JointReading};
+
+/// Device type 0x1000: CiA 402 (0x0192) servo drive (0x0002 in the upper half).
+pub const DEVICE_TYPE: u32 = 0x0002_0192;
+/// EMCY error code of an RPDO time-out (CiA 301: 0x8250).
+pub const EMCY_RPDO_TIMEOUT: u16 = 0x8250;
+/// Cyclic synchronous torque.
+const CST: i8 = 10;
+/// Frames waiting to leave, at most.
+const OUTBOX: usize = 12;
+
+/// What a frame did to the drive.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Cia402Effect {
+    /// Not addressed to this drive.
+    NotMine,
+    /// Addressed to it but not decodable (wrong length, unknown command).
+    Malformed,
+    /// NMT command taken.
+    Nmt,
+    /// SYNC: TPDOs scheduled (when operational).
+    Sync,
+    /// SDO request answered.
+    Sdo,
+    /// RPDO taken (operational).
+    Rpdo,
+    /// An RPDO outside operational: ignored.
+    Ignored,
+}
+
+/// One PDO's communication and mapping parameters.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Pdo {
+    /// COB-ID; bit 31 set = not valid.
+    cob_id: u32,
+    transmission: u8,
+    map: [u32; 8],
+    n: u8,
+}
+
+impl Pdo {
+    fn new(cob_id: u32, valid: bool, first: Option<u32>) -> Self {
+        let mut map = [0; 8];
+        if let Some(e) = first {
+            map[0] = e;
+        }
+        Self {
+            cob_id: if valid { cob_id } else { cob_id | 0x8000_0000 },
+            transmission: 255,
+            map,
+            n: u8::from(first.is_some()),
+        }
+    }
+
+    fn valid(&self) -> bool {
+        self.cob_id & 0x8000_0000 == 0
+    }
+
+    fn entries(&self) -> &[u32] {
+        self.map.get(..usize::from(self.n)).unwrap_or(&[])
+    }
+
+    fn bytes(&self) -> usize {
+        self.entries()
+            .iter()
+            .map(|e| usize::from(*e as u8) / 8)
+            .sum()
+    }
+}
+
+/// Something owed to the bus.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Out {
+    /// A frame built when it was owed (SDO response, EMCY, boot-up).
+    Frame(CanFrame),
+    /// TPDO k (0–3), built with the reading when it leaves.
+    Tpdo(u8),
+}
+
+/// An emulated CiA 402 drive.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cia402DriveEmu {
+    node: NodeId,
+    map: DriveMapping,
+    counts_per_rev: u32,
+    rated_mnm: u32,
+    watchdog_ns: u64,
+    nmt: NmtState,
+    model: DriveModel,
+    target_torque: i16,
+    error_code: u16,
+    rpdo: [Pdo; 4],
+    tpdo: [Pdo; 4],
+    syncs: u64,
+    heartbeat_ms: u16,
+    heartbeat_next: Option<u64>,
+    last_rpdo_ns: Option<u64>,
+    watchdog_fault: bool,
+    fresh: bool,
+    outbox: [Option<(u64, u64, Out)>; OUTBOX],
+    seq: u64,
+    dropped: u64,
+}
+
+fn mappable(kind_rpdo: bool, entry: u32) -> bool {
+    let (index, sub, bits) = ((entry >> 16) as u16, (entry >> 8) as u8, entry as u8);
+    if sub != 0 {
+        return false;
+    }
+    let want = match index {
+        object::CONTROLWORD | object::TARGET_TORQUE => kind_rpdo.then_some(16),
+        object::MODES_OF_OPERATION => kind_rpdo.then_some(8),
+        object::STATUSWORD | object::TORQUE_ACTUAL | object::ERROR_CODE => {
+            (!kind_rpdo).then_some(16)
+        }
+        object::POSITION_ACTUAL | object::VELOCITY_ACTUAL => (!kind_rpdo).then_some(32),
+        object::MODES_OF_OPERATION_DISPLAY => (!kind_rpdo).then_some(8),
+        _ => None,
+    };
+    want == Some(bits)
+}
+
+impl Cia402DriveEmu {
+    /// A powered drive (NMT pre-operational, switch on disabled, default map) with node id
+    /// `node`, the joint mapping, its encoder's increments per revolution of the drive
+    /// shaft, its rated torque 0x6076 (mN·m, > 0) and the RPDO watchdog (ns).
+    pub fn new(
+        node: NodeId,
+        map: DriveMapping,
+        counts_per_rev: u32,
+        rated_torque_mnm: u32,
+        watchdog_ns: u64,
+    ) -> Self {
+        let n = |k| u32::from(node.get()) + k;
+        let mut model = DriveModel::new();
+        model.tick();
+        Self {
+            node,
+            map,
+            counts_per_rev: counts_per_rev.max(1),
+            rated_mnm: rated_torque_mnm.max(1),
+            watchdog_ns,
+            nmt: NmtState::PreOperational,
+            model,
+            target_torque: 0,
+            error_code: 0,
+            rpdo: Self::default_rpdo(node),
+            tpdo: [
+                Pdo::new(n(0x180), true, Some(0x6041_0010)),
+                Pdo::new(n(0x280), false, None),
+                Pdo::new(n(0x380), false, None),
+                Pdo::new(n(0x480), false, None),
+            ],
+            syncs: 0,
+            heartbeat_ms: 0,
+            heartbeat_next: None,
+            last_rpdo_ns: None,
+            watchdog_fault: false,
+            fresh: false,
+            outbox: [None; OUTBOX],
+            seq: 0,
+            dropped: 0,
+        }
+    }
+
+    fn default_rpdo(node: NodeId) -> [Pdo; 4] {
+        let n = |k| u32::from(node.get()) + k;
+        [
+            Pdo::new(n(0x200), true, Some(0x6040_0010)),
+            Pdo::new(n(0x300), false, None),
+            Pdo::new(n(0x400), false, None),
+            Pdo::new(n(0x500), false, None),
+        ]
+    }
+
+    /// The node id.
+    pub fn node(&self) -> NodeId {
+        self.node
+    }
+
+    /// The mapping.
+    pub fn mapping(&self) -> &DriveMapping {
+        &self.map
+    }
+
+    /// The NMT state.
+    pub fn nmt_state(&self) -> NmtState {
+        self.nmt
+    }
+
+    /// The CiA 402 state.
+    pub fn state(&self) -> DriveState {
+        self.model.state()
+    }
+
+    /// The statusword 0x6041.
+    pub fn statusword(&self) -> u16 {
+        self.model.statusword()
+    }
+
+    /// Whether the drive takes process data (NMT operational).
+    pub fn active(&self) -> bool {
+        self.nmt == NmtState::Operational
+    }
+
+    /// Whether an RPDO arrived since [`Self::consume`].
+    pub fn has_fresh_command(&self) -> bool {
+        self.fresh
+    }
+
+    /// Marks the RPDO as used by a plant step.
+    pub fn consume(&mut self) {
+        self.fresh = false;
+    }
+
+    /// Frames dropped because the outbox was full.
+    pub fn dropped(&self) -> u64 {
+        self.dropped
+    }
+
+    /// Whether `f` is for this drive (NMT, SYNC, its SDO requests or a valid RPDO id).
+    pub fn addressed(&self, f: &CanFrame) -> bool {
+        if f.is_error() || f.is_extended() || f.is_remote() {
+            return false;
+        }
+        let id = f.id();
+        id == cob::NMT
+            || id == cob::SYNC
+            || id == cob::sdo_request(self.node)
+            || self.rpdo.iter().any(|p| p.valid() && p.cob_id == id)
+    }
+
+    fn push(&mut self, due: u64, out: Out) {
+        self.seq += 1;
+        match self.outbox.iter_mut().find(|o| o.is_none()) {
+            Some(slot) => *slot = Some((due, self.seq, out)),
+            None => self.dropped += 1,
+        }
+    }
+
+    /// Forgets everything owed (the drive was taken off the bus).
+    pub fn clear_outbox(&mut self) {
+        self.outbox = [None; OUTBOX];
+    }
+
+    fn emcy(&mut self, code: u16, now_ns: u64) {
+        let register = match code {
+            0 => 0,
+            c if c >> 12 == 0x8 => 0x11,
+            _ => 0x01,
+        };
+        let e = Emcy {
+            node: self.node,
+            error_code: code,
+            error_register: register,
+            manufacturer: [0; 5],
+        };
+        self.push(now_ns, Out::Frame(e.encode()));
+    }
+
+    /// A fault occurs (e.g. an over-current): fault reaction, then fault; EMCY `code` goes
+    /// out at `now_ns`. The cause stays until [`Self::clear_fault`].
+    pub fn raise_fault(&mut self, code: u16, now_ns: u64) {
+        self.model.raise_fault();
+        self.model.tick();
+        self.error_code = code;
+        self.emcy(code, now_ns);
+    }
+
+    /// The fault's cause is gone: a fault reset can now succeed.
+    pub fn clear_fault(&mut self) {
+        self.model.clear_fault();
+    }
+
+    fn set_controlword(&mut self, cw: u16, now_ns: u64) {
+        let before = self.model.state();
+        self.model.on_controlword(cw);
+        self.model.tick();
+        let after = self.model.state();
+        if before == DriveState::Fault && after != DriveState::Fault {
+            // Fault reset: CiA 301 announces the end of the error with EMCY 0x0000.
+            self.error_code = 0;
+            self.emcy(0, now_ns);
+        }
+        if after.is_enabled() && !before.is_enabled() {
+            // The watchdog arms with the first RPDO in this enable.
+            self.last_rpdo_ns = None;
+        }
+    }
+
+    fn leave_operational(&mut self, to: NmtState, now_ns: u64) {
+        if self.nmt == NmtState::Operational && self.model.torque_enabled() {
+            self.set_controlword(0, now_ns);
+        }
+        self.nmt = to;
+    }
+
+    /// Lets time pass to `now_ns`: the RPDO watchdog and the heartbeat producer.
+    pub fn tick(&mut self, now_ns: u64) {
+        if let Some(t) = self.last_rpdo_ns
+            && self.model.torque_enabled()
+            && now_ns.saturating_sub(t) > self.watchdog_ns
+        {
+            self.watchdog_fault = true;
+            self.raise_fault(EMCY_RPDO_TIMEOUT, now_ns);
+        }
+    }
+
+    /// Handles a frame received at `now_ns`; a reply leaves `delay_ns` later. `reading` is
+    /// the joint now (for SDO reads of actual values).
+    pub fn on_frame(
+        &mut self,
+        f: &CanFrame,
+        now_ns: u64,
+        delay_ns: u64,
+        reading: &JointReading,
+    ) -> Cia402Effect {
+        if !self.addressed(f) {
+            return Cia402Effect::NotMine;
+        }
+        let id = f.id();
+        let due = now_ns.saturating_add(delay_ns);
+        if id == cob::NMT {
+            let Ok((cmd, target)) = decode_nmt(f) else {
+                return Cia402Effect::Malformed;
+            };
+            if target.is_some_and(|n| n != self.node) {
+                return Cia402Effect::NotMine;
+            }
+            self.on_nmt(cmd, now_ns, due);
+            return Cia402Effect::Nmt;
+        }
+        if id == cob::SYNC {
+            if !f.is_empty() && f.len() != 1 {
+                return Cia402Effect::Malformed;
+            }
+            if self.nmt == NmtState::Operational {
+                self.syncs += 1;
+                for k in 0..4u8 {
+                    let p = self.tpdo[usize::from(k)];
+                    let t = u64::from(p.transmission);
+                    if p.valid() && (1..=240).contains(&t) && self.syncs.is_multiple_of(t) {
+                        self.push(due, Out::Tpdo(k));
+                    }
+                }
+            }
+            return Cia402Effect::Sync;
+        }
+        if id == cob::sdo_request(self.node) {
+            let Ok(req) = sdo::parse_request(f, self.node) else {
+                return Cia402Effect::Malformed;
+            };
+            if let Some(resp) = self.on_sdo(&req, now_ns, reading) {
+                self.push(due, Out::Frame(resp));
+            }
+            return Cia402Effect::Sdo;
+        }
+        // A valid RPDO.
+        if self.nmt != NmtState::Operational {
+            return Cia402Effect::Ignored;
+        }
+        let Some(p) = self
+            .rpdo
+            .iter()
+            .find(|p| p.valid() && p.cob_id == id)
+            .copied()
+        else {
+            return Cia402Effect::NotMine;
+        };
+        if f.len() != p.bytes() {
+            return Cia402Effect::Malformed;
+        }
+        // Communication is back: the watchdog fault's cause is gone (a reset may follow).
+        if self.watchdog_fault {
+            self.watchdog_fault = false;
+            self.model.clear_fault();
+        }
+        let mut at = 0;
+        for e in p.entries() {
+            let n = usize::from(*e as u8) / 8;
+            let Some(b) = f.data().get(at..at + n) else {
+                return Cia402Effect::Malformed;
+            };
+            let mut v = [0u8; 4];
+            if let Some(d) = v.get_mut(..n) {
+                d.copy_from_slice(b);
+            }
+            at += n;
+            let _ = self.write_object((*e >> 16) as u16, 0, v, n as u8, now_ns, true);
+        }
+        self.last_rpdo_ns = Some(now_ns);
+        self.fresh = true;
+        Cia402Effect::Rpdo
+    }
+
+    fn on_nmt(&mut self, cmd: NmtCommand, now_ns: u64, due: u64) {
+        match cmd {
+            NmtCommand::Start => self.nmt = NmtState::Operational,
+            NmtCommand::Stop => self.leave_operational(NmtState::Stopped, now_ns),
+            NmtCommand::EnterPreOperational => {
+                self.leave_operational(NmtState::PreOperational, now_ns);
+            }
+            NmtCommand::ResetNode | NmtCommand::ResetCommunication => {
+                self.leave_operational(NmtState::PreOperational, now_ns);
+                self.rpdo = Self::default_rpdo(self.node);
+                let fresh = Self::new(
+                    self.node,
+                    self.map,
+                    self.counts_per_rev,
+                    self.rated_mnm,
+                    self.watchdog_ns,
+                );
+                self.tpdo = fresh.tpdo;
+                if cmd == NmtCommand::ResetNode {
+                    self.model = fresh.model;
+                    self.target_torque = 0;
+                    self.heartbeat_ms = 0;
+                    self.heartbeat_next = None;
+                }
+                self.push(
+                    due,
+                    Out::Frame(stance_can::canopen::heartbeat_frame(
+                        self.node,
+                        NmtState::BootUp,
+                    )),
+                );
+            }
+        }
+    }
+
+    fn on_sdo(
+        &mut self,
+        req: &SdoRequest,
+        now_ns: u64,
+        reading: &JointReading,
+    ) -> Option<CanFrame> {
+        match *req {
+            SdoRequest::Upload { index, subindex } => {
+                Some(match self.read_object(index, subindex, reading) {
+                    Ok((v, len)) => {
+                        let b = v.to_le_bytes();
+                        let data = b.get(..usize::from(len)).unwrap_or(&b);
+                        sdo::upload_response(self.node, index, subindex, data).unwrap_or_else(
+                            |_| {
+                                sdo::abort_response(
+                                    self.node,
+                                    index,
+                                    subindex,
+                                    SdoAbortCode::General,
+                                )
+                            },
+                        )
+                    }
+                    Err(code) => sdo::abort_response(self.node, index, subindex, code),
+                })
+            }
+            SdoRequest::Download {
+                index,
+                subindex,
+                data,
+                len,
+            } => Some(
+                match self.write_object(index, subindex, data, len, now_ns, false) {
+                    Ok(()) => sdo::download_ack(self.node, index, subindex),
+                    Err(code) => sdo::abort_response(self.node, index, subindex, code),
+                },
+            ),
+            // The client gave up: nothing to answer.
+            SdoRequest::Abort { .. } => None,
+        }
+    }
+
+    fn counts(&self, rad: f64) -> Option<i32> {
+        let c = (rad * f64::from(self.counts_per_rev) / core::f64::consts::TAU).round();
+        c.is_finite()
+            .then(|| c.clamp(f64::from(i32::MIN), f64::from(i32::MAX)) as i32)
+    }
+
+    fn per_mille(&self, nm: f64) -> Option<i16> {
+        let pm = (nm * 1.0e6 / f64::from(self.rated_mnm)).round();
+        pm.is_finite()
+            .then(|| pm.clamp(f64::from(i16::MIN), f64::from(i16::MAX)) as i16)
+    }
+
+    fn pdo_of(&self, index: u16) -> Option<(bool, bool, usize)> {
+        // (is RPDO, is mapping, number 0–3)
+        let k = usize::from(index & 0x3);
+        match index & !0x3 {
+            0x1400 => Some((true, false, k)),
+            0x1600 => Some((true, true, k)),
+            0x1800 => Some((false, false, k)),
+            0x1A00 => Some((false, true, k)),
+            _ => None,
+        }
+    }
+
+    /// The value (zero-extended) and size in bytes of `index:sub`, or the abort code.
+    fn read_object(
+        &self,
+        index: u16,
+        sub: u8,
+        reading: &JointReading,
+    ) -> Result<(u32, u8), SdoAbortCode> {
+        use SdoAbortCode as A;
+        if let Some((rx, mapping, k)) = self.pdo_of(index) {
+            let p = if rx { &self.rpdo } else { &self.tpdo }
+                .get(k)
+                .ok_or(A::NoObject)?;
+            return match (mapping, sub) {
+                (false, 0) => Ok((2, 1)),
+                (false, 1) => Ok((p.cob_id, 4)),
+                (false, 2) => Ok((u32::from(p.transmission), 1)),
+                (true, 0) => Ok((u32::from(p.n), 1)),
+                (true, 1..=8) => Ok((p.map.get(usize::from(sub - 1)).copied().unwrap_or(0), 4)),
+                _ => Err(A::NoSubindex),
+            };
+        }
+        let one = |v: u32, len: u8| {
+            if sub == 0 {
+                Ok((v, len))
+            } else {
+                Err(A::NoSubindex)
+            }
+        };
+        let enabled = self.model.torque_enabled();
+        match index {
+            0x1000 => one(DEVICE_TYPE, 4),
+            0x1001 => one(u32::from(self.model.state() == DriveState::Fault), 1),
+            0x1017 => one(u32::from(self.heartbeat_ms), 2),
+            object::ERROR_CODE => one(u32::from(self.error_code), 2),
+            object::CONTROLWORD => one(0, 2),
+            object::STATUSWORD => one(u32::from(self.model.statusword()), 2),
+            object::MODES_OF_OPERATION | object::MODES_OF_OPERATION_DISPLAY => {
+                one(u32::from(self.model.mode_display() as u8), 1)
+            }
+            object::POSITION_ACTUAL => one(
+                self.counts(self.map.motor_position(reading.position))
+                    .ok_or(A::HardwareError)? as u32,
+                4,
+            ),
+            object::VELOCITY_ACTUAL => one(
+                self.counts(self.map.motor_velocity(reading.velocity))
+                    .ok_or(A::HardwareError)? as u32,
+                4,
+            ),
+            object::TARGET_TORQUE => one(u32::from(self.target_torque as u16), 2),
+            object::RATED_TORQUE => one(self.rated_mnm, 4),
+            object::TORQUE_ACTUAL => {
+                let t = if enabled {
+                    self.per_mille(self.map.motor_torque(reading.torque))
+                        .ok_or(A::HardwareError)?
+                } else {
+                    0
+                };
+                one(u32::from(t as u16), 2)
+            }
+            _ => Err(A::NoObject),
+        }
+    }
+
+    fn write_pdo(
+        &mut self,
+        rx: bool,
+        mapping: bool,
+        k: usize,
+        sub: u8,
+        v: u32,
+        len: u8,
+    ) -> Result<(), SdoAbortCode> {
+        use SdoAbortCode as A;
+        let p = if rx { &mut self.rpdo } else { &mut self.tpdo }
+            .get_mut(k)
+            .ok_or(A::NoObject)?;
+        let need = |want: u8| match len.cmp(&want) {
+            core::cmp::Ordering::Equal => Ok(()),
+            core::cmp::Ordering::Greater => Err(A::LengthTooHigh),
+            core::cmp::Ordering::Less => Err(A::LengthTooLow),
+        };
+        match (mapping, sub) {
+            (false, 0) => Err(A::ReadOnly),
+            (false, 1) => {
+                need(4)?;
+                let stays_valid = p.valid() && v & 0x8000_0000 == 0;
+                if stays_valid && v != p.cob_id {
+                    // A valid PDO's id cannot change (CiA 301): invalidate it first.
+                    return Err(A::ValueRange);
+                }
+                if v & 0x8000_0000 == 0 && p.n == 0 {
+                    return Err(A::ParameterIncompatible);
+                }
+                p.cob_id = v;
+                Ok(())
+            }
+            (false, 2) => {
+                need(1)?;
+                p.transmission = v as u8;
+                Ok(())
+            }
+            (true, 0) => {
+                need(1)?;
+                if p.valid() {
+                    return Err(A::ParameterIncompatible);
+                }
+                let n = v as u8;
+                let entries = p.map.get(..usize::from(n)).ok_or(A::PdoTooLong)?;
+                let bits: u32 = entries.iter().map(|e| u32::from(*e as u8)).sum();
+                if bits > 64 {
+                    return Err(A::PdoTooLong);
+                }
+                if entries.iter().any(|e| !mappable(rx, *e)) {
+                    return Err(A::CannotMap);
+                }
+                p.n = n;
+                Ok(())
+            }
+            (true, 1..=8) => {
+                need(4)?;
+                if p.valid() || p.n != 0 {
+                    return Err(A::ParameterIncompatible);
+                }
+                if !mappable(rx, v) {
+                    return Err(A::CannotMap);
+                }
+                if let Some(slot) = p.map.get_mut(usize::from(sub - 1)) {
+                    *slot = v;
+                }
+                Ok(())
+            }
+            _ => Err(A::NoSubindex),
+        }
+    }
+
+    /// Writes `len` bytes to `index:sub` (from an SDO download, or from an RPDO when
+    /// `pdo`, where the map already fixed the length).
+    fn write_object(
+        &mut self,
+        index: u16,
+        sub: u8,
+        data: [u8; 4],
+        len: u8,
+        now_ns: u64,
+        pdo: bool,
+    ) -> Result<(), SdoAbortCode> {
+        use SdoAbortCode as A;
+        let v = u32::from_le_bytes(data);
+        if let Some((rx, mapping, k)) = self.pdo_of(index) {
+            return self.write_pdo(rx, mapping, k, sub, v, len);
+        }
+        let (writable, size) = match index {
+            0x1000 => (false, 4),
+            0x1001 => (false, 1),
+            0x1017 => (true, 2),
+            object::CONTROLWORD => (true, 2),
+            object::MODES_OF_OPERATION => (true, 1),
+            object::TARGET_TORQUE => (true, 2),
+            object::ERROR_CODE
+            | object::STATUSWORD
+            | object::MODES_OF_OPERATION_DISPLAY
+            | object::TORQUE_ACTUAL => (false, 2),
+            object::POSITION_ACTUAL | object::VELOCITY_ACTUAL | object::RATED_TORQUE => (false, 4),
+            _ => return Err(A::NoObject),
+        };
+        if sub != 0 {
+            return Err(A::NoSubindex);
+        }
+        if !writable {
+            return Err(A::ReadOnly);
+        }
+        if !pdo {
+            match len.cmp(&size) {
+                core::cmp::Ordering::Greater => return Err(A::LengthTooHigh),
+                core::cmp::Ordering::Less => return Err(A::LengthTooLow),
+                core::cmp::Ordering::Equal => {}
+            }
+        }
+        match index {
+            0x1017 => {
+                self.heartbeat_ms = v as u16;
+                self.heartbeat_next = (self.heartbeat_ms > 0)
+                    .then(|| now_ns.saturating_add(u64::from(self.heartbeat_ms) * 1_000_000));
+            }
+            object::CONTROLWORD => self.set_controlword(v as u16, now_ns),
+            object::MODES_OF_OPERATION => {
+                if v as u8 as i8 != CST {
+                    return Err(A::ValueRange);
+                }
+                self.model.set_mode(CST);
+            }
+            _ => self.target_torque = v as u16 as i16,
+        }
+        Ok(())
+    }
+
+    /// The joint torque (N·m) the drive applies: the target torque in operation enabled
+    /// with mode CST while NMT operational and the watchdog has not expired; else zero.
+    pub fn joint_torque(&self, now_ns: u64) -> f64 {
+        let expired = self
+            .last_rpdo_ns
+            .is_some_and(|t| now_ns.saturating_sub(t) > self.watchdog_ns);
+        if !self.model.torque_enabled()
+            || self.model.mode_display() != CST
+            || self.nmt != NmtState::Operational
+            || expired
+        {
+            return 0.0;
+        }
+        let nm = f64::from(self.target_torque) * f64::from(self.rated_mnm) / 1.0e6;
+        self.map.joint_torque(nm)
+    }
+
+    fn tpdo_frame(&self, k: u8, reading: &JointReading) -> Option<CanFrame> {
+        let p = self.tpdo.get(usize::from(k))?;
+        if !p.valid() {
+            return None;
+        }
+        let mut buf = [0u8; 8];
+        let mut at = 0;
+        for e in p.entries() {
+            let n = usize::from(*e as u8) / 8;
+            // A value that cannot be read (a broken encoder) withholds the frame.
+            let (v, _) = self.read_object((*e >> 16) as u16, 0, reading).ok()?;
+            buf.get_mut(at..at + n)?
+                .copy_from_slice(v.to_le_bytes().get(..n)?);
+            at += n;
+        }
+        CanFrame::new_standard(p.cob_id & 0x7FF, buf.get(..at)?).ok()
+    }
+
+    /// The next frame due at or before `now_ns`, oldest first, built with `reading`.
+    pub fn pop_due(&mut self, now_ns: u64, reading: &JointReading) -> Option<CanFrame> {
+        if let Some(t) = self.heartbeat_next
+            && t <= now_ns
+        {
+            let period = u64::from(self.heartbeat_ms).max(1) * 1_000_000;
+            self.heartbeat_next = Some(t.saturating_add(period).max(now_ns));
+            return Some(stance_can::canopen::heartbeat_frame(self.node, self.nmt));
+        }
+        loop {
+            let i = self
+                .outbox
+                .iter()
+                .enumerate()
+                .filter_map(|(i, o)| o.map(|(due, seq, _)| (due, seq, i)))
+                .filter(|(due, _, _)| *due <= now_ns)
+                .min()
+                .map(|(_, _, i)| i)?;
+            let out = self.outbox.get_mut(i)?.take()?;
+            match out.2 {
+                Out::Frame(f) => return Some(f),
+                Out::Tpdo(k) => {
+                    if let Some(f) = self.tpdo_frame(k, reading) {
+                        return Some(f);
+                    }
+                }
+            }
+        }
+    }
+
+    /// When something is next due: a frame, a heartbeat or the watchdog's expiry.
+    pub fn next_due(&self) -> Option<u64> {
+        let watchdog = self
+            .last_rpdo_ns
+            .filter(|_| self.model.torque_enabled())
+            .map(|t| t.saturating_add(self.watchdog_ns).saturating_add(1));
+        self.outbox
+            .iter()
+            .flatten()
+            .map(|(due, _, _)| *due)
+            .chain(self.heartbeat_next)
+            .chain(watchdog)
+            .min()
+    }
+}
