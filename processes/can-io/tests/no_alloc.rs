@@ -161,3 +161,79 @@ fn recording_every_frame_allocates_nothing_in_the_cycle() {
     assert!(s.written + s.dropped >= 1980 * 5, "{s:?}");
     assert_eq!(s.error, None);
 }
+
+#[test]
+fn a_cia402_cycle_allocates_nothing_after_construction() {
+    use common::canopen::{CanOpenBus, Node};
+    use stance_can::canopen::NodeId;
+    use stance_can::cia402::TorqueScale;
+    use stance_can_io::drive::{Cia402Drive, Drive};
+    // A mixed set: MIT-less, two CiA 402 drives; heartbeats, EMCY, junk, a drive that goes
+    // silent and one that faults on the way.
+    let drive = |n| {
+        Drive::Cia402(Cia402Drive {
+            node: NodeId::new(n).unwrap(),
+            map: JointMap::IDENTITY,
+            counts_per_rev: 4096,
+            torque: Some(TorqueScale::new(2500).unwrap()),
+        })
+    };
+    let mut c = CanCycle::new(
+        CanOpenBus::new(vec![Node::new(1), Node::new(2)]),
+        [drive(1), drive(2)],
+        CycleSettings {
+            reply_id: REPLY_ID,
+            lost_after: 3,
+        },
+        None,
+        SafetyAuthority::new(SafetyConfig {
+            joints: [JointLimits {
+                torque_limit: 2.0,
+                position_min: -1.0,
+                position_max: 1.0,
+            }; 2],
+            safe_mode: SafeMode::Damping([1.0, 1.0]),
+            hold_cycles: 2,
+            rearm_cycles: 3,
+        }),
+    );
+    let hb = CanFrame::new_standard(0x701, &[0x05]).unwrap();
+    let emcy = CanFrame::new_standard(0x082, &[0x10, 0x23, 1, 0, 0, 0, 0, 0]).unwrap();
+    let junk = CanFrame::new_standard(0x555, &[1]).unwrap();
+    let run = |c: &mut CanCycle<CanOpenBus>, k: u64| {
+        c.bus_mut().inject(hb);
+        c.bus_mut().inject(junk);
+        if k % 50 == 5 {
+            c.bus_mut().inject(emcy);
+        }
+        if k % 50 == 10 {
+            c.bus_mut().nodes[0].answering = false;
+        }
+        if k % 50 == 20 {
+            c.bus_mut().nodes[0].answering = true;
+        }
+        if k == 300 {
+            c.bus_mut().nodes[1].statusword = 0x0218;
+        }
+        std::hint::black_box(c.sense(k, k * 1000, k * 1000 + 500));
+        let cmd = Command {
+            header: Header::new(k, 0, Role::Controller),
+            torque: [0.5, -3.0],
+            mode: CommandMode::Torque.to_raw(),
+            ..Command::default()
+        };
+        std::hint::black_box(c.act(k, (k % 30 < 25).then_some(&cmd)));
+    };
+    for k in 0..20 {
+        run(&mut c, k);
+    }
+    let n = stance_testkit::allocations_in(|| {
+        for k in 20..400 {
+            run(&mut c, k);
+        }
+    });
+    assert_eq!(n, 0, "the CiA 402 cycle allocated {n} times");
+    assert!(c.authority().counters().safe_entries > 0);
+    assert!(c.status(1).unwrap().latched_off);
+    assert!(c.counters().emcy >= 7 && c.counters().heartbeats >= 380);
+}

@@ -4,6 +4,8 @@
 
 #![allow(dead_code)]
 
+pub mod canopen;
+
 use std::collections::VecDeque;
 
 use stance_can::CanFrame;
