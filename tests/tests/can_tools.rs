@@ -364,6 +364,21 @@ fn the_hardware_example_loads_and_validates() {
         std::os::unix::fs::PermissionsExt::set_mode(&mut perm, 0o755);
         std::fs::set_permissions(&p, perm).unwrap();
     }
+    // The CiA 402 variant loads too: two CANopen drives with their encoder resolution.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/hardware-cia402.toml");
+    let cia = stance_config::load(
+        &path,
+        &stance_config::BinarySearch {
+            dirs: vec![dir.clone()],
+        },
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let j = &cia.can.as_ref().expect("[can]").joints;
+    for (joint, id) in j.iter().zip([1, 2]) {
+        assert_eq!(joint.protocol, stance_config::DriveProtocol::Cia402);
+        assert_eq!((joint.node_id, joint.model.as_deref()), (id, None));
+        assert_eq!(joint.counts_per_rev, Some(16384));
+    }
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/hardware.toml");
     let cfg = stance_config::load(&path, &stance_config::BinarySearch { dirs: vec![dir] })
         .unwrap_or_else(|e| panic!("{e}"));

@@ -140,3 +140,23 @@ fn config_names_are_the_cycle_names() {
         assert_eq!(cfg.can.unwrap().joints[0].model.as_deref(), Some(m.name()));
     }
 }
+
+#[test]
+fn the_cia402_hardware_example_builds_two_cia402_drives() {
+    let text = stance_testkit::with_stand_in_binaries(
+        include_str!("../../../config/hardware-cia402.toml"),
+        "/bin/true",
+    );
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/hardware-cia402.toml");
+    let cfg =
+        load_str(&path, &text, &BinarySearch { dirs: vec![] }).unwrap_or_else(|e| panic!("{e}"));
+    let dbc = include_str!("../../../config/can/sensors.dbc");
+    let p = stance_can_io::setup::build(cfg.can.as_ref().unwrap(), &cfg.loop_, Some(dbc)).unwrap();
+    let [k, a] = p.drives.map(|d| *d.as_cia402().expect("CiA 402"));
+    assert_eq!((k.node.get(), a.node.get()), (1, 2));
+    assert_eq!(
+        (k.counts_per_rev, k.map.direction, a.map.direction),
+        (16384, -1.0, 1.0)
+    );
+    assert_eq!(p.safety.joints[1].torque_limit, 120.0);
+}
