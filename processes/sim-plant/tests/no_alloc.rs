@@ -146,3 +146,132 @@ fn the_emulated_devices_allocate_nothing_per_cycle() {
     });
     assert_eq!(n, 0, "allocations in 300 emulated cycles");
 }
+
+#[test]
+fn the_cia402_emulation_allocates_nothing_per_frame() {
+    use stance_can::CanFrame;
+    use stance_can::canopen::{
+        CST_RPDO_MAP, CstRpdo, NmtCommand, NodeId, PDO1, PDO2, PdoKind, cst_tpdo_maps, nmt_frame,
+        remap_sequence, sdo, sync_frame,
+    };
+    use stance_can::mit::{AkModel, MitCodec, MitCommand, MitRanges, SpecialCommand};
+    use stance_config::EmulationConfig;
+    use stance_config::{CanBackend, CanConfig, CanJoint, CanSafeMode, DriveProtocol};
+    use stance_msgs::SensorsRaw;
+    use stance_sim_plant::emulation::Emulator;
+
+    // Knee MIT, ankle CiA 402 (node 2).
+    let knee = CanJoint {
+        protocol: DriveProtocol::Mit,
+        node_id: 1,
+        model: Some("AK10-9".into()),
+        gear_ratio: 2.0,
+        direction: -1.0,
+        zero_offset: 0.1,
+        torque_limit: 50.0,
+        range: (-1.0, 2.0),
+        max_temperature_c: 80.0,
+        counts_per_rev: None,
+    };
+    let ankle = CanJoint {
+        protocol: DriveProtocol::Cia402,
+        model: None,
+        node_id: 2,
+        counts_per_rev: Some(4096),
+        ..knee.clone()
+    };
+    let can = CanConfig {
+        backend: CanBackend::Virtual,
+        bus: "leg0".into(),
+        reply_id: 0,
+        startup_timeout_ms: 100,
+        reply_window_ns: 100_000,
+        lost_after_cycles: 3,
+        safe_mode: CanSafeMode::ZeroTorque,
+        joints: [knee, ankle],
+        sensors: None,
+        log: None,
+    };
+    let mut e = Emulator::new(&can, &EmulationConfig::default(), None, 1).unwrap();
+    let node = NodeId::new(2).unwrap();
+    let mit = MitCodec::new(1, MitRanges::for_model(AkModel::Ak10_9));
+    // Set-up (may allocate): motor mode, the CST map, mode 10, NMT start, enable.
+    let mut setup = vec![mit.special(SpecialCommand::EnterMotorMode)];
+    setup.extend(
+        remap_sequence(node, PdoKind::Rpdo, PDO1, &CST_RPDO_MAP, Some(1))
+            .unwrap()
+            .iter()
+            .map(|s| s.frame),
+    );
+    for (num, m) in [PDO1, PDO2].into_iter().zip(cst_tpdo_maps()) {
+        setup.extend(
+            remap_sequence(node, PdoKind::Tpdo, num, &m, Some(1))
+                .unwrap()
+                .iter()
+                .map(|s| s.frame),
+        );
+    }
+    setup.push(sdo::download_i8(node, 0x6060, 0, 10));
+    setup.push(nmt_frame(NmtCommand::Start, Some(node)));
+    for cw in [0x06, 0x0F] {
+        setup.push(
+            CstRpdo {
+                controlword: cw,
+                target_torque: 0,
+            }
+            .encode(node),
+        );
+    }
+    let mut t = 1_000_000u64;
+    for f in &setup {
+        e.on_frame(f, t);
+        while e.due_reply(t + 400_000).is_some() {}
+        t += 10_000;
+    }
+    let mut raw = SensorsRaw::default();
+    raw.joints[1].position = 0.2;
+    raw.joints[1].velocity = -0.5;
+    e.set_reading(&raw);
+    let cmd = mit.encode_command(&MitCommand::torque(3.0)).unwrap().0;
+    let rpdo = CstRpdo {
+        controlword: 0x0F,
+        target_torque: 100,
+    }
+    .encode(node);
+    let upload: CanFrame = sdo::upload_request(node, 0x6041, 0);
+    let cycle = |e: &mut Emulator, t: u64, i: u64| {
+        e.on_frame(&cmd, t);
+        e.on_frame(&rpdo, t);
+        assert!(e.step_due(t));
+        std::hint::black_box(e.take_step(t));
+        e.on_frame(&sync_frame(), t);
+        if i % 50 == 7 {
+            e.on_frame(&upload, t);
+        }
+        e.set_reading(&raw);
+        let mut n = 0;
+        while let Some(f) = e.due_reply(t + 400_000) {
+            std::hint::black_box(f);
+            n += 1;
+        }
+        // MIT reply, TPDO1, TPDO2 (and the SDO answer now and then).
+        assert!(n >= 3, "{n} frames");
+        std::hint::black_box(e.next_due());
+    };
+    for i in 0..10 {
+        cycle(&mut e, t, i);
+        t += 1_000_000;
+    }
+    let n = stance_testkit::allocations_in(|| {
+        for i in 0..300 {
+            cycle(&mut e, t, i);
+            t += 1_000_000;
+        }
+    });
+    assert_eq!(
+        n, 0,
+        "allocations in 300 emulated cycles with a CiA 402 drive"
+    );
+    let a = e.drives()[1].as_cia402().unwrap();
+    assert_eq!(a.statusword() & 0x6F, 0x27, "operation enabled throughout");
+}
