@@ -13,7 +13,8 @@ use std::time::Duration;
 use crossbeam::queue::ArrayQueue;
 use stance_msgs::{HealthDetail, N_JOINTS, ProcessState};
 
-use crate::cycle::{CycleSettings, DriveStatus, MitDrive, drive_report};
+use crate::cycle::{CycleSettings, DriveStatus, drive_report};
+use crate::drive::Drive;
 
 /// One change of can-io's state.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -67,7 +68,7 @@ pub struct TransitionReporter {
 impl TransitionReporter {
     /// Starts the reporter for these drives (set-up; allocates and spawns).
     pub fn start(
-        drives: [MitDrive; N_JOINTS],
+        drives: [Drive; N_JOINTS],
         settings: CycleSettings,
     ) -> std::io::Result<(Self, TransitionSender)> {
         let shared = Arc::new(Shared {
@@ -112,7 +113,7 @@ impl TransitionReporter {
     }
 }
 
-fn log(t: &Transition, drives: &[MitDrive; N_JOINTS], settings: &CycleSettings) {
+fn log(t: &Transition, drives: &[Drive; N_JOINTS], settings: &CycleSettings) {
     let report = drive_report(drives, settings, &t.drives).unwrap_or_default();
     if t.to == ProcessState::Safe && t.from != ProcessState::Safe {
         tracing::warn!(
