@@ -203,6 +203,49 @@ fn the_full_set_over_the_virtual_bus_walks_like_the_direct_simulation() {
     }
 }
 
+/// The same set with CiA 402 drives (knee and ankle, CST over PDOs) walks over the virtual
+/// bus: can-io maps the emulated drives' PDOs over SDO, enables them and drives them with
+/// RPDO + SYNC every cycle, in lockstep so the run does not depend on the machine.
+#[test]
+fn cia402_drives_over_the_virtual_bus_walk_too() {
+    built();
+    let dir = scratch_dir("sim-can-cia402");
+    let cfg = variant(&dir, |t| {
+        let t = t.replace(
+            "protocol = \"mit\"\nnode_id = 1\nmodel = \"AK10-9\"",
+            "protocol = \"cia402\"\nnode_id = 1\ncounts_per_rev = 16384",
+        );
+        t.replace(
+            "protocol = \"mit\"\nnode_id = 2\nmodel = \"AK10-9\"",
+            "protocol = \"cia402\"\nnode_id = 2\ncounts_per_rev = 16384",
+        )
+    });
+    let text = std::fs::read_to_string(&cfg).unwrap();
+    assert_eq!(text.matches("protocol = \"cia402\"").count(), 2, "{text}");
+    let mut args = LOCKSTEP.to_vec();
+    args[3] = "sim.stop_after_s=4";
+    let (can, stdout) = run_summary(&cfg, &args, &dir, "cia402");
+    assert!(stdout.contains("walking:"), "no walking section:\n{stdout}");
+    assert_eq!(can["cycle_owner"], "can-io", "{can}");
+    assert_eq!(can["cycles"], 4000, "{can}");
+    assert_eq!(can["deadline_misses"], 0, "{can}");
+    assert_eq!(
+        can["processes"][5]["dropped_samples"], 0,
+        "{}",
+        can["processes"][5]
+    );
+    assert_eq!(can["safe_entries"].as_u64().unwrap(), 0, "{can}");
+    assert!(
+        can["walk"]["strides"].as_u64().unwrap() >= 2,
+        "{}",
+        can["walk"]
+    );
+    // PD-like swing tracking over CiA 402 as over MIT: a wrong scaling (per mille of rated
+    // torque, counts per revolution) or sign gives tenths of a radian.
+    let swing = can["walk"]["swing"]["knee_rms"].as_f64().unwrap();
+    assert!(swing < 0.2, "swing knee RMS {swing:.3} rad over CiA 402");
+}
+
 /// Everything the observer collected, with the time it saw each sample.
 #[derive(Default)]
 struct Seen {

@@ -3,6 +3,7 @@
 
 use stance_can::mit::{AkModel, MitCodec, MitRanges};
 use stance_can_io::cycle::{CycleSettings, DriveStatus, MitDrive};
+use stance_can_io::drive::Drive;
 use stance_can_io::joint::JointMap;
 use stance_can_io::transitions::{Transition, TransitionReporter};
 use stance_msgs::{HealthDetail, ProcessState};
@@ -14,10 +15,12 @@ fn reporter() -> (
     TransitionReporter,
     stance_can_io::transitions::TransitionSender,
 ) {
-    let drive = |id, model| MitDrive {
-        codec: MitCodec::new(id, MitRanges::for_model(model)),
-        map: JointMap::IDENTITY,
-        max_temperature_c: 80.0,
+    let drive = |id, model| {
+        Drive::Mit(MitDrive {
+            codec: MitCodec::new(id, MitRanges::for_model(model)),
+            map: JointMap::IDENTITY,
+            max_temperature_c: 80.0,
+        })
     };
     TransitionReporter::start(
         [drive(1, AkModel::Ak10_9), drive(2, AkModel::Ak80_9)],

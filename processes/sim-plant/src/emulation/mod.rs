@@ -116,6 +116,14 @@ impl EmulatedDrive {
         }
     }
 
+    /// Marks the drive's command used (by a step, or by the release of the leg).
+    fn consume(&mut self) {
+        match self {
+            Self::Mit(d) => d.consume(),
+            Self::Cia402(d) => d.consume(),
+        }
+    }
+
     /// The MIT drive, if it is one.
     pub fn as_mit(&self) -> Option<&MitDriveEmu> {
         match self {
