@@ -3,10 +3,10 @@
 //! what the process set computes, cycle for cycle, for tests that check behaviour (force
 //! estimate against the truth, tracking per controller) quickly and deterministically.
 
-use stance_config::SimConfig;
+use stance_config::{FusionSettings, GaitSource, RunConfig, SimConfig};
 use stance_control::law::{ControlLaw, LawConfig};
 use stance_estimate::{
-    Applied, Fusion, FusionConfig, ResidualConfig, ResidualEstimator, ResidualSample, force_sample,
+    Applied, Fusion, ResidualConfig, ResidualEstimator, ResidualSample, force_sample,
 };
 use stance_gait::{BuildOptions, GaitReference, build_from_gait_csv};
 use stance_model::{Coords, Model, TermFrames};
@@ -53,6 +53,71 @@ pub struct ChainOptions {
     /// Feed the residual estimator the plant's true q, q̇ instead of the fused state (to
     /// separate the estimator from the state estimate it differences).
     pub residual_from_truth: bool,
+    /// Fusion's tunables.
+    pub fusion: FusionSettings,
+    /// Cut-off of the residual's model-side filter (Hz); `None`: none.
+    pub residual_cutoff_hz: Option<f64>,
+    /// Fit options of the reference (fitted to the shipped gait table).
+    pub gait: BuildOptions,
+    /// Give the controller (and the residual) the plant's true q, q̇ in place of the fused
+    /// ones, with τ re-evaluated on them (fusion's domain is kept): separates the control
+    /// law from the state estimate.
+    pub state_from_truth: bool,
+}
+
+impl ChainOptions {
+    /// The stance law `kind`'s chain with every other default: the plant of `sim`, the
+    /// force source the kind needs, fusion's defaults, N = 1, the residual's model side
+    /// filtered like the fused velocities (as the loader does by default).
+    pub fn new(sim: SimConfig, law: LawConfig) -> Self {
+        let fusion = FusionSettings::default();
+        Self {
+            sim,
+            force_source: law.force_source(),
+            law,
+            window: 1,
+            residual_from_truth: false,
+            residual_cutoff_hz: Some(fusion.joints.velocity_cutoff_hz),
+            fusion,
+            gait: BuildOptions::default(),
+            state_from_truth: false,
+        }
+    }
+
+    /// The chain a run configuration describes: its `[sim]`, `[controller]`, `[force]`,
+    /// `[fusion]` and `[gait]` (which must be the shipped stride table, fitted with any
+    /// options). The solver's wall-clock limit is removed, as `stance compare` does.
+    pub fn from_run(run: &RunConfig) -> Result<Self, String> {
+        let sim = run.sim.clone().ok_or("the configuration has no [sim]")?;
+        let gait = match run.gait.as_ref().map(|g| &g.source) {
+            Some(GaitSource::StrideTable { options, .. }) => *options,
+            None => BuildOptions::default(),
+            Some(GaitSource::Coefficients { .. }) => {
+                return Err(
+                    "the chain fits the shipped stride table; [gait] names a coefficients file"
+                        .into(),
+                );
+            }
+        };
+        let mut law = run.controller.law;
+        if let stance_qp::QpSettings::Tuned { max_iter, .. } = law.idclf.settings {
+            law.idclf.settings = stance_qp::QpSettings::Tuned {
+                max_iter,
+                time_limit_s: f64::INFINITY,
+            };
+        }
+        Ok(Self {
+            sim,
+            law,
+            force_source: run.force.source,
+            window: run.force.residual.window,
+            residual_from_truth: false,
+            fusion: run.fusion,
+            residual_cutoff_hz: run.force.residual.applied_cutoff_hz,
+            gait,
+            state_from_truth: false,
+        })
+    }
 }
 
 /// The chain's parts.
@@ -66,33 +131,42 @@ pub struct Chain {
     law: ControlLaw,
     source: ForceSource,
     residual_from_truth: bool,
+    state_from_truth: bool,
+    phases: [stance_gait::PhaseVariable; 2],
     last_command: Command,
     last_truth: SimTruth,
 }
 
 /// The reference fitted to the shipped gait data with default options.
 pub fn reference() -> GaitReference {
-    build_from_gait_csv(GAIT, &BuildOptions::default())
-        .expect("gait fit")
-        .0
+    reference_with(&BuildOptions::default())
+}
+
+/// The reference fitted to the shipped gait data with `options`.
+pub fn reference_with(options: &BuildOptions) -> GaitReference {
+    build_from_gait_csv(GAIT, options).expect("gait fit").0
 }
 
 impl Chain {
     /// Builds everything from the shipped model and gait data.
     pub fn new(opts: &ChainOptions) -> Self {
-        let plant = Plant::from_texts(URDF, GAIT, &opts.sim, PERIOD_NS).expect("plant");
         let model = Model::<N_DOF>::from_urdf_str(URDF).expect("model");
+        let reference = reference_with(&opts.gait);
+        let gait = stance_gait::data::parse_gait_csv(GAIT).expect("gait data");
+        let plant =
+            Plant::new(model.clone(), &gait, &reference, &opts.sim, PERIOD_NS).expect("plant");
         let frames = TermFrames::lookup(&model).expect("frames");
-        let reference = reference();
-        let fusion_cfg = FusionConfig::new(*reference.stance.phase(), *reference.swing.phase());
+        let fusion_cfg = opts
+            .fusion
+            .config(*reference.stance.phase(), *reference.swing.phase());
         let fusion = Fusion::new(&model, fusion_cfg).expect("fusion");
         let residual = ResidualEstimator::new(ResidualConfig {
             window: opts.window,
-            // As the loader does: the model side lags like the filtered velocities.
-            applied_cutoff_hz: Some(fusion_cfg.joints.velocity_cutoff_hz),
+            applied_cutoff_hz: opts.residual_cutoff_hz,
             ..ResidualConfig::default()
         })
         .expect("residual");
+        let phases = [*reference.stance.phase(), *reference.swing.phase()];
         let law = ControlLaw::new(&model, reference, opts.law).expect("law");
         Self {
             plant,
@@ -103,6 +177,8 @@ impl Chain {
             law,
             source: opts.force_source,
             residual_from_truth: opts.residual_from_truth,
+            state_from_truth: opts.state_from_truth,
+            phases,
             last_command: Command::default(),
             last_truth: SimTruth::default(),
         }
@@ -120,10 +196,29 @@ impl Chain {
 
     /// Runs one cycle.
     pub fn step(&mut self) -> CycleRecord {
-        let raw = self.plant.sense().expect("sense");
-        let state = self
+        self.try_step().expect("plant")
+    }
+
+    /// Runs one cycle; the plant's error if it fails (diverged, model rejected the state).
+    pub fn try_step(&mut self) -> Result<CycleRecord, stance_sim_plant::StepError> {
+        let raw = self.plant.sense()?;
+        let mut state = self
             .fusion
             .step(&self.model, &raw, raw.header.stamp_ns as f64 * 1e-9);
+        if self.state_from_truth {
+            let (q, qd) = self.plant.state();
+            state.q = q.into();
+            state.qd = qd.into();
+            let phase = match state.domain() {
+                Some(stance_msgs::Domain::Stance) => Some(&self.phases[0]),
+                Some(stance_msgs::Domain::Swing) => Some(&self.phases[1]),
+                _ => None,
+            };
+            if let Some(Ok(p)) = phase.map(|v| v.evaluate(q.as_slice(), qd.as_slice())) {
+                state.tau = p.tau;
+                state.tau_dot = p.tau_dot;
+            }
+        }
         let force = if self.residual_from_truth {
             let (q, qd) = self.plant.state();
             let mut truth_state = state;
@@ -142,17 +237,17 @@ impl Chain {
             }
             _ => [0.0; 2],
         };
-        let truth = *self.plant.step(torque).expect("plant step");
+        let truth = *self.plant.step(torque)?;
         self.last_command = command;
         self.last_truth = truth;
-        CycleRecord {
+        Ok(CycleRecord {
             raw,
             state,
             force,
             command,
             diag,
             truth,
-        }
+        })
     }
 
     /// The force sample force-est would publish for `state` (k), from the command of k−1.

@@ -17,16 +17,15 @@ fn options(kind: ControllerKind, source: ForceSource) -> ChainOptions {
         max_iter: 50,
         time_limit_s: f64::INFINITY,
     };
-    ChainOptions {
-        sim: SimConfig {
+    let mut opts = ChainOptions::new(
+        SimConfig {
             clock: SimClock::Lockstep,
             ..SimConfig::default()
         },
         law,
-        force_source: source,
-        window: 1,
-        residual_from_truth: false,
-    }
+    );
+    opts.force_source = source;
+    opts
 }
 
 fn walk(kind: ControllerKind, source: ForceSource, cycles: usize) -> Vec<CycleRecord> {

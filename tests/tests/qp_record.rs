@@ -58,12 +58,12 @@ fn dense(p: &QpProblem) -> Value {
 }
 
 fn record(kind: ControllerKind, source: ForceSource, out: &mut Vec<Value>) {
-    let opts = ChainOptions {
-        sim: SimConfig {
+    let mut opts = ChainOptions::new(
+        SimConfig {
             clock: SimClock::Lockstep,
             ..SimConfig::default()
         },
-        law: LawConfig {
+        LawConfig {
             kind,
             idclf: IdClfQpConfig {
                 // The controller's settings without the wall-clock cap: with it, a solve
@@ -77,10 +77,8 @@ fn record(kind: ControllerKind, source: ForceSource, out: &mut Vec<Value>) {
             },
             ..LawConfig::default()
         },
-        force_source: source,
-        window: 1,
-        residual_from_truth: false,
-    };
+    );
+    opts.force_source = source;
     let mut chain = Chain::new(&opts);
     let mut qp_cycles = 0usize;
     let mut taken = 0usize;

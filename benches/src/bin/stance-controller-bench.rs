@@ -12,7 +12,7 @@ use stance_estimate::{
     Applied, Fusion, FusionConfig, ResidualConfig, ResidualEstimator, ResidualSample,
 };
 use stance_model::Coords;
-use stance_msgs::{ControllerKind, Domain, ForceSource, QpStatus as WireQpStatus};
+use stance_msgs::{ControllerKind, Domain, QpStatus as WireQpStatus};
 use stance_qp::QpSettings;
 use stance_rt::{LatencyStats, MonotonicClock};
 use stance_tests::closed_loop::{Chain, ChainOptions, reference};
@@ -49,16 +49,13 @@ fn main() -> anyhow::Result<()> {
         max_iter: 50,
         time_limit_s: f64::INFINITY,
     };
-    let opts = ChainOptions {
-        sim: stance_config::SimConfig {
+    let opts = ChainOptions::new(
+        stance_config::SimConfig {
             clock: stance_config::SimClock::Lockstep,
             ..stance_config::SimConfig::default()
         },
         law,
-        force_source: ForceSource::Estimated,
-        window: 1,
-        residual_from_truth: false,
-    };
+    );
     let mut chain = Chain::new(&opts);
     let n = (args.seconds * 1000.0) as usize;
     let records: Vec<_> = (0..n).map(|_| chain.step()).collect();

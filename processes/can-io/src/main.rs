@@ -188,9 +188,22 @@ fn run_with<B: Bus>(
     let mut last_latency_ns = 0;
     let mut periodic = PeriodicLoop::new(MonotonicClock, lp.period_ns);
     let mut k = 0u64;
+    // Lockstep: no further ahead of the logger and the launcher's observer than they take.
+    let mut acks = if pacing.lockstep {
+        Some(stance_process::AckGate::new(&ctx.ipc)?)
+    } else {
+        None
+    };
+    let mut readers_given_up = 0u64;
     while !ctx.term.is_raised() && pacing.stop_after.is_none_or(|n| k < n) {
         if !pacing.lockstep {
             periodic.wait_next();
+        }
+        if let Some(gate) = acks.as_mut()
+            && let stance_process::AckWait::GaveUp(_) =
+                gate.wait(k, MonotonicClock::now() + pacing.command_wait_ns)
+        {
+            readers_given_up += 1;
         }
         let t_k = MonotonicClock::now();
         let mut raw = *cycle.sense(k, t_k, t_k + pacing.reply_wait_ns());
@@ -264,6 +277,11 @@ fn run_with<B: Bus>(
     );
     if unlogged > 0 {
         tracing::warn!("can-io: {logged} transitions logged, {unlogged} not (report queue full)");
+    }
+    if readers_given_up > 0 {
+        tracing::warn!(
+            "can-io: {readers_given_up} reader(s) (logger, launcher) stopped acknowledging in lockstep and were no longer waited for"
+        );
     }
     Ok(())
 }

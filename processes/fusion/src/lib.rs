@@ -115,6 +115,7 @@ fn add(a: FusionCounters, b: FusionCounters) -> FusionCounters {
         invalid_contact: a.invalid_contact + b.invalid_contact,
         invalid_load_cell: a.invalid_load_cell + b.invalid_load_cell,
         invalid_insole: a.invalid_insole + b.invalid_insole,
+        flat_foot: a.flat_foot + b.flat_foot,
     }
 }
 

@@ -1,14 +1,26 @@
-//! The launcher's observer: a thread that takes every `diag/controller` and `force` sample of
-//! the run (deep buffers, event wake-ups) and feeds the walking metrics of the summary. It
-//! only reads: the loop never waits for it, and what it could not take is counted.
+//! The launcher's observer: a thread that takes every `diag/controller`, `force`, `state` and
+//! `sim/truth` sample of the run (deep buffers, event wake-ups) and feeds the walking metrics
+//! of the summary. In real time the loop never waits for it, and what it could not take is
+//! counted; in lockstep it acknowledges on `ack` how far it has read, and the cycle owner
+//! does not run further ahead than it can take (the summary is then complete).
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::thread::JoinHandle;
 
 use stance_ipc::{Deadline, Ipc, MAX_BUFFER, RunId, WaitStrategy};
-use stance_metrics::{WalkMetrics, WalkSummary};
-use stance_msgs::{ControllerDiag, Force};
+use stance_metrics::{WalkMetrics, WalkSettings, WalkSummary};
+use stance_msgs::{ControllerDiag, Force, Role, SimTruth, State};
+
+/// The metrics' settings of a run: the human's cadence, the controller's torque limits, the
+/// cycle period.
+pub fn walk_settings(config: &stance_config::RunConfig) -> WalkSettings {
+    WalkSettings {
+        cadence_spm: config.sim.as_ref().map(|s| s.human.cadence_spm),
+        torque_limit: config.controller.law.idclf.torque_limit,
+        period_s: config.loop_.period_ns as f64 * 1e-9,
+    }
+}
 
 /// Wake-up when nothing arrives, to look at the stop flag (ns).
 const IDLE_NS: u64 = 20_000_000;
@@ -35,7 +47,12 @@ impl Observer {
     /// at SCHED_FIFO `priority` when given (below every process of the loop, so it never
     /// delays the loop but is not starved by ordinary load either: a free-running lockstep
     /// walk on a busy machine otherwise outran its buffers).
-    pub fn start(run: &RunId, warmup_ns: u64, priority: Option<u8>) -> anyhow::Result<Self> {
+    pub fn start(
+        run: &RunId,
+        settings: WalkSettings,
+        warmup_ns: u64,
+        priority: Option<u8>,
+    ) -> anyhow::Result<Self> {
         let stop = Arc::new(AtomicBool::new(false));
         let flag = stop.clone();
         let run = run.clone();
@@ -60,9 +77,13 @@ impl Observer {
                     let diags =
                         ipc.subscriber::<ControllerDiag>(MAX_BUFFER, WaitStrategy::Event)?;
                     let forces = ipc.subscriber::<Force>(MAX_BUFFER, WaitStrategy::Spin)?;
-                    Ok((ipc, diags, forces))
+                    let states = ipc.subscriber::<State>(MAX_BUFFER, WaitStrategy::Spin)?;
+                    let truths = ipc.subscriber::<SimTruth>(MAX_BUFFER, WaitStrategy::Spin)?;
+                    let mut acks = stance_process::AckPublisher::new(&ipc, Role::Launcher)?;
+                    acks.announce();
+                    Ok((ipc, diags, forces, states, truths, acks))
                 })();
-                let (_ipc, mut diags, mut forces) = match opened {
+                let (_ipc, mut diags, mut forces, mut states, mut truths, mut acks) = match opened {
                     Ok(v) => {
                         let _ = ready_tx.send(Ok(()));
                         v
@@ -72,7 +93,7 @@ impl Observer {
                         return Err(e);
                     }
                 };
-                let mut m = WalkMetrics::with_warmup(warmup_ns);
+                let mut m = WalkMetrics::with_settings(settings, warmup_ns);
                 let mut diag_samples = 0u64;
                 loop {
                     let stopping = flag.load(Ordering::Acquire);
@@ -99,11 +120,27 @@ impl Observer {
                         _ if stopping => break,
                         _ => {}
                     }
+                    // The truth of cycle k is published last in cycle k: take the states
+                    // first, then the truths, and acknowledge the newest truth.
+                    while let Ok(Some(s)) = states.try_next() {
+                        m.push_state(&s);
+                    }
+                    let mut newest = None;
+                    while let Ok(Some(t)) = truths.try_next() {
+                        newest = Some(t.header.seq);
+                        m.push_truth(&t);
+                    }
+                    if let Some(k) = newest {
+                        acks.ack(k);
+                    }
                 }
                 Ok(Observed {
                     walk: m.summary(),
                     diag_samples,
-                    missed: diags.stats().seq_gaps + forces.stats().seq_gaps,
+                    missed: diags.stats().seq_gaps
+                        + forces.stats().seq_gaps
+                        + states.stats().seq_gaps
+                        + truths.stats().seq_gaps,
                 })
             })?;
         match ready_rx.recv() {

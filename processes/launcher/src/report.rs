@@ -8,8 +8,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use serde::Serialize;
-use stance_metrics::{WalkMetrics, WalkSummary};
-use stance_msgs::{ControllerDiag, Force, Health, Role};
+use stance_metrics::{WalkMetrics, WalkSettings, WalkSummary};
+use stance_msgs::{ControllerDiag, Force, Health, Role, SimTruth, State};
 use stance_record::Recording;
 
 use crate::summary::LatencyUs;
@@ -56,8 +56,11 @@ pub struct Report {
 pub fn report_of(rec: &Recording, file: &str, warmup_s: f64) -> anyhow::Result<Report> {
     let diags = rec.samples::<ControllerDiag>()?;
     let forces = rec.samples::<Force>()?;
+    let states = rec.samples::<State>()?;
+    let truths = rec.samples::<SimTruth>()?;
     let health = rec.samples::<Health>()?;
-    // Cycle order, force k before diag k, as the observer of a live run sees them.
+    // Cycle order — force k, diag k, state k, truth k — as the observer of a live run takes
+    // them (the metrics pair by seq, so the order within a cycle does not change them).
     let mut events: Vec<(u64, u8, usize)> = forces
         .iter()
         .enumerate()
@@ -68,14 +71,27 @@ pub fn report_of(rec: &Recording, file: &str, warmup_s: f64) -> anyhow::Result<R
                 .enumerate()
                 .map(|(i, d)| (d.sample.header.seq, 1, i)),
         )
+        .chain(
+            states
+                .iter()
+                .enumerate()
+                .map(|(i, s)| (s.sample.header.seq, 2, i)),
+        )
+        .chain(
+            truths
+                .iter()
+                .enumerate()
+                .map(|(i, t)| (t.sample.header.seq, 3, i)),
+        )
         .collect();
     events.sort_unstable();
-    let mut m = WalkMetrics::with_warmup((warmup_s * 1e9) as u64);
+    let mut m = WalkMetrics::with_settings(settings_of(rec), (warmup_s * 1e9) as u64);
     for (_, kind, i) in events {
-        if kind == 0 {
-            m.push_force(&forces[i].sample);
-        } else {
-            m.push_diag(&diags[i].sample);
+        match kind {
+            0 => m.push_force(&forces[i].sample),
+            1 => m.push_diag(&diags[i].sample),
+            2 => m.push_state(&states[i].sample),
+            _ => m.push_truth(&truths[i].sample),
         }
     }
     // With can-io in the set it owns the cycle (an emulating sim-plant sits behind the bus).
@@ -110,6 +126,25 @@ pub fn report_of(rec: &Recording, file: &str, warmup_s: f64) -> anyhow::Result<R
             .unwrap_or_default(),
         walk: m.summary(),
     })
+}
+
+/// The metrics' settings the logger wrote into the file's `run` metadata (cadence, torque
+/// limits, period); the defaults for what a file does not say.
+fn settings_of(rec: &Recording) -> WalkSettings {
+    let d = WalkSettings::default();
+    let run = rec.metadata("run");
+    let get = |k: &str| {
+        run.and_then(|m| m.get(k))
+            .and_then(|v| v.parse::<f64>().ok())
+    };
+    WalkSettings {
+        cadence_spm: get("cadence_spm"),
+        torque_limit: [
+            get("torque_limit_knee").unwrap_or(d.torque_limit[0]),
+            get("torque_limit_ankle").unwrap_or(d.torque_limit[1]),
+        ],
+        period_s: get("period_ns").map_or(d.period_s, |ns| ns * 1e-9),
+    }
 }
 
 /// Entry point.

@@ -173,6 +173,7 @@ impl Launcher {
             .filter(|p| *p >= 1);
         let observer = Some(crate::observe::Observer::start(
             &run_id,
+            crate::observe::walk_settings(&config),
             (args.warmup * 1e9) as u64,
             observer_priority,
         )?);

@@ -181,14 +181,56 @@ fn deg(rad: f64) -> f64 {
     rad.to_degrees()
 }
 
+/// The walk against the simulator's truth.
+fn print_truth(t: &stance_metrics::TruthWalk) {
+    let expected = t
+        .expected_heel_strikes
+        .map(|e| format!(" (the cadence implies {e:.1} in {:.1} s)", t.duration_s))
+        .unwrap_or_default();
+    println!(
+        "  true walk:        {} heel strikes{expected}, stance {:.1} % of cycles",
+        t.heel_strikes,
+        100.0 * t.stance_share
+    );
+    println!(
+        "  true tracking:    stance knee {:.2}°, ankle {:.2}° ({} cycles); swing knee {:.2}°, ankle {:.2}° ({} cycles)",
+        deg(t.stance.knee_rms),
+        deg(t.stance.ankle_rms),
+        t.stance.cycles,
+        deg(t.swing.knee_rms),
+        deg(t.swing.ankle_rms),
+        t.swing.cycles
+    );
+    println!(
+        "  chatter:          {:.1} % (knee), {:.1} % (ankle) of the true joint velocity's power above {:.0} Hz",
+        100.0 * t.chatter[0],
+        100.0 * t.chatter[1],
+        stance_metrics::truth::CHATTER_HZ
+    );
+    println!(
+        "  torque at limit:  {} cycles ({:.2} %)",
+        t.torque_at_limit,
+        100.0 * t.torque_at_limit_share
+    );
+    if t.fused_cycles > 0 {
+        println!(
+            "  fused vs truth:   joint velocity RMS knee {:.3}, ankle {:.3} rad/s; pitch max {:.4} rad, RMS {:.4} rad",
+            t.fused_velocity_rms[0], t.fused_velocity_rms[1], t.fused_pitch_max, t.fused_pitch_rms
+        );
+    }
+}
+
 /// The walking section of the summary (also `stance report`).
 pub fn print_walk(w: &stance_metrics::WalkSummary, missed: u64) {
     println!(
-        "  walking:          {} strides, {} controller cycles",
+        "  walking:          {} strides (fused heel strikes), {} controller cycles",
         w.strides, w.cycles
     );
+    if let Some(t) = &w.truth {
+        print_truth(t);
+    }
     println!(
-        "  tracking RMS:     stance knee {:.2}°, ankle {:.2}° ({} cycles); swing knee {:.2}°, ankle {:.2}° ({} cycles)",
+        "  tracking RMS:     (vs the fused state) stance knee {:.2}°, ankle {:.2}° ({} cycles); swing knee {:.2}°, ankle {:.2}° ({} cycles)",
         deg(w.stance.knee_rms),
         deg(w.stance.ankle_rms),
         w.stance.cycles,
@@ -214,7 +256,19 @@ pub fn print_walk(w: &stance_metrics::WalkSummary, missed: u64) {
     print_force_fit("force vs truth:  ", &w.force);
     print_force_fit("… in swing:      ", &w.force_swing);
     if w.safe_commands > 0 {
-        println!("  safe commands:    {} (invalid input)", w.safe_commands);
+        let reasons: Vec<String> = w
+            .safe_by_reason
+            .nonzero()
+            .iter()
+            .map(|(r, n)| format!("{r} {n}"))
+            .collect();
+        println!(
+            "  safe commands:    {} ({})",
+            w.safe_commands,
+            reasons.join(", ")
+        );
+    } else {
+        println!("  safe commands:    0");
     }
     if missed > 0 {
         println!("  observer missed:  {missed} samples (metrics are over what it saw)");

@@ -34,13 +34,20 @@ fn run_info(ctx: &ProcessContext) -> RunInfo {
     if let Some(rev) = option_env!("STANCE_GIT_REV") {
         versions.insert("git".to_owned(), rev.to_owned());
     }
-    let run = BTreeMap::from([
+    let limit = ctx.run.controller.law.idclf.torque_limit;
+    let mut run = BTreeMap::from([
         ("run_id".to_owned(), ctx.ipc.run().to_string()),
         ("name".to_owned(), ctx.run.name.clone()),
         ("config".to_owned(), ctx.run.path.display().to_string()),
         ("logger".to_owned(), ctx.me.name.clone()),
         ("period_ns".to_owned(), ctx.run.loop_.period_ns.to_string()),
+        // What `stance report` needs for the walk's figures against the truth.
+        ("torque_limit_knee".to_owned(), limit[0].to_string()),
+        ("torque_limit_ankle".to_owned(), limit[1].to_string()),
     ]);
+    if let Some(sim) = &ctx.run.sim {
+        run.insert("cadence_spm".to_owned(), sim.human.cadence_spm.to_string());
+    }
     let config_name = ctx
         .run
         .path
@@ -59,7 +66,22 @@ fn run(args: &Args) -> anyhow::Result<()> {
     let mut ctx = ProcessContext::start(&args.common, Role::Logger)?;
     let cwd = std::env::current_dir().context("reading the working directory")?;
     let path = output_path(args.out.as_deref(), &args.common.run_id, &cwd);
-    let mut taps = Taps::subscribe(&ctx.ipc, DEPTH, ctx.wait_strategy(), &args.can_buses)?;
+    let lockstep = ctx
+        .run
+        .sim
+        .as_ref()
+        .is_some_and(|s| s.clock == stance_config::SimClock::Lockstep);
+    let mut taps = Taps::subscribe(
+        &ctx.ipc,
+        DEPTH,
+        ctx.wait_strategy(),
+        &args.can_buses,
+        lockstep,
+    )?;
+    // In lockstep the cycle owner waits for this logger's acknowledgements (complete
+    // recordings); in real time they are sent and nobody waits.
+    let mut acks = stance_process::AckPublisher::new(&ctx.ipc, Role::Logger)?;
+    acks.announce();
     let file = FileWriter::create(
         &path,
         &taps.declared(),
@@ -87,6 +109,9 @@ fn run(args: &Args) -> anyhow::Result<()> {
         if let Err(e) = taps.wait_and_drain(&tx, DRAIN_EVERY_NS) {
             failure = Some(e);
             break;
+        }
+        if let Some(cycle) = taps.newest_cycle() {
+            acks.ack(cycle);
         }
         let (taken, dropped) = taps.totals();
         let h = ctx.health.health_mut();

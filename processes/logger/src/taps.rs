@@ -41,6 +41,8 @@ impl TapCounts {
 /// One subscribed topic, type-erased.
 trait Tap {
     fn drain(&mut self, index: u16, tx: &Sender<ToWriter>) -> Result<bool, ReceiveError>;
+    /// The newest `seq` taken.
+    fn newest(&self) -> Option<u64>;
     fn wait(&mut self, index: u16, tx: &Sender<ToWriter>, ns: u64) -> Result<(), ReceiveError>;
     fn counts(&self) -> TapCounts;
     fn like(&self) -> AnySample;
@@ -50,16 +52,27 @@ struct TapOf<T: Recordable> {
     sub: Subscriber<T>,
     counts: TapCounts,
     count_gaps: bool,
+    /// Wait for room in the writer's queue instead of dropping (lockstep: the cycle owner
+    /// waits for the logger's acknowledgements, so the logger may make it wait).
+    block: bool,
+    newest: Option<u64>,
 }
 
 impl<T: Recordable + Into<AnySample>> TapOf<T> {
     fn offer(&mut self, index: u16, tx: &Sender<ToWriter>, s: T) {
         self.counts.taken += 1;
-        match tx.try_send(ToWriter::Sample(index, s.into())) {
-            Ok(()) => {}
-            Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => {
-                self.counts.queue_full += 1;
+        self.newest = Some(s.header().seq);
+        let msg = ToWriter::Sample(index, s.into());
+        let sent = if self.block {
+            tx.send(msg).is_ok()
+        } else {
+            match tx.try_send(msg) {
+                Ok(()) => true,
+                Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => false,
             }
+        };
+        if !sent {
+            self.counts.queue_full += 1;
         }
     }
 }
@@ -75,6 +88,10 @@ impl<T: Recordable + Into<AnySample>> Tap for TapOf<T> {
             self.counts.seq_gaps = self.sub.stats().seq_gaps;
         }
         Ok(any)
+    }
+
+    fn newest(&self) -> Option<u64> {
+        self.newest
     }
 
     fn wait(&mut self, index: u16, tx: &Sender<ToWriter>, ns: u64) -> Result<(), ReceiveError> {
@@ -100,6 +117,7 @@ const MAX_PASSES: usize = 8;
 pub struct Taps {
     topics: Vec<String>,
     taps: Vec<Box<dyn Tap>>,
+    block: bool,
 }
 
 impl core::fmt::Debug for Taps {
@@ -112,16 +130,19 @@ impl core::fmt::Debug for Taps {
 
 impl Taps {
     /// Subscribes to every topic of `stance-msgs` and to `can/<bus>` for each of `buses`,
-    /// `depth` samples deep. `sensors/raw` comes first: the reader waits on it.
+    /// `depth` samples deep. `sensors/raw` comes first: the reader waits on it. With `block`
+    /// (lockstep), a full writer queue is waited for instead of dropping the sample.
     pub fn subscribe(
         ipc: &Ipc,
         depth: usize,
         strategy: WaitStrategy,
         buses: &[String],
+        block: bool,
     ) -> Result<Self, IpcError> {
         let mut taps = Taps {
             topics: Vec::new(),
             taps: Vec::new(),
+            block,
         };
         taps.add::<SensorsRaw>(ipc, SensorsRaw::TOPIC, depth, strategy, true)?;
         // Only the first one waits: the others need no listener.
@@ -152,6 +173,8 @@ impl Taps {
             sub,
             counts: TapCounts::default(),
             count_gaps,
+            block: self.block,
+            newest: None,
         }));
         Ok(())
     }
@@ -195,6 +218,17 @@ impl Taps {
             }
         }
         Ok(())
+    }
+
+    /// The newest cycle of `sim/truth` taken (the last sample of a cycle): with [`drain`]
+    /// done, everything up to it has been taken.
+    ///
+    /// [`drain`]: Taps::drain
+    pub fn newest_cycle(&self) -> Option<u64> {
+        self.topics
+            .iter()
+            .position(|t| t == SimTruth::TOPIC)
+            .and_then(|i| self.taps[i].newest())
     }
 
     /// Counters per topic.

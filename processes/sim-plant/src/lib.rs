@@ -8,8 +8,9 @@
 //!
 //! - [`terrain`]: Hunt–Crossley normal force and regularised Coulomb friction, four presets;
 //! - [`contact`]: heel and toe contact forces and their generalized force;
-//! - [`human`]: impedance toward a hip/thigh path from the gait data plus the weight-bearing
-//!   load, applied as a socket wrench (the interaction force);
+//! - [`human`]: the human walking the prosthesis reference's gait (stance posture from the
+//!   reference on the stance foot, stride phase from the leg's state), an impedance toward it
+//!   plus the weight-bearing load, applied as a socket wrench (the interaction force);
 //! - [`integrator`]: semi-implicit Euler sub-steps (stability argument there);
 //! - [`sensors`]: quantised encoders, joint rate and torque, thigh IMU, load cell, insole,
 //!   with noise, bias and delay; [`faults`]: dropout, NaN burst, stuck encoder, load-cell
@@ -34,7 +35,7 @@ pub mod rng;
 pub mod sensors;
 pub mod terrain;
 
-pub use plant::{Plant, STANCE_THRESHOLD_N};
+pub use plant::{Plant, STANCE_THRESHOLD_N, SWING_THRESHOLD_N};
 
 /// Coordinates of the leg: base x, base z, base pitch, knee, ankle.
 pub const N: usize = 5;
@@ -51,6 +52,12 @@ pub enum SetupError {
     /// The gait CSV was rejected.
     #[error("gait data: {0}")]
     Gait(#[from] stance_gait::data::CsvError),
+    /// No reference could be fitted to the gait data.
+    #[error("gait reference: {0}")]
+    Reference(#[from] stance_gait::normative::BuildError),
+    /// The walking human could not be built from the reference.
+    #[error("human: {0}")]
+    Human(#[from] crate::human::HumanSetupError),
     /// The period is zero.
     #[error("the cycle period must be > 0 ns")]
     Period,

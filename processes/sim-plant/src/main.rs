@@ -44,12 +44,33 @@ fn main() -> ExitCode {
     }
 }
 
-fn build_plant(sim: &SimConfig, period_ns: u64) -> anyhow::Result<Plant> {
+/// The plant of `[sim]`, its human walking the reference the set tracks (`[gait]`, or
+/// `sim.gait` fitted with the defaults).
+fn build_plant(
+    run: &stance_config::RunConfig,
+    sim: &SimConfig,
+    period_ns: u64,
+) -> anyhow::Result<Plant> {
     let urdf = std::fs::read_to_string(&sim.model_path)
         .with_context(|| format!("sim.model: cannot read {}", sim.model_path.display()))?;
     let gait = std::fs::read_to_string(&sim.gait_path)
         .with_context(|| format!("sim.gait: cannot read {}", sim.gait_path.display()))?;
-    Plant::from_texts(&urdf, &gait, sim, period_ns).context("building the plant")
+    let model = stance_model::Model::<{ stance_sim_plant::N }>::from_urdf_str(&urdf).with_context(
+        || {
+            format!(
+                "sim.model: {} is not a usable model",
+                sim.model_path.display()
+            )
+        },
+    )?;
+    let data = stance_gait::data::parse_gait_csv(&gait).with_context(|| {
+        format!(
+            "sim.gait: {} is not a stride table",
+            sim.gait_path.display()
+        )
+    })?;
+    let reference = stance_process::load_gait(run)?;
+    Plant::new(model, &data, &reference, sim, period_ns).context("building the plant")
 }
 
 /// The torque of a gate decision (N·m): the command's torque in torque mode, −d q̇ in damping
@@ -78,7 +99,7 @@ fn run(args: &Args) -> anyhow::Result<()> {
         );
     };
     let lp = ctx.run.loop_;
-    let mut plant = build_plant(&sim, lp.period_ns)?;
+    let mut plant = build_plant(&ctx.run, &sim, lp.period_ns)?;
     if sim.devices == SimDevices::Can {
         return run_emulated(&mut ctx, &sim, plant);
     }
@@ -110,12 +131,26 @@ fn run(args: &Args) -> anyhow::Result<()> {
     );
 
     let mut periodic = PeriodicLoop::new(MonotonicClock, lp.period_ns);
+    // Lockstep: run no further ahead of the logger and the launcher's observer than they
+    // can take (their acknowledgements on `ack`), so that recordings and summaries are
+    // complete. Real time never waits for them.
+    let mut acks = match sim.clock {
+        SimClock::Lockstep => Some(stance_process::AckGate::new(&ctx.ipc)?),
+        SimClock::Realtime => None,
+    };
+    let mut readers_given_up = 0u64;
     let mut failure = None;
     while !ctx.term.is_raised() {
         if stop_after.is_some_and(|n| plant.cycle() >= n) {
             break;
         }
         let k = plant.cycle();
+        if let Some(gate) = acks.as_mut()
+            && let stance_process::AckWait::GaveUp(_) =
+                gate.wait(k, MonotonicClock::now() + LOCKSTEP_TIMEOUT_NS)
+        {
+            readers_given_up += 1;
+        }
         let t_k = match sim.clock {
             SimClock::Realtime => {
                 periodic.wait_next();
@@ -182,6 +217,11 @@ fn run(args: &Args) -> anyhow::Result<()> {
         HealthDetail::NoController
     };
     ctx.health.set_state(ProcessState::Stopping, detail);
+    if readers_given_up > 0 {
+        tracing::warn!(
+            "sim-plant: {readers_given_up} reader(s) (logger, launcher) stopped acknowledging in lockstep and were no longer waited for: their record of the run is incomplete"
+        );
+    }
     tracing::info!(
         "sim-plant: {} cycles ({:.2} s simulated), {} deadline misses, {} overruns{}",
         plant.cycle(),

@@ -7,8 +7,10 @@
 //! applied over the cycle) and integrates to t_{k+1} in sub-steps.
 
 use nalgebra::{Vector2, Vector3};
-use stance_config::{HumanMode, SimConfig};
+use stance_config::SimConfig;
 use stance_gait::data::GaitData;
+use stance_gait::normative::build_from_gait_data;
+use stance_gait::{BuildOptions, GaitReference};
 use stance_model::{Coords, FrameId, Kinematics, Model};
 use stance_msgs::{Domain, Header, Role, SensorsRaw, SimTruth};
 
@@ -25,8 +27,11 @@ const STOP_STIFFNESS: f64 = 1000.0;
 const STOP_DAMPING: f64 = 10.0;
 /// Viscous friction of each joint (N·m·s/rad).
 const JOINT_VISCOUS: f64 = 0.1;
-/// Ground normal force (N) above which the foot counts as in stance.
+/// Ground normal force (N) above which the foot counts as in stance (the true domain) …
 pub const STANCE_THRESHOLD_N: f64 = 20.0;
+/// … and below which it counts as in swing again: a foot that lingers on the ground near the
+/// on-threshold at toe-off (soft ground holds the toe back) is one contact, not several.
+pub const SWING_THRESHOLD_N: f64 = 10.0;
 
 /// Frames the plant uses, looked up once.
 #[derive(Debug, Clone, Copy)]
@@ -68,15 +73,19 @@ pub struct Plant {
     motor: [f64; 2],
     truth: SimTruth,
     environment: Coords<N>,
+    /// The true domain's hysteresis state: in contact.
+    in_contact: bool,
 }
 
 impl Plant {
-    /// Builds the plant from a loaded model, the parsed gait data and the `[sim]` section,
-    /// for a cycle of `period_ns`. The leg starts at heel strike of the gait (walking) or
-    /// standing on a flat foot, touching the ground.
+    /// Builds the plant from a loaded model, the parsed gait data, the prosthesis reference
+    /// the set tracks (the walking human walks its gait) and the `[sim]` section, for a
+    /// cycle of `period_ns`. The leg starts at heel strike of the gait (walking) or standing
+    /// on a flat foot, touching the ground.
     pub fn new(
         model: Model<N>,
         gait: &GaitData,
+        reference: &GaitReference,
         cfg: &SimConfig,
         period_ns: u64,
     ) -> Result<Self, SetupError> {
@@ -92,20 +101,8 @@ impl Plant {
         let effort = [limits[3].effort, limits[4].effort];
         let lower = [limits[3].lower, limits[4].lower];
         let upper = [limits[3].upper, limits[4].upper];
-        let human = Human::new(&cfg.human, gait, 0.0);
-        let mut q = Coords::<N>::zeros();
-        let mut qd = Coords::<N>::zeros();
-        if cfg.human.mode == HumanMode::Walk {
-            let target = human.target(0.0);
-            let (joints, rates) = human.joint_posture(0.0);
-            q[2] = target.pos[2];
-            qd[0] = target.vel[0];
-            qd[2] = target.vel[2];
-            for j in 0..2 {
-                q[3 + j] = joints[j].clamp(lower[j], upper[j]);
-                qd[3 + j] = rates[j];
-            }
-        }
+        let mut human = Human::new(&cfg.human, &model, reference, gait)?;
+        let (mut q, qd) = human.start(lower, upper);
         // Lowest contact point on the ground.
         let lowest = frames
             .contacts
@@ -115,7 +112,7 @@ impl Plant {
             .map_err(|_| SetupError::InitialState)?
             .into_iter()
             .fold(f64::INFINITY, f64::min);
-        q[1] = -lowest;
+        q[1] -= lowest;
         let terrain = Terrain::new(cfg.terrain, *cfg.terrain_params());
         let mut plant = Self {
             model,
@@ -141,21 +138,29 @@ impl Plant {
             motor: [0.0; 2],
             truth: SimTruth::default(),
             environment: Coords::<N>::zeros(),
+            in_contact: false,
         };
         // Forces at the initial state, so the first readings are consistent.
         let kin = plant
             .model
             .kinematics(&plant.q, &plant.qd)
             .map_err(|_| SetupError::InitialState)?;
-        let (contact, interaction) = plant
-            .forces(&kin, 0.0)
-            .map_err(|_| SetupError::InitialState)?;
+        let (contact, interaction) = Self::forces(
+            &mut plant.human,
+            &plant.terrain,
+            &plant.frames,
+            (&plant.q, &plant.qd),
+            &kin,
+            0.0,
+        )
+        .map_err(|_| SetupError::InitialState)?;
         plant.contact = contact;
         plant.interaction = interaction;
         Ok(plant)
     }
 
-    /// Builds the plant from the URDF text and the gait CSV text.
+    /// Builds the plant from the URDF text and the gait CSV text, with the reference fitted
+    /// to that table with the default options (what a run without `[gait]` tracks).
     pub fn from_texts(
         urdf: &str,
         gait_csv: &str,
@@ -164,7 +169,8 @@ impl Plant {
     ) -> Result<Self, SetupError> {
         let model = Model::<N>::from_urdf_str(urdf)?;
         let gait = stance_gait::data::parse_gait_csv(gait_csv)?;
-        Self::new(model, &gait, cfg, period_ns)
+        let (reference, _) = build_from_gait_data(&gait, &BuildOptions::default())?;
+        Self::new(model, &gait, &reference, cfg, period_ns)
     }
 
     /// The cycle about to run, k.
@@ -236,21 +242,23 @@ impl Plant {
 
     /// Contact and human forces at the state of `kin`, at time t.
     fn forces(
-        &self,
+        human: &mut Human,
+        terrain: &Terrain,
+        frames: &Frames,
+        state: (&Coords<N>, &Coords<N>),
         kin: &Kinematics<'_, N>,
         t: f64,
     ) -> Result<(ContactForces, Interaction), StepError> {
-        let contact = contact_forces(kin, &self.qd, &self.frames.contacts, &self.terrain)?;
-        let base = [self.q[0], self.q[1], self.q[2]];
-        let base_v = [self.qd[0], self.qd[1], self.qd[2]];
-        let f = self
-            .human
-            .base_force(t, &base, &base_v, contact.normal_total());
+        let (q, qd) = state;
+        let contact = contact_forces(kin, qd, &frames.contacts, terrain)?;
+        let base = [q[0], q[1], q[2]];
+        let base_v = [qd[0], qd[1], qd[2]];
+        let f = human.force(t, &base, &base_v, &contact);
         // The human acts through the socket: find the socket wrench w whose generalized
         // force Jᵀ_socket w is f on the base coordinates (the socket is on the base body, so
         // the joint columns of its Jacobian are zero and the base block is unit triangular).
         let j = kin
-            .frame_jacobian(self.frames.socket)
+            .frame_jacobian(frames.socket)
             .map_err(|_| StepError::Model)?;
         let wrench = Vector3::new(f[0], f[1], f[2] - j[(0, 2)] * f[0] - j[(1, 2)] * f[1]);
         let joint = j.transpose() * wrench;
@@ -317,7 +325,14 @@ impl Plant {
                 .model
                 .kinematics(&self.q, &self.qd)
                 .map_err(|_| StepError::Model)?;
-            let (contact, interaction) = self.forces(&kin, t)?;
+            let (contact, interaction) = Self::forces(
+                &mut self.human,
+                &self.terrain,
+                &self.frames,
+                (&self.q, &self.qd),
+                &kin,
+                t,
+            )?;
             let mut tau = contact.generalized + interaction.joint;
             for j in 0..2 {
                 let (qj, vj) = (self.q[3 + j], self.qd[3 + j]);
@@ -368,7 +383,13 @@ impl Plant {
         motor: [f64; 2],
     ) {
         let grf = contact.ground_reaction(&ankle);
-        let domain = if contact.normal_total() > STANCE_THRESHOLD_N {
+        let normal = contact.normal_total();
+        self.in_contact = if self.in_contact {
+            normal >= SWING_THRESHOLD_N
+        } else {
+            normal > STANCE_THRESHOLD_N
+        };
+        let domain = if self.in_contact {
             Domain::Stance
         } else {
             Domain::Swing

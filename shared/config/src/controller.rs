@@ -14,6 +14,8 @@
 //! kd = [6.0, 4.0]                # N·m·s/rad
 //! [controller.swing_pd]
 //! [controller.qp]
+//! outputs = "knee"               # the study's: knee output, ankle PD toward its reference;
+//!                                # or "knee-ankle" (both in the QP and the CLF)
 //! epsilon = 0.2                  # RES-CLF ε in (0, 1]
 //! clf_q = [1.0, 1.0, 1.0, 1.0]   # CARE weight diagonal (y_knee, y_ankle, ẏ_knee, ẏ_ankle)
 //! rate_bound = "lambda-max-p-eps"  # or "lambda-max-p" (Ames 2014)
@@ -28,6 +30,7 @@
 
 use serde::Deserialize;
 use stance_control::RateBound;
+use stance_control::idclf::StanceOutputs;
 use stance_control::law::{Fallback, JointPd, LawConfig};
 use stance_msgs::ControllerKind;
 use stance_qp::QpSettings;
@@ -79,6 +82,7 @@ pub struct RawPd {
 #[serde(deny_unknown_fields)]
 #[allow(missing_docs)]
 pub struct RawQp {
+    pub outputs: Option<Spanned<String>>,
     pub epsilon: Option<Spanned<f64>>,
     pub clf_q: Option<Spanned<Vec<f64>>>,
     pub rate_bound: Option<Spanned<String>>,
@@ -306,7 +310,20 @@ pub(crate) fn validate_controller(
         "(> 0)",
         dq.ess_eps_bar.unwrap_or(1.0),
     )?;
+    let outputs = match &q.outputs {
+        Some(o) => src.choice(
+            o.get_ref(),
+            o.span(),
+            "controller.qp.outputs",
+            &[
+                ("knee", StanceOutputs::Knee),
+                ("knee-ankle", StanceOutputs::KneeAnkle),
+            ],
+        )?,
+        None => dq.outputs,
+    };
     let idclf = stance_control::idclf::IdClfQpConfig {
+        outputs,
         epsilon: strictly_positive(
             src,
             &q.epsilon,

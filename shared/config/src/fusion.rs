@@ -8,14 +8,19 @@
 //! [fusion]
 //! max_dt_s = 0.02                 # longest accepted sample gap (s) before filters restart
 //! [fusion.joints]
-//! velocity_cutoff_hz = 25.0
+//! velocity_cutoff_hz = 100.0
 //! use_drive_velocity = true
 //! knee_range = [-0.2, 2.2944]     # rad
 //! ankle_range = [-0.7236, 0.5491] # rad
 //! max_velocity = 20.0             # rad/s
 //! [fusion.pitch]
-//! kp = 2.0
+//! kp = 2.0                       # accelerometer correction (only long after a flat foot)
 //! ki = 0.5
+//! ik_kp = 50.0                    # flat-foot kinematics correction, 1/s
+//! ik_ki = 100.0                   # 1/s²
+//! flat_rate = 0.3                 # rad/s: the foot turns slower than this when flat
+//! flat_min_s = 0.01               # s
+//! accel_after_s = 2.0             # s without a flat foot before the accelerometer corrects
 //! accel_tolerance = 0.15
 //! gravity = 9.81
 //! max_bias = 0.2
@@ -99,6 +104,16 @@ pub struct RawPitch {
     pub kp: Real,
     /// 1/s².
     pub ki: Real,
+    /// 1/s.
+    pub ik_kp: Real,
+    /// 1/s².
+    pub ik_ki: Real,
+    /// rad/s.
+    pub flat_rate: Real,
+    /// s.
+    pub flat_min_s: Real,
+    /// s.
+    pub accel_after_s: Real,
     /// Fraction of g.
     pub accel_tolerance: Real,
     /// m/s².
@@ -295,6 +310,11 @@ pub(crate) fn validate_fusion(
     let pitch = PitchConfig {
         kp: w.real(&p.kp, "pitch.kp", dp.kp),
         ki: w.real(&p.ki, "pitch.ki", dp.ki),
+        ik_kp: w.real(&p.ik_kp, "pitch.ik_kp", dp.ik_kp),
+        ik_ki: w.real(&p.ik_ki, "pitch.ik_ki", dp.ik_ki),
+        flat_rate: w.real(&p.flat_rate, "pitch.flat_rate", dp.flat_rate),
+        flat_min_s: w.real(&p.flat_min_s, "pitch.flat_min_s", dp.flat_min_s),
+        accel_after_s: w.real(&p.accel_after_s, "pitch.accel_after_s", dp.accel_after_s),
         accel_tolerance: w.real(
             &p.accel_tolerance,
             "pitch.accel_tolerance",

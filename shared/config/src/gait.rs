@@ -9,6 +9,7 @@
 //! toe_off_percent = 60.0
 //! thigh_length = 0.4165   # m, of the stance phase variable
 //! shank_length = 0.4182   # m
+//! thigh_offset_deg = 4.9  # thigh pitch = data hip + this; default: the foot-flat offset
 //! ```
 //!
 //! Without `[gait]`, a file with `[sim]` fits the plant's stride table (`sim.gait`) with the
@@ -41,6 +42,9 @@ pub struct RawGait {
     pub thigh_length: Option<Spanned<f64>>,
     /// Shank length of the stance phase variable, m (.csv only).
     pub shank_length: Option<Spanned<f64>>,
+    /// Thigh pitch = data hip angle + this, degrees (.csv only; default: the offset that makes
+    /// the foot flat through mid-stance, `stance_gait::foot_flat_offset`).
+    pub thigh_offset_deg: Option<Spanned<f64>>,
 }
 
 /// Where the gait reference comes from.
@@ -157,6 +161,20 @@ fn validate_raw(src: &Source<'_>, r: &RawGait) -> Result<GaitConfig, ConfigError
                     "m",
                     d.shank_length,
                 )?,
+                thigh_offset: match &r.thigh_offset_deg {
+                    Some(_) => Some(
+                        opt_real(
+                            src,
+                            &r.thigh_offset_deg,
+                            "gait.thigh_offset_deg",
+                            (-30.0, 30.0),
+                            "degrees",
+                            0.0,
+                        )?
+                        .to_radians(),
+                    ),
+                    None => None,
+                },
             };
             Ok(GaitConfig {
                 source: GaitSource::StrideTable { path, options },
@@ -174,6 +192,9 @@ fn validate_raw(src: &Source<'_>, r: &RawGait) -> Result<GaitConfig, ConfigError
                 r.shank_length
                     .as_ref()
                     .map(|v| (v.span(), "gait.shank_length")),
+                r.thigh_offset_deg
+                    .as_ref()
+                    .map(|v| (v.span(), "gait.thigh_offset_deg")),
             ];
             if let Some((span, field)) = fit_option.into_iter().flatten().next() {
                 return Err(src.error_at(

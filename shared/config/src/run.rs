@@ -181,7 +181,8 @@ pub fn load_str(
     let fusion = crate::fusion::validate_fusion(&src, raw.fusion.as_ref())?;
     let mut force = crate::force::validate_force(&src, raw.force.as_ref(), sim.is_some())?;
     if force.cutoff_follows_fusion {
-        force.residual.applied_cutoff_hz = Some(fusion.joints.velocity_cutoff_hz);
+        let hz = fusion.joints.velocity_cutoff_hz;
+        force.residual.applied_cutoff_hz = (hz > 0.0).then_some(hz);
     }
     let can = crate::can::validate_can(&src, raw.can.as_ref(), loop_.period_ns)?;
     if can.is_none() && processes.iter().any(|p| p.role == Role::CanIo) {

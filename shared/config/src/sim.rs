@@ -244,29 +244,33 @@ pub struct TerrainParams {
 }
 
 impl TerrainParams {
-    /// Built-in values of a preset. Stiffness is chosen for the sinkage under ~600 N at a
-    /// 1.5 exponent: rigid ≈ 0.5 mm, rubber ≈ 1.5 mm, grass ≈ 5 mm, sand ≈ 15 mm; α from
-    /// restitution-like losses (α ≈ (1 − e)/v_impact): small on the floor, large on sand.
+    /// Built-in values of a preset. The contact is the shoe's sole on the ground in series:
+    /// a shoe's heel and forefoot compress a few millimetres under body weight, so even the
+    /// rigid floor sinks ≈ 3 mm under 600 N at a 1.5 exponent; rubber ≈ 4.5 mm, grass ≈ 7 mm,
+    /// sand ≈ 15 mm. α is large enough that a heel strike does not bounce (restitution
+    /// e ≈ 1 − α v, ≈ 0.5 at 0.3 m/s on the floor) and small enough that the damping
+    /// 1.5 α F_n stays within what the 100 µs sub-step integrates stably on the light foot.
+    /// (A 0.5 mm floor with α = 0.3 made every heel strike bounce and ring.)
     pub const fn preset(kind: TerrainKind) -> Self {
         match kind {
             TerrainKind::Rigid => Self {
-                stiffness: 5.0e7,
+                stiffness: 4.0e6,
                 exponent: 1.5,
-                dissipation: 0.3,
+                dissipation: 1.5,
                 friction: 0.9,
                 friction_velocity: 0.03,
             },
             TerrainKind::Rubber => Self {
-                stiffness: 1.0e7,
+                stiffness: 2.0e6,
                 exponent: 1.5,
-                dissipation: 0.5,
+                dissipation: 2.0,
                 friction: 1.0,
                 friction_velocity: 0.03,
             },
             TerrainKind::Grass => Self {
-                stiffness: 1.7e6,
+                stiffness: 1.0e6,
                 exponent: 1.5,
-                dissipation: 1.0,
+                dissipation: 2.0,
                 friction: 0.6,
                 friction_velocity: 0.03,
             },
@@ -284,8 +288,12 @@ impl TerrainParams {
 /// What the simulated human does.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum HumanMode {
-    /// Walks along the gait data at the configured speed and cadence.
+    /// Walks the prosthesis reference's gait: in stance the hip goes where the reference and
+    /// the stance foot put it, the stride phase follows the leg's state (the default).
     Walk,
+    /// Walks a hip path from the gait data on a clock, independently of the prosthesis
+    /// reference (a disturbance scenario: the human does not wait for the leg).
+    WalkClock,
     /// Stands still, the thigh vertical, carrying `weight_share` of body weight.
     Stand,
 }
@@ -295,7 +303,8 @@ pub enum HumanMode {
 pub struct HumanConfig {
     /// Walk or stand.
     pub mode: HumanMode,
-    /// Walking speed (m/s).
+    /// Walking speed (m/s) of the clock-driven human (`walk-clock`); the walking human's
+    /// speed follows from the reference's stride and the cadence.
     pub speed_mps: f64,
     /// Cadence (steps/min).
     pub cadence_spm: f64,
@@ -829,10 +838,21 @@ fn validate_human(src: &Source<'_>, raw: &RawHuman) -> Result<HumanConfig, Confi
             src,
             m,
             "sim.human.mode",
-            &[("walk", HumanMode::Walk), ("stand", HumanMode::Stand)],
+            &[
+                ("walk", HumanMode::Walk),
+                ("walk-clock", HumanMode::WalkClock),
+                ("stand", HumanMode::Stand),
+            ],
         )?,
         None => d.mode,
     };
+    if let (HumanMode::Walk, Some(v)) = (mode, &raw.speed_mps) {
+        return Err(src.error_at(
+            v.span(),
+            "sim.human.speed_mps",
+            "is not used by mode = \"walk\": the walking human's speed follows from the reference's stride and cadence_spm (remove it, or set mode = \"walk-clock\")",
+        ));
+    }
     Ok(HumanConfig {
         mode,
         speed_mps: opt_real(

@@ -39,9 +39,32 @@ const U0: usize = N_DOF;
 const L0: usize = N_DOF + N_OUT;
 const ZETA: usize = N_VARS - 1;
 
+/// Which joints are the QP's outputs in stance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum StanceOutputs {
+    /// The knee only; the ankle torque is the ankle PD's (toward the varying set point of the
+    /// stance reference), given to the QP as a known input (the study, ch. 7).
+    #[default]
+    Knee,
+    /// Knee and ankle both in the outputs, the CLF and the QP's torques.
+    KneeAnkle,
+}
+
+impl StanceOutputs {
+    /// Weight of each output row (knee, ankle): 1 in the outputs, 0 out of them.
+    pub fn mask(self) -> [f64; N_OUT] {
+        match self {
+            StanceOutputs::Knee => [1.0, 0.0],
+            StanceOutputs::KneeAnkle => [1.0, 1.0],
+        }
+    }
+}
+
 /// Weights and limits of the ID-CLF-QP.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IdClfQpConfig {
+    /// The outputs in stance.
+    pub outputs: StanceOutputs,
     /// RES-CLF ε ∈ (0, 1].
     pub epsilon: f64,
     /// Diagonal of the CARE weight Q (4: y_knee, y_ankle, ẏ_knee, ẏ_ankle), > 0.
@@ -77,6 +100,7 @@ pub struct IdClfQpConfig {
 impl Default for IdClfQpConfig {
     fn default() -> Self {
         Self {
+            outputs: StanceOutputs::default(),
             epsilon: 0.2,
             clf_q: [1.0; 2 * N_OUT],
             rate_bound: RateBound::default(),
@@ -178,6 +202,9 @@ pub struct IdClfInput<'a> {
     pub outputs: &'a OutputState,
     /// F in D q̈ + H = B u + J_cᵀλ + F, or `None` for no force term.
     pub force: Option<&'a SVector<f64, N_DOF>>,
+    /// The ankle torque (N·m) when the ankle is not an output ([`StanceOutputs::Knee`]): the
+    /// ankle PD's, a known input of the dynamics (0 when `None`).
+    pub ankle_torque: Option<f64>,
 }
 
 /// The ID-CLF-QP, built once.
@@ -318,12 +345,16 @@ impl IdClfQp {
         }
         let qdd = SVector::<f64, N_DOF>::from_fn(|i, _| x[i]);
         let lambda = SVector::<f64, N_CONTACT>::from_fn(|i, _| x[L0 + i]);
-        let jc = contact_jacobian(input.terms);
+        let (jc, _) = contact_jacobian(input.terms);
         let mu = input.outputs.jacobian * qdd + input.outputs.jdot_qdot;
         let v_dot = w.lf_v + (w.lg_v * mu)[0];
+        let ankle = match self.config.outputs {
+            StanceOutputs::Knee => w.ankle_torque,
+            StanceOutputs::KneeAnkle => x[U0 + 1],
+        };
         Ok(IdClfSolution {
             qdd,
-            torque: [x[U0], x[U0 + 1]],
+            torque: [x[U0], ankle],
             lambda,
             constraint_force: jc.transpose() * lambda,
             zeta: x[ZETA].max(0.0),
@@ -336,13 +367,70 @@ impl IdClfQp {
     }
 }
 
-/// J_c: the heel frame's (x, z, angle) rows.
-fn contact_jacobian(terms: &ModelTerms<N_DOF>) -> SMatrix<f64, N_CONTACT, N_DOF> {
-    terms.heel.jacobian
+/// The foot's angle to the ground (rad) beyond which it rolls over the heel (> 0) or the toe
+/// (< 0) instead of lying flat.
+pub const ROLL_ANGLE: f64 = 0.035;
+
+/// How the foot meets the ground, from its angle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FootContact {
+    /// Flat: the heel point and the foot's angle are fixed (3 constraints).
+    Flat,
+    /// Rolling over the heel (toe up): the heel point is fixed, the foot turns (2).
+    Heel,
+    /// Rolling over the toe (heel up): the toe point is fixed, the foot turns (2).
+    Toe,
+}
+
+impl FootContact {
+    /// The contact of a foot at angle `angle` (rad, toe up positive).
+    pub fn of_angle(angle: f64) -> Self {
+        if angle > ROLL_ANGLE {
+            FootContact::Heel
+        } else if angle < -ROLL_ANGLE {
+            FootContact::Toe
+        } else {
+            FootContact::Flat
+        }
+    }
+}
+
+/// J_c and J̇_c q̇ of the contact the foot's angle says: the heel frame's (x, z, angle) rows
+/// when flat; the heel's or the toe's (x, z) rows and a zero third row (its λ then acts on
+/// nothing and costs nothing) when the foot rolls.
+fn contact_jacobian(
+    terms: &ModelTerms<N_DOF>,
+) -> (SMatrix<f64, N_CONTACT, N_DOF>, nalgebra::Vector3<f64>) {
+    let (mut j, mut jd) = match FootContact::of_angle(terms.heel.pose.angle) {
+        FootContact::Flat | FootContact::Heel => (terms.heel.jacobian, terms.heel.jdot_qdot),
+        FootContact::Toe => (terms.toe.jacobian, terms.toe.jdot_qdot),
+    };
+    if FootContact::of_angle(terms.heel.pose.angle) != FootContact::Flat {
+        j.row_mut(2).fill(0.0);
+        jd[2] = 0.0;
+    }
+    (j, jd)
+}
+
+/// J_c D⁻¹ J_cᵀ with a unit diagonal where J_c has a zero row (a rolling foot's free angle),
+/// so that it stays invertible and that row's multiplier is zero.
+fn contact_gram(
+    jc: &SMatrix<f64, N_CONTACT, N_DOF>,
+    d_inv_jct: &SMatrix<f64, N_DOF, N_CONTACT>,
+) -> SMatrix<f64, N_CONTACT, N_CONTACT> {
+    let mut a = jc * d_inv_jct;
+    for r in 0..N_CONTACT {
+        if jc.row(r).iter().all(|v| *v == 0.0) {
+            a[(r, r)] = 1.0;
+        }
+    }
+    a
 }
 
 /// CLF quantities of one cycle, kept for the report.
 struct Written {
+    /// The ankle torque given to the dynamics (knee-only outputs), N·m.
+    ankle_torque: f64,
     v: f64,
     lf_v: f64,
     lg_v: nalgebra::RowSVector<f64, N_OUT>,
@@ -360,7 +448,7 @@ fn constrained_inverse(
     jc: &SMatrix<f64, N_CONTACT, N_DOF>,
 ) -> Option<SMatrix<f64, N_DOF, N_DOF>> {
     let d_inv = d.cholesky()?.inverse();
-    let a = jc * d_inv * jc.transpose();
+    let a = contact_gram(jc, &(d_inv * jc.transpose()));
     let a_inv = a.cholesky()?.inverse();
     let k = d_inv - d_inv * jc.transpose() * a_inv * jc * d_inv;
     finite(k.as_slice()).then_some(k)
@@ -379,7 +467,7 @@ fn contact_free_part(
     let chol = d.cholesky()?;
     let d_inv_f = chol.solve(f);
     let d_inv_jct = chol.solve(&jc.transpose());
-    let a = jc * d_inv_jct;
+    let a = contact_gram(jc, &d_inv_jct);
     let mu = a.cholesky()?.solve(&(jc * d_inv_f));
     let p = f - jc.transpose() * mu;
     finite(p.as_slice()).then_some(p)
@@ -400,28 +488,47 @@ fn write_data(
         && finite(t.nonlinear_effects.as_slice())
         && finite(t.heel.jacobian.as_slice())
         && finite(t.heel.jdot_qdot.as_slice())
+        && finite(t.toe.jacobian.as_slice())
+        && finite(t.toe.jdot_qdot.as_slice())
+        && t.heel.pose.angle.is_finite()
         && finite(o.jacobian.as_slice())
         && finite(o.jdot_qdot.as_slice())
         && finite(raw_force.as_slice()))
     {
         return Err(IdClfError::NonFiniteInput);
     }
-    let jc = contact_jacobian(t);
+    let (jc, jcdqd) = contact_jacobian(t);
     let force = match input.force {
         Some(f) => contact_free_part(&t.mass_matrix, &jc, f).ok_or(IdClfError::Singular)?,
         None => zero_force,
     };
-    let eval = clf.evaluate(&o.y, &o.y_dot).map_err(IdClfError::Clf)?;
+    // Outputs not in the QP have their rows zeroed: they enter neither the cost nor the CLF
+    // (whose P is block-diagonal per output for a diagonal Q, so V is then the knee's V).
+    let mask = SVector::<f64, N_OUT>::from(cfg.outputs.mask());
+    let y = o.y.component_mul(&mask);
+    let y_dot = o.y_dot.component_mul(&mask);
+    let mut jy = o.jacobian;
+    for r in 0..N_OUT {
+        jy.row_mut(r).scale_mut(mask[r]);
+    }
+    let jy_dqd = o.jdot_qdot.component_mul(&mask);
+    let ankle_torque = match cfg.outputs {
+        StanceOutputs::Knee => input.ankle_torque.unwrap_or(0.0),
+        StanceOutputs::KneeAnkle => 0.0,
+    };
+    if !ankle_torque.is_finite() {
+        return Err(IdClfError::NonFiniteInput);
+    }
+    let eval = clf.evaluate(&y, &y_dot).map_err(IdClfError::Clf)?;
     let kp = SVector::<f64, N_OUT>::from(cfg.kp);
     let kd = SVector::<f64, N_OUT>::from(cfg.kd);
-    let nu = -(kp.component_mul(&o.y)) - kd.component_mul(&o.y_dot);
-    let jcdqd = t.heel.jdot_qdot;
-    let by = o.jdot_qdot - nu;
+    let nu = -(kp.component_mul(&y)) - kd.component_mul(&y_dot);
+    let by = jy_dqd - nu;
 
     // Cost: ½ xᵀPx + qᵀx with P = 2(w_y J_yᵀJ_y + w_c J_cᵀJ_c + σ I), q = 2(...)ᵀ b.
-    let pqq = (o.jacobian.transpose() * o.jacobian) * (2.0 * cfg.output_weight)
+    let pqq = (jy.transpose() * jy) * (2.0 * cfg.output_weight)
         + (jc.transpose() * jc) * (2.0 * cfg.contact_weight);
-    let qq = (o.jacobian.transpose() * by) * (2.0 * cfg.output_weight)
+    let qq = (jy.transpose() * by) * (2.0 * cfg.output_weight)
         + (jc.transpose() * jcdqd) * (2.0 * cfg.contact_weight);
     p.fill_p(|i, j| {
         if i < N_DOF && j < N_DOF {
@@ -452,32 +559,39 @@ fn write_data(
         p.set_q(i, v)?;
     }
 
-    // Dynamics: D q̈ − B u − J_cᵀ λ = F − H.
+    // Dynamics: D q̈ − B u − J_cᵀ λ = F − H (+ B_a u_a, the known ankle torque, with the
+    // ankle's u column zeroed when the ankle is not an output).
     let d = &t.mass_matrix;
+    let ankle_in_qp = cfg.outputs == StanceOutputs::KneeAnkle;
     p.fill_a_eq(|r, c| {
         if c < N_DOF {
             d[(r, c)]
         } else if c < L0 {
-            -1.0
+            if c == U0 + 1 && !ankle_in_qp {
+                0.0
+            } else {
+                -1.0
+            }
         } else {
             -jc[(c - L0, r)]
         }
     })?;
     for r in 0..N_DOF {
-        p.set_b_eq(r, force[r] - t.nonlinear_effects[r])?;
+        let known = if r == N_DOF - 1 { ankle_torque } else { 0.0 };
+        p.set_b_eq(r, force[r] - t.nonlinear_effects[r] + known)?;
     }
 
     // RES-CLF row.
     let ess = match cfg.ess_eps_bar {
         Some(eps_bar) => {
             let kappa = constrained_inverse(d, &jc).ok_or(IdClfError::Singular)?;
-            let m = o.jacobian * kappa;
+            let m = jy * kappa;
             ess_term(&eval.lg_v, &m, eps_bar).map_err(IdClfError::Clf)?
         }
         None => 0.0,
     };
-    let row = eval.lg_v * o.jacobian;
-    let rhs = eval.bound - eval.lf_v - (eval.lg_v * o.jdot_qdot)[0] - ess;
+    let row = eval.lg_v * jy;
+    let rhs = eval.bound - eval.lf_v - (eval.lg_v * jy_dqd)[0] - ess;
     if !rhs.is_finite() {
         return Err(IdClfError::NonFiniteInput);
     }
@@ -494,6 +608,7 @@ fn write_data(
     })?;
     p.set_b_ineq(0, rhs / scale)?;
     Ok(Written {
+        ankle_torque,
         v: eval.v,
         lf_v: eval.lf_v,
         lg_v: eval.lg_v,

@@ -18,7 +18,7 @@ use stance_gait::{Domain as GaitDomain, GaitReference};
 use stance_model::{Model, TermFrames};
 use stance_msgs::{
     Command, CommandMode, ControllerDiag, ControllerKind, Domain, Force, ForceSource, Header,
-    QpStatus as WireQpStatus, Role, State, state_valid,
+    QpStatus as WireQpStatus, Role, SafeReason, State, state_valid,
 };
 use stance_qp::QpStatus;
 
@@ -219,6 +219,7 @@ impl ControlLaw {
                     terms: &terms,
                     outputs: &outputs,
                     force: None,
+                    ankle_torque: Some(0.0),
                 },
             )?)
         } else {
@@ -279,14 +280,15 @@ impl ControlLaw {
             ..Command::default()
         };
         let needed = state_valid::JOINTS | state_valid::PHASE | state_valid::DOMAIN;
+        if state.valid & needed != needed {
+            diag.missing_state = needed & !state.valid;
+            return self.safe(cmd, diag, SafeReason::StateInvalid);
+        }
         let domain = match state.domain() {
             Some(Domain::Stance) => GaitDomain::Stance,
             Some(Domain::Swing) => GaitDomain::Swing,
-            _ => return self.safe(cmd, diag),
+            _ => return self.safe(cmd, diag, SafeReason::DomainUnknown),
         };
-        if state.valid & needed != needed {
-            return self.safe(cmd, diag);
-        }
         let q = SVector::<f64, N_DOF>::from(state.q);
         let qd = SVector::<f64, N_DOF>::from(state.qd);
         let offset = match domain {
@@ -294,7 +296,7 @@ impl ControlLaw {
             GaitDomain::Stance => [0.0; N_OUT],
         };
         let Ok(out) = evaluate_outputs(self.reference.domain(domain), &q, &qd, &offset) else {
-            return self.safe(cmd, diag);
+            return self.safe(cmd, diag, SafeReason::Outputs);
         };
         fill_outputs(&mut diag, &out);
         if let Ok(e) = self.clf.evaluate(&out.y, &out.y_dot) {
@@ -319,7 +321,9 @@ impl ControlLaw {
                     match self.cfg.fallback {
                         Fallback::Pd => pd(&self.cfg.stance_pd, &out),
                         Fallback::Hold => self.last_torque,
-                        Fallback::Damping => return self.safe(cmd, diag),
+                        Fallback::Damping => {
+                            return self.safe(cmd, diag, SafeReason::QpFallback);
+                        }
                     }
                 }
             }
@@ -340,15 +344,21 @@ impl ControlLaw {
         cmd.controller = diag.controller;
         diag.torque = cmd.torque;
         if !cmd.is_finite() {
-            return self.safe(cmd, diag);
+            return self.safe(cmd, diag, SafeReason::NonFinite);
         }
         self.last_torque = cmd.torque;
         (cmd, diag)
     }
 
-    /// The safe command: joint damping, counted as a rejected state.
-    fn safe(&mut self, mut cmd: Command, mut diag: ControllerDiag) -> (Command, ControllerDiag) {
+    /// The safe command: joint damping, counted as a rejected state, with its reason.
+    fn safe(
+        &mut self,
+        mut cmd: Command,
+        mut diag: ControllerDiag,
+        reason: SafeReason,
+    ) -> (Command, ControllerDiag) {
         self.counters.rejected_states += 1;
+        diag.safe_reason = reason.to_raw();
         cmd.torque = [0.0; N_OUT];
         cmd.constraint_force = [0.0; N_DOF];
         cmd.damping = self.cfg.safe_damping;
@@ -402,10 +412,14 @@ impl ControlLaw {
         }
         .to_raw();
         let qp = self.qp.as_mut().ok_or(WireQpStatus::NotRun)?;
+        // The ankle PD toward the stance reference's varying set point: the ankle torque of
+        // the knee-only formulation (unused when the ankle is an output).
+        let ankle_pd = pd(&self.cfg.stance_pd, out)[1];
         let r = qp.solve(IdClfInput {
             terms: &terms,
             outputs: out,
             force: f.as_ref(),
+            ankle_torque: Some(ankle_pd),
         });
         match r {
             Ok(sol) => {

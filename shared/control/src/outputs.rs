@@ -8,9 +8,11 @@
 //! ÿ = J_y q̈ + J̇_y q̇,        J̇_y q̇ = −(h''(τ) τ̇² + h'(τ) q̇ᵀ∇²τ q̇) = −y_ddot_bias
 //! ```
 //!
-//! (the gait crate returns `y_ddot_bias` and ∂τ/∂q). A constant offset per output (the extra
-//! swing ankle dorsiflexion for toe clearance) shifts y_d and nothing else. (A half-sine
-//! bump that vanished at heel strike was tried: the toe then scuffed in late swing.)
+//! (the gait crate returns `y_ddot_bias` and ∂τ/∂q). A half-sine bump b(τ) = a sin(π τ) per
+//! output (the extra swing ankle dorsiflexion for toe clearance) is added to h(τ) with its
+//! derivatives, so it enters ẏ_d, J_y and J̇_y q̇ like the curve itself. It vanishes at both
+//! ends of the domain: the foot lands in the reference's heel-strike posture (a constant
+//! offset made the stance reference step by its amplitude at every heel strike).
 
 use nalgebra::{SMatrix, SVector};
 use stance_gait::{DesiredOutput, DomainReference, EvalError, Phase};
@@ -45,13 +47,13 @@ pub enum OutputError {
     WrongOutputs,
 }
 
-/// Evaluates the outputs of `reference` at (q, q̇), with `offset` added to y_d (rad).
-/// Allocation-free.
+/// Evaluates the outputs of `reference` at (q, q̇), with the half-sine bump of amplitude
+/// `bump` (rad, per output: a sin(π τ)) added to y_d. Allocation-free.
 pub fn evaluate_outputs(
     reference: &DomainReference,
     q: &SVector<f64, N_DOF>,
     qd: &SVector<f64, N_DOF>,
-    offset: &[f64; N_OUT],
+    bump: &[f64; N_OUT],
 ) -> Result<OutputState, OutputError> {
     let outputs = reference.outputs();
     if outputs.len() != N_OUT {
@@ -77,7 +79,17 @@ pub fn evaluate_outputs(
             return Err(OutputError::WrongOutputs);
         };
         let mut d = *d;
-        d.y += offset[row];
+        let a = bump[row];
+        if a != 0.0 {
+            let pi = core::f64::consts::PI;
+            let (sn, cs) = (pi * phase.tau).sin_cos();
+            let (b1, b2) = (a * pi * cs, -a * pi * pi * sn);
+            d.y += a * sn;
+            d.dy_dtau += b1;
+            d.d2y_dtau2 += b2;
+            d.y_dot += b1 * phase.tau_dot;
+            d.y_ddot_bias += b2 * phase.tau_dot * phase.tau_dot + b1 * phase.tau_ddot_bias;
+        }
         s.desired[row] = d.y;
         s.desired_dot[row] = d.y_dot;
         s.y[row] = q[j] - d.y;

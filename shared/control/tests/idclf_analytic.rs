@@ -23,7 +23,7 @@ mod common;
 
 use nalgebra::{SMatrix, SVector, Vector2};
 use serde_json::Value;
-use stance_control::idclf::{IdClfInput, IdClfQp, IdClfQpConfig, IdClfSolution};
+use stance_control::idclf::{IdClfInput, IdClfQp, IdClfQpConfig, IdClfSolution, StanceOutputs};
 use stance_control::outputs::{OutputState, evaluate_outputs};
 use stance_control::{N_DOF, N_OUT};
 use stance_model::ModelTerms;
@@ -77,6 +77,7 @@ fn analytic_config() -> IdClfQpConfig {
         lambda_regularization: 1e-12,
         relaxation_quadratic: 1e-6,
         settings: settings(),
+        outputs: StanceOutputs::KneeAnkle,
         ..IdClfQpConfig::default()
     }
 }
@@ -136,6 +137,7 @@ fn solve(cfg: IdClfQpConfig, c: &Case) -> (IdClfQp, IdClfSolution) {
         terms: &c.terms,
         outputs: &c.outputs,
         force: c.force.as_ref(),
+        ankle_torque: None,
     };
     let mut qp = IdClfQp::new(cfg, input).expect("set-up");
     let sol = qp
@@ -225,6 +227,7 @@ fn clf_condition_holds_at_the_solution() {
             let cfg = IdClfQpConfig {
                 ess_eps_bar: ess,
                 settings: settings(),
+                outputs: StanceOutputs::KneeAnkle,
                 ..IdClfQpConfig::default()
             };
             let (qp, sol) = solve(cfg, &c);
@@ -272,6 +275,7 @@ fn large_ess_term_tightens_the_clf_row() {
     for c in cases() {
         let base = IdClfQpConfig {
             settings: settings(),
+            outputs: StanceOutputs::KneeAnkle,
             ..IdClfQpConfig::default()
         };
         let (qp_plain, plain) = solve(base, &c);
@@ -343,6 +347,7 @@ fn large_ess_margin_is_still_solved() {
             let cfg = IdClfQpConfig {
                 ess_eps_bar: Some(eps_bar),
                 settings: settings(),
+                outputs: StanceOutputs::KneeAnkle,
                 ..IdClfQpConfig::default()
             };
             solve(cfg, &c);

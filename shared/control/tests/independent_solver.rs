@@ -26,7 +26,7 @@ mod common;
 use common::{load, mat, num, opt_vec, setup, vec};
 use serde_json::Value;
 use stance_control::N_DOF;
-use stance_control::idclf::{IdClfInput, IdClfQp, IdClfQpConfig, N_CONTACT, N_VARS};
+use stance_control::idclf::{IdClfInput, IdClfQp, IdClfQpConfig, N_CONTACT, N_VARS, StanceOutputs};
 use stance_control::outputs::evaluate_outputs;
 use stance_qp::{
     DensePattern, DenseQp, QpProblem, QpSettings, QpStatus, QpStructure, TUNED_MAX_ITER,
@@ -322,12 +322,14 @@ fn formulation_from_recorded_state_matches_independent_solver() {
         let cfg = IdClfQpConfig {
             ess_eps_bar: (i["variant"] == "id-clf-qp-ess").then_some(1.0),
             settings: no_time_limit(),
+            outputs: StanceOutputs::KneeAnkle,
             ..IdClfQpConfig::default()
         };
         let input = IdClfInput {
             terms: &terms,
             outputs: &outputs,
             force: force.as_ref(),
+            ankle_torque: None,
         };
         let mut qp = IdClfQp::new(cfg, input).expect("set-up");
         let sol = qp.solve(input).expect("solve");

@@ -1,16 +1,20 @@
 //! Base (hip) position x, z by stance-foot kinematics.
 //!
-//! Assumption: in stance the foot is flat on the ground and does not slip, so the ankle
-//! axis stays at one world point A from heel strike to the next heel strike, at the height
-//! `ground_height + h_ankle` (h_ankle: ankle axis above the sole, from the model). With
-//! r(pitch, knee) the ankle relative to the hip from the model's forward kinematics,
+//! Assumption: in stance the foot does not slip and rolls over its sole on level ground:
+//! over the heel while its angle to the ground φ is positive (toe up, after heel strike),
+//! flat at φ = 0, over the toe while φ < 0 (heel off, before toe-off). The heel's place on
+//! the ground, H (x of the heel with the foot flat, at `ground_height`), is fixed from heel
+//! strike to the next heel strike, so the pivot is P = H while φ ≥ 0 and P = H + (sole, 0)
+//! while φ < 0 (the same foot pose at φ = 0). With r(q) the pivot relative to the hip from
+//! the model's forward kinematics,
 //!
-//!   (x, z) = A − r,   (ẋ, ż) = −∂r/∂(pitch, knee) · (pitch̄, kneė).
+//!   (x, z) = P − r,   (ẋ, ż) = −∂r/∂(pitch, knee, ankle) · (pitch̄, kneė, anklė).
 //!
-//! At heel strike A is placed under the current hip estimate, A_x = x̂ + r_x, so x advances
-//! from stride to stride. In swing the hip keeps the forward speed it had at the end of
-//! stance (a low-passed ẋ): x ← x + v̄ dt, z is held and ż = 0. This is a propagation, not a
-//! measurement; it is replaced at the next heel strike.
+//! φ comes from the fused pitch (the gyro in the rockers, the encoders when flat) and the
+//! joints. At heel strike H is placed under the current hip estimate's heel, H_x = x̂ + r_x,
+//! so x advances from stride to stride. In swing the hip keeps the forward speed it had at
+//! the end of stance (a low-passed ẋ): x ← x + v̄ dt, z is held and ż = 0. This is a
+//! propagation, not a measurement; it is replaced at the next heel strike.
 
 use nalgebra::Vector2;
 use stance_model::{Coords, FrameId, Model};
@@ -27,11 +31,34 @@ pub struct BaseEstimate {
     pub velocity: Vector2<f64>,
 }
 
+/// The sole's contact points.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sole {
+    /// The heel point (on the sole).
+    pub heel: FrameId,
+    /// The toe point (on the sole).
+    pub toe: FrameId,
+    /// Heel-to-toe distance along the sole (m).
+    pub length: f64,
+}
+
+impl Sole {
+    /// The heel and toe frames of the model; the sole's length from their distance with
+    /// every angle at zero.
+    pub fn from_model(model: &Model<N_DOF>, heel: FrameId, toe: FrameId) -> Option<Self> {
+        let q = Coords::<N_DOF>::zeros();
+        let h = model.frame_pose(&q, heel).ok()?;
+        let t = model.frame_pose(&q, toe).ok()?;
+        let length = (t.x - h.x).hypot(t.z - h.z);
+        (length > 0.0).then_some(Self { heel, toe, length })
+    }
+}
+
 /// The estimator's state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BaseEstimator {
-    ankle: FrameId,
-    ankle_height: f64,
+    sole: Sole,
+    /// H: the heel's x with the foot flat, and the ground's height (m).
     anchor: Option<Vector2<f64>>,
     position: Vector2<f64>,
     swing_speed: f64,
@@ -39,31 +66,28 @@ pub struct BaseEstimator {
     in_stance: bool,
 }
 
-/// Ankle position relative to the hip and its Jacobian columns for (pitch, knee, ankle).
-pub fn ankle_from_hip(
+/// A frame's position relative to the hip and its velocity for the rates of (pitch, knee,
+/// ankle).
+pub fn point_from_hip(
     model: &Model<N_DOF>,
-    ankle: FrameId,
-    pitch: f64,
-    knee: f64,
-    ankle_angle: f64,
+    frame: FrameId,
+    angles: [f64; 3],
     rates: [f64; 3],
 ) -> Option<(Vector2<f64>, Vector2<f64>)> {
-    let q = Coords::<N_DOF>::from([0.0, 0.0, pitch, knee, ankle_angle]);
+    let q = Coords::<N_DOF>::from([0.0, 0.0, angles[0], angles[1], angles[2]]);
     let qd = Coords::<N_DOF>::from([0.0, 0.0, rates[0], rates[1], rates[2]]);
     let k = model.kinematics(&q, &qd).ok()?;
-    let pose = k.frame_pose(ankle).ok()?;
-    let j = k.frame_jacobian(ankle).ok()?;
+    let pose = k.frame_pose(frame).ok()?;
+    let j = k.frame_jacobian(frame).ok()?;
     let v = j.fixed_rows::<2>(0) * qd;
     Some((Vector2::new(pose.x, pose.z), Vector2::new(v[0], v[1])))
 }
 
 impl BaseEstimator {
-    /// `ankle`: the frame on the ankle axis (the `foot` link); `ankle_height`: its height
-    /// above the sole (m).
-    pub fn new(ankle: FrameId, ankle_height: f64) -> Self {
+    /// An estimator rolling over `sole`.
+    pub fn new(sole: Sole) -> Self {
         Self {
-            ankle,
-            ankle_height,
+            sole,
             anchor: None,
             position: Vector2::zeros(),
             swing_speed: 0.0,
@@ -71,13 +95,14 @@ impl BaseEstimator {
         }
     }
 
-    /// The stance ankle point in the world, once a stance has been seen (m).
+    /// The heel's place on the ground in the current or last stance (m).
     pub fn anchor(&self) -> Option<Vector2<f64>> {
         self.anchor
     }
 
-    /// Advances by `dt` (s). `angles` = (pitch, knee, ankle) (rad), `rates` their rates.
-    /// `None` before the first stance, for an unknown domain or on a model failure.
+    /// Advances by `dt` (s). `angles` = (pitch, knee, ankle) (rad), `rates` their rates;
+    /// `foot_angle` φ (rad, toe up positive). `None` before the first stance, for an unknown
+    /// domain or on a model failure.
     pub fn step(
         &mut self,
         model: &Model<N_DOF>,
@@ -85,20 +110,26 @@ impl BaseEstimator {
         domain: Domain,
         angles: [f64; 3],
         rates: [f64; 3],
+        foot_angle: f64,
         dt: f64,
     ) -> Option<BaseEstimate> {
         match domain {
             Domain::Stance => {
-                let (r, rd) =
-                    ankle_from_hip(model, self.ankle, angles[0], angles[1], angles[2], rates)?;
+                let (heel, heel_v) = point_from_hip(model, self.sole.heel, angles, rates)?;
                 if !self.in_stance || self.anchor.is_none() {
-                    // Heel strike: the ankle is planted under the current hip estimate.
-                    let ax = self.position.x + r.x;
-                    self.anchor = Some(Vector2::new(ax, cfg.ground_height + self.ankle_height));
+                    // Heel strike: the heel lands under the current hip estimate.
+                    let hx = self.position.x + heel.x;
+                    self.anchor = Some(Vector2::new(hx, cfg.ground_height));
                     self.in_stance = true;
                 }
                 let a = self.anchor?;
-                self.position = a - r;
+                let (pivot, r, rd) = if foot_angle >= 0.0 {
+                    (a, heel, heel_v)
+                } else {
+                    let (toe, toe_v) = point_from_hip(model, self.sole.toe, angles, rates)?;
+                    (a + Vector2::new(self.sole.length, 0.0), toe, toe_v)
+                };
+                self.position = pivot - r;
                 let velocity = -rd;
                 let alpha = dt / (dt + cfg.swing_velocity_tau);
                 self.swing_speed += alpha * (velocity.x - self.swing_speed);

@@ -96,7 +96,7 @@ impl ResidualConfig {
 /// Joint angle and velocity processing.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointConfig {
-    /// Cut-off of the first-order low-pass on joint velocities (Hz).
+    /// Cut-off of the first-order low-pass on joint velocities (Hz); 0: no filter.
     pub velocity_cutoff_hz: f64,
     /// Use the drives' velocity when its bit is valid; else differentiate the position.
     pub use_drive_velocity: bool,
@@ -107,12 +107,15 @@ pub struct JointConfig {
 }
 
 impl Default for JointConfig {
-    /// 25 Hz cut-off (keeps the ~7 rad/s swing knee, removes encoder quantisation
-    /// noise); ranges are the URDF limits widened by 0.2 rad: knee [−0.2, 2.29],
-    /// ankle [−0.72, 0.55]; 20 rad/s (twice the knee speed limit).
+    /// 100 Hz cut-off: the drives' own velocity is used, and the lag of a lower cut-off
+    /// (1.6 ms here, 6.4 ms at 25 Hz) puts the swing PD's damping out of phase with the light
+    /// foot (its ~30 Hz mode rang at every heel strike at 25 Hz); differentiating 14-bit
+    /// encoders instead would want ~25 Hz, set it so on such hardware. Ranges are the URDF
+    /// limits widened by 0.2 rad: knee [−0.2, 2.29], ankle [−0.72, 0.55]; 20 rad/s (twice
+    /// the knee speed limit).
     fn default() -> Self {
         Self {
-            velocity_cutoff_hz: 25.0,
+            velocity_cutoff_hz: 100.0,
             use_drive_velocity: true,
             position_range: [(-0.2, 2.2944), (-0.7236, 0.5491)],
             max_velocity: 20.0,
@@ -120,7 +123,9 @@ impl Default for JointConfig {
     }
 }
 
-/// The planar thigh-orientation filter (complementary / Mahony with bias estimation).
+/// The planar thigh-orientation filter (complementary / Mahony with bias estimation),
+/// corrected by the flat-foot inverse kinematics of the joint encoders in stance and by the
+/// accelerometer only while no flat foot has been seen for a while.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PitchConfig {
     /// Proportional gain on the accelerometer tilt error (1/s): the cross-over frequency
@@ -128,6 +133,18 @@ pub struct PitchConfig {
     pub kp: f64,
     /// Integral gain on the tilt error driving the gyro-bias estimate (1/s²).
     pub ki: f64,
+    /// Proportional gain on the flat-foot pitch error (1/s).
+    pub ik_kp: f64,
+    /// Integral gain on the flat-foot pitch error, driving the bias estimate (1/s²).
+    pub ik_ki: f64,
+    /// In stance the foot is flat while its angular rate (gyro pitch rate and the joint
+    /// rates) stays below this (rad/s) …
+    pub flat_rate: f64,
+    /// … for at least this long (s).
+    pub flat_min_s: f64,
+    /// The accelerometer corrects only when no flat foot was seen for this long (s): while
+    /// walking, the hip's accelerations would tilt the gravity estimate.
+    pub accel_after_s: f64,
     /// The accelerometer corrects only while | ‖f‖ − g | ≤ `accel_tolerance` · g (unitless):
     /// during heel strike and fast swing the specific force is not gravity.
     pub accel_tolerance: f64,
@@ -146,11 +163,20 @@ impl Default for PitchConfig {
     /// accelerometer the drift), ki = 0.5 /s² (error poles at the roots of s² + kp s + ki,
     /// −0.29 and −1.71 /s: real, slowest time constant 3.4 s; ki ≤ kp²/4 = 1 keeps them
     /// real), 15 % gate, g = 9.81, 0.2 rad/s bias bound, 35 rad/s (≈ 2000 °/s gyro range),
-    /// 160 m/s² (16 g).
+    /// 160 m/s² (16 g). Flat foot: ik_kp = 10 /s, ik_ki = 1 /s² (poles −0.1 and −9.9 /s: the
+    /// pitch settles within ~0.1 s of foot flat; the bias over ~10 s, so that a foot that is
+    /// not quite level on soft ground — tilted by its sinkage — does not pass for gyro bias
+    /// and drift the swing that follows), flat below 0.3 rad/s for 10 ms (heel and toe
+    /// rockers turn the foot at 2–5 rad/s), the accelerometer after 2 s without a flat foot.
     fn default() -> Self {
         Self {
             kp: 2.0,
             ki: 0.5,
+            ik_kp: 10.0,
+            ik_ki: 1.0,
+            flat_rate: 0.3,
+            flat_min_s: 0.01,
+            accel_after_s: 2.0,
             accel_tolerance: 0.15,
             gravity: 9.81,
             max_bias: 0.2,
@@ -285,8 +311,8 @@ impl FusionConfig {
         check(
             "joints.velocity_cutoff_hz",
             j.velocity_cutoff_hz,
-            pos,
-            "a positive frequency in Hz",
+            |v| v >= 0.0,
+            "a frequency ≥ 0 in Hz (0: no filter)",
         )?;
         check(
             "joints.max_velocity",
@@ -305,6 +331,26 @@ impl FusionConfig {
         let p = &self.pitch;
         check("pitch.kp", p.kp, pos, "a positive gain in 1/s")?;
         check("pitch.ki", p.ki, |v| v >= 0.0, "a gain ≥ 0 in 1/s²")?;
+        check("pitch.ik_kp", p.ik_kp, pos, "a positive gain in 1/s")?;
+        check("pitch.ik_ki", p.ik_ki, |v| v >= 0.0, "a gain ≥ 0 in 1/s²")?;
+        check(
+            "pitch.flat_rate",
+            p.flat_rate,
+            pos,
+            "a positive rate in rad/s",
+        )?;
+        check(
+            "pitch.flat_min_s",
+            p.flat_min_s,
+            |v| v >= 0.0,
+            "a time ≥ 0 in s",
+        )?;
+        check(
+            "pitch.accel_after_s",
+            p.accel_after_s,
+            |v| v >= 0.0,
+            "a time ≥ 0 in s",
+        )?;
         check(
             "pitch.accel_tolerance",
             p.accel_tolerance,

@@ -1,7 +1,7 @@
 //! The fusion step: one `sensors/raw` sample and its time → [`State`].
 //!
-//! Order per step: time check → joints → pitch → contact load and domain → base x, z →
-//! phase τ → wrenches and terrain → scrub. Each part sets its validity bit only when all
+//! Order per step: time check → joints → contact load and domain → flat foot and pitch →
+//! base x, z → phase τ → wrenches and terrain → scrub. Each part sets its validity bit only when all
 //! its inputs were valid, finite and in range; every field whose bit is clear is published
 //! as zero. A sample whose time does not advance is rejected whole (all bits clear).
 //!
@@ -12,9 +12,10 @@
 use stance_model::{FrameId, Model};
 use stance_msgs::{Domain, Header, N_DOF, Role, SensorsRaw, State, sensor_valid, state_valid};
 
-use crate::base::BaseEstimator;
+use crate::base::{BaseEstimator, Sole};
 use crate::config::{ConfigError, FusionConfig};
 use crate::domain::DomainDetector;
+use crate::flat::{FlatFoot, FootAngle};
 use crate::joints::JointFilter;
 use crate::pitch::{ImuInput, PitchFilter};
 use crate::sensed::load_cell_to_world;
@@ -28,7 +29,7 @@ pub enum FusionSetupError {
     Config(#[from] ConfigError),
     /// The model lacks a frame fusion needs.
     #[error(
-        "the model has no frame `{0}` (fusion needs `foot` on the ankle axis, `heel` and `socket`)"
+        "the model has no frame `{0}` (fusion needs `foot` on the ankle axis, `heel`, `toe` and `socket`)"
     )]
     MissingFrame(&'static str),
     /// The model could not be evaluated at the zero pose.
@@ -55,6 +56,8 @@ pub struct FusionCounters {
     pub invalid_load_cell: u64,
     /// Samples with an invalid insole.
     pub invalid_insole: u64,
+    /// Samples whose pitch was corrected by the flat-foot kinematics.
+    pub flat_foot: u64,
 }
 
 /// The fusion stage: filters and their state.
@@ -65,6 +68,7 @@ pub struct Fusion {
     foot: FrameId,
     joints: JointFilter,
     pitch: PitchFilter,
+    flat: FlatFoot,
     domain: DomainDetector,
     base: BaseEstimator,
     terrain: TerrainCue,
@@ -84,21 +88,18 @@ impl Fusion {
         let socket = frame("socket")?;
         let foot = frame("foot")?;
         let heel = frame("heel")?;
-        let q0 = stance_model::Coords::<N_DOF>::zeros();
-        let f = model
-            .frame_pose(&q0, foot)
-            .map_err(|_| FusionSetupError::Model)?;
-        let h = model
-            .frame_pose(&q0, heel)
-            .map_err(|_| FusionSetupError::Model)?;
+        let toe = frame("toe")?;
+        let sole = Sole::from_model(model, heel, toe).ok_or(FusionSetupError::Model)?;
+        let foot_angle = FootAngle::from_model(model, foot).ok_or(FusionSetupError::Model)?;
         Ok(Self {
             config,
             socket,
             foot,
             joints: JointFilter::default(),
             pitch: PitchFilter::default(),
+            flat: FlatFoot::new(foot_angle),
             domain: DomainDetector::default(),
-            base: BaseEstimator::new(foot, f.z - h.z),
+            base: BaseEstimator::new(sole),
             terrain: TerrainCue::default(),
             last_t: None,
             counters: FusionCounters::default(),
@@ -169,22 +170,6 @@ impl Fusion {
             None => self.counters.invalid_joints += 1,
         }
 
-        // Pitch.
-        let imu = &raw.imu;
-        let input = ImuInput {
-            gyro_y: (bits & sensor_valid::IMU_GYRO != 0).then_some(imu.angular_rate[1]),
-            accel_xz: (bits & sensor_valid::IMU_ACCEL != 0)
-                .then_some((imu.linear_acceleration[0], imu.linear_acceleration[2])),
-        };
-        match self.pitch.step(&cfg.pitch, input, dt) {
-            Some(p) => {
-                s.q[2] = p.pitch;
-                s.qd[2] = p.rate;
-                s.valid |= state_valid::PITCH;
-            }
-            None => self.counters.invalid_pitch += 1,
-        }
-
         // Contact load and domain.
         let insole = if bits & sensor_valid::INSOLE != 0 {
             insole_total(&cfg.insole, &raw.insole)
@@ -213,15 +198,50 @@ impl Fusion {
             s.valid |= state_valid::DOMAIN;
         }
 
+        // Pitch: the gyro, corrected by the flat-foot kinematics in stance (or, long after
+        // the last flat foot, by the accelerometer).
+        let imu = &raw.imu;
+        let gyro_y = (bits & sensor_valid::IMU_GYRO != 0).then_some(imu.angular_rate[1]);
+        let pitch_rate = gyro_y
+            .filter(|g| g.is_finite())
+            .map(|g| -g - self.pitch.bias());
+        let joint_state =
+            (s.valid & state_valid::JOINTS != 0).then(|| ([s.q[3], s.q[4]], [s.qd[3], s.qd[4]]));
+        let flat_foot = self.flat.step(
+            &cfg.pitch,
+            d.domain == Domain::Stance,
+            pitch_rate,
+            joint_state,
+            t,
+        );
+        if flat_foot.is_some() {
+            self.counters.flat_foot += 1;
+        }
+        let input = ImuInput {
+            gyro_y,
+            accel_xz: (bits & sensor_valid::IMU_ACCEL != 0)
+                .then_some((imu.linear_acceleration[0], imu.linear_acceleration[2])),
+            flat_foot,
+        };
+        match self.pitch.step(&cfg.pitch, input, dt) {
+            Some(p) => {
+                s.q[2] = p.pitch;
+                s.qd[2] = p.rate;
+                s.valid |= state_valid::PITCH;
+            }
+            None => self.counters.invalid_pitch += 1,
+        }
+
         // Base position, phase: need joints and pitch.
         let kin_ok = s.valid & (state_valid::JOINTS | state_valid::PITCH)
             == (state_valid::JOINTS | state_valid::PITCH);
         if kin_ok {
             let angles = [s.q[2], s.q[3], s.q[4]];
             let rates = [s.qd[2], s.qd[3], s.qd[4]];
+            let foot_angle = s.q[2] + self.flat.foot().relative([s.q[3], s.q[4]]);
             if let Some(b) = self
                 .base
-                .step(model, &cfg.base, d.domain, angles, rates, dt)
+                .step(model, &cfg.base, d.domain, angles, rates, foot_angle, dt)
             {
                 s.q[0] = b.position.x;
                 s.q[1] = b.position.y;
@@ -241,9 +261,15 @@ impl Fusion {
             }
         } else {
             // Without joints or pitch the kinematic chain is unknown: no anchor survives.
-            let _ = self
-                .base
-                .step(model, &cfg.base, Domain::Unknown, [0.0; 3], [0.0; 3], dt);
+            let _ = self.base.step(
+                model,
+                &cfg.base,
+                Domain::Unknown,
+                [0.0; 3],
+                [0.0; 3],
+                0.0,
+                dt,
+            );
         }
 
         // Wrenches: the ground reaction needs the foot angle, the socket wrench the socket

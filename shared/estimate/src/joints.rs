@@ -102,7 +102,11 @@ impl JointFilter {
                 ok = false;
                 continue;
             };
-            let v = lp.step(raw, dt.unwrap_or(0.0), cfg.velocity_cutoff_hz);
+            let v = if cfg.velocity_cutoff_hz > 0.0 {
+                lp.step(raw, dt.unwrap_or(0.0), cfg.velocity_cutoff_hz)
+            } else {
+                raw
+            };
             *o = JointEstimate {
                 position: r.position,
                 velocity: v,

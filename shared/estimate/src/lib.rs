@@ -20,6 +20,7 @@
 pub mod base;
 pub mod config;
 pub mod domain;
+pub mod flat;
 pub mod fusion;
 pub mod joints;
 pub mod pitch;

@@ -10,9 +10,20 @@
 //!   θ̂̇ = ω − b̂ + k_p e,    b̂̇ = −k_i e,
 //!
 //! linear error dynamics s² + k_p s + k_i for (θ̃, b̃): both converge for k_p, k_i > 0.
-//! The accelerometer is trusted only while | ‖f‖ − g | ≤ tol · g (otherwise e = 0 and the
-//! filter integrates the gyro alone). The device quaternion is not used: the planar filter
-//! keeps the bias estimate and the gains under this crate's control.
+//!
+//! Two corrections, never at once:
+//!
+//! - **flat foot** (stance, the foot not turning): the encoders give the pitch exactly,
+//!   θ_ik = the pitch at which the foot is level (inverse kinematics of knee and ankle), and
+//!   e = wrap(θ_ik − θ̂) with the gains `ik_kp`, `ik_ki` (as in the study's §7.3: in stance
+//!   the base state comes from flat-foot kinematics);
+//! - **accelerometer**, only when no flat foot was seen for `accel_after_s`: trusted while
+//!   | ‖f‖ − g | ≤ tol · g. While walking it is off: the hip's accelerations in stance and
+//!   the thigh's in swing tilt the specific force away from gravity, and the gyro, with the
+//!   bias the flat phases estimate, carries the pitch through rockers and swing.
+//!
+//! Without a correction the filter integrates the gyro. The device quaternion is not used:
+//! the planar filter keeps the bias estimate and the gains under this crate's control.
 
 use crate::config::PitchConfig;
 
@@ -21,6 +32,8 @@ use crate::config::PitchConfig;
 pub struct PitchFilter {
     pitch: Option<f64>,
     bias: f64,
+    /// Time since the last flat-foot correction (s), `None` before the first.
+    since_flat: Option<f64>,
 }
 
 /// One IMU reading as the filter sees it; `None` for a reading whose bit is clear.
@@ -30,6 +43,8 @@ pub struct ImuInput {
     pub gyro_y: Option<f64>,
     /// Specific force x and z in the IMU frame (m/s²).
     pub accel_xz: Option<(f64, f64)>,
+    /// The pitch at which the foot is flat (rad), when the foot is flat on the ground now.
+    pub flat_foot: Option<f64>,
 }
 
 /// Pitch and its rate.
@@ -75,13 +90,26 @@ impl PitchFilter {
         });
         let g = gyro?;
         let omega = -g;
-        let theta = match (self.pitch, tilt) {
+        let flat = imu.flat_foot.filter(|p| p.is_finite());
+        self.since_flat = match (flat, self.since_flat) {
+            (Some(_), _) => Some(0.0),
+            (None, Some(s)) => Some(s + dt),
+            (None, None) => None,
+        };
+        let accel_ok = self.since_flat.is_none_or(|s| s >= cfg.accel_after_s);
+        // The correction of this step: (measured pitch, kp, ki).
+        let correction = match (flat, tilt) {
+            (Some(p), _) => Some((p, cfg.ik_kp, cfg.ik_ki)),
+            (None, Some(t)) if accel_ok => Some((t, cfg.kp, cfg.ki)),
+            _ => None,
+        };
+        let theta = match (self.pitch, correction) {
             (None, None) => return None,
-            (None, Some(t)) => t,
-            (Some(th), tilt) => {
-                let e = tilt.map_or(0.0, |t| wrap(t - th));
-                self.bias = (self.bias - cfg.ki * e * dt).clamp(-cfg.max_bias, cfg.max_bias);
-                wrap(th + (omega - self.bias + cfg.kp * e) * dt)
+            (None, Some((p, _, _))) => p,
+            (Some(th), c) => {
+                let (e, kp, ki) = c.map_or((0.0, 0.0, 0.0), |(p, kp, ki)| (wrap(p - th), kp, ki));
+                self.bias = (self.bias - ki * e * dt).clamp(-cfg.max_bias, cfg.max_bias);
+                wrap(th + (omega - self.bias + kp * e) * dt)
             }
         };
         self.pitch = Some(theta);

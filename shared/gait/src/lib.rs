@@ -32,6 +32,8 @@ pub mod reference;
 
 pub use bezier::{Bezier, BezierPoint, MAX_DEGREE, NonFiniteParameter};
 pub use fit::{Endpoint, Fit, fit_bezier};
-pub use normative::{BuildOptions, FitReport, OutputFit, build_from_gait_csv};
+pub use normative::{
+    BuildOptions, FOOT_FLAT_PERCENT, FitReport, OutputFit, build_from_gait_csv, foot_flat_offset,
+};
 pub use phase::{Phase, PhaseError, PhaseKind, PhaseVariable, Saturation};
 pub use reference::{DesiredOutput, Domain, DomainReference, EvalError, GaitReference, Joint};

@@ -1,8 +1,14 @@
 //! References fitted to normative gait data (e.g. Winter's stride table).
 //!
-//! The data's hip angle is used as the thigh angle from vertical (pitch): pelvis tilt is
-//! neglected. Each sample gives q = [0, 0, hip, knee, ankle], from which the phase variables
-//! of [`crate::phase`] are computed, and knee/ankle are fitted as Bézier curves in τ:
+//! The thigh angle from vertical (pitch) is the data's hip angle plus a constant offset c:
+//! pelvis tilt and the data's foot-segment convention make Winter's hip − knee + ankle (the
+//! foot's angle to the ground) about −5° through mid-stance, where a foot on level ground is
+//! flat. By default c is the offset that makes the foot flat on average over
+//! [`FOOT_FLAT_PERCENT`] (≈ +4.9° for Winter's table), so that the reference, its phase
+//! variables and the simulated human's stance posture (forward kinematics from the foot on
+//! the ground) describe one gait; `BuildOptions::thigh_offset` sets it explicitly. Each
+//! sample gives q = [0, 0, hip + c, knee, ankle], from which the phase variables of
+//! [`crate::phase`] are computed, and knee/ankle are fitted as Bézier curves in τ:
 //!
 //! * **stance** (0 % → toe-off): hip-over-ankle θ, θ⁺ = θ(0 %), θ⁻ = θ(toe-off); all stance
 //!   samples are fitted, with the end values pinned to the heel-strike (0 %) and toe-off
@@ -35,17 +41,25 @@ pub struct BuildOptions {
     pub thigh_length: f64,
     /// Shank length L_s of the stance phase variable (m).
     pub shank_length: f64,
+    /// Thigh pitch = data hip angle + this (rad); `None`: the foot-flat offset (see the
+    /// module header).
+    pub thigh_offset: Option<f64>,
 }
+
+/// Stride percentages over which the foot of level walking is flat on the ground (Winter:
+/// foot flat from ~8 % to heel-off at ~40 %; the window leaves the edges out).
+pub const FOOT_FLAT_PERCENT: (f64, f64) = (12.0, 40.0);
 
 impl Default for BuildOptions {
     /// Degree 7, toe-off at 60 %, Winter's segment lengths for a 1.70 m user
-    /// (thigh 0.245 H, shank 0.246 H).
+    /// (thigh 0.245 H, shank 0.246 H), the foot-flat thigh offset.
     fn default() -> Self {
         Self {
             degree: 7,
             toe_off_percent: 60.0,
             thigh_length: 0.4165,
             shank_length: 0.4182,
+            thigh_offset: None,
         }
     }
 }
@@ -72,6 +86,8 @@ pub struct OutputFit {
 pub struct FitReport {
     /// One entry per (domain, output), stance first.
     pub outputs: Vec<OutputFit>,
+    /// The thigh offset c used (rad): pitch = data hip + c.
+    pub thigh_offset: f64,
 }
 
 impl FitReport {
@@ -130,6 +146,12 @@ pub enum BuildError {
     /// The domain reference was rejected.
     #[error(transparent)]
     Reference(#[from] ReferenceError),
+    /// The thigh offset is not finite.
+    #[error("thigh offset {value} rad is not finite")]
+    ThighOffset {
+        /// The value given.
+        value: f64,
+    },
 }
 
 /// Builds stance and swing references from the gait CSV text (see [`crate::data`]).
@@ -154,12 +176,21 @@ pub fn build_from_gait_data(
     let i_hs = find(0.0, "heel strike")?;
     let i_to = find(opts.toe_off_percent, "toe-off")?;
     let i_end = find(100.0, "next heel strike")?;
-    let q = |i: usize| [0.0, 0.0, data.hip[i], data.knee[i], data.ankle[i]];
+    let offset = match opts.thigh_offset {
+        Some(c) if c.is_finite() => c,
+        Some(c) => return Err(BuildError::ThighOffset { value: c }),
+        None => foot_flat_offset(data)?,
+    };
+    let pitch = |i: usize| data.hip[i] + offset;
+    let q = |i: usize| [0.0, 0.0, pitch(i), data.knee[i], data.ankle[i]];
     let joint_data = |j: Joint| match j {
         Joint::Knee => &data.knee,
         Joint::Ankle => &data.ankle,
     };
-    let mut report = FitReport { outputs: vec![] };
+    let mut report = FitReport {
+        outputs: vec![],
+        thigh_offset: offset,
+    };
 
     // Stance: hip over ankle, every sample 0 % ..= toe-off.
     let kind = PhaseKind::HipOverAnkle {
@@ -167,7 +198,7 @@ pub fn build_from_gait_data(
         shank_length: opts.shank_length,
     };
     let theta = |i: usize| -> f64 {
-        let (p, k) = (data.hip[i], data.knee[i]);
+        let (p, k) = (pitch(i), data.knee[i]);
         -opts.thigh_length * p.sin() - opts.shank_length * (p - k).sin()
     };
     let stance_phase =
@@ -206,7 +237,7 @@ pub fn build_from_gait_data(
     }
 
     // Swing: thigh angle, toe-off → thigh at the next heel strike.
-    let swing_phase = PhaseVariable::new(PhaseKind::ThighAngle, data.hip[i_to], data.hip[i_end])
+    let swing_phase = PhaseVariable::new(PhaseKind::ThighAngle, pitch(i_to), pitch(i_end))
         .map_err(|source| BuildError::Phase {
             domain: Domain::Swing,
             source,
@@ -269,6 +300,26 @@ pub fn build_from_gait_data(
         swing: DomainReference::new(Domain::Swing, swing_phase, full, swing_out)?,
     };
     Ok((reference, report))
+}
+
+/// The thigh offset c (rad) that makes the foot's angle to the ground, hip + c − knee + ankle,
+/// zero on average over the samples in [`FOOT_FLAT_PERCENT`].
+pub fn foot_flat_offset(data: &GaitData) -> Result<f64, BuildError> {
+    let (lo, hi) = FOOT_FLAT_PERCENT;
+    let (mut sum, mut n) = (0.0, 0usize);
+    for i in 0..data.percent.len() {
+        if data.percent[i] >= lo && data.percent[i] <= hi {
+            sum += data.hip[i] - data.knee[i] + data.ankle[i];
+            n += 1;
+        }
+    }
+    if n == 0 {
+        return Err(BuildError::MissingSample {
+            percent: lo,
+            what: "foot flat (needed for the thigh offset; set it explicitly otherwise)",
+        });
+    }
+    Ok(-sum / n as f64)
 }
 
 /// Saturated τ of the phase variable at the given samples.

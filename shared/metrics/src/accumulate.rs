@@ -1,9 +1,12 @@
 //! The accumulator of a run's walking metrics and its summary.
 
 use serde::Serialize;
-use stance_msgs::{ControllerDiag, Domain, Force, N_DOF, N_JOINTS, QpStatus};
+use stance_msgs::{
+    ControllerDiag, Domain, Force, N_DOF, N_JOINTS, QpStatus, SafeReason, SimTruth, State,
+};
 
 use crate::stats::{Moments, PairFit};
+use crate::truth::{TruthMetrics, TruthWalk, WalkSettings};
 
 /// Recent diagnostics remembered for matching force samples to their domain (and force
 /// samples waiting for theirs): a reader that falls this many cycles behind on one topic
@@ -49,6 +52,42 @@ pub struct ForceFit {
     pub r2: [f64; N_DOF],
 }
 
+/// Safe commands by reason.
+#[derive(Debug, Clone, Copy, Default, Serialize, PartialEq, Eq)]
+pub struct SafeCounts {
+    /// The fused domain was unknown.
+    pub domain_unknown: u64,
+    /// The state lacked joints, phase or domain.
+    pub state_invalid: u64,
+    /// The outputs could not be evaluated.
+    pub outputs: u64,
+    /// The law's torque was not finite.
+    pub non_finite: u64,
+    /// The QP failed and the fallback is damping.
+    pub qp_fallback: u64,
+}
+
+impl SafeCounts {
+    /// Every safe command.
+    pub fn total(&self) -> u64 {
+        self.domain_unknown + self.state_invalid + self.outputs + self.non_finite + self.qp_fallback
+    }
+
+    /// (name, count) of the reasons that occurred.
+    pub fn nonzero(&self) -> Vec<(&'static str, u64)> {
+        [
+            (SafeReason::DomainUnknown.name(), self.domain_unknown),
+            (SafeReason::StateInvalid.name(), self.state_invalid),
+            (SafeReason::Outputs.name(), self.outputs),
+            (SafeReason::NonFinite.name(), self.non_finite),
+            (SafeReason::QpFallback.name(), self.qp_fallback),
+        ]
+        .into_iter()
+        .filter(|(_, n)| *n > 0)
+        .collect()
+    }
+}
+
 /// What a run's samples say about its walking.
 #[derive(Debug, Clone, Copy, Default, Serialize)]
 pub struct WalkSummary {
@@ -75,6 +114,10 @@ pub struct WalkSummary {
     pub qp_failures: u64,
     /// Cycles answered with the safe command (invalid input).
     pub safe_commands: u64,
+    /// The same by reason.
+    pub safe_by_reason: SafeCounts,
+    /// The walk against the simulator's truth (`None` without `sim/truth` samples).
+    pub truth: Option<TruthWalk>,
     /// Mean QP solve time over cycles that ran one (µs).
     pub qp_solve_mean_us: f64,
     /// Longest QP solve (µs).
@@ -107,6 +150,9 @@ pub struct WalkMetrics {
     pending: Vec<Option<Force>>,
     qp_failures: u64,
     safe_commands: u64,
+    safe_by_reason: SafeCounts,
+    truth: TruthMetrics,
+    truth_samples: u64,
     solve_sum_ns: f64,
     solve_runs: u64,
     solve_max_ns: u64,
@@ -140,6 +186,9 @@ impl Default for WalkMetrics {
             pending: vec![None; RECENT],
             qp_failures: 0,
             safe_commands: 0,
+            safe_by_reason: SafeCounts::default(),
+            truth: TruthMetrics::new(WalkSettings::default(), 0),
+            truth_samples: 0,
             solve_sum_ns: 0.0,
             solve_runs: 0,
             solve_max_ns: 0,
@@ -156,10 +205,28 @@ impl WalkMetrics {
     /// Ignores samples stamped less than `warmup_ns` after the first one seen (start-up
     /// transients).
     pub fn with_warmup(warmup_ns: u64) -> Self {
+        Self::with_settings(WalkSettings::default(), warmup_ns)
+    }
+
+    /// With the run's cadence, torque limits and period (for the truth figures), and a
+    /// warm-up.
+    pub fn with_settings(settings: WalkSettings, warmup_ns: u64) -> Self {
         Self {
             warmup_ns,
+            truth: TruthMetrics::new(settings, warmup_ns),
             ..Self::default()
         }
+    }
+
+    /// One `sim/truth` sample, in cycle order.
+    pub fn push_truth(&mut self, t: &SimTruth) {
+        self.truth_samples += 1;
+        self.truth.push_truth(t);
+    }
+
+    /// One fused `state` sample.
+    pub fn push_state(&mut self, s: &State) {
+        self.truth.push_state(s);
     }
 
     fn warming_up(&mut self, stamp_ns: u64) -> bool {
@@ -169,6 +236,7 @@ impl WalkMetrics {
 
     /// One `diag/controller` sample, in cycle order.
     pub fn push_diag(&mut self, d: &ControllerDiag) {
+        self.truth.push_diag(d);
         if self.warming_up(d.header.stamp_ns) {
             return;
         }
@@ -193,7 +261,7 @@ impl WalkMetrics {
             Some(Domain::Swing) => Some(1),
             _ => None,
         };
-        let safe = d.fallback == 1 && d.qp_status == QpStatus::InvalidInput.to_raw();
+        let safe = d.safe_reason != SafeReason::None.to_raw();
         if let Some(i) = idx.filter(|_| !safe) {
             self.domain_cycles[i] += 1;
             for j in 0..N_JOINTS {
@@ -207,7 +275,22 @@ impl WalkMetrics {
         }
         if safe {
             self.safe_commands += 1;
-        } else if d.fallback == 1 && d.qp_status != QpStatus::NotRun.to_raw() {
+            let c = &mut self.safe_by_reason;
+            match SafeReason::from_raw(d.safe_reason) {
+                Some(SafeReason::DomainUnknown) => c.domain_unknown += 1,
+                Some(SafeReason::Outputs) => c.outputs += 1,
+                Some(SafeReason::NonFinite) => c.non_finite += 1,
+                Some(SafeReason::QpFallback) => c.qp_fallback += 1,
+                // State-invalid, and samples from before the reason was on the wire.
+                _ => c.state_invalid += 1,
+            }
+        }
+        // A QP that ran (or was refused its input) and was answered by the fallback; a
+        // damping fallback is also a safe command.
+        let qp_failed = d.fallback == 1
+            && d.qp_status != QpStatus::NotRun.to_raw()
+            && (!safe || d.safe_reason == SafeReason::QpFallback.to_raw());
+        if qp_failed {
             self.qp_failures += 1;
         }
         if d.qp_status != QpStatus::NotRun.to_raw()
@@ -301,6 +384,8 @@ impl WalkMetrics {
             force_swing: fit(self.force_swing_samples, &self.force_swing),
             qp_failures: self.qp_failures,
             safe_commands: self.safe_commands,
+            safe_by_reason: self.safe_by_reason,
+            truth: (self.truth_samples > 0).then(|| self.truth.summary()),
             qp_solve_mean_us: if self.solve_runs == 0 {
                 f64::NAN
             } else {

@@ -25,6 +25,24 @@ wire_enum! {
     }
 }
 
+wire_enum! {
+    /// Why the controller published its safe command (joint damping) this cycle.
+    SafeReason {
+        /// It did not: the command is the control law's.
+        None = 0 => "none",
+        /// The fused domain is unknown (no valid contact sensing).
+        DomainUnknown = 1 => "domain-unknown",
+        /// The state lacks joints, phase or domain (`ControllerDiag::missing_state` says which).
+        StateInvalid = 2 => "state-invalid",
+        /// The outputs could not be evaluated (non-finite reference or phase).
+        Outputs = 3 => "outputs",
+        /// The law's torque was not finite.
+        NonFinite = 4 => "non-finite",
+        /// The QP failed and the configured fallback is damping.
+        QpFallback = 5 => "qp-fallback",
+    }
+}
+
 /// Controller diagnostics of cycle k.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Serialize, Deserialize)]
@@ -67,4 +85,8 @@ pub struct ControllerDiag {
     /// Raw force source the QP used this cycle (`stance_msgs::ForceSource`); `none` when it
     /// ran without a force term (also when the variant's force was missing or invalid).
     pub force_source: u32,
+    /// Raw [`SafeReason`]: why the safe command was published (`none` otherwise).
+    pub safe_reason: u32,
+    /// With `state-invalid`: the `state_valid` bits the law needed that the state lacked.
+    pub missing_state: u32,
 }

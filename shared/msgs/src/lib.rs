@@ -17,6 +17,7 @@
 //! (field names as declared, wire enums by their lower-case names) for the MCAP recording
 //! (`stance-record`), never for the real-time wire, which is the `repr(C)` layout.
 
+mod ack;
 mod can_frame;
 mod command;
 mod diag;
@@ -27,9 +28,10 @@ mod sensors;
 mod state;
 mod truth;
 
+pub use ack::Ack;
 pub use can_frame::{CAN_FD_MAX_LEN, CanFrame, can_flags};
 pub use command::{Command, CommandMode, ControllerKind};
-pub use diag::{ControllerDiag, QpStatus};
+pub use diag::{ControllerDiag, QpStatus, SafeReason};
 pub use force::{Force, ForceSource};
 pub use header::{Header, Role};
 pub use health::{Health, HealthDetail, ProcessState};
@@ -70,6 +72,9 @@ pub mod topic {
     pub const HEALTH: &str = "health";
     /// Prefix of the CAN frame topics: `can/<bus>`.
     pub const CAN_PREFIX: &str = "can/";
+    /// How far the readers off the real-time path have taken the samples (lockstep
+    /// back-pressure).
+    pub const ACK: &str = "ack";
 }
 
 /// A sample type that travels on a topic: fixed size, `Copy`, with a header.
@@ -104,6 +109,7 @@ impl_sample!(ControllerDiag, topic::DIAG_CONTROLLER);
 impl_sample!(SimTruth, topic::SIM_TRUTH);
 impl_sample!(Health, topic::HEALTH);
 impl_sample!(CanFrame, topic::CAN_PREFIX);
+impl_sample!(Ack, topic::ACK);
 
 /// Declares a `u32`-backed wire enumeration with a checked conversion from the raw value and
 /// the lower-case name used in configuration files and reports.
@@ -184,6 +190,7 @@ mod tests {
         check::<SimTruth>();
         check::<Health>();
         check::<CanFrame>();
+        check::<Ack>();
         assert_eq!(core::mem::size_of::<Header>(), 40);
     }
 

@@ -25,6 +25,7 @@ pub struct SimTruth {
     pub applied_torque: [f64; 2],
     /// Terrain preset id.
     pub terrain: u32,
-    /// Raw true domain (`stance_msgs::Domain`), from contact.
+    /// Raw true domain (`stance_msgs::Domain`), from contact: stance once the ground's normal
+    /// force on the foot exceeds 20 N, swing once it falls below 10 N.
     pub domain: u32,
 }

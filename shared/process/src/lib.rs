@@ -11,6 +11,7 @@
 //! Set-up may allocate and fail with a clear error; [`HealthReporter::publish`] and
 //! [`HealthReporter::beat_if_due`] are allocation-free and called from loops.
 
+mod ack;
 mod args;
 mod context;
 mod health;
@@ -19,6 +20,7 @@ mod logging;
 mod models;
 mod stage;
 
+pub use ack::{ACK_LAG, AckGate, AckPublisher, AckWait};
 pub use args::ProcessArgs;
 pub use context::{ProcessContext, wait_strategy};
 pub use health::HealthReporter;

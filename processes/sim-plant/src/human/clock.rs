@@ -1,6 +1,11 @@
-//! The human the controller does not know: an impedance on the base coordinates (hip x, hip
-//! z, thigh pitch) toward a human-like hip path, plus a weight-bearing load through the
-//! prosthesis stance. Its action on the leg is a wrench at the socket — the interaction force.
+//! The clock-driven human (`sim.human.mode = "walk-clock"`, a disturbance scenario, and
+//! `"stand"`): an impedance on the base coordinates (hip x, hip z, thigh pitch) toward a hip
+//! path that runs on a clock, taken from the gait data independently of the prosthesis
+//! reference, plus a weight-bearing load through the prosthesis stance. It does not wait
+//! for the leg: with the foot flat, three foot constraints and three stiff hip springs
+//! over-determine the two joints, and the controller and the human fight. That is what
+//! this mode is for (robustness against a human who does not walk the reference's gait);
+//! `"walk"` ([`super::walk`]) is the consistent default.
 //!
 //! Walking path (stride phase s ∈ [0, 1), heel strike of the prosthesis at s = 0, period
 //! T = 120 / cadence): hip x = v t; hip z = h + (A/2) cos(4π (s − 0.3)), the two-hump pelvic
@@ -14,7 +19,7 @@ use stance_config::{HumanConfig, HumanMode};
 use stance_gait::data::GaitData;
 
 /// Stance ends (toe-off) at this share of the stride, as in the gait data.
-pub const TOE_OFF: f64 = 0.6;
+pub const TOE_OFF: f64 = super::walk::TOE_OFF;
 /// Below this ground normal force (N) the load is scaled down.
 const LOAD_GATE_N: f64 = 50.0;
 /// Standing: the load ramps in over this time (s).
@@ -33,7 +38,7 @@ pub struct HipTarget {
 
 /// The human model, built once from the gait data.
 #[derive(Debug, Clone)]
-pub struct Human {
+pub struct ClockHuman {
     cfg: HumanConfig,
     period_s: f64,
     /// Stride fraction of each sample, strictly increasing in [0, 1].
@@ -46,7 +51,7 @@ pub struct Human {
     x0: f64,
 }
 
-impl Human {
+impl ClockHuman {
     /// A human walking along `gait` (or standing), starting with the hip at x = `x0`.
     pub fn new(cfg: &HumanConfig, gait: &GaitData, x0: f64) -> Self {
         Self {
@@ -111,7 +116,7 @@ impl Human {
                 pos: [self.x0, c.hip_height_m, 0.0],
                 vel: [0.0; 3],
             },
-            HumanMode::Walk => {
+            HumanMode::Walk | HumanMode::WalkClock => {
                 let s = self.stride_phase(t);
                 let w = 4.0 * core::f64::consts::PI;
                 let a = 0.5 * c.vertical_excursion_m;
@@ -139,7 +144,7 @@ impl Human {
         let weight = c.weight_share * c.body_mass_kg * G;
         let shape = match c.mode {
             HumanMode::Stand => (t / STAND_RAMP_S).clamp(0.0, 1.0),
-            HumanMode::Walk => {
+            HumanMode::Walk | HumanMode::WalkClock => {
                 let s = self.stride_phase(t);
                 if s < TOE_OFF {
                     (core::f64::consts::PI * s / TOE_OFF).sin()
@@ -178,7 +183,7 @@ mod tests {
 
     fn gait() -> GaitData {
         stance_gait::data::parse_gait_csv(include_str!(
-            "../../../config/gait/winter_gait_angles.csv"
+            "../../../../config/gait/winter_gait_angles.csv"
         ))
         .unwrap()
     }
@@ -186,7 +191,7 @@ mod tests {
     #[test]
     fn the_hip_path_follows_the_data_and_the_speed() {
         let g = gait();
-        let h = Human::new(&HumanConfig::default(), &g, 0.0);
+        let h = ClockHuman::new(&HumanConfig::default(), &g, 0.0);
         let t_stride = h.stride_period();
         assert!((t_stride - 1.2).abs() < 1e-12);
         // At heel strike the thigh angle is the data's first hip sample.
@@ -211,7 +216,7 @@ mod tests {
 
     #[test]
     fn load_peaks_at_the_weight_share_in_stance_and_vanishes_in_swing() {
-        let h = Human::new(&HumanConfig::default(), &gait(), 0.0);
+        let h = ClockHuman::new(&HumanConfig::default(), &gait(), 0.0);
         let t = h.stride_period();
         let w = 0.8 * 62.0 * 9.81;
         assert!((h.load(0.3 * t, 1000.0) - w).abs() < 1e-9);

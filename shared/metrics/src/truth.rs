@@ -1,0 +1,417 @@
+//! The walk judged against the simulator's truth (`sim/truth`): what the leg really did,
+//! whatever the fused state or the controller believed.
+//!
+//! Per truth sample (in cycle order): true heel strikes (true domain swing → stance), the
+//! true stance share, cycles whose applied torque sits at a limit, and the true joint
+//! velocities for the chatter figure — the share of their power above [`CHATTER_HZ`], from
+//! the periodogram of the whole record (mean removed, no window: Parseval's split of the
+//! variance). Paired by `seq` with the fused `state` of the same cycle: the fused joint
+//! velocities' and pitch's errors; with `diag/controller`: the tracking error of the true
+//! joint angles against the controller's desired ones, per true domain.
+
+use rustfft::FftPlanner;
+use rustfft::num_complex::Complex;
+use serde::Serialize;
+use stance_msgs::{ControllerDiag, Domain, N_JOINTS, SimTruth, State, state_valid};
+
+use crate::accumulate::DomainErrors;
+use crate::stats::Moments;
+
+/// The chatter figure counts power above this frequency (Hz).
+pub const CHATTER_HZ: f64 = 40.0;
+/// Samples kept for the chatter figure (per joint): 20 minutes at 1 kHz.
+const MAX_SERIES: usize = 1_200_000;
+/// Cycles remembered for pairing truth with state and diagnostics.
+const RECENT: usize = 4096;
+
+/// What the metrics need to know about the run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WalkSettings {
+    /// The human's cadence (steps/min), for the heel strikes it implies.
+    pub cadence_spm: Option<f64>,
+    /// Torque limits, knee and ankle (N·m): a cycle at a limit applies at least this.
+    pub torque_limit: [f64; N_JOINTS],
+    /// Cycle period (s), for durations and the chatter figure's frequencies.
+    pub period_s: f64,
+}
+
+impl Default for WalkSettings {
+    /// No cadence, the shipped leg's limits (80, 120 N·m), 1 kHz.
+    fn default() -> Self {
+        Self {
+            cadence_spm: None,
+            torque_limit: [80.0, 120.0],
+            period_s: 1e-3,
+        }
+    }
+}
+
+/// The walk against the truth.
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct TruthWalk {
+    /// Truth samples after the warm-up.
+    pub cycles: u64,
+    /// Their span (s).
+    pub duration_s: f64,
+    /// True heel strikes (true domain swing → stance).
+    pub heel_strikes: u64,
+    /// Heel strikes the cadence implies over the span (`None` without a cadence).
+    pub expected_heel_strikes: Option<f64>,
+    /// Share of cycles in true stance, 0..1.
+    pub stance_share: f64,
+    /// Cycles whose applied torque sits at a limit (either joint).
+    pub torque_at_limit: u64,
+    /// Their share, 0..1.
+    pub torque_at_limit_share: f64,
+    /// Share of the true joint velocity's power above 40 Hz, knee and ankle, 0..1.
+    pub chatter: [f64; N_JOINTS],
+    /// Tracking of the true joint angles against the desired ones in true stance (rad).
+    pub stance: DomainErrors,
+    /// … in true swing (rad).
+    pub swing: DomainErrors,
+    /// Cycles with a fused state with valid joints and pitch to compare.
+    pub fused_cycles: u64,
+    /// RMS of fused − true joint velocity, knee and ankle (rad/s).
+    pub fused_velocity_rms: [f64; N_JOINTS],
+    /// Largest |fused − true| pitch (rad).
+    pub fused_pitch_max: f64,
+    /// RMS of fused − true pitch (rad).
+    pub fused_pitch_rms: f64,
+}
+
+/// The parts of a truth sample the pairing keeps.
+#[derive(Debug, Clone, Copy)]
+struct TruthLite {
+    seq: u64,
+    pitch: f64,
+    joints: [f64; N_JOINTS],
+    rates: [f64; N_JOINTS],
+    domain: Option<Domain>,
+}
+
+/// The accumulator.
+#[derive(Debug, Clone)]
+pub struct TruthMetrics {
+    settings: WalkSettings,
+    warmup_ns: u64,
+    first_stamp: Option<u64>,
+    first_counted: Option<u64>,
+    last_counted: Option<u64>,
+    cycles: u64,
+    stance_cycles: u64,
+    heel_strikes: u64,
+    last_domain: Option<Domain>,
+    at_limit: u64,
+    series: [Vec<f32>; N_JOINTS],
+    /// Truth samples waiting for their state / diagnostics, by seq % RECENT.
+    truths: Vec<Option<TruthLite>>,
+    /// (seq, pitch, knee rate, ankle rate) of fused states whose joints and pitch are valid.
+    states: Vec<Option<(u64, [f64; 3])>>,
+    /// (seq, desired angles) of diagnostics.
+    diags: Vec<Option<(u64, [f64; N_JOINTS])>>,
+    track: [[Moments; N_JOINTS]; 2],
+    track_cycles: [u64; 2],
+    fused_cycles: u64,
+    fused_vel: [Moments; N_JOINTS],
+    fused_pitch: Moments,
+    fused_pitch_max: f64,
+}
+
+fn slot(seq: u64) -> usize {
+    (seq % RECENT as u64) as usize
+}
+
+impl TruthMetrics {
+    /// Nothing seen yet; samples stamped less than `warmup_ns` after the first are left out.
+    pub fn new(settings: WalkSettings, warmup_ns: u64) -> Self {
+        Self {
+            settings,
+            warmup_ns,
+            first_stamp: None,
+            first_counted: None,
+            last_counted: None,
+            cycles: 0,
+            stance_cycles: 0,
+            heel_strikes: 0,
+            last_domain: None,
+            at_limit: 0,
+            series: [Vec::new(), Vec::new()],
+            truths: vec![None; RECENT],
+            states: vec![None; RECENT],
+            diags: vec![None; RECENT],
+            track: Default::default(),
+            track_cycles: [0; 2],
+            fused_cycles: 0,
+            fused_vel: Default::default(),
+            fused_pitch: Moments::default(),
+            fused_pitch_max: 0.0,
+        }
+    }
+
+    /// The warm-up is counted from the first sample of any topic (they share the stamps of
+    /// the cycle owner's measurement clock).
+    fn warming_up(&mut self, stamp_ns: u64) -> bool {
+        let first = *self.first_stamp.get_or_insert(stamp_ns);
+        stamp_ns.saturating_sub(first) < self.warmup_ns
+    }
+
+    /// One `sim/truth` sample, in cycle order.
+    pub fn push_truth(&mut self, t: &SimTruth) {
+        if self.warming_up(t.header.stamp_ns) {
+            return;
+        }
+        let seq = t.header.seq;
+        self.first_counted.get_or_insert(t.header.stamp_ns);
+        self.last_counted = Some(t.header.stamp_ns);
+        self.cycles += 1;
+        let domain = Domain::from_raw(t.domain);
+        if domain == Some(Domain::Stance) {
+            self.stance_cycles += 1;
+            if self.last_domain == Some(Domain::Swing) {
+                self.heel_strikes += 1;
+            }
+        }
+        if matches!(domain, Some(Domain::Stance | Domain::Swing)) {
+            self.last_domain = domain;
+        }
+        let lim = &self.settings.torque_limit;
+        if (0..N_JOINTS).any(|j| t.applied_torque[j].abs() >= lim[j] * (1.0 - 1e-9)) {
+            self.at_limit += 1;
+        }
+        for j in 0..N_JOINTS {
+            if self.series[j].len() < MAX_SERIES {
+                self.series[j].push(t.qd[3 + j] as f32);
+            }
+        }
+        let lite = TruthLite {
+            seq,
+            pitch: t.q[2],
+            joints: [t.q[3], t.q[4]],
+            rates: [t.qd[3], t.qd[4]],
+            domain,
+        };
+        self.truths[slot(seq)] = Some(lite);
+        if let Some((s, v)) = self.states[slot(seq)]
+            && s == seq
+        {
+            self.add_state(&lite, v);
+        }
+        if let Some((s, d)) = self.diags[slot(seq)]
+            && s == seq
+        {
+            self.add_diag(&lite, d);
+        }
+    }
+
+    /// One fused `state` sample.
+    pub fn push_state(&mut self, s: &State) {
+        if self.warming_up(s.header.stamp_ns) {
+            return;
+        }
+        let need = state_valid::JOINTS | state_valid::PITCH;
+        if s.valid & need != need {
+            return;
+        }
+        let seq = s.header.seq;
+        let v = [s.q[2], s.qd[3], s.qd[4]];
+        self.states[slot(seq)] = Some((seq, v));
+        if let Some(t) = self.truths[slot(seq)].filter(|t| t.seq == seq) {
+            self.add_state(&t, v);
+        }
+    }
+
+    /// One `diag/controller` sample.
+    pub fn push_diag(&mut self, d: &ControllerDiag) {
+        if self.warming_up(d.header.stamp_ns) {
+            return;
+        }
+        let seq = d.header.seq;
+        // A safe command's desired values are not the law's: leave the cycle out.
+        if d.safe_reason != stance_msgs::SafeReason::None.to_raw() {
+            return;
+        }
+        self.diags[slot(seq)] = Some((seq, d.desired));
+        if let Some(t) = self.truths[slot(seq)].filter(|t| t.seq == seq) {
+            self.add_diag(&t, d.desired);
+        }
+    }
+
+    fn add_state(&mut self, t: &TruthLite, v: [f64; 3]) {
+        self.fused_cycles += 1;
+        let e = v[0] - t.pitch;
+        self.fused_pitch.push(e);
+        self.fused_pitch_max = self.fused_pitch_max.max(e.abs());
+        for j in 0..N_JOINTS {
+            self.fused_vel[j].push(v[1 + j] - t.rates[j]);
+        }
+    }
+
+    fn add_diag(&mut self, t: &TruthLite, desired: [f64; N_JOINTS]) {
+        let i = match t.domain {
+            Some(Domain::Stance) => 0,
+            Some(Domain::Swing) => 1,
+            _ => return,
+        };
+        self.track_cycles[i] += 1;
+        for j in 0..N_JOINTS {
+            self.track[i][j].push(t.joints[j] - desired[j]);
+        }
+    }
+
+    /// The figures so far.
+    pub fn summary(&self) -> TruthWalk {
+        let share = |n: u64| {
+            if self.cycles == 0 {
+                f64::NAN
+            } else {
+                n as f64 / self.cycles as f64
+            }
+        };
+        let duration_s = self.cycles as f64 * self.settings.period_s;
+        let errors = |i: usize| DomainErrors {
+            cycles: self.track_cycles[i],
+            knee_rms: self.track[i][0].rms(),
+            ankle_rms: self.track[i][1].rms(),
+        };
+        TruthWalk {
+            cycles: self.cycles,
+            duration_s,
+            heel_strikes: self.heel_strikes,
+            expected_heel_strikes: self.settings.cadence_spm.map(|c| duration_s * c / 120.0),
+            stance_share: share(self.stance_cycles),
+            torque_at_limit: self.at_limit,
+            torque_at_limit_share: share(self.at_limit),
+            chatter: core::array::from_fn(|j| {
+                power_share_above(&self.series[j], self.settings.period_s, CHATTER_HZ)
+            }),
+            stance: errors(0),
+            swing: errors(1),
+            fused_cycles: self.fused_cycles,
+            fused_velocity_rms: core::array::from_fn(|j| self.fused_vel[j].rms()),
+            fused_pitch_max: if self.fused_cycles == 0 {
+                f64::NAN
+            } else {
+                self.fused_pitch_max
+            },
+            fused_pitch_rms: self.fused_pitch.rms(),
+        }
+    }
+}
+
+/// The share of the power of `x` (sampled every `dt` s) above `hz`: the periodogram of the
+/// mean-removed record, Σ_{f > hz} |X(f)|² / Σ_{f > 0} |X(f)|² over the one-sided bins.
+/// NaN for fewer than 4 samples or a constant record.
+pub fn power_share_above(x: &[f32], dt: f64, hz: f64) -> f64 {
+    let n = x.len();
+    if n < 4 {
+        return f64::NAN;
+    }
+    let mean = x.iter().map(|v| f64::from(*v)).sum::<f64>() / n as f64;
+    let mut buf: Vec<Complex<f64>> = x
+        .iter()
+        .map(|v| Complex::new(f64::from(*v) - mean, 0.0))
+        .collect();
+    FftPlanner::new().plan_fft_forward(n).process(&mut buf);
+    let (mut high, mut total) = (0.0, 0.0);
+    for (k, c) in buf.iter().enumerate().take(n / 2 + 1).skip(1) {
+        let p = c.norm_sqr();
+        total += p;
+        if k as f64 / (n as f64 * dt) > hz {
+            high += p;
+        }
+    }
+    if total > 0.0 { high / total } else { f64::NAN }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sine(n: usize, hz: f64, amp: f64) -> Vec<f64> {
+        (0..n)
+            .map(|i| amp * (2.0 * core::f64::consts::PI * hz * i as f64 * 1e-3).sin())
+            .collect()
+    }
+
+    /// Two sines on exact bins: the share is their power ratio, as Parseval says.
+    #[test]
+    fn power_share_splits_two_tones_by_their_power() {
+        let n = 10_000;
+        let lo = sine(n, 1.0, 3.0);
+        let hi = sine(n, 100.0, 1.0);
+        let x: Vec<f32> = lo.iter().zip(&hi).map(|(a, b)| (a + b) as f32).collect();
+        let s = power_share_above(&x, 1e-3, 40.0);
+        assert!((s - 1.0 / 10.0).abs() < 1e-5, "{s}");
+        assert!(power_share_above(&[1.0; 100], 1e-3, 40.0).is_nan());
+    }
+
+    fn truth(seq: u64, domain: Domain, qd_ankle: f64, torque: [f64; 2]) -> SimTruth {
+        let mut t = SimTruth {
+            domain: domain.to_raw(),
+            applied_torque: torque,
+            ..SimTruth::default()
+        };
+        t.header.seq = seq;
+        t.header.stamp_ns = seq * 1_000_000;
+        t.qd[4] = qd_ankle;
+        t.q[3] = 0.1;
+        t
+    }
+
+    #[test]
+    fn heel_strikes_stance_share_and_limits_from_the_truth() {
+        let settings = WalkSettings {
+            cadence_spm: Some(120.0),
+            ..WalkSettings::default()
+        };
+        let mut m = TruthMetrics::new(settings, 0);
+        // swing ×2, stance ×3, swing, stance ×4: two heel strikes, 7 of 10 in stance.
+        let doms = [2, 2, 1, 1, 1, 2, 1, 1, 1, 1];
+        for (k, d) in doms.iter().enumerate() {
+            let domain = Domain::from_raw(*d).unwrap();
+            let torque = if k == 3 { [80.0, 0.0] } else { [10.0, -20.0] };
+            m.push_truth(&truth(k as u64, domain, 0.0, torque));
+        }
+        let s = m.summary();
+        assert_eq!(s.heel_strikes, 2);
+        assert!((s.stance_share - 0.7).abs() < 1e-12);
+        assert_eq!(s.torque_at_limit, 1);
+        // 10 ms at 120 steps/min: one stride per second, 0.01 expected.
+        assert!((s.expected_heel_strikes.unwrap() - 0.01).abs() < 1e-12);
+    }
+
+    /// State and diagnostics pair with the truth of their cycle whichever arrives first.
+    #[test]
+    fn fused_errors_and_true_tracking_pair_by_seq_in_any_order() {
+        let mut m = TruthMetrics::new(WalkSettings::default(), 0);
+        for k in 0..4u64 {
+            let t = truth(k, Domain::Stance, 1.0, [0.0; 2]);
+            let mut s = State {
+                valid: state_valid::JOINTS | state_valid::PITCH,
+                ..State::default()
+            };
+            s.header.seq = k;
+            s.header.stamp_ns = k * 1_000_000;
+            s.qd[4] = 1.5; // 0.5 rad/s too fast
+            s.q[2] = 0.02; // 0.02 rad pitch error
+            let mut d = ControllerDiag::default();
+            d.header = s.header;
+            d.desired = [0.0, 0.0]; // true knee 0.1 rad off
+            if k % 2 == 0 {
+                m.push_truth(&t);
+                m.push_state(&s);
+                m.push_diag(&d);
+            } else {
+                m.push_state(&s);
+                m.push_diag(&d);
+                m.push_truth(&t);
+            }
+        }
+        let s = m.summary();
+        assert_eq!(s.fused_cycles, 4);
+        assert!((s.fused_velocity_rms[1] - 0.5).abs() < 1e-12);
+        assert!((s.fused_pitch_max - 0.02).abs() < 1e-12);
+        assert_eq!(s.stance.cycles, 4);
+        assert!((s.stance.knee_rms - 0.1).abs() < 1e-12);
+    }
+}

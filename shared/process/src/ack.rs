@@ -1,0 +1,168 @@
+//! Lockstep back-pressure: the readers off the real-time path (the logger, the launcher's
+//! observer) say how far they have taken the run's samples on `ack`, and a lockstep cycle
+//! owner does not run more than [`ACK_LAG`] cycles ahead of the slowest of them. In real
+//! time nobody waits: a reader that falls behind drops, and counts what it dropped.
+//!
+//! A reader announces itself when it starts ([`AckPublisher::announce`], before the first
+//! cycle), then acknowledges the newest cycle it has taken everything of. The owner learns
+//! the readers from their announcements; a reader silent for the owner's whole wait (killed)
+//! is given up on and no longer awaited, so a dead logger costs one wait, not the run.
+//! Allocation-free after construction (a fixed table of readers).
+
+use stance_ipc::{Ipc, IpcError, Publisher, Subscriber, WaitStrategy};
+use stance_msgs::{Ack, Header, Role};
+use stance_rt::MonotonicClock;
+
+/// How many cycles a lockstep owner may run ahead of its slowest reader. Well below the
+/// readers' buffer depth (`stance_ipc::MAX_BUFFER` per topic), so that no sample is lost.
+pub const ACK_LAG: u64 = 32;
+/// Readers a cycle owner tells apart.
+const MAX_READERS: usize = 8;
+
+/// The reader's side.
+#[derive(Debug)]
+pub struct AckPublisher {
+    publisher: Publisher<Ack>,
+    sample: Ack,
+}
+
+impl AckPublisher {
+    /// A publisher for the reader of `role` (its process id names it).
+    pub fn new(ipc: &Ipc, role: Role) -> Result<Self, IpcError> {
+        let sample = Ack {
+            header: Header::new(0, 0, role),
+            reader: std::process::id(),
+            ..Ack::default()
+        };
+        Ok(Self {
+            publisher: ipc.publisher::<Ack>()?,
+            sample,
+        })
+    }
+
+    /// Says that this reader exists and has taken nothing yet.
+    pub fn announce(&mut self) {
+        self.sample.has_cycle = 0;
+        self.send();
+    }
+
+    /// Says that every sample up to and including cycle `cycle` has been taken (only when it
+    /// advanced).
+    pub fn ack(&mut self, cycle: u64) {
+        if self.sample.has_cycle == 1 && cycle <= self.sample.cycle {
+            return;
+        }
+        self.sample.has_cycle = 1;
+        self.sample.cycle = cycle;
+        self.send();
+    }
+
+    fn send(&mut self) {
+        self.sample.header.seq += 1;
+        self.sample.header.publish_ns = MonotonicClock::now();
+        // A lost acknowledgement costs the owner a wait, never a sample: the next one says
+        // more.
+        let _ = self.publisher.publish(&self.sample);
+    }
+}
+
+/// One reader as the owner knows it.
+#[derive(Debug, Clone, Copy)]
+struct Reader {
+    id: u32,
+    /// Newest acknowledged cycle + 1 (0: none yet).
+    next: u64,
+}
+
+/// What a wait ended with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AckWait {
+    /// Every known reader is within [`ACK_LAG`] cycles.
+    Ready,
+    /// A reader did not acknowledge in time and is no longer awaited (its process id).
+    GaveUp(u32),
+}
+
+/// The lockstep cycle owner's side.
+#[derive(Debug)]
+pub struct AckGate {
+    acks: Subscriber<Ack>,
+    readers: [Option<Reader>; MAX_READERS],
+    given_up: [Option<u32>; MAX_READERS],
+}
+
+impl AckGate {
+    /// Subscribes to `ack` (deep enough for every reader's acknowledgements of a few cycles).
+    pub fn new(ipc: &Ipc) -> Result<Self, IpcError> {
+        Ok(Self {
+            acks: ipc.subscriber::<Ack>(64, WaitStrategy::Event)?,
+            readers: [None; MAX_READERS],
+            given_up: [None; MAX_READERS],
+        })
+    }
+
+    fn take(&mut self, a: &Ack) {
+        if self.given_up.contains(&Some(a.reader)) {
+            return;
+        }
+        let next = if a.has_cycle == 1 {
+            a.cycle.saturating_add(1)
+        } else {
+            0
+        };
+        if let Some(r) = self.readers.iter_mut().flatten().find(|r| r.id == a.reader) {
+            r.next = r.next.max(next);
+        } else if let Some(slot) = self.readers.iter_mut().find(|r| r.is_none()) {
+            *slot = Some(Reader { id: a.reader, next });
+        }
+    }
+
+    fn drain(&mut self) {
+        while let Ok(Some(a)) = self.acks.try_next() {
+            self.take(&a);
+        }
+    }
+
+    /// The slowest reader that is more than [`ACK_LAG`] cycles behind cycle `k`.
+    fn laggard(&self, k: u64) -> Option<u32> {
+        self.readers
+            .iter()
+            .flatten()
+            .filter(|r| r.next.saturating_add(ACK_LAG) < k)
+            .min_by_key(|r| r.next)
+            .map(|r| r.id)
+    }
+
+    /// Readers known so far.
+    pub fn readers(&self) -> usize {
+        self.readers.iter().flatten().count()
+    }
+
+    /// Before cycle `k`: waits until every known reader has acknowledged cycle k − 1 − lag,
+    /// or gives up on the one that has not by `deadline_ns` (CLOCK_MONOTONIC).
+    pub fn wait(&mut self, k: u64, deadline_ns: u64) -> AckWait {
+        self.drain();
+        while let Some(id) = self.laggard(k) {
+            match self.acks.wait_next(stance_ipc::Deadline::At(deadline_ns)) {
+                Ok(Some(a)) => {
+                    self.take(&a);
+                    self.drain();
+                }
+                _ => {
+                    if let Some(slot) = self
+                        .readers
+                        .iter_mut()
+                        .find(|r| r.is_some_and(|r| r.id == id))
+                    {
+                        *slot = None;
+                    }
+                    if let Some(slot) = self.given_up.iter_mut().find(|g| g.is_none()) {
+                        *slot = Some(id);
+                    }
+                    return AckWait::GaveUp(id);
+                }
+            }
+        }
+        AckWait::Ready
+    }
+}
