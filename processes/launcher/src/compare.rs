@@ -282,20 +282,28 @@ fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow]) {
         println!("  (values: mean ± half the range over the seeds)");
     }
     println!();
-    let w = [22, 8, 12, 12, 12, 12, 9, 10, 10, 12, 12, 12, 8, 10];
+    let expected: Vec<f64> = rows
+        .iter()
+        .filter_map(|r| r.walk.as_ref()?.truth?.expected_heel_strikes)
+        .collect();
+    if let Some(e) = expected.first() {
+        println!("  (the human's cadence implies {e:.1} heel strikes per run)");
+    }
+    println!();
+    let w = [22, 9, 10, 11, 11, 11, 11, 11, 10, 10, 12, 12, 7, 7];
     let head = [
         ("controller", ""),
-        ("strides", ""),
+        ("heel", "strikes"),
+        ("stance", "%"),
         ("stance °", "knee"),
         ("stance °", "ankle"),
         ("swing °", "knee"),
         ("swing °", "ankle"),
-        ("peak N·m", "ankle"),
+        ("at lim", "%"),
+        ("chatter", "ankle %"),
         ("CLF ok %", "planned"),
-        ("V̇ ok %", "measured"),
         ("F RMSE N", "z"),
         ("F R²", "z"),
-        ("F swing", "R² z"),
         ("QP", "fails"),
         ("safe", "cmds"),
     ];
@@ -312,6 +320,11 @@ fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow]) {
     };
     line(&head.iter().map(|h| h.0.to_string()).collect::<Vec<_>>());
     line(&head.iter().map(|h| h.1.to_string()).collect::<Vec<_>>());
+    let deg = 180.0 / std::f64::consts::PI;
+    // Figures from the simulator's truth (NaN, printed "—", without one).
+    let truth = |f: fn(&stance_metrics::TruthWalk) -> f64| {
+        move |w: &WalkSummary| w.truth.as_ref().map_or(f64::NAN, f)
+    };
     for name in order {
         let rs: Vec<&CompareRow> = rows.iter().filter(|r| r.controller == name).collect();
         if rs.iter().all(|r| r.walk.is_none()) {
@@ -320,22 +333,17 @@ fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow]) {
         }
         line(&[
             name.to_string(),
-            agg(&rs, |w| w.strides as f64, 1.0, 0),
-            agg(&rs, |w| w.stance.knee_rms, 180.0 / std::f64::consts::PI, 2),
-            agg(&rs, |w| w.stance.ankle_rms, 180.0 / std::f64::consts::PI, 2),
-            agg(&rs, |w| w.swing.knee_rms, 180.0 / std::f64::consts::PI, 2),
-            agg(&rs, |w| w.swing.ankle_rms, 180.0 / std::f64::consts::PI, 2),
-            agg(&rs, |w| w.peak_torque[1], 1.0, 0),
+            agg(&rs, truth(|t| t.heel_strikes as f64), 1.0, 0),
+            agg(&rs, truth(|t| t.stance_share), 100.0, 1),
+            agg(&rs, truth(|t| t.stance.knee_rms), deg, 2),
+            agg(&rs, truth(|t| t.stance.ankle_rms), deg, 2),
+            agg(&rs, truth(|t| t.swing.knee_rms), deg, 2),
+            agg(&rs, truth(|t| t.swing.ankle_rms), deg, 2),
+            agg(&rs, truth(|t| t.torque_at_limit_share), 100.0, 2),
+            agg(&rs, truth(|t| t.chatter[1]), 100.0, 1),
             agg(&rs, |w| w.clf.planned, 100.0, 1),
-            agg(&rs, |w| w.clf.measured, 100.0, 1),
             agg(&rs, |w| fit_or_nan(&w.force, w.force.rmse[1]), 1.0, 1),
             agg(&rs, |w| fit_or_nan(&w.force, w.force.r2[1]), 1.0, 2),
-            agg(
-                &rs,
-                |w| fit_or_nan(&w.force_swing, w.force_swing.r2[1]),
-                1.0,
-                2,
-            ),
             agg(&rs, |w| w.qp_failures as f64, 1.0, 0),
             agg(&rs, |w| w.safe_commands as f64, 1.0, 0),
         ]);
@@ -348,7 +356,13 @@ fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow]) {
         .collect();
     println!();
     println!(
-        "  CLF ok: stance QP solutions meeting V̇ ≤ −c V without relaxation; V̇ ok: stance cycles whose measured ΔV/Δt met the bound;"
+        "  heel strikes, stance %, tracking (true joint angle − desired, by the true domain), at lim (cycles with an applied"
+    );
+    println!(
+        "  torque at its limit) and chatter (share of the true ankle velocity's power above 40 Hz): from sim/truth;"
+    );
+    println!(
+        "  CLF ok: stance QP solutions meeting V̇ ≤ −c V without relaxation;"
     );
     println!(
         "  F: the controller's force term against the simulator's truth, vertical (z) row, over all cycles and in swing (no ground contact);"
