@@ -33,8 +33,8 @@ Regenerate (from the repository root):
     cargo test -p stance-tests --test qp_record -- --ignored     # the instances (optional)
     python3 scripts/qp_fixtures.py
 
-Versions used for the committed file: Python 3.11.7, cvxpy 1.9.3, osqp 1.1.3,
-highspy 1.16.0, numpy 2.4.6, scipy 1.17.1.
+Versions used for the committed file: Python 3.11.7, cvxpy 1.9.4, osqp 1.1.3,
+highspy 1.16.1, numpy 2.4.6, scipy 1.17.1.
 """
 
 import argparse

@@ -29,9 +29,9 @@ const SECONDS: f64 = 8.0;
 /// Skip the QP cycles of the first this many seconds (start-up transient).
 const SKIP_S: f64 = 1.5;
 /// Record every this many-th QP cycle.
-const EVERY: usize = 25;
+const EVERY: usize = 20;
 /// Instances per variant.
-const PER_VARIANT: usize = 20;
+const PER_VARIANT: usize = 50;
 
 fn dense(p: &QpProblem) -> Value {
     let n = p.n();
@@ -79,6 +79,10 @@ fn record(kind: ControllerKind, source: ForceSource, out: &mut Vec<Value>) {
         },
     );
     opts.force_source = source;
+    // The shipped config/sim.toml's estimator: N = 2, joint velocities unfiltered.
+    opts.window = 2;
+    opts.fusion.joints.velocity_cutoff_hz = 0.0;
+    opts.residual_cutoff_hz = None;
     let mut chain = Chain::new(&opts);
     let mut qp_cycles = 0usize;
     let mut taken = 0usize;
@@ -97,11 +101,9 @@ fn record(kind: ControllerKind, source: ForceSource, out: &mut Vec<Value>) {
             continue;
         }
         taken += 1;
-        let problem = law.qp().expect("the QP variant has a QP").problem();
-        let mut x: Vec<f64> = sol.qdd.iter().copied().collect();
-        x.extend(sol.torque);
-        x.extend(sol.lambda.iter().copied());
-        x.push(sol.zeta);
+        let qp = law.qp().expect("the QP variant has a QP");
+        let problem = qp.problem();
+        let x: Vec<f64> = qp.raw_solution().to_vec();
         let force_used = (r.diag.force_source == source.to_raw()).then_some(r.force.joint_force);
         let mut inst = dense(problem);
         let obj = inst.as_object_mut().expect("object");
@@ -110,7 +112,9 @@ fn record(kind: ControllerKind, source: ForceSource, out: &mut Vec<Value>) {
         obj.insert("tau".into(), json!(r.diag.tau));
         obj.insert(
             "state".into(),
-            json!({ "q": r.state.q, "qd": r.state.qd, "force": force_used }),
+            // With the knee-only formulation the ankle torque (the ankle PD's) is an input of
+            // the QP; the solution carries it unchanged.
+            json!({ "q": r.state.q, "qd": r.state.qd, "force": force_used, "ankle_torque": sol.torque[1] }),
         );
         obj.insert(
             "rust".into(),

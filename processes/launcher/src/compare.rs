@@ -361,9 +361,7 @@ fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow]) {
     println!(
         "  torque at its limit) and chatter (share of the true ankle velocity's power above 40 Hz): from sim/truth;"
     );
-    println!(
-        "  CLF ok: stance QP solutions meeting V̇ ≤ −c V without relaxation;"
-    );
+    println!("  CLF ok: stance QP solutions meeting V̇ ≤ −c V without relaxation;");
     println!(
         "  F: the controller's force term against the simulator's truth, vertical (z) row, over all cycles and in swing (no ground contact);"
     );

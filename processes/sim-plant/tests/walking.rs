@@ -1,5 +1,6 @@
 //! Whole-plant behaviour: quiet standing carries the supported weight, and a joint-space PD
-//! toward the gait references walks at least 10 strides without falling, deterministically.
+//! toward the gait references walks at least 10 strides at the walking human's speed and
+//! hip height without falling, deterministically.
 
 mod common;
 
@@ -36,7 +37,12 @@ struct Walk {
     truths: Vec<SimTruth>,
     strides: usize,
     deepest: f64,
-    worst_hip_error: [f64; 2],
+    /// Mean forward speed of the hip over the walk (m/s).
+    speed: f64,
+    /// Lowest and highest hip height (m).
+    hip_z: (f64, f64),
+    /// The walking human's speed (m/s).
+    human_speed: f64,
 }
 
 fn walk(seconds: f64, terrain: TerrainKind) -> Walk {
@@ -48,15 +54,14 @@ fn walk(seconds: f64, terrain: TerrainKind) -> Walk {
     let mut truths = Vec::with_capacity(n);
     let mut strides = 0;
     let mut swing_cycles = 0;
-    let mut worst = [0.0f64; 2];
+    let mut hip_z = (f64::INFINITY, f64::NEG_INFINITY);
     let mut deepest = 0.0f64;
+    let x0 = p.state().0[0];
     for _ in 0..n {
         p.sense().unwrap();
         let tau = pd.torque(&p);
         let t = *p.step(tau).unwrap();
-        let target = p.human().target(t.header.seq as f64 * 1e-3);
-        worst[0] = worst[0].max((t.q[0] - target.pos[0]).abs());
-        worst[1] = worst[1].max((t.q[1] - target.pos[1]).abs());
+        hip_z = (hip_z.0.min(t.q[1]), hip_z.1.max(t.q[1]));
         deepest = p.penetration().iter().fold(deepest, |m, d| m.max(*d));
         // A stride starts at a heel strike: stance after at least 250 ms of swing (a swing
         // lasts 40 % of the 1.2 s stride; toe scuffs shorter than that do not count).
@@ -70,12 +75,36 @@ fn walk(seconds: f64, terrain: TerrainKind) -> Walk {
         }
         truths.push(t);
     }
+    let human_speed = match p.human() {
+        stance_sim_plant::human::Human::Walk(w) => w.speed(),
+        stance_sim_plant::human::Human::Clock(c) => c.config().speed_mps,
+    };
     Walk {
+        speed: (p.state().0[0] - x0) / seconds,
         truths,
         strides,
         deepest,
-        worst_hip_error: worst,
+        hip_z,
+        human_speed,
     }
+}
+
+/// The hip moves on at the human's speed (within 10 %) and stays at walking height (between
+/// 0.75 and 0.95 m: the reference's stance keeps it near 0.84 m; a fall or a collapsed knee
+/// drops it).
+fn assert_walks(w: &Walk, what: &str) {
+    assert!(
+        (w.speed - w.human_speed).abs() <= 0.1 * w.human_speed,
+        "{what}: the hip moved at {:.3} m/s, the human walks at {:.3} m/s",
+        w.speed,
+        w.human_speed
+    );
+    assert!(
+        w.hip_z.0 > 0.75 && w.hip_z.1 < 0.95,
+        "{what}: hip height between {:.3} and {:.3} m",
+        w.hip_z.0,
+        w.hip_z.1
+    );
 }
 
 fn bits(t: &SimTruth) -> Vec<u64> {
@@ -98,12 +127,7 @@ fn pd_walking_makes_ten_strides_without_falling_and_repeats_bit_for_bit() {
         "{} strides detected from contact",
         a.strides
     );
-    assert!(
-        a.worst_hip_error[0] < 0.15 && a.worst_hip_error[1] < 0.1,
-        "hip left its band: |x − x_ref| ≤ {:.3} m, |z − z_ref| ≤ {:.3} m",
-        a.worst_hip_error[0],
-        a.worst_hip_error[1]
-    );
+    assert_walks(&a, "rigid");
     let b = walk(13.0, TerrainKind::Rigid);
     assert_eq!(a.truths.len(), b.truths.len());
     for (x, y) in a.truths.iter().zip(&b.truths) {
@@ -118,12 +142,7 @@ fn pd_walking_survives_every_terrain_and_sinks_deeper_on_softer_ground() {
     for terrain in TerrainKind::ALL {
         let w = walk(13.0, terrain);
         assert!(w.strides >= 10, "{}: {} strides", terrain.name(), w.strides);
-        assert!(
-            w.worst_hip_error[0] < 0.15 && w.worst_hip_error[1] < 0.1,
-            "{}: hip error {:?}",
-            terrain.name(),
-            w.worst_hip_error
-        );
+        assert_walks(&w, terrain.name());
         assert!(
             w.deepest > last,
             "{}: deepest {} m",

@@ -284,6 +284,13 @@ fn bad_cases() -> Vec<(
             "expected 2 numbers",
         ),
         (
+            "unknown stance outputs",
+            format!("{GOOD}\n[controller.qp]\noutputs = \"hip\"\n"),
+            Some(30),
+            "controller.qp.outputs",
+            "\"knee\", \"knee-ankle\"",
+        ),
+        (
             "unknown fallback",
             format!("{GOOD}\n[controller]\nfallback = \"pray\"\n"),
             Some(30),
@@ -505,7 +512,15 @@ fn bad_sim_fields_name_file_line_field_and_what_is_allowed() {
             "mode = \"run\"",
             "mode = ",
             "sim.human.mode",
-            "\"walk\", \"stand\"",
+            "\"walk\", \"walk-clock\", \"stand\"",
+        ),
+        (
+            "speed of the walking human",
+            "mode = \"stand\"",
+            "mode = \"walk\"",
+            "speed_mps = ",
+            "sim.human.speed_mps",
+            "follows from the reference's stride and cadence_spm",
         ),
         (
             "human speed",
@@ -748,6 +763,14 @@ fn bad_estimation_fields_name_file_line_field_and_what_is_allowed() {
             "3..=12",
         ),
         (
+            "thigh offset",
+            "degree = 6",
+            "degree = 6\nthigh_offset_deg = 45.0",
+            "thigh_offset_deg = ",
+            "gait.thigh_offset_deg",
+            "-30..=30 degrees",
+        ),
+        (
             "toe-off",
             "toe_off_percent = 62.0",
             "toe_off_percent = 100.0",
@@ -774,10 +797,10 @@ fn bad_estimation_fields_name_file_line_field_and_what_is_allowed() {
         (
             "fusion cut-off",
             "velocity_cutoff_hz = 30.0",
-            "velocity_cutoff_hz = 0.0",
+            "velocity_cutoff_hz = -1.0",
             "velocity_cutoff_hz = ",
             "fusion.joints.velocity_cutoff_hz",
-            "a positive frequency in Hz",
+            "a frequency ≥ 0 in Hz (0: no filter)",
         ),
         (
             "fusion joint range reversed",
@@ -801,6 +824,14 @@ fn bad_estimation_fields_name_file_line_field_and_what_is_allowed() {
             "kp = -3.0",
             "kp = ",
             "fusion.pitch.kp",
+            "a positive gain",
+        ),
+        (
+            "flat-foot pitch gain",
+            "kp = 3.0",
+            "kp = 3.0\nik_kp = 0.0",
+            "ik_kp = ",
+            "fusion.pitch.ik_kp",
             "a positive gain",
         ),
         (

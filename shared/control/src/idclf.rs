@@ -328,6 +328,13 @@ impl IdClfQp {
         self.qp.problem()
     }
 
+    /// The solver's last solution x = (q̈, u, λ, ζ) as it solved it (with knee-only outputs
+    /// the ankle's u is a free variable the dynamics do not see, ≈ 0; the torque applied is
+    /// [`IdClfSolution::torque`]).
+    pub fn raw_solution(&self) -> &[f64] {
+        self.qp.solution()
+    }
+
     /// Writes this cycle's data, solves, and returns the solution. Allocation-free apart from
     /// what Clarabel does inside a solve (measured: see `shared/qp/tests/no_alloc.rs`).
     pub fn solve(&mut self, input: IdClfInput<'_>) -> Result<IdClfSolution, IdClfError> {
@@ -345,7 +352,7 @@ impl IdClfQp {
         }
         let qdd = SVector::<f64, N_DOF>::from_fn(|i, _| x[i]);
         let lambda = SVector::<f64, N_CONTACT>::from_fn(|i, _| x[L0 + i]);
-        let (jc, _) = contact_jacobian(input.terms);
+        let (jc, _) = contact_rows(input.terms);
         let mu = input.outputs.jacobian * qdd + input.outputs.jdot_qdot;
         let v_dot = w.lf_v + (w.lg_v * mu)[0];
         let ankle = match self.config.outputs {
@@ -398,7 +405,7 @@ impl FootContact {
 /// J_c and J̇_c q̇ of the contact the foot's angle says: the heel frame's (x, z, angle) rows
 /// when flat; the heel's or the toe's (x, z) rows and a zero third row (its λ then acts on
 /// nothing and costs nothing) when the foot rolls.
-fn contact_jacobian(
+pub fn contact_rows(
     terms: &ModelTerms<N_DOF>,
 ) -> (SMatrix<f64, N_CONTACT, N_DOF>, nalgebra::Vector3<f64>) {
     let (mut j, mut jd) = match FootContact::of_angle(terms.heel.pose.angle) {
@@ -497,7 +504,7 @@ fn write_data(
     {
         return Err(IdClfError::NonFiniteInput);
     }
-    let (jc, jcdqd) = contact_jacobian(t);
+    let (jc, jcdqd) = contact_rows(t);
     let force = match input.force {
         Some(f) => contact_free_part(&t.mass_matrix, &jc, f).ok_or(IdClfError::Singular)?,
         None => zero_force,
@@ -530,6 +537,13 @@ fn write_data(
         + (jc.transpose() * jc) * (2.0 * cfg.contact_weight);
     let qq = (jy.transpose() * by) * (2.0 * cfg.output_weight)
         + (jc.transpose() * jcdqd) * (2.0 * cfg.contact_weight);
+    // A variable nothing else sees (the ankle's u with knee-only outputs, the angle row's λ
+    // of a rolling foot) sits at 0 either way; a unit weight keeps its curvature in scale
+    // with the rest instead of σ (a 1e-8 curvature on a free direction stalled Clarabel).
+    let decoupled = |i: usize| {
+        (i == U0 + 1 && cfg.outputs == StanceOutputs::Knee)
+            || (i == L0 + 2 && jc.row(2).iter().all(|v| *v == 0.0))
+    };
     p.fill_p(|i, j| {
         if i < N_DOF && j < N_DOF {
             pqq[(i, j)]
@@ -540,6 +554,8 @@ fn write_data(
                 }
         } else if i != j {
             0.0
+        } else if decoupled(i) {
+            2.0
         } else if i < L0 {
             2.0 * cfg.torque_regularization
         } else if i < ZETA {

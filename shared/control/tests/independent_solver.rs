@@ -1,5 +1,5 @@
 //! The ID-CLF-QP's solutions against an independent solver, on QP instances recorded from
-//! the closed loop (`fixtures/qp_instances.json`, 20 instances of id-clf-qp-exact and 20 of
+//! the closed loop (`fixtures/qp_instances.json`, 50 instances of id-clf-qp-exact and 50 of
 //! id-clf-qp-ess spread over stance; recorder: `tests/tests/qp_record.rs` of stance-tests).
 //!
 //! The reference (`fixtures/qp_reference.json`, `scripts/qp_fixtures.py`) is the KKT point
@@ -241,7 +241,7 @@ fn no_time_limit() -> QpSettings {
 #[test]
 fn reference_is_feasible_and_consistent() {
     let (inst, refs) = load();
-    assert_eq!(inst.len(), 40);
+    assert_eq!(inst.len(), 100);
     for (i, r) in inst.iter().zip(&refs) {
         let d = Dense::from_json(i);
         let x = vec(&r["x"]);
@@ -319,20 +319,26 @@ fn formulation_from_recorded_state_matches_independent_solver() {
         let terms = model.terms(&q, &qd, &frames).expect("terms");
         let outputs = evaluate_outputs(&reference.stance, &q, &qd, &[0.0; 2]).expect("outputs");
         // The law's configuration for the variant (LawConfig::default(): ε̄ = 1 for ESS).
+        // Knee output, the ankle PD's torque (recorded) a known input.
         let cfg = IdClfQpConfig {
             ess_eps_bar: (i["variant"] == "id-clf-qp-ess").then_some(1.0),
             settings: no_time_limit(),
-            outputs: StanceOutputs::KneeAnkle,
             ..IdClfQpConfig::default()
         };
+        assert_eq!(cfg.outputs, StanceOutputs::Knee);
+        let ankle = num(&st["ankle_torque"]);
         let input = IdClfInput {
             terms: &terms,
             outputs: &outputs,
             force: force.as_ref(),
-            ankle_torque: None,
+            ankle_torque: Some(ankle),
         };
         let mut qp = IdClfQp::new(cfg, input).expect("set-up");
         let sol = qp.solve(input).expect("solve");
+        assert_eq!(
+            sol.torque[1], ankle,
+            "{what}: the ankle torque is the input"
+        );
         // The data written is the recorded data (same state, same formulation).
         let d = Dense::from_json(i);
         let p = qp.problem();
@@ -355,10 +361,11 @@ fn formulation_from_recorded_state_matches_independent_solver() {
             let a = p.a_ineq(0, c).unwrap_or(0.0);
             assert!(close(a, d.a_ineq[0][c]), "{what}: A_ineq");
         }
-        let mut x: Vec<f64> = sol.qdd.iter().copied().collect();
-        x.extend(sol.torque);
-        x.extend(sol.lambda.iter().copied());
-        x.push(sol.zeta);
+        let x: Vec<f64> = qp.raw_solution().to_vec();
+        assert_eq!(
+            x[N_DOF], sol.torque[0],
+            "{what}: the knee torque is the QP's"
+        );
         d.assert_feasible(&x, &what);
         w = worst(
             w,
@@ -400,7 +407,7 @@ fn comparison_tells_a_perturbed_instance_apart() {
         }
     }
     println!(
-        "perturbations noticed: {noticed:?} of 40 each ({clf_active} with the CLF row active)"
+        "perturbations noticed: {noticed:?} of 100 each ({clf_active} with the CLF row active)"
     );
     assert!(
         clf_active >= 15,

@@ -4,7 +4,7 @@ mod common;
 
 use common::*;
 use proptest::prelude::*;
-use stance_estimate::base::BaseEstimator;
+use stance_estimate::base::{BaseEstimator, Sole};
 use stance_estimate::{BaseConfig, Fusion};
 use stance_model::Coords;
 use stance_msgs::{Domain, SensorsRaw, State, sensor_valid, state_valid};
@@ -27,8 +27,10 @@ proptest! {
         ax in -2.0..2.0f64,
         p1 in -0.4..0.4f64, k1 in 0.0..0.8f64,
         p2 in -0.4..0.4f64, k2 in 0.0..0.8f64,
-        rates in proptest::array::uniform3(-3.0..3.0f64),
+        pk_rates in proptest::array::uniform2(-3.0..3.0f64),
     ) {
+        // A foot that stays flat turns at zero rate: ankle rate = knee rate − pitch rate.
+        let rates = [pk_rates[0], pk_rates[1], pk_rates[1] - pk_rates[0]];
         let m = model();
         let foot = m.frame("foot").unwrap();
         let (heel, toe) = (m.frame("heel").unwrap(), m.frame("toe").unwrap());
@@ -44,10 +46,10 @@ proptest! {
             prop_assert!(m.frame_pose(&q, toe).unwrap().z.abs() < 1e-12);
             hips.push((hip, a));
         }
-        let mut b = BaseEstimator::new(foot, ANKLE_HEIGHT);
+        let mut b = BaseEstimator::new(Sole::from_model(&m, heel, toe).unwrap());
         let cfg = BaseConfig::default();
-        let e1 = b.step(&m, &cfg, Domain::Stance, [p1, k1, hips[0].1], rates, 1e-3).unwrap();
-        let e2 = b.step(&m, &cfg, Domain::Stance, [p2, k2, hips[1].1], rates, 1e-3).unwrap();
+        let e1 = b.step(&m, &cfg, Domain::Stance, [p1, k1, hips[0].1], rates, 0.0, 1e-3).unwrap();
+        let e2 = b.step(&m, &cfg, Domain::Stance, [p2, k2, hips[1].1], rates, 0.0, 1e-3).unwrap();
         // z is absolute (ground at 0); x is relative to where the stance began.
         prop_assert!((e1.position.y - hips[0].0.1).abs() < 1e-12);
         prop_assert!((e2.position.y - hips[1].0.1).abs() < 1e-12);
@@ -60,6 +62,41 @@ proptest! {
         let (xb, zb) = ankle_rel(p - h * rates[0], k - h * rates[1]);
         prop_assert!((e2.velocity.x + (xa - xb) / (2.0 * h)).abs() < 1e-6);
         prop_assert!((e2.velocity.y + (za - zb) / (2.0 * h)).abs() < 1e-6);
+    }
+}
+
+proptest! {
+    /// A rolling foot: over the heel (toe up) the heel stays where it landed, over the toe
+    /// (heel up) the toe stays a sole's length ahead of that; the hip recovered from the
+    /// joints puts the pivot there (checked by the model's forward kinematics).
+    #[test]
+    fn ik_base_rolls_over_heel_and_toe(
+        p in -0.3..0.4f64, k in 0.0..0.7f64,
+        tilt in 0.05..0.5f64, toe_side in proptest::bool::ANY,
+    ) {
+        let m = model();
+        let (heel, toe) = (m.frame("heel").unwrap(), m.frame("toe").unwrap());
+        let sole = Sole::from_model(&m, heel, toe).unwrap();
+        let cfg = BaseConfig::default();
+        let mut b = BaseEstimator::new(sole);
+        // Heel strike with the foot flat, the hip at x = 0: H is the heel's x.
+        let a0 = k - p;
+        let e0 = b.step(&m, &cfg, Domain::Stance, [p, k, a0], [0.0; 3], 0.0, 1e-3).unwrap();
+        let q0 = Coords::<5>::from([e0.position.x, e0.position.y, p, k, a0]);
+        let h0 = m.frame_pose(&q0, heel).unwrap();
+        prop_assert!(h0.z.abs() < 1e-12);
+        // The same stance, the foot now tilted: toe up over the heel, or heel up over the toe.
+        let phi = if toe_side { -tilt } else { tilt };
+        let a = k - p + phi;
+        let e = b.step(&m, &cfg, Domain::Stance, [p, k, a], [0.0; 3], phi, 1e-3).unwrap();
+        let q = Coords::<5>::from([e.position.x, e.position.y, p, k, a]);
+        let (pivot, x_want) = if toe_side {
+            (m.frame_pose(&q, toe).unwrap(), h0.x + sole.length)
+        } else {
+            (m.frame_pose(&q, heel).unwrap(), h0.x)
+        };
+        prop_assert!((pivot.x - x_want).abs() < 1e-12 && pivot.z.abs() < 1e-12);
+        prop_assert!((m.frame_pose(&q, heel).unwrap().angle - phi).abs() < 1e-12);
     }
 }
 

@@ -1,6 +1,9 @@
-//! The pitch filter against synthetic IMU data of a known thigh motion with a gyro bias.
+//! The pitch filter against synthetic IMU data of a known thigh motion with a gyro bias,
+//! corrected by the flat-foot kinematics or the accelerometer; and the flat-foot detector
+//! against the model's foot frame.
 
 use stance_estimate::PitchConfig;
+use stance_estimate::flat::{FlatFoot, FootAngle};
 use stance_estimate::pitch::{ImuInput, PitchFilter};
 
 const G: f64 = 9.81;
@@ -18,6 +21,7 @@ fn imu(t: f64, bias: f64) -> ImuInput {
     ImuInput {
         gyro_y: Some(-thd + bias),
         accel_xz: Some((G * th.sin(), G * th.cos())),
+        flat_foot: None,
     }
 }
 
@@ -83,7 +87,8 @@ fn untrusted_accelerometer_is_ignored_and_invalid_gyro_gives_nothing() {
             &cfg,
             ImuInput {
                 gyro_y: Some(0.0),
-                accel_xz: None
+                accel_xz: None,
+                flat_foot: None,
             },
             1e-3
         )
@@ -95,6 +100,7 @@ fn untrusted_accelerometer_is_ignored_and_invalid_gyro_gives_nothing() {
             ImuInput {
                 gyro_y: Some(0.0),
                 accel_xz: Some((0.0, G)),
+                flat_foot: None,
             },
             1e-3,
         )
@@ -107,6 +113,7 @@ fn untrusted_accelerometer_is_ignored_and_invalid_gyro_gives_nothing() {
             ImuInput {
                 gyro_y: Some(0.0),
                 accel_xz: Some((3.0 * G * 1f64.sin(), 3.0 * G * 1f64.cos())),
+                flat_foot: None,
             },
             1e-3,
         )
@@ -117,7 +124,8 @@ fn untrusted_accelerometer_is_ignored_and_invalid_gyro_gives_nothing() {
             &cfg,
             ImuInput {
                 gyro_y: None,
-                accel_xz: Some((0.0, G))
+                accel_xz: Some((0.0, G)),
+                flat_foot: None,
             },
             1e-3
         )
@@ -128,10 +136,136 @@ fn untrusted_accelerometer_is_ignored_and_invalid_gyro_gives_nothing() {
             &cfg,
             ImuInput {
                 gyro_y: Some(f64::NAN),
-                accel_xz: Some((0.0, G))
+                accel_xz: Some((0.0, G)),
+                flat_foot: None,
             },
             1e-3
         )
         .is_none()
     );
+}
+
+/// A walk-like sequence: the foot is flat for 0.4 s of every 1.2 s stride, and only then does
+/// fusion hand the filter the encoders' pitch; the accelerometer reads a tilt spoiled by the
+/// hip's accelerations (a constant 0.15 rad off). The filter follows the encoders, learns the
+/// bias, ignores the accelerometer while walking, and carries the pitch on the gyro between
+/// flat phases.
+#[test]
+fn flat_foot_kinematics_correct_the_pitch_and_the_accelerometer_waits() {
+    let cfg = PitchConfig::default();
+    let gyro_bias = 0.01;
+    let mut f = PitchFilter::default();
+    let dt = 1e-3;
+    let mut worst_late = 0.0f64;
+    let mut last = None;
+    for k in 0..60_000 {
+        let t = k as f64 * dt;
+        let (th, _) = truth(t);
+        let mut input = imu(t, gyro_bias);
+        input.accel_xz = Some((G * (th + 0.15).sin(), G * (th + 0.15).cos()));
+        let flat = (t % 1.2) < 0.4;
+        input.flat_foot = flat.then_some(th);
+        let e = f.step(&cfg, input, dt).unwrap();
+        if t > 40.0 {
+            worst_late = worst_late.max((e.pitch - th).abs());
+        }
+        last = Some(e);
+    }
+    assert!(
+        worst_late < 2e-3,
+        "pitch error after 40 s: {worst_late} rad"
+    );
+    assert!((last.unwrap().bias + gyro_bias).abs() < 1e-3);
+}
+
+/// Without a flat foot for `accel_after_s`, the accelerometer takes over again.
+#[test]
+fn the_accelerometer_corrects_long_after_the_last_flat_foot() {
+    let cfg = PitchConfig::default();
+    let mut f = PitchFilter::default();
+    let dt = 1e-3;
+    // Flat foot at a pitch of 0.2 rad, then standing still at 0 rad (accelerometer).
+    let still = |flat: Option<f64>| ImuInput {
+        gyro_y: Some(0.0),
+        accel_xz: Some((0.0, G)),
+        flat_foot: flat,
+    };
+    for _ in 0..100 {
+        f.step(&cfg, still(Some(0.2)), dt).unwrap();
+    }
+    let mut at_wait = 0.0;
+    let mut end = 0.0;
+    for k in 1..=(cfg.accel_after_s / dt) as usize + 3000 {
+        let p = f.step(&cfg, still(None), dt).unwrap().pitch;
+        if k == (cfg.accel_after_s / dt) as usize - 1 {
+            at_wait = p;
+        }
+        end = p;
+    }
+    // Before the wait is over nothing pulls the pitch off the flat-foot value …
+    assert!((at_wait - 0.2).abs() < 0.03, "{at_wait}");
+    // … after it the accelerometer brings it toward 0 (time constant 1/kp = 0.5 s).
+    assert!(end.abs() < 0.01, "{end}");
+}
+
+fn model() -> stance_model::Model<5> {
+    stance_model::Model::from_urdf_str(include_str!("../../../config/model/prosthesis.urdf"))
+        .unwrap()
+}
+
+/// The foot angle map agrees with the model's foot frame, and the flat-foot pitch puts the
+/// foot level.
+#[test]
+fn foot_angle_follows_the_model_and_flat_pitch_levels_the_foot() {
+    let m = model();
+    let foot = m.frame("foot").unwrap();
+    let map = FootAngle::from_model(&m, foot).unwrap();
+    for (p, k, a) in [(0.2, 0.3, 0.05), (-0.1, 0.8, -0.3), (0.0, 0.0, 0.0)] {
+        let q = stance_model::Coords::<5>::from([0.0, 0.0, p, k, a]);
+        let angle = m.frame_pose(&q, foot).unwrap().angle;
+        assert!((p + map.relative([k, a]) - angle).abs() < 1e-12);
+        let flat = -map.relative([k, a]);
+        let q = stance_model::Coords::<5>::from([0.0, 0.0, flat, k, a]);
+        assert!(m.frame_pose(&q, foot).unwrap().angle.abs() < 1e-12);
+    }
+}
+
+/// The detector: still in stance for `flat_min_s` → the flat-foot pitch; turning (a rocker),
+/// in swing or without joints → none.
+#[test]
+fn flat_foot_needs_stance_a_still_foot_and_time() {
+    let m = model();
+    let map = FootAngle::from_model(&m, m.frame("foot").unwrap()).unwrap();
+    let cfg = PitchConfig::default();
+    let joints = ([0.3, 0.1], [0.5, 0.5]);
+    // Thigh rate that keeps the foot still with these joint rates.
+    let still = -map.relative_rate(joints.1);
+    let mut d = FlatFoot::new(map);
+    let dt = 1e-3;
+    let mut t = 0.0;
+    let mut first = None;
+    for k in 0..30 {
+        if d.step(&cfg, true, Some(still), Some(joints), t).is_some() && first.is_none() {
+            first = Some(k);
+        }
+        t += dt;
+    }
+    assert_eq!(first, Some((cfg.flat_min_s / dt).round() as usize));
+    let p = d.step(&cfg, true, Some(still), Some(joints), t).unwrap();
+    assert!((p + map.relative(joints.0)).abs() < 1e-12);
+    // A rocker turns the foot at 3 rad/s: not flat; and it must be still again for a while.
+    assert!(
+        d.step(&cfg, true, Some(still + 3.0), Some(joints), t)
+            .is_none()
+    );
+    assert!(
+        d.step(&cfg, true, Some(still), Some(joints), t + dt)
+            .is_none()
+    );
+    assert!(
+        d.step(&cfg, false, Some(still), Some(joints), t + 1.0)
+            .is_none()
+    );
+    assert!(d.step(&cfg, true, None, Some(joints), t + 2.0).is_none());
+    assert!(d.step(&cfg, true, Some(still), None, t + 3.0).is_none());
 }

@@ -12,9 +12,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (reference, report) = build_from_gait_csv(&csv, &opts)?;
     let source = format!(
         "least-squares fit (degree {}) to config/gait/winter_gait_angles.csv (Winter, normal \
-         cadence), toe-off at {} %; thigh angle = hip angle (pelvis tilt neglected); \
+         cadence), toe-off at {} %; thigh angle = hip angle + {:.2}° (the foot-flat offset, see stance_gait::normative); \
          regenerate with `cargo run -p stance-gait --example write_winter_bezier`",
-        opts.degree, opts.toe_off_percent
+        opts.degree,
+        opts.toe_off_percent,
+        report.thigh_offset.to_degrees()
     );
     std::fs::write(
         dir.join("winter_bezier.toml"),

@@ -26,12 +26,55 @@ fn hip_minus_ankle_x(pitch: f64, knee: f64) -> f64 {
     -ankle_x
 }
 
+/// The thigh offset that levels the foot over mid-stance, from its definition: the foot's
+/// angle to the ground is hip + c − knee + ankle, zero on average over 12–40 %.
+fn flat_offset(d: &stance_gait::data::GaitData) -> f64 {
+    let idx: Vec<usize> = (0..d.percent.len())
+        .filter(|&i| d.percent[i] >= 12.0 && d.percent[i] <= 40.0)
+        .collect();
+    -idx.iter()
+        .map(|&i| d.hip[i] - d.knee[i] + d.ankle[i])
+        .sum::<f64>()
+        / idx.len() as f64
+}
+
+/// Winter's samples as q = [0, 0, thigh pitch, knee, ankle], the pitch being the hip angle
+/// plus the foot-flat offset (the default fit's).
 fn winter() -> (Vec<f64>, Vec<[f64; 5]>) {
     let d = parse_gait_csv(CSV).unwrap();
+    let c = flat_offset(&d);
     let q = (0..d.percent.len())
-        .map(|i| [0.0, 0.0, d.hip[i], d.knee[i], d.ankle[i]])
+        .map(|i| [0.0, 0.0, d.hip[i] + c, d.knee[i], d.ankle[i]])
         .collect();
     (d.percent, q)
+}
+
+#[test]
+fn the_thigh_offset_levels_the_foot_through_mid_stance() {
+    let d = parse_gait_csv(CSV).unwrap();
+    let (_, report) = build_from_gait_csv(CSV, &BuildOptions::default()).unwrap();
+    let c = flat_offset(&d);
+    assert!((report.thigh_offset - c).abs() < 1e-12);
+    // Winter's table: about +4.9°; the foot is then within 2° of level from 12 to 40 %,
+    // toe up at heel strike and heel up before toe-off.
+    assert!((c.to_degrees() - 4.9).abs() < 0.1, "{}", c.to_degrees());
+    let foot = |i: usize| (d.hip[i] + c - d.knee[i] + d.ankle[i]).to_degrees();
+    for (i, p) in d.percent.iter().enumerate() {
+        if (12.0..=40.0).contains(p) {
+            assert!(foot(i).abs() < 2.0, "{p} %: foot at {}°", foot(i));
+        }
+    }
+    assert!(foot(0) > 15.0 && foot(30) < -40.0);
+    // An explicit offset is used as given.
+    let (_, r0) = build_from_gait_csv(
+        CSV,
+        &BuildOptions {
+            thigh_offset: Some(0.0),
+            ..BuildOptions::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(r0.thigh_offset, 0.0);
 }
 
 fn rows(percent: &[f64], lo: f64, hi: f64) -> Vec<usize> {
@@ -60,7 +103,7 @@ fn stance_phase_is_hip_over_ankle_and_strictly_increasing() {
     // hip behind the ankle at heel strike, ahead of it at toe-off.
     let th0 = hip_minus_ankle_x(q[idx[0]][2], q[idx[0]][3]);
     let th1 = hip_minus_ankle_x(q[30][2], q[30][3]);
-    assert!(th0 < -0.2 && th1 > 0.3, "{th0} {th1}");
+    assert!(th0 < -0.2 && th1 > 0.25, "{th0} {th1}");
     assert!((ph.theta_start() - th0).abs() < 1e-12 && (ph.theta_end() - th1).abs() < 1e-12);
     let mut last = -1.0;
     for &i in &idx {

@@ -4,17 +4,14 @@
 #![allow(dead_code)]
 
 use stance_config::{HumanMode, SimConfig, TerrainKind};
-use stance_gait::{BuildOptions, Domain, GaitReference, Phase, build_from_gait_csv};
+use stance_gait::{BuildOptions, Domain, GaitReference, build_from_gait_csv};
 use stance_sim_plant::Plant;
-use stance_sim_plant::human::TOE_OFF;
 
 pub const URDF: &str = include_str!("../../../../config/model/prosthesis.urdf");
 pub const GAIT: &str = include_str!("../../../../config/gait/winter_gait_angles.csv");
 pub const PERIOD_NS: u64 = 1_000_000;
 /// Extra ankle dorsiflexion in swing (rad).
 pub const SWING_DORSIFLEXION: f64 = 0.3;
-/// Stride share at which the swing reference reaches the heel-strike posture.
-pub const SWING_END: f64 = 0.9;
 
 pub fn walking() -> SimConfig {
     SimConfig {
@@ -47,8 +44,10 @@ pub fn lock(plant: &Plant, target: [f64; 2]) -> [f64; 2] {
     ]
 }
 
-/// Joint-space PD toward the Bézier references fitted to the gait data, timed by the human's
-/// stride clock (the harness knows the human; a product controller would not).
+/// Joint-space PD toward the Bézier references fitted to the gait data, with the plant's true
+/// state: the domain is the true contact of the last step (stance before the first), τ the
+/// reference's phase variable on the true q, q̇ (the harness reads the truth; a product
+/// controller would not).
 pub struct PdHarness {
     reference: GaitReference,
 }
@@ -60,39 +59,24 @@ impl PdHarness {
     }
 
     pub fn torque(&self, plant: &Plant) -> [f64; 2] {
-        let human = plant.human();
-        let t_stride = human.stride_period();
-        let s = human.stride_phase(plant.time());
-        // Stance spans 0–60 % of the stride; the swing reference reaches its heel-strike
-        // posture when the thigh first reaches its heel-strike angle, ~80 % in the data.
-        let (domain, tau, rate) = if s < TOE_OFF {
-            (Domain::Stance, s / TOE_OFF, 1.0 / (TOE_OFF * t_stride))
-        } else if s < SWING_END {
-            let w = SWING_END - TOE_OFF;
-            (Domain::Swing, (s - TOE_OFF) / w, 1.0 / (w * t_stride))
-        } else {
-            (Domain::Swing, 1.0, 0.0)
+        let domain = match stance_msgs::Domain::from_raw(plant.truth().domain) {
+            Some(stance_msgs::Domain::Swing) => Domain::Swing,
+            _ => Domain::Stance,
         };
         let r = self.reference.domain(domain);
-        let (a, b) = r.tau_range();
-        let phase = Phase {
-            tau: a + tau * (b - a),
-            tau_dot: rate * (b - a),
-            tau_raw: a + tau * (b - a),
-            tau_dot_raw: rate * (b - a),
-            ..Phase::default()
-        };
-        let mut out = [stance_gait::DesiredOutput::default(); 2];
-        r.evaluate_at(&phase, &mut out).unwrap();
         let (q, qd) = plant.state();
+        let mut out = [stance_gait::DesiredOutput::default(); 2];
+        let phase = r.evaluate(q.as_slice(), qd.as_slice(), &mut out).unwrap();
         let mut desired = [[0.0; 2]; 2];
         for (o, d) in r.outputs().iter().zip(out) {
             desired[o.joint.index() - 3] = [d.y, d.y_dot];
         }
         if domain == Domain::Swing {
             // Toe clearance: powered ankles dorsiflex through swing (the planar leg cannot
-            // hike the hip or circumduct as an amputee does).
-            desired[1][0] += SWING_DORSIFLEXION;
+            // hike the hip or circumduct as an amputee does), a half-sine over the swing.
+            let pi = core::f64::consts::PI;
+            desired[1][0] += SWING_DORSIFLEXION * (pi * phase.tau).sin();
+            desired[1][1] += SWING_DORSIFLEXION * pi * (pi * phase.tau).cos() * phase.tau_dot;
         }
         let (kp, kd) = ([250.0, 250.0], [6.0, 4.0]);
         [
