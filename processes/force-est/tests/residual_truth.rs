@@ -5,8 +5,10 @@
 //! of seq k holding the torque the plant applied over [t_k, t_k+1) and, as the constraint
 //! force, the plant's own generalized force at t_k besides motor and human (ground contact,
 //! joint friction; `Plant::environment_generalized`). The estimate F̂_k−1 published at k
-//! must then be the true interaction force of cycle k−1 (`sim/truth` k−1,
-//! `interaction_joint`).
+//! must then be the true interaction force of cycle k−1: its mean over the cycle's
+//! sub-steps (`Plant::interaction_generalized_mean`), which is what the velocity difference
+//! over the cycle sees — `sim/truth`'s `interaction_joint` samples it at t_k, and the human's
+//! force changes by tens of N within a cycle at heel strike.
 
 #[path = "../../sim-plant/tests/common/mod.rs"]
 mod plant_common;
@@ -47,7 +49,7 @@ fn walk(label_shift: u64, negate: bool) -> ([f64; N_DOF], [f64; N_DOF], [f64; N_
     let harness = PdHarness::new();
     let model = Model::from_urdf_str(plant_common::URDF).unwrap();
     let mut stage = ForceStage::new(model, &ForceConfig::default(), true).unwrap();
-    let mut truths: Vec<SimTruth> = Vec::new();
+    let mut truths: Vec<[f64; N_DOF]> = Vec::new();
     let (mut err, mut mag, mut sq) = ([0.0f64; N_DOF], [0.0f64; N_DOF], [0.0f64; N_DOF]);
     let mut compared = 0;
     for k in 0..4000u64 {
@@ -62,17 +64,17 @@ fn walk(label_shift: u64, negate: bool) -> ([f64; N_DOF], [f64; N_DOF], [f64; N_
             for i in 0..N_DOF {
                 // Skip the first 50 ms: the harness starts the leg off its reference.
                 if k > 50 {
-                    let e = (force.joint_force[i] - truth.interaction_joint[i]).abs();
+                    let e = (force.joint_force[i] - truth[i]).abs();
                     err[i] = err[i].max(e);
                     sq[i] += e * e;
-                    mag[i] = mag[i].max(truth.interaction_joint[i].abs());
+                    mag[i] = mag[i].max(truth[i].abs());
                 }
             }
             compared += 1;
         }
         let torque = harness.torque(&p);
-        let truth = *p.step(torque).unwrap();
-        truths.push(truth);
+        let truth: SimTruth = *p.step(torque).unwrap();
+        truths.push(p.interaction_generalized_mean().into());
         let mut env: [f64; N_DOF] = p.environment_generalized().into();
         if negate {
             env.iter_mut().for_each(|v| *v = -*v);
@@ -85,18 +87,15 @@ fn walk(label_shift: u64, negate: bool) -> ([f64; N_DOF], [f64; N_DOF], [f64; N_
 
 /// Tolerances on the max and the RMS of |F̂ − F| per DoF (N, N, N·m, N·m, N·m).
 ///
-/// Measured (4 s of walking, seed-free: no noise): max [9.8, 33, 11, 1.7, 0.20], RMS
-/// [1.07, 2.7, 0.75, 0.072, 0.016], for true forces up to [166, 384, 112, 0, 0] (the human
+/// Measured (4 s of walking, seed-free: no noise): max [1.1, 4.7, 1.2, 0.44, 0.15], RMS
+/// [0.18, 0.38, 0.074, 0.018, 0.009], for true forces up to [184, 628, 117, 0, 0] (the human
 /// acts on the base only: the joint rows are pure estimator error). What is left is the
-/// zero-order hold against the plant's 10 sub-steps: q̇_k+1 − q̇_k is the sum of the
-/// sub-steps' accelerations, so F̂ is the interaction force averaged over the cycle
-/// (with D(q), H(q, q̇) taken at t_k), while the truth samples it at t_k. The human's weight
-/// bearing follows the ground normal force, which rises by hundreds of N within a cycle at
-/// heel strike; the max errors sit there. A one-cycle misalignment (command k paired with
-/// [t_k−1, t_k)) gives max [377, 218, 314, 154, 79], RMS [15, 17, 13, 7, 3.2]; a negated
-/// constraint term RMS [78, 468, 76, 31, 56]: both far outside.
-const MAX_TOL: [f64; N_DOF] = [20.0, 50.0, 20.0, 3.0, 0.5];
-const RMS_TOL: [f64; N_DOF] = [2.5, 5.0, 1.5, 0.2, 0.05];
+/// residual's D(q) and H(q, q̇) taken at t_k where the plant's 10 sub-steps move through the
+/// cycle. A one-cycle misalignment (command k paired with [t_k−1, t_k)) gives max [259, 289,
+/// 307, 156, 21], RMS [9.2, 12, 9.4, 5.3, 0.96]; a negated constraint term is further off
+/// still: both far outside.
+const MAX_TOL: [f64; N_DOF] = [3.0, 10.0, 3.0, 1.0, 0.5];
+const RMS_TOL: [f64; N_DOF] = [0.5, 1.0, 0.25, 0.05, 0.03];
 
 fn within(err: &[f64; N_DOF], rms: &[f64; N_DOF]) -> bool {
     (0..N_DOF).all(|i| err[i] < MAX_TOL[i] && rms[i] < RMS_TOL[i])

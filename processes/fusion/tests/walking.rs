@@ -81,15 +81,14 @@ fn fused_base_tracks_the_truth_over_a_walk() {
         }
     }
     let n_flat = errs.iter().filter(|e| e.1).count();
-    // Measured (seed 1, 6 s): pitch 0.114 rad, z 0.024 m, x 0.034 m; with ideal sensors
-    // the same to 1 mrad / 1 mm, so none of it is sensor noise. It is the accelerometer
-    // correction of the pitch filter: the 15 % gate on ‖f‖ passes the stance phases where
-    // the hip decelerates forward (a horizontal acceleration changes ‖f‖ only to second
-    // order but tilts f by ẍ/g ≈ 0.1 rad), so the fused pitch carries a stride-periodic
-    // error of that size; z and x inherit it through the leg's kinematics (≈ 0.8 m × the
-    // pitch error × the sine / cosine of the thigh angle). The tolerances are the measured
-    // values with a third of margin: a pitch sign error (the thigh swings ±0.35 rad) or a
-    // base off by the ankle-to-hip offset (0.8 m) breaks them.
+    // Measured (seed 1, 6 s, 2026-12-17): pitch 0.0080 rad, z 0.0043 m, x 0.0054 m over 1966
+    // flat-foot cycles of 5919. In flat-foot stance the encoders give the pitch exactly; the
+    // rest is the gyro carrying it through the rockers and swing, and the sole's ~3 mm
+    // compression, which the kinematics (a rigid sole on level ground) do not know: it
+    // shows in z. The bounds: the 0.02 rad for the pitch; a sinkage-sized 1 cm for z
+    // and x. (With the accelerometer correcting while walking, as before the flat-foot
+    // kinematics, the pitch was 0.114 rad off; a pitch sign error or a base off by the
+    // ankle-to-hip offset breaks these by far.)
     eprintln!(
         "fused − true: pitch {pitch:.4} rad; flat-foot stance: z {z_flat:.4} m, x change {x_flat:.4} m ({n_flat} of {} cycles)",
         errs.len()
@@ -99,8 +98,9 @@ fn fused_base_tracks_the_truth_over_a_walk() {
         "base valid in only {} cycles",
         errs.len()
     );
-    assert!(n_flat > 2000, "only {n_flat} flat-foot stance cycles");
-    assert!(pitch < 0.15, "pitch error {pitch} rad");
-    assert!(z_flat < 0.035, "z error in flat-foot stance {z_flat} m");
-    assert!(x_flat < 0.05, "x drift within flat-foot stance {x_flat} m");
+    // A third of the cycles: the flat part of ~60 % stance.
+    assert!(n_flat > 1800, "only {n_flat} flat-foot stance cycles");
+    assert!(pitch < 0.02, "pitch error {pitch} rad");
+    assert!(z_flat < 0.01, "z error in flat-foot stance {z_flat} m");
+    assert!(x_flat < 0.01, "x drift within flat-foot stance {x_flat} m");
 }

@@ -75,6 +75,8 @@ pub struct Plant {
     environment: Coords<N>,
     /// The true domain's hysteresis state: in contact.
     in_contact: bool,
+    /// The human's generalized force averaged over the last cycle's sub-steps.
+    interaction_mean: Coords<N>,
 }
 
 impl Plant {
@@ -139,6 +141,7 @@ impl Plant {
             truth: SimTruth::default(),
             environment: Coords::<N>::zeros(),
             in_contact: false,
+            interaction_mean: Coords::<N>::zeros(),
         };
         // Forces at the initial state, so the first readings are consistent.
         let kin = plant
@@ -226,6 +229,13 @@ impl Plant {
     /// would not be). Read-only, for checking estimators against the truth.
     pub fn environment_generalized(&self) -> Coords<N> {
         self.environment
+    }
+
+    /// The human's generalized force (Jᵀ_socket · wrench) averaged over the last stepped
+    /// cycle's sub-steps: what a velocity difference over the cycle sees of it, where
+    /// `sim/truth` samples it at t_k. Read-only, for checking estimators against the truth.
+    pub fn interaction_generalized_mean(&self) -> Coords<N> {
+        self.interaction_mean
     }
 
     /// Per joint (knee, ankle): whether its emulated drive is off the bus now (a
@@ -319,6 +329,7 @@ impl Plant {
             .torque_disturbance(self.k.saturating_mul(self.period_ns));
         let h = self.period_s() / f64::from(self.substeps);
         let mut environment = Coords::<N>::zeros();
+        let mut interaction_sum = Coords::<N>::zeros();
         for i in 0..self.substeps {
             let t = t0 + f64::from(i) * h;
             let kin = self
@@ -347,6 +358,7 @@ impl Plant {
             }
             let qdd = accelerations(&kin, &tau)?;
             environment += tau - interaction.joint;
+            interaction_sum += interaction.joint;
             for j in 0..2 {
                 environment[3 + j] -= motor[j];
             }
@@ -370,6 +382,7 @@ impl Plant {
             return Err(StepError::Diverged);
         }
         self.environment = environment / f64::from(self.substeps);
+        self.interaction_mean = interaction_sum / f64::from(self.substeps);
         self.motor = motor;
         self.k += 1;
         Ok(&self.truth)

@@ -33,7 +33,8 @@ fn sand_sinks_deeper_than_the_rigid_floor_under_the_same_load() {
         d[0].max(d[1])
     };
     let (rigid, sand) = (depth(TerrainKind::Rigid), depth(TerrainKind::Sand));
-    assert!(rigid > 0.0 && rigid < 2e-3, "rigid floor sinkage {rigid} m");
+    // The floor's contact is the shoe's sole on concrete: a few millimetres.
+    assert!(rigid > 0.0 && rigid < 4e-3, "rigid floor sinkage {rigid} m");
     assert!(sand > 5.0 * rigid, "sand {sand} m vs rigid {rigid} m");
 }
 
@@ -176,9 +177,10 @@ fn a_stuck_encoder_holds_while_the_joint_moves() {
 #[test]
 fn a_load_cell_offset_is_the_fraction_of_its_minimum() {
     let (rf, rc, _) = paired(FaultKind::LoadCellOffset { fraction: -0.1 }, 400);
-    // Minimum of each axis over the readings before the fault (both runs agree there).
+    // Minimum of each axis over the readings up to the one the fault starts at (the running
+    // minimum takes each reading before the offset is frozen; both runs agree there).
     let mut lo = [f64::INFINITY; 6];
-    for r in &rc[..200] {
+    for r in &rc[..=200] {
         for i in 0..6 {
             lo[i] = lo[i].min(r.load_cell[i]);
         }

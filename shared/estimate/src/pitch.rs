@@ -10,6 +10,8 @@
 //!   θ̂̇ = ω − b̂ + k_p e,    b̂̇ = −k_i e,
 //!
 //! linear error dynamics s² + k_p s + k_i for (θ̃, b̃): both converge for k_p, k_i > 0.
+//! The rate is integrated with the trapezoidal rule (the mean of the step's two gyro
+//! readings).
 //!
 //! Two corrections, never at once:
 //!
@@ -32,6 +34,8 @@ use crate::config::PitchConfig;
 pub struct PitchFilter {
     pitch: Option<f64>,
     bias: f64,
+    /// The previous step's measured rate (rad/s), for the trapezoidal integration.
+    last_rate: Option<f64>,
     /// Time since the last flat-foot correction (s), `None` before the first.
     since_flat: Option<f64>,
 }
@@ -73,6 +77,7 @@ impl PitchFilter {
     /// keeps the bias, which changes slowly.
     pub fn reset_pitch(&mut self) {
         self.pitch = None;
+        self.last_rate = None;
     }
 
     /// Advances by `dt` (s, ≥ 0). `None` until initialised or while the gyro is invalid.
@@ -88,8 +93,15 @@ impl PitchFilter {
                 && (norm - cfg.gravity).abs() <= cfg.accel_tolerance * cfg.gravity;
             ok.then(|| fx.atan2(fz))
         });
-        let g = gyro?;
+        let Some(g) = gyro else {
+            self.last_rate = None;
+            return None;
+        };
         let omega = -g;
+        // Trapezoidal: the rate over the step is the mean of its two ends (Euler's one-sided
+        // rate lags the thigh by half a step, ~1 mrad at the swing's 2–3 rad/s).
+        let mean_rate = self.last_rate.map_or(omega, |w| 0.5 * (w + omega));
+        self.last_rate = Some(omega);
         let flat = imu.flat_foot.filter(|p| p.is_finite());
         self.since_flat = match (flat, self.since_flat) {
             (Some(_), _) => Some(0.0),
@@ -107,9 +119,14 @@ impl PitchFilter {
             (None, None) => return None,
             (None, Some((p, _, _))) => p,
             (Some(th), c) => {
-                let (e, kp, ki) = c.map_or((0.0, 0.0, 0.0), |(p, kp, ki)| (wrap(p - th), kp, ki));
+                // Predict with the gyro, then correct the prediction: a measurement of t_k is
+                // compared with the estimate of t_k, not of t_k−1 (that would lag the pitch by
+                // the rate × one step, ~2 mrad at 2 rad/s).
+                let predicted = th + (mean_rate - self.bias) * dt;
+                let (e, kp, ki) =
+                    c.map_or((0.0, 0.0, 0.0), |(p, kp, ki)| (wrap(p - predicted), kp, ki));
                 self.bias = (self.bias - ki * e * dt).clamp(-cfg.max_bias, cfg.max_bias);
-                wrap(th + (omega - self.bias + kp * e) * dt)
+                wrap(predicted + kp * e * dt)
             }
         };
         self.pitch = Some(theta);

@@ -149,7 +149,8 @@ fn untrusted_accelerometer_is_ignored_and_invalid_gyro_gives_nothing() {
 /// fusion hand the filter the encoders' pitch; the accelerometer reads a tilt spoiled by the
 /// hip's accelerations (a constant 0.15 rad off). The filter follows the encoders, learns the
 /// bias, ignores the accelerometer while walking, and carries the pitch on the gyro between
-/// flat phases.
+/// flat phases. The bias is learnt slowly on purpose (ik_ki = 1 /s², corrected a third of
+/// the time: a time constant of ~30 s), so the check starts after 150 s.
 #[test]
 fn flat_foot_kinematics_correct_the_pitch_and_the_accelerometer_waits() {
     let cfg = PitchConfig::default();
@@ -158,7 +159,7 @@ fn flat_foot_kinematics_correct_the_pitch_and_the_accelerometer_waits() {
     let dt = 1e-3;
     let mut worst_late = 0.0f64;
     let mut last = None;
-    for k in 0..60_000 {
+    for k in 0..200_000 {
         let t = k as f64 * dt;
         let (th, _) = truth(t);
         let mut input = imu(t, gyro_bias);
@@ -166,16 +167,18 @@ fn flat_foot_kinematics_correct_the_pitch_and_the_accelerometer_waits() {
         let flat = (t % 1.2) < 0.4;
         input.flat_foot = flat.then_some(th);
         let e = f.step(&cfg, input, dt).unwrap();
-        if t > 40.0 {
+        if t > 150.0 {
             worst_late = worst_late.max((e.pitch - th).abs());
         }
         last = Some(e);
     }
+    // The bias left after 150 s (≲ 1e-4 rad/s) drifts the pitch by ≲ 1e-4 rad between flat
+    // phases; the accelerometer's 0.15 rad would show at once.
     assert!(
-        worst_late < 2e-3,
-        "pitch error after 40 s: {worst_late} rad"
+        worst_late < 5e-4,
+        "pitch error after 150 s: {worst_late} rad"
     );
-    assert!((last.unwrap().bias + gyro_bias).abs() < 1e-3);
+    assert!((last.unwrap().bias + gyro_bias).abs() < 2e-4);
 }
 
 /// Without a flat foot for `accel_after_s`, the accelerometer takes over again.
@@ -195,7 +198,7 @@ fn the_accelerometer_corrects_long_after_the_last_flat_foot() {
     }
     let mut at_wait = 0.0;
     let mut end = 0.0;
-    for k in 1..=(cfg.accel_after_s / dt) as usize + 3000 {
+    for k in 1..=(cfg.accel_after_s / dt) as usize + 15_000 {
         let p = f.step(&cfg, still(None), dt).unwrap().pitch;
         if k == (cfg.accel_after_s / dt) as usize - 1 {
             at_wait = p;
@@ -204,7 +207,8 @@ fn the_accelerometer_corrects_long_after_the_last_flat_foot() {
     }
     // Before the wait is over nothing pulls the pitch off the flat-foot value …
     assert!((at_wait - 0.2).abs() < 0.03, "{at_wait}");
-    // … after it the accelerometer brings it toward 0 (time constant 1/kp = 0.5 s).
+    // … after it the accelerometer brings it toward 0: the error poles of s² + kp s + ki
+    // (−0.29 and −1.71 /s with the defaults) take 0.2 rad below 0.01 rad within 15 s.
     assert!(end.abs() < 0.01, "{end}");
 }
 

@@ -35,6 +35,9 @@
 //! stride period T = 120 / cadence, so v = Δx / (0.6 T) (≈ 1.06 m/s at 100 steps/min). The
 //! configured cadence sets the pace; `speed_mps` is for the clock-driven human only.
 //!
+//! At each switch (heel strike, toe-off) the new phase's force is blended in from the last
+//! one over 30 ms, so the interaction force has no step.
+//!
 //! The impedance and the load are the interaction force F the controller does not know.
 
 use stance_config::HumanConfig;
@@ -74,6 +77,10 @@ const PUSH_HIGHEST: f64 = 1.5;
 const SWING_SHORTEST: f64 = 0.75;
 /// … and at most this share, whatever the stance before it took.
 const SWING_LONGEST: f64 = 1.5;
+/// At heel strike and toe-off the new phase's force is blended in from the old one's over
+/// this long (s): the targets of stance and swing do not meet exactly, and a step of a few
+/// hundred N within a sub-step is not what a human's hip does.
+const SWITCH_BLEND_S: f64 = 0.03;
 /// The swing thigh target blends from where stance left it over this share of the swing.
 const SWING_BLEND: f64 = 0.25;
 /// Gravity (m/s²) for the body-weight share.
@@ -135,6 +142,11 @@ pub struct WalkHuman {
     phase: WalkPhase,
     /// Height of the ground under the stance foot's pivot (m).
     ground_z: f64,
+    /// The force of the last call (N, N, N·m).
+    last_force: [f64; 3],
+    /// At a switch of phase: when, and the force then; the new phase's force is blended in
+    /// from it.
+    blend_from: Option<(f64, [f64; 3])>,
 }
 
 /// The stance reference's desired (knee, ankle) at phase τ.
@@ -270,6 +282,8 @@ impl WalkHuman {
                 lost_since: None,
             },
             ground_z: 0.0,
+            last_force: [0.0; 3],
+            blend_from: None,
         };
         human.speed = human.stance_advance() / (TOE_OFF * human.stride_period());
         human.push = human.speed;
@@ -292,6 +306,20 @@ impl WalkHuman {
     /// along the reference's posture (m).
     pub fn stance_advance(&self) -> f64 {
         self.stance.x.eval(1.0).0 - self.stance.x.eval(0.0).0
+    }
+
+    /// The human's stance target at stance progress σ ∈ [0, 1]: hip x ahead of the anchor
+    /// (the heel's place with the foot flat) and hip height above the foot's pivot (m), thigh
+    /// pitch, knee and ankle (rad).
+    pub fn stance_posture(&self, sigma: f64) -> [f64; 5] {
+        let s = &self.stance;
+        [
+            s.x.eval(sigma).0,
+            s.z.eval(sigma).0,
+            s.pitch.eval(sigma).0,
+            s.knee.eval(sigma).0,
+            s.ankle.eval(sigma).0,
+        ]
     }
 
     /// Where the human is in its stride.
@@ -337,7 +365,26 @@ impl WalkHuman {
         contact: &ContactForces,
     ) -> [f64; 3] {
         let normal = contact.normal_total();
+        let before = self.phase;
         self.transition(t, pos, contact);
+        if core::mem::discriminant(&before) != core::mem::discriminant(&self.phase) {
+            self.blend_from = Some((t, self.last_force));
+        }
+        let f = self.phase_force(t, pos, vel, normal);
+        let out = match self.blend_from {
+            Some((t0, from)) if t - t0 < SWITCH_BLEND_S => {
+                let b = ((t - t0) / SWITCH_BLEND_S).clamp(0.0, 1.0);
+                let w = b * b * (3.0 - 2.0 * b);
+                core::array::from_fn(|i| from[i] + w * (f[i] - from[i]))
+            }
+            _ => f,
+        };
+        self.last_force = out;
+        out
+    }
+
+    /// The force of the current phase's targets.
+    fn phase_force(&self, t: f64, pos: &[f64; 3], vel: &[f64; 3], normal: f64) -> [f64; 3] {
         let c = &self.cfg;
         let (k, d) = (c.stiffness, c.damping);
         let v = self.push;
