@@ -86,9 +86,15 @@ fn decode(path: &Path) -> Image {
 /// Pixels of exactly `rgb` inside `area` = [x0, x1, y0, y1): their count and the number of
 /// distinct rows they lie on.
 fn pixels(img: &Image, area: [i64; 4], rgb: [u8; 3]) -> (usize, usize) {
+    let mut rows = BTreeSet::new();
+    let n = pixel_rows(img, area, rgb, &mut rows);
+    (n, rows.len())
+}
+
+/// Pixels of exactly `rgb` inside `area`, their rows added to `rows`.
+fn pixel_rows(img: &Image, area: [i64; 4], rgb: [u8; 3], rows: &mut BTreeSet<usize>) -> usize {
     let [x0, x1, y0, y1] = area.map(|v| v.max(0) as usize);
     let mut n = 0;
-    let mut rows = BTreeSet::new();
     for y in y0..y1.min(img.height) {
         for x in x0..x1.min(img.width) {
             if img.rgb[y * img.width + x] == rgb {
@@ -97,7 +103,7 @@ fn pixels(img: &Image, area: [i64; 4], rgb: [u8; 3]) -> (usize, usize) {
             }
         }
     }
-    (n, rows.len())
+    n
 }
 
 /// The figures of an index, checked: every file decodes at the default size and every
@@ -124,6 +130,8 @@ fn check_figures(out: &Path, flat_ok: &[&str]) -> Vec<String> {
                 height > 100 && area[1] - area[0] > 300,
                 "{file} / {title}: area {area:?}"
             );
+            // Rows of every series of the panel together (see the overlay note below).
+            let mut panel_rows = BTreeSet::new();
             for s in panel["series"].as_array().unwrap() {
                 let name = s["name"].as_str().unwrap();
                 let rgb: Vec<u8> = s["rgb"]
@@ -133,6 +141,7 @@ fn check_figures(out: &Path, flat_ok: &[&str]) -> Vec<String> {
                     .map(|v| v.as_u64().unwrap() as u8)
                     .collect();
                 let (n, rows) = pixels(&img, area, [rgb[0], rgb[1], rgb[2]]);
+                pixel_rows(&img, area, [rgb[0], rgb[1], rgb[2]], &mut panel_rows);
                 // A legend swatch is 20 × 2 px: a drawn curve is far more (in an overlay of
                 // controllers a later curve may cover part of an earlier one).
                 let least = if file.starts_with("compare") { 60 } else { 150 };
@@ -142,14 +151,25 @@ fn check_figures(out: &Path, flat_ok: &[&str]) -> Vec<String> {
                 );
                 let flat = flat_ok.iter().any(|f| file.contains(f));
                 // The joint angles swing through a stride: their curves must span many pixel
-                // rows. (V̇'s bound, a force or a torque may be nearly constant in a run.)
-                if !flat && file.contains("joints") {
+                // rows. (V̇'s bound, a force or a torque may be nearly constant in a run.) In
+                // an overlay of controllers, curves that coincide cover each other — every
+                // controller's swing runs the same PD, so its swing curves are one — and the
+                // spread is checked on the panel's curves together.
+                if !flat && file.contains("joints") && !file.starts_with("compare") {
                     // The curve moves: it spans many pixel rows, not one flat line.
                     assert!(
                         rows * 10 >= height,
                         "{file} / {title} / {name}: on {rows} of {height} rows only"
                     );
                 }
+            }
+            let flat = flat_ok.iter().any(|f| file.contains(f));
+            if !flat && file.contains("joints") && file.starts_with("compare") {
+                assert!(
+                    panel_rows.len() * 10 >= height,
+                    "{file} / {title}: the curves lie on {} of {height} rows only",
+                    panel_rows.len()
+                );
             }
         }
         files.push(file);

@@ -200,8 +200,7 @@ fn run_with<B: Bus>(
             periodic.wait_next();
         }
         if let Some(gate) = acks.as_mut()
-            && let stance_process::AckWait::GaveUp(_) =
-                gate.wait(k, MonotonicClock::now() + pacing.command_wait_ns)
+            && let stance_process::AckWait::GaveUp(_) = gate.wait(k, pacing.command_wait_ns)
         {
             readers_given_up += 1;
         }

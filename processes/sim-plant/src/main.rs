@@ -146,8 +146,7 @@ fn run(args: &Args) -> anyhow::Result<()> {
         }
         let k = plant.cycle();
         if let Some(gate) = acks.as_mut()
-            && let stance_process::AckWait::GaveUp(_) =
-                gate.wait(k, MonotonicClock::now() + LOCKSTEP_TIMEOUT_NS)
+            && let stance_process::AckWait::GaveUp(_) = gate.wait(k, LOCKSTEP_TIMEOUT_NS)
         {
             readers_given_up += 1;
         }

@@ -5,8 +5,11 @@
 //!
 //! A reader announces itself when it starts ([`AckPublisher::announce`], before the first
 //! cycle), then acknowledges the newest cycle it has taken everything of. The owner learns
-//! the readers from their announcements; a reader silent for the owner's whole wait (killed)
-//! is given up on and no longer awaited, so a dead logger costs one wait, not the run.
+//! the readers from their announcements and acknowledgements. A reader that is slow — on
+//! two CPUs the lockstep chain's SCHED_FIFO processes can starve a logger at normal priority
+//! for seconds — is waited for as long as its process lives (up to [`ACK_PATIENCE_NS`]); a
+//! reader whose process is gone (a killed logger) is given up on at once and no longer
+//! awaited, so a dead logger costs one wait, not the run.
 //! Allocation-free after construction (a fixed table of readers).
 
 use stance_ipc::{Ipc, IpcError, Publisher, Subscriber, WaitStrategy};
@@ -18,6 +21,9 @@ use stance_rt::MonotonicClock;
 pub const ACK_LAG: u64 = 32;
 /// Readers a cycle owner tells apart.
 const MAX_READERS: usize = 8;
+/// Longest the owner waits for a reader whose process still lives (ns): a reader that hangs
+/// must not hang the run.
+pub const ACK_PATIENCE_NS: u64 = 60_000_000_000;
 
 /// The reader's side.
 #[derive(Debug)]
@@ -138,15 +144,23 @@ impl AckGate {
         self.readers.iter().flatten().count()
     }
 
-    /// Before cycle `k`: waits until every known reader has acknowledged cycle k − 1 − lag,
-    /// or gives up on the one that has not by `deadline_ns` (CLOCK_MONOTONIC).
-    pub fn wait(&mut self, k: u64, deadline_ns: u64) -> AckWait {
+    /// Before cycle `k`: waits until every known reader has acknowledged cycle k − 1 − lag.
+    /// After `timeout_ns` without progress, a reader whose process is gone is given up on; one
+    /// that lives is waited for again, up to [`ACK_PATIENCE_NS`] in all.
+    pub fn wait(&mut self, k: u64, timeout_ns: u64) -> AckWait {
         self.drain();
+        let start = MonotonicClock::now();
+        let mut deadline = start.saturating_add(timeout_ns);
         while let Some(id) = self.laggard(k) {
-            match self.acks.wait_next(stance_ipc::Deadline::At(deadline_ns)) {
+            match self.acks.wait_next(stance_ipc::Deadline::At(deadline)) {
                 Ok(Some(a)) => {
                     self.take(&a);
                     self.drain();
+                }
+                _ if stance_rt::process_alive(id)
+                    && MonotonicClock::now().saturating_sub(start) < ACK_PATIENCE_NS =>
+                {
+                    deadline = MonotonicClock::now().saturating_add(timeout_ns);
                 }
                 _ => {
                     if let Some(slot) = self

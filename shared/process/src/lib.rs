@@ -20,7 +20,7 @@ mod logging;
 mod models;
 mod stage;
 
-pub use ack::{ACK_LAG, AckGate, AckPublisher, AckWait};
+pub use ack::{ACK_LAG, ACK_PATIENCE_NS, AckGate, AckPublisher, AckWait};
 pub use args::ProcessArgs;
 pub use context::{ProcessContext, wait_strategy};
 pub use health::HealthReporter;

@@ -22,5 +22,5 @@ pub use gate::{CommandGate, GateDecision};
 pub use periodic::{PeriodicLoop, Tick};
 pub use readable::{PollError, wait_readable};
 pub use settings::{RtError, RtGuard, RtSettings, rt_throttling_runtime_us};
-pub use signals::{TerminationFlag, install_termination_flag};
+pub use signals::{TerminationFlag, install_termination_flag, process_alive};
 pub use stats::{LatencyStats, LatencySummary};

@@ -33,3 +33,14 @@ pub fn install_termination_flag() -> std::io::Result<TerminationFlag> {
     }
     Ok(TerminationFlag(flag))
 }
+
+/// Whether a process with this id exists (signal 0: nothing is sent, only the existence and
+/// permission checks are made; a process we may not signal still exists).
+pub fn process_alive(pid: u32) -> bool {
+    let Ok(pid) = i32::try_from(pid) else {
+        return false;
+    };
+    // SAFETY: kill with signal 0 sends nothing; it has no memory-safety preconditions.
+    let r = unsafe { libc::kill(pid, 0) };
+    r == 0 || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM)
+}

@@ -14,7 +14,8 @@
 //! impedance; the target's rates are its slopes times the σ̇ that the speed implies. v_p
 //! starts at the walking speed v and adapts stride by stride, as a walker keeps a rhythm:
 //! after a stance that took r times its share of the stride, v_p ← v_p √r (within 0.7–1.5 v).
-//! Stance ends when σ reaches 1 (or contact has been lost for 30 ms late in stance).
+//! Stance ends when σ reaches 1, or when the foot has left the ground late in stance (5 ms
+//! without contact past σ = 0.7: the leg swings when the foot is off, not when a table says).
 //!
 //! **Swing of the prosthesis.** The human's other leg carries the hip: x moves on at the
 //! walking speed, z goes from where stance left it to the height of the reference's
@@ -59,7 +60,7 @@ const LOAD_GATE_N: f64 = 50.0;
 /// A contact above this (N) is ground contact for the human's transitions.
 const CONTACT_N: f64 = 20.0;
 /// Stance ends this long (s) after contact was lost late in stance.
-const LIFT_S: f64 = 0.03;
+const LIFT_S: f64 = 0.005;
 /// ... when σ is past this.
 const LIFT_SIGMA: f64 = 0.7;
 /// The heel-strike height target is this far (m) below touching.
