@@ -253,12 +253,18 @@ struct Seen {
     commands: Vec<Command>,
     can_io: Vec<Health>,
     controller_pid: Option<u32>,
+    /// can-io's frames to the MIT drives on the bus (ids 1 and 2), as they were sent.
+    drive_frames: Vec<stance_msgs::CanFrame>,
 }
 
 struct Observer {
     truth: stance_ipc::Subscriber<SimTruth>,
     commands: stance_ipc::Subscriber<Command>,
     health: stance_ipc::Subscriber<Health>,
+    frames: stance_ipc::Subscriber<stance_msgs::CanFrame>,
+    /// In lockstep the cycle owner waits for this reader's acknowledgements too, so that it
+    /// sees every sample (a normal-priority test thread next to a SCHED_FIFO lockstep chain).
+    acks: stance_process::AckPublisher,
     seen: Seen,
     /// The node the subscribers belong to (dropped after them).
     _ipc: Ipc,
@@ -271,13 +277,23 @@ impl Observer {
             truth: ipc.subscriber::<SimTruth>(512, WaitStrategy::Spin).unwrap(),
             commands: ipc.subscriber::<Command>(512, WaitStrategy::Spin).unwrap(),
             health: ipc.subscriber::<Health>(512, WaitStrategy::Spin).unwrap(),
+            frames: ipc
+                .subscriber_on::<stance_msgs::CanFrame>("can/leg0", 512, WaitStrategy::Spin)
+                .unwrap(),
+            acks: {
+                let mut a = stance_process::AckPublisher::new(&ipc, Role::Unknown).unwrap();
+                a.announce();
+                a
+            },
             seen: Seen::default(),
             _ipc: ipc,
         }
     }
 
     fn drain(&mut self) {
+        let mut newest = None;
         while let Ok(Some(t)) = self.truth.try_next() {
+            newest = Some(t.header.seq);
             self.seen.truth.push(t);
         }
         while let Ok(Some(c)) = self.commands.try_next() {
@@ -289,6 +305,14 @@ impl Observer {
                 Some(Role::Controller) => self.seen.controller_pid = Some(h.pid),
                 _ => {}
             }
+        }
+        while let Ok(Some(f)) = self.frames.try_next() {
+            if f.header.role() == Some(Role::CanIo) && (f.id == 1 || f.id == 2) && f.len == 8 {
+                self.seen.drive_frames.push(f);
+            }
+        }
+        if let Some(k) = newest {
+            self.acks.ack(k);
         }
     }
 
@@ -305,30 +329,52 @@ fn is_state(h: &Health, s: ProcessState) -> bool {
     h.state() == Some(s)
 }
 
-#[test]
-fn killing_the_controller_puts_can_io_in_safe_mode_and_a_restart_rearms_it() {
+/// The controller killed with SIGKILL mid-stride (in lockstep hung with SIGSTOP first, then
+/// killed): can-io enters safe mode within M + 1 cycles of its last command and the drives
+/// get nothing beyond damping from then on; in lockstep (`lockstep`) the restarted
+/// controller also gets control back after R fresh commands. The lockstep run checks the whole sequence whatever the machine does (every wait
+/// is for a sample, none for a deadline); the real-time run checks what holds under any load
+/// (on a loaded 2-CPU machine a debug-build set misses deadlines, and whether R fresh
+/// commands come in a row depends on the load, not on can-io).
+fn kill_the_controller(lockstep: bool) -> Option<serde_json::Value> {
     built();
-    let dir = scratch_dir("sim-can-kill");
+    let dir = scratch_dir(if lockstep {
+        "sim-can-kill-lockstep"
+    } else {
+        "sim-can-kill"
+    });
     let cfg = variant(&dir, |t| {
         t.replace(
             "binary = \"stance-controller\"",
             "binary = \"stance-controller\"\nrestart = \"on-failure\"\nmax_restarts = 2",
         )
     });
-    let run_id = format!("simcankill{}", std::process::id());
+    let run_id = format!("simcankill{}{}", std::process::id(), u8::from(lockstep));
     let json = dir.join("summary.json");
-    let child = stance(&[
+    let mut args = vec![
         "run",
         cfg.to_str().unwrap(),
         "--run-id",
         &run_id,
         "--duration",
-        "9",
+        if lockstep { "30" } else { "9" },
         "--set",
         "record.enabled=false",
         "--summary-json",
         json.to_str().unwrap(),
-    ]);
+    ];
+    if lockstep {
+        // A cycle without its command waits up to the lockstep time-out (1 s), never a
+        // deadline: M + 1 of them take ~4 s.
+        args.extend([
+            "--set",
+            "sim.clock=lockstep",
+            "--set",
+            "controller.force_wait_us=200000",
+        ]);
+        args.extend(["--set", "controller.qp.time_limit_us=1000000"]);
+    }
+    let child = stance(&args);
     let mut o = Observer::open(&run_id);
     // Walk until can-io is running (armed) for 2.5 s: mid-stride of the third stride.
     let end = Instant::now() + Duration::from_secs(30);
@@ -355,10 +401,35 @@ fn killing_the_controller_puts_can_io_in_safe_mode_and_a_restart_rearms_it() {
         assert!(Instant::now() < end, "can-io stopped cycling");
     }
     let pid = o.seen.controller_pid.expect("the controller's health");
+    if lockstep {
+        // A lockstep cycle without its command waits 1 s, so a restart (~1 s) would come
+        // back within the M hold cycles and safe mode would never be needed: hang the
+        // controller first (SIGSTOP), let can-io go safe, then kill it.
+        // SAFETY: kill has no memory-safety preconditions; pid is the controller's own.
+        assert_eq!(unsafe { libc::kill(pid as i32, libc::SIGSTOP) }, 0);
+        let until = Instant::now() + Duration::from_secs(20);
+        while !o
+            .seen
+            .can_io
+            .last()
+            .is_some_and(|h| is_state(h, ProcessState::Safe))
+        {
+            o.for_a_while(Duration::from_millis(10));
+            assert!(
+                Instant::now() < until,
+                "can-io never went safe with the controller hung"
+            );
+        }
+        // A few safe cycles before the kill (each waits the 1 s time-out).
+        o.for_a_while(Duration::from_secs(2));
+    }
+    // Every command published before this instant is the old controller's (in lockstep it
+    // has been stopped since long before; the restart comes only after the kill).
     let kill_ns = stance_rt::MonotonicClock::now();
     // SAFETY: kill has no memory-safety preconditions; pid is the controller's own.
     assert_eq!(unsafe { libc::kill(pid as i32, libc::SIGKILL) }, 0);
-    o.for_a_while(Duration::from_secs(4));
+    // Lockstep: the restart (~1 s), then R cycles to re-arm.
+    o.for_a_while(Duration::from_secs(if lockstep { 8 } else { 4 }));
     let (code, stdout, stderr) = finish(child);
     o.drain();
     assert_eq!(code, 0, "stdout: {stdout}\nstderr: {stderr}");
@@ -391,37 +462,46 @@ fn killing_the_controller_puts_can_io_in_safe_mode_and_a_restart_rearms_it() {
         k_safe <= last_dead + m + 1,
         "safe mode at cycle {k_safe}, last command {last_dead}, M = {m}"
     );
-    // Back to control: can-io runs again after the restarted controller's re-arm.
+    // Back to control (lockstep): can-io runs again after the restarted controller's re-arm.
     let rearmed = seen
         .can_io
         .iter()
-        .find(|h| h.header.seq > k_safe && is_state(h, ProcessState::Running))
-        .expect("can-io back to control after the restart");
-    let first_new = seen
-        .commands
-        .iter()
-        .filter(|c| c.header.publish_ns > kill_ns + 200_000)
-        .map(|c| c.header.seq)
-        .min()
-        .expect("commands of the restarted controller");
-    let rearm = 10; // [loop] rearm_cycles
-    assert!(
-        rearmed.header.seq + 1 >= first_new + rearm - 1,
-        "re-armed at {} before {rearm} fresh commands from {first_new}",
-        rearmed.header.seq
-    );
-    // What the drives applied between the safe entry and the re-arm: can-io's damping
-    // (−d q̇ with d = [2, 1] N·m·s/rad), never a command. Allowance: the drives' measured
-    // velocity (sensor noise 0.01 rad/s, one 12-bit count) times d, plus one torque count.
-    let safe_from = safe.header.publish_ns + 1_500_000;
-    let safe_to = rearmed.header.publish_ns;
+        .find(|h| h.header.seq > k_safe && is_state(h, ProcessState::Running));
+    if lockstep {
+        let rearmed = rearmed.expect("can-io back to control after the restart");
+        let first_new = seen
+            .commands
+            .iter()
+            .filter(|c| c.header.publish_ns > kill_ns + 200_000)
+            .map(|c| c.header.seq)
+            .min()
+            .expect("commands of the restarted controller");
+        let rearm = 10; // [loop] rearm_cycles
+        assert!(
+            rearmed.header.seq + 1 >= first_new + rearm - 1,
+            "re-armed at {} before {rearm} fresh commands from {first_new}",
+            rearmed.header.seq
+        );
+    }
+    // What the drives applied between the safe entry and the re-arm (or the end): can-io's
+    // damping (−d q̇ with d = [2, 1] N·m·s/rad), never a command. Allowance: the drives'
+    // measured velocity (sensor noise 0.01 rad/s, one 12-bit count) times d, plus one torque
+    // count.
+    // By cycle: sim/truth k is the step that applied cycle k's commands (see the emulator),
+    // from the cycle after the safe entry to the one before the re-arm (whose commands are
+    // the controller's again).
+    let safe_from = k_safe + 1;
+    let safe_to = rearmed.map_or(u64::MAX, |h| h.header.seq);
     let window: Vec<&SimTruth> = seen
         .truth
         .iter()
-        .filter(|t| t.header.origin_ns > safe_from && t.header.origin_ns < safe_to)
+        .filter(|t| t.header.seq >= safe_from && t.header.seq < safe_to)
         .collect();
+    // In lockstep a cycle without a command lasts the 1 s time-out: the safe window is the
+    // restart's few cycles and the R re-arm cycles; in real time it runs at the period.
+    let least = if lockstep { 10 } else { 50 };
     assert!(
-        window.len() > 50,
+        window.len() > least,
         "{} truth samples in safe mode",
         window.len()
     );
@@ -436,19 +516,92 @@ fn killing_the_controller_puts_can_io_in_safe_mode_and_a_restart_rearms_it() {
     // a loaded machine which reading that was cannot be told from outside, so the check is
     // the bound every such torque obeys and no controller's command does: |τ| ≤ d · max |q̇|
     // over the safe window, plus a torque count of slack.
-    for (j, dj) in d.iter().enumerate() {
-        let peak_rate = window.iter().map(|t| t.qd[3 + j].abs()).fold(0.0, f64::max);
-        let bound = dj * peak_rate + 0.1;
-        for t in &window {
-            let applied = t.applied_torque[j];
-            assert!(
-                applied.abs() <= bound,
-                "joint {j} applied {applied:.3} N·m in safe mode (cycle {}), more than damping can give ({bound:.3} N·m; dead command {dead_torque:?})",
-                t.header.seq
-            );
+    // The reading a damping torque came from can be up to lost_after = 3 cycles older than
+    // the step it is applied in: the peak is taken over the window and the 4 cycles before.
+    let first_seq = window.iter().map(|t| t.header.seq).min().unwrap_or(0);
+    let rates: Vec<&SimTruth> = seen
+        .truth
+        .iter()
+        .filter(|t| t.header.seq + 4 >= first_seq && t.header.seq < safe_to)
+        .collect();
+    // What can-io sent the drives from the safe entry on (the frames of a cycle go out before
+    // its health sample): never more than damping. This is the safety authority's own
+    // output, whatever the bus and the emulated drives then make of it.
+    let codec = stance_can::mit::MitRanges::for_model_name("AK10-9").unwrap();
+    let gear = 2.0; // can.<joint>.gear_ratio
+    // A cycle's frames go out before its health sample: the safe frames are those after the
+    // first safe sample and before the last health sample ahead of the re-arm (the re-arm
+    // cycle's own frames carry the controller's command again).
+    let safe_sent_from = safe.header.publish_ns;
+    let safe_sent_to = rearmed.map_or(u64::MAX, |r| {
+        seen.can_io
+            .iter()
+            .filter(|h| h.header.seq < r.header.seq)
+            .map(|h| h.header.publish_ns)
+            .max()
+            .unwrap_or(0)
+    });
+    let sent: Vec<&stance_msgs::CanFrame> = seen
+        .drive_frames
+        .iter()
+        .filter(|f| f.header.publish_ns > safe_sent_from && f.header.publish_ns < safe_sent_to)
+        .collect();
+    assert!(
+        sent.len() > 2 * least,
+        "{} frames to the drives in safe mode",
+        sent.len()
+    );
+    for f in &sent {
+        let j = (f.id - 1) as usize;
+        let frame = stance_can::CanFrame::new_standard(f.id, &f.data[..8]).unwrap();
+        let req = stance_can::mit::MitCodec::new(f.id as u8, codec)
+            .decode_request(&frame)
+            .unwrap();
+        let stance_can::mit::MitRequest::Command(c) = req else {
+            continue; // enter / exit motor mode, zero position
+        };
+        let peak_rate = rates.iter().map(|t| t.qd[3 + j].abs()).fold(0.0, f64::max);
+        // One torque count at the joint is 130 N·m / 2048 ≈ 0.06 N·m.
+        let bound = d[j] * peak_rate + 0.2;
+        assert!(
+            c.kp == 0.0 && (c.torque * gear).abs() <= bound,
+            "can-io sent joint {j} {:.3} N·m (kp {}) in safe mode, more than damping ({bound:.3} N·m)",
+            c.torque * gear,
+            c.kp
+        );
+    }
+    // What the drives applied (lockstep: every step applies the frames of its own cycle, the
+    // emulator replies at once and never steps on a time-out): damping only. In real time a
+    // drive applies its last frame until the next one reaches it, and a step the emulator
+    // takes on its time-out (can-io late on a loaded machine) still applies the held command
+    // right after the safe entry; which frame a step applied cannot be told from the truth
+    // there, so the frames above are the check.
+    if lockstep {
+        for (j, dj) in d.iter().enumerate() {
+            let peak_rate = rates.iter().map(|t| t.qd[3 + j].abs()).fold(0.0, f64::max);
+            let bound = dj * peak_rate + 0.1;
+            for t in &window {
+                let applied = t.applied_torque[j];
+                assert!(
+                    applied.abs() <= bound,
+                    "joint {j} applied {applied:.3} N·m in safe mode (cycle {}), more than damping can give ({bound:.3} N·m; dead command {dead_torque:?})",
+                    t.header.seq
+                );
+            }
         }
     }
-    let s = summary(&json);
+    Some(summary(&json))
+}
+
+#[test]
+fn killing_the_controller_puts_can_io_in_safe_mode_in_real_time() {
+    let s = kill_the_controller(false).unwrap();
+    assert!(s["safe_entries"].as_u64().unwrap() >= 1, "{s}");
+}
+
+#[test]
+fn killing_the_controller_in_lockstep_gives_safe_mode_and_a_restart_rearms_it() {
+    let s = kill_the_controller(true).unwrap();
     let ctl = s["processes"]
         .as_array()
         .unwrap()

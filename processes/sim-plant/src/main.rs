@@ -297,6 +297,13 @@ fn run_emulated(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> 
     let mut last_beat = MonotonicClock::now();
     let mut failure = None;
     while !ctx.term.is_raised() {
+        // Frames already on the bus reach the drives first, as on a real bus: after a
+        // preemption longer than the step time-out, a step must not apply a drive's old
+        // command while its new one sits unread in the queue (a drive in safe mode would
+        // have applied the dead controller's held torque for one more step).
+        while let Some(f) = port.recv_until(0) {
+            emu.on_frame(&f, MonotonicClock::now());
+        }
         let now = MonotonicClock::now();
         // Step before replying: a reply due now carries the state after this step.
         if emu.step_due(now) && emu.release_if_first(now) {

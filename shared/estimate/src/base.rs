@@ -54,6 +54,17 @@ impl Sole {
     }
 }
 
+/// The leg's chain below the hip at one instant, as fusion knows it.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LegPose {
+    /// (pitch, knee, ankle) (rad).
+    pub angles: [f64; 3],
+    /// Their rates (rad/s).
+    pub rates: [f64; 3],
+    /// The foot's angle to the ground φ (rad, toe up positive).
+    pub foot_angle: f64,
+}
+
 /// The estimator's state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BaseEstimator {
@@ -100,19 +111,21 @@ impl BaseEstimator {
         self.anchor
     }
 
-    /// Advances by `dt` (s). `angles` = (pitch, knee, ankle) (rad), `rates` their rates;
-    /// `foot_angle` φ (rad, toe up positive). `None` before the first stance, for an unknown
-    /// domain or on a model failure.
+    /// Advances by `dt` (s) with the leg at `pose`. `None` before the first stance, for an
+    /// unknown domain or on a model failure.
     pub fn step(
         &mut self,
         model: &Model<N_DOF>,
         cfg: &BaseConfig,
         domain: Domain,
-        angles: [f64; 3],
-        rates: [f64; 3],
-        foot_angle: f64,
+        pose: LegPose,
         dt: f64,
     ) -> Option<BaseEstimate> {
+        let LegPose {
+            angles,
+            rates,
+            foot_angle,
+        } = pose;
         match domain {
             Domain::Stance => {
                 let (heel, heel_v) = point_from_hip(model, self.sole.heel, angles, rates)?;

@@ -12,7 +12,7 @@
 use stance_model::{FrameId, Model};
 use stance_msgs::{Domain, Header, N_DOF, Role, SensorsRaw, State, sensor_valid, state_valid};
 
-use crate::base::{BaseEstimator, Sole};
+use crate::base::{BaseEstimator, LegPose, Sole};
 use crate::config::{ConfigError, FusionConfig};
 use crate::domain::DomainDetector;
 use crate::flat::{FlatFoot, FootAngle};
@@ -236,13 +236,12 @@ impl Fusion {
         let kin_ok = s.valid & (state_valid::JOINTS | state_valid::PITCH)
             == (state_valid::JOINTS | state_valid::PITCH);
         if kin_ok {
-            let angles = [s.q[2], s.q[3], s.q[4]];
-            let rates = [s.qd[2], s.qd[3], s.qd[4]];
-            let foot_angle = s.q[2] + self.flat.foot().relative([s.q[3], s.q[4]]);
-            if let Some(b) = self
-                .base
-                .step(model, &cfg.base, d.domain, angles, rates, foot_angle, dt)
-            {
+            let pose = LegPose {
+                angles: [s.q[2], s.q[3], s.q[4]],
+                rates: [s.qd[2], s.qd[3], s.qd[4]],
+                foot_angle: s.q[2] + self.flat.foot().relative([s.q[3], s.q[4]]),
+            };
+            if let Some(b) = self.base.step(model, &cfg.base, d.domain, pose, dt) {
                 s.q[0] = b.position.x;
                 s.q[1] = b.position.y;
                 s.qd[0] = b.velocity.x;
@@ -261,15 +260,9 @@ impl Fusion {
             }
         } else {
             // Without joints or pitch the kinematic chain is unknown: no anchor survives.
-            let _ = self.base.step(
-                model,
-                &cfg.base,
-                Domain::Unknown,
-                [0.0; 3],
-                [0.0; 3],
-                0.0,
-                dt,
-            );
+            let _ = self
+                .base
+                .step(model, &cfg.base, Domain::Unknown, LegPose::default(), dt);
         }
 
         // Wrenches: the ground reaction needs the foot angle, the socket wrench the socket

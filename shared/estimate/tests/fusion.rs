@@ -4,7 +4,7 @@ mod common;
 
 use common::*;
 use proptest::prelude::*;
-use stance_estimate::base::{BaseEstimator, Sole};
+use stance_estimate::base::{BaseEstimator, LegPose, Sole};
 use stance_estimate::{BaseConfig, Fusion};
 use stance_model::Coords;
 use stance_msgs::{Domain, SensorsRaw, State, sensor_valid, state_valid};
@@ -48,8 +48,8 @@ proptest! {
         }
         let mut b = BaseEstimator::new(Sole::from_model(&m, heel, toe).unwrap());
         let cfg = BaseConfig::default();
-        let e1 = b.step(&m, &cfg, Domain::Stance, [p1, k1, hips[0].1], rates, 0.0, 1e-3).unwrap();
-        let e2 = b.step(&m, &cfg, Domain::Stance, [p2, k2, hips[1].1], rates, 0.0, 1e-3).unwrap();
+        let e1 = b.step(&m, &cfg, Domain::Stance, LegPose { angles: [p1, k1, hips[0].1], rates, foot_angle: 0.0 }, 1e-3).unwrap();
+        let e2 = b.step(&m, &cfg, Domain::Stance, LegPose { angles: [p2, k2, hips[1].1], rates, foot_angle: 0.0 }, 1e-3).unwrap();
         // z is absolute (ground at 0); x is relative to where the stance began.
         prop_assert!((e1.position.y - hips[0].0.1).abs() < 1e-12);
         prop_assert!((e2.position.y - hips[1].0.1).abs() < 1e-12);
@@ -81,14 +81,14 @@ proptest! {
         let mut b = BaseEstimator::new(sole);
         // Heel strike with the foot flat, the hip at x = 0: H is the heel's x.
         let a0 = k - p;
-        let e0 = b.step(&m, &cfg, Domain::Stance, [p, k, a0], [0.0; 3], 0.0, 1e-3).unwrap();
+        let e0 = b.step(&m, &cfg, Domain::Stance, LegPose { angles: [p, k, a0], rates: [0.0; 3], foot_angle: 0.0 }, 1e-3).unwrap();
         let q0 = Coords::<5>::from([e0.position.x, e0.position.y, p, k, a0]);
         let h0 = m.frame_pose(&q0, heel).unwrap();
         prop_assert!(h0.z.abs() < 1e-12);
         // The same stance, the foot now tilted: toe up over the heel, or heel up over the toe.
         let phi = if toe_side { -tilt } else { tilt };
         let a = k - p + phi;
-        let e = b.step(&m, &cfg, Domain::Stance, [p, k, a], [0.0; 3], phi, 1e-3).unwrap();
+        let e = b.step(&m, &cfg, Domain::Stance, LegPose { angles: [p, k, a], rates: [0.0; 3], foot_angle: phi }, 1e-3).unwrap();
         let q = Coords::<5>::from([e.position.x, e.position.y, p, k, a]);
         let (pivot, x_want) = if toe_side {
             (m.frame_pose(&q, toe).unwrap(), h0.x + sole.length)

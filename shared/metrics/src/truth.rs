@@ -253,8 +253,8 @@ impl TruthMetrics {
             _ => return,
         };
         self.track_cycles[i] += 1;
-        for j in 0..N_JOINTS {
-            self.track[i][j].push(t.joints[j] - desired[j]);
+        for ((acc, q), d) in self.track[i].iter_mut().zip(t.joints).zip(desired) {
+            acc.push(q - d);
         }
     }
 
@@ -394,9 +394,11 @@ mod tests {
             s.header.stamp_ns = k * 1_000_000;
             s.qd[4] = 1.5; // 0.5 rad/s too fast
             s.q[2] = 0.02; // 0.02 rad pitch error
-            let mut d = ControllerDiag::default();
-            d.header = s.header;
-            d.desired = [0.0, 0.0]; // true knee 0.1 rad off
+            let d = ControllerDiag {
+                header: s.header,
+                desired: [0.0, 0.0], // true knee 0.1 rad off
+                ..ControllerDiag::default()
+            };
             if k % 2 == 0 {
                 m.push_truth(&t);
                 m.push_state(&s);

@@ -55,7 +55,7 @@ pub enum Human {
     /// Consistent with the prosthesis reference.
     Walk(Box<WalkHuman>),
     /// On a clock (walk-clock) or standing.
-    Clock(ClockHuman),
+    Clock(Box<ClockHuman>),
 }
 
 impl Human {
@@ -68,7 +68,9 @@ impl Human {
     ) -> Result<Self, HumanSetupError> {
         Ok(match cfg.mode {
             HumanMode::Walk => Self::Walk(Box::new(WalkHuman::new(cfg, model, reference, gait)?)),
-            HumanMode::WalkClock | HumanMode::Stand => Self::Clock(ClockHuman::new(cfg, gait, 0.0)),
+            HumanMode::WalkClock | HumanMode::Stand => {
+                Self::Clock(Box::new(ClockHuman::new(cfg, gait, 0.0)))
+            }
         })
     }
 

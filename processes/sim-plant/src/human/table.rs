@@ -40,7 +40,8 @@ impl Table {
         let v = &self.values;
         let last = v.len() - 1;
         let h = 1.0 / last as f64;
-        if !(u > 0.0) {
+        // NaN lands on the first sample.
+        if u.is_nan() || u <= 0.0 {
             return (v[0], 0.0);
         }
         if u >= 1.0 {
@@ -72,7 +73,7 @@ impl Table {
     pub fn inverse(&self, y: f64) -> f64 {
         let v = &self.values;
         let last = v.len() - 1;
-        if !(y > v[0]) {
+        if y.is_nan() || y <= v[0] {
             return 0.0;
         }
         if y >= v[last] {
