@@ -77,3 +77,58 @@ fn the_shipped_simulation_walks_in_real_time() {
     assert_eq!(r["dropped"]["sensors/raw"], "0", "{}", r["dropped"]);
     assert_eq!(r["dropped"]["sim/truth"], "0", "{}", r["dropped"]);
 }
+
+/// `stance run` with a controller kind alone: the launcher gives the run the force source
+/// the kind needs and says so (without it the controller would ignore the estimated force
+/// and run the QP without a force term). The exact source's force is the truth itself.
+#[test]
+fn a_controller_kind_gets_the_force_source_it_needs() {
+    let dir = scratch_dir("force-source");
+    let json = dir.join("summary.json");
+    let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml");
+    let out = Command::new(bin("stance"))
+        .args(["run", config, "--summary-json"])
+        .arg(&json)
+        .args(["--set", "controller.kind=id-clf-qp-exact"])
+        .args(["--set", "sim.clock=lockstep", "--set", "sim.stop_after_s=3"])
+        .args(["--set", "record.enabled=false"])
+        .env_remove("STANCE_LOG")
+        .output()
+        .expect("run stance");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{}\n{stderr}", out.status);
+    assert!(
+        stderr.contains("controller.kind = id-clf-qp-exact needs force.source = exact"),
+        "no note on the force source:\n{stderr}"
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let force = &s["walk"]["force"];
+    assert!(force["samples"].as_u64().unwrap() > 1000, "{force}");
+    for (i, e) in force["rmse"].as_array().unwrap().iter().enumerate() {
+        assert!(
+            e.as_f64().unwrap() < 1e-6,
+            "force row {i}: RMSE {e} against the truth: not the exact force"
+        );
+    }
+}
+
+/// Both set, and they disagree: refused before anything starts, naming both fields.
+#[test]
+fn a_force_source_against_the_controller_kind_is_refused() {
+    let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml");
+    let out = Command::new(bin("stance"))
+        .args(["run", config, "--duration", "1"])
+        .args(["--set", "controller.kind=id-clf-qp-sensed"])
+        .args(["--set", "force.source=estimated"])
+        .output()
+        .expect("run stance");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("controller.kind = id-clf-qp-sensed needs force.source = sensed")
+            && stderr.contains("--set force.source=estimated"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("started"), "a process started:\n{stderr}");
+}

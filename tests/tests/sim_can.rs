@@ -311,8 +311,9 @@ impl Observer {
                 self.seen.drive_frames.push(f);
             }
         }
-        if let Some(k) = newest {
-            self.acks.ack(k);
+        match newest {
+            Some(k) => self.acks.ack(k),
+            None => self.acks.remind(),
         }
     }
 

@@ -4,6 +4,7 @@
 mod can_tools;
 mod child;
 mod compare;
+mod force_source;
 mod model_eval;
 mod observe;
 mod plot;

@@ -130,8 +130,9 @@ impl Observer {
                         newest = Some(t.header.seq);
                         m.push_truth(&t);
                     }
-                    if let Some(k) = newest {
-                        acks.ack(k);
+                    match newest {
+                        Some(k) => acks.ack(k),
+                        None => acks.remind(),
                     }
                 }
                 Ok(Observed {

@@ -136,16 +136,21 @@ enum Ending {
 impl Launcher {
     fn prepare(args: &RunArgs) -> anyhow::Result<Self> {
         let config_path = crate::absolute(&args.config);
-        let overrides = args
+        let mut overrides = args
             .set
             .iter()
             .map(|s| stance_config::Override::parse(s).map_err(anyhow::Error::msg))
             .collect::<anyhow::Result<Vec<_>>>()?;
-        let config = stance_config::load_with_overrides(
-            &config_path,
-            &BinarySearch::from_environment(),
-            &overrides,
-        )?;
+        let binaries = BinarySearch::from_environment();
+        let mut config = stance_config::load_with_overrides(&config_path, &binaries, &overrides)?;
+        match crate::force_source::check(&config, &overrides).map_err(anyhow::Error::msg)? {
+            crate::force_source::SourceFix::Consistent => {}
+            crate::force_source::SourceFix::Set { set, note } => {
+                tracing::warn!("{note}");
+                overrides.push(set);
+                config = stance_config::load_with_overrides(&config_path, &binaries, &overrides)?;
+            }
+        }
         let run_id = match &args.run_id {
             Some(id) => RunId::new(id)?,
             None => RunId::generate(&config.name),

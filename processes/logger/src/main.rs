@@ -110,8 +110,9 @@ fn run(args: &Args) -> anyhow::Result<()> {
             failure = Some(e);
             break;
         }
-        if let Some(cycle) = taps.newest_cycle() {
-            acks.ack(cycle);
+        match taps.newest_cycle() {
+            Some(cycle) => acks.ack(cycle),
+            None => acks.remind(),
         }
         let (taken, dropped) = taps.totals();
         let h = ctx.health.health_mut();

@@ -108,6 +108,12 @@ impl<T: Sample> Subscriber<T> {
         &self.stats
     }
 
+    /// Publishers connected to the topic now (every process of the run that opened one,
+    /// until it ends or dead-node clean-up removes a killed one).
+    pub fn publishers(&self) -> usize {
+        self._samples.dynamic_config().number_of_publishers()
+    }
+
     /// The oldest sample in the buffer, if any. Never blocks.
     pub fn try_next(&mut self) -> Result<Option<T>, ReceiveError> {
         let sample = match self.subscriber.receive() {

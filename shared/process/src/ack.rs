@@ -5,7 +5,12 @@
 //!
 //! A reader announces itself when it starts ([`AckPublisher::announce`], before the first
 //! cycle), then acknowledges the newest cycle it has taken everything of. The owner learns
-//! the readers from their announcements and acknowledgements. A reader that is slow — on
+//! the readers from their announcements and acknowledgements. Readers start before the
+//! owner, and a sample published before a subscriber exists never reaches it: a reader
+//! repeats its announcement until its first acknowledgement ([`AckPublisher::remind`]), and
+//! the owner waits, before running on, until it has heard from as many readers as the `ack`
+//! topic has publishers (for one wait time-out; a publisher that never speaks — its process
+//! died before its first word — is not waited for again). A reader that is slow — on
 //! two CPUs the lockstep chain's SCHED_FIFO processes can starve a logger at normal priority
 //! for seconds — is waited for as long as its process lives (up to [`ACK_PATIENCE_NS`]); a
 //! reader whose process is gone (a killed logger) is given up on at once and no longer
@@ -25,11 +30,17 @@ const MAX_READERS: usize = 8;
 /// must not hang the run.
 pub const ACK_PATIENCE_NS: u64 = 60_000_000_000;
 
+/// How often a reader that has acknowledged nothing yet repeats its announcement (ns).
+const REMIND_EVERY_NS: u64 = 1_000_000;
+/// Reminders at most (a run without `sim/truth` never acknowledges: it stops reminding).
+const MAX_REMINDERS: u32 = 1000;
+
 /// The reader's side.
 #[derive(Debug)]
 pub struct AckPublisher {
     publisher: Publisher<Ack>,
     sample: Ack,
+    reminders: u32,
 }
 
 impl AckPublisher {
@@ -43,6 +54,7 @@ impl AckPublisher {
         Ok(Self {
             publisher: ipc.publisher::<Ack>()?,
             sample,
+            reminders: 0,
         })
     }
 
@@ -50,6 +62,20 @@ impl AckPublisher {
     pub fn announce(&mut self) {
         self.sample.has_cycle = 0;
         self.send();
+    }
+
+    /// Until the first acknowledgement: repeats the announcement (at most every
+    /// millisecond, at most [`MAX_REMINDERS`] times), in case the owner was not yet
+    /// listening. Call it on every pass of the reader's loop.
+    pub fn remind(&mut self) {
+        if self.sample.has_cycle == 0
+            && self.reminders < MAX_REMINDERS
+            && MonotonicClock::now().saturating_sub(self.sample.header.publish_ns)
+                >= REMIND_EVERY_NS
+        {
+            self.reminders += 1;
+            self.send();
+        }
     }
 
     /// Says that every sample up to and including cycle `cycle` has been taken (only when it
@@ -95,6 +121,8 @@ pub struct AckGate {
     acks: Subscriber<Ack>,
     readers: [Option<Reader>; MAX_READERS],
     given_up: [Option<u32>; MAX_READERS],
+    /// Publisher count on `ack` up to which silent readers are no longer waited for.
+    settled: usize,
 }
 
 impl AckGate {
@@ -104,6 +132,7 @@ impl AckGate {
             acks: ipc.subscriber::<Ack>(64, WaitStrategy::Event)?,
             readers: [None; MAX_READERS],
             given_up: [None; MAX_READERS],
+            settled: 0,
         })
     }
 
@@ -144,21 +173,50 @@ impl AckGate {
         self.readers.iter().flatten().count()
     }
 
-    /// Before cycle `k`: waits until every known reader has acknowledged cycle k − 1 − lag.
-    /// After `timeout_ns` without progress, a reader whose process is gone is given up on; one
-    /// that lives is waited for again, up to [`ACK_PATIENCE_NS`] in all.
+    /// Whether `ack` has more publishers than readers heard from (or given up on): a reader
+    /// whose announcement went out before this gate listened.
+    fn silent_readers(&self) -> bool {
+        let publishers = self.acks.publishers();
+        let heard = self.readers() + self.given_up.iter().flatten().count();
+        publishers > self.settled && publishers > heard
+    }
+
+    /// Before cycle `k`: waits until every known reader has acknowledged cycle k − 1 − lag,
+    /// and until every reader on `ack` has said a word. After `timeout_ns` without progress,
+    /// a reader whose process is gone is given up on; one that lives is waited for again, up
+    /// to [`ACK_PATIENCE_NS`] in all; silent publishers are waited for until the first
+    /// time-out (what is left of it after the wait for laggards), then never again.
     pub fn wait(&mut self, k: u64, timeout_ns: u64) -> AckWait {
         self.drain();
         let start = MonotonicClock::now();
         let mut deadline = start.saturating_add(timeout_ns);
-        while let Some(id) = self.laggard(k) {
-            match self.acks.wait_next(stance_ipc::Deadline::At(deadline)) {
+        loop {
+            let laggard = self.laggard(k);
+            if laggard.is_none() && !self.silent_readers() {
+                return AckWait::Ready;
+            }
+            let got = self.acks.wait_next(stance_ipc::Deadline::At(deadline));
+            let Some(id) = laggard else {
+                match got {
+                    Ok(Some(a)) => {
+                        self.take(&a);
+                        self.drain();
+                    }
+                    // Nobody else is coming: run on, and do not wait for these again.
+                    _ => self.settled = self.acks.publishers(),
+                }
+                continue;
+            };
+            match got {
                 Ok(Some(a)) => {
                     self.take(&a);
                     self.drain();
                 }
-                _ if stance_rt::process_alive(id)
-                    && MonotonicClock::now().saturating_sub(start) < ACK_PATIENCE_NS =>
+                // Only a time-out is waited past: on a receive error no acknowledgement can
+                // come, and waiting again would spin.
+                Ok(None)
+                    if stance_rt::process_alive(id)
+                        && MonotonicClock::now().saturating_sub(start) < ACK_PATIENCE_NS =>
                 {
                     deadline = MonotonicClock::now().saturating_add(timeout_ns);
                 }
@@ -177,6 +235,5 @@ impl AckGate {
                 }
             }
         }
-        AckWait::Ready
     }
 }

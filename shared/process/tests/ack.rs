@@ -1,0 +1,70 @@
+//! Lockstep back-pressure between a reader and the cycle owner, over real iceoryx2
+//! services: a reader that announced itself before the owner listened is still waited for
+//! (the walk tests lost 1 700 cycles of a recording to that once), and a publisher on `ack`
+//! that never says a word does not hold the owner up for ever.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use stance_ipc::{Ipc, RunId};
+use stance_msgs::Role;
+use stance_process::{ACK_LAG, AckGate, AckPublisher, AckWait};
+
+#[test]
+fn a_reader_that_announced_before_the_owner_listened_is_waited_for() {
+    let run = RunId::generate("ack-early");
+    let acked = Arc::new(AtomicBool::new(false));
+    let done = Arc::new(AtomicBool::new(false));
+    let (a, d) = (acked.clone(), done.clone());
+    let (announced_tx, announced) = std::sync::mpsc::channel();
+    let (listening, listening_rx) = std::sync::mpsc::channel();
+    let reader_run = run.clone();
+    let reader_thread = std::thread::spawn(move || {
+        let ipc = Ipc::open(&reader_run, "ack-reader").unwrap();
+        let mut reader = AckPublisher::new(&ipc, Role::Logger).unwrap();
+        // Before the gate exists: this announcement reaches nobody.
+        reader.announce();
+        announced_tx.send(()).unwrap();
+        listening_rx.recv().unwrap();
+        // A slow reader: it reminds the owner it exists for a while, then has read cycle 100.
+        for _ in 0..200 {
+            reader.remind();
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        a.store(true, Ordering::SeqCst);
+        reader.ack(100);
+        while !d.load(Ordering::SeqCst) {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    });
+    announced.recv().unwrap();
+    let owner_ipc = Ipc::open(&run, "ack-owner").unwrap();
+    let mut gate = AckGate::new(&owner_ipc).unwrap();
+    listening.send(()).unwrap();
+    // Cycle k may run only once the reader has everything up to k − 1 − ACK_LAG.
+    let r = gate.wait(ACK_LAG + 8, 5_000_000_000);
+    let waited_for_the_ack = acked.load(Ordering::SeqCst);
+    done.store(true, Ordering::SeqCst);
+    reader_thread.join().unwrap();
+    assert_eq!(r, AckWait::Ready);
+    assert!(
+        waited_for_the_ack,
+        "the owner ran ahead before the reader had acknowledged anything"
+    );
+    assert_eq!(gate.readers(), 1);
+}
+
+#[test]
+fn a_silent_publisher_on_ack_does_not_hold_the_owner_for_ever() {
+    let run = RunId::generate("ack-silent");
+    let ipc = Ipc::open(&run, "ack-silent-reader").unwrap();
+    // A reader that opened its publisher and never announces (hung before its first word).
+    let _silent = AckPublisher::new(&ipc, Role::Logger).unwrap();
+    let owner_ipc = Ipc::open(&run, "ack-owner").unwrap();
+    let mut gate = AckGate::new(&owner_ipc).unwrap();
+    for k in 0..3 {
+        assert_eq!(gate.wait(k, 20_000_000), AckWait::Ready, "cycle {k}");
+    }
+    assert_eq!(gate.readers(), 0);
+}
