@@ -4,7 +4,8 @@
 //! through `stance compare --record`:
 //!
 //! - true heel strikes within ±1 of what the human's cadence implies (a bounce or a stumble
-//!   adds some, a stall removes some);
+//!   adds some, a stall removes some), and as many fused heel strikes (the fused domain
+//!   changes once per heel strike and once per toe-off);
 //! - true stance share 55–65 % (level walking: ~60 %) on the rigid floor, 50–70 % elsewhere
 //!   (soft ground holds the foot longer or lets it go sooner);
 //! - no safe command and no torque at a limit on more than 1 % of cycles;
@@ -68,6 +69,13 @@ fn check(name: &str, walk: &Value, terrain: &str) -> Vec<String> {
     want(
         (hs - expected).abs() <= 1.0,
         format!("{hs} true heel strikes, the cadence implies {expected:.2}"),
+    );
+    // The fused domain changes once per heel strike (and so once per toe-off between them):
+    // its heel strikes are the truth's.
+    let fused = f(&walk["strides"]);
+    want(
+        fused == hs,
+        format!("{fused} fused heel strikes for {hs} true ones"),
     );
     let share = 100.0 * f(&t["stance_share"]);
     let (lo, hi) = if terrain == "rigid" {
