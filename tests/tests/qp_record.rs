@@ -73,6 +73,9 @@ fn record(kind: ControllerKind, source: ForceSource, out: &mut Vec<Value>) {
                     max_iter: TUNED_MAX_ITER,
                     time_limit_s: f64::INFINITY,
                 },
+                // The committed fixture's rate form (shared/control/tests/independent_solver.rs
+                // rebuilds its instances with it); change both together.
+                rate_bound: stance_control::RateBound::LambdaMaxPEps,
                 ..IdClfQpConfig::default()
             },
             ..LawConfig::default()

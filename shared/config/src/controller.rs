@@ -18,7 +18,7 @@
 //!                                # or "knee-ankle" (both in the QP and the CLF)
 //! epsilon = 0.2                  # RES-CLF ε in (0, 1]
 //! clf_q = [1.0, 1.0, 1.0, 1.0]   # CARE weight diagonal (y_knee, y_ankle, ẏ_knee, ẏ_ankle)
-//! rate_bound = "lambda-max-p-eps"  # or "lambda-max-p" (Ames 2014)
+//! rate_bound = "lambda-max-p"   # λ_min(Q)/(ε λ_max(P)), eq. 7.5; or "lambda-max-p-eps", 16× weaker
 //! kp = [100.0, 100.0]            # ν_pd gains, 1/s²
 //! kd = [20.0, 20.0]              # 1/s
 //! torque_limit = [80.0, 120.0]   # N·m

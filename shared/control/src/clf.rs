@@ -25,12 +25,12 @@
 //! `V̇_ε ≤ −(1/ε) (λ_min(Q)/λ_max(P)) V_ε` — the bound of Ames 2014 (γ = λ_min(Q)/λ_max(P),
 //! rate γ/ε, growing as ε → 0: that is the "rapid" part).
 //!
-//! The stance brief asks for `c = λ_min(Q) / (ε λ_max(P_ε))`. For ε ≤ 1,
-//! `λ_max(P_ε) ≥ λ_max(P)` (I_ε ⪰ I), so this c is smaller: a weaker condition, always
-//! satisfiable by the same μ, but λ_max(P_ε) grows like 1/ε², so the guaranteed rate
-//! scales like ε and no longer grows as ε → 0. (`shared/DESIGN.md` itself writes
-//! λ_max(P), i.e. the Ames form.) Both are offered by [`RateBound`]; the choice is made in
-//! exactly one place, [`RateBound::default`].
+//! This is also eq. 7.5 of the study stance follows, and the default. The stance brief once
+//! asked for `c = λ_min(Q) / (ε λ_max(P_ε))`. For ε ≤ 1, `λ_max(P_ε) ≥ λ_max(P)` (I_ε ⪰ I),
+//! so this c is smaller: a weaker condition, always satisfiable by the same μ, but
+//! λ_max(P_ε) grows like 1/ε², so the guaranteed rate scales like ε and no longer grows as
+//! ε → 0 (at ε = 0.2 it is 16× weaker). Both are offered by [`RateBound`]; the choice is
+//! made in exactly one place, [`RateBound::default`].
 
 use nalgebra::{DMatrix, RowSVector, SMatrix, SVector};
 use thiserror::Error;
@@ -40,16 +40,18 @@ use crate::care::{CareError, CareSolution, solve_care};
 /// Which decay rate the RES-CLF condition demands (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum RateBound {
-    /// `c = λ_min(Q) / (ε λ_max(P_ε))` — the form the stance brief specifies.
+    /// `c = λ_min(Q) / (ε λ_max(P_ε))` — a weaker bound, 16× at ε = 0.2 (kept as an option:
+    /// it is what the project used before 2026-12-17).
     LambdaMaxPEps,
-    /// `c = λ_min(Q) / (ε λ_max(P))` — Ames et al. 2014 (and `shared/DESIGN.md`).
+    /// `c = λ_min(Q) / (ε λ_max(P))` — eq. 7.5 of the study, Ames et al. 2014 and
+    /// `shared/DESIGN.md`.
     LambdaMaxP,
 }
 
 impl Default for RateBound {
-    /// The single place where the project's rate form is chosen.
+    /// The single place where the project's rate form is chosen: the study's.
     fn default() -> Self {
-        RateBound::LambdaMaxPEps
+        RateBound::LambdaMaxP
     }
 }
 

@@ -80,7 +80,8 @@ fn p_and_rates_match_closed_form() {
         // The spec form demands less than Ames for ε ≤ 1.
         assert!(spec.rate() <= ames.rate() * (1.0 + 1e-12));
     }
-    assert_eq!(RateBound::default(), RateBound::LambdaMaxPEps);
+    // The study's eq. 7.5 is the default.
+    assert_eq!(RateBound::default(), RateBound::LambdaMaxP);
 }
 
 #[test]

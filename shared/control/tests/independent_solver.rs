@@ -25,9 +25,9 @@ mod common;
 
 use common::{load, mat, num, opt_vec, setup, vec};
 use serde_json::Value;
-use stance_control::N_DOF;
 use stance_control::idclf::{IdClfInput, IdClfQp, IdClfQpConfig, N_CONTACT, N_VARS, StanceOutputs};
 use stance_control::outputs::evaluate_outputs;
+use stance_control::{N_DOF, RateBound};
 use stance_qp::{
     DensePattern, DenseQp, QpProblem, QpSettings, QpStatus, QpStructure, TUNED_MAX_ITER,
 };
@@ -320,9 +320,12 @@ fn formulation_from_recorded_state_matches_independent_solver() {
         let outputs = evaluate_outputs(&reference.stance, &q, &qd, &[0.0; 2]).expect("outputs");
         // The law's configuration for the variant (LawConfig::default(): ε̄ = 1 for ESS).
         // Knee output, the ankle PD's torque (recorded) a known input.
+        // The instances were recorded (2026-12-17, before eq. 7.5 became the default) with the
+        // CLF rate λ_min(Q)/(ε λ_max(P_ε)): the same formulation is that rate's.
         let cfg = IdClfQpConfig {
             ess_eps_bar: (i["variant"] == "id-clf-qp-ess").then_some(1.0),
             settings: no_time_limit(),
+            rate_bound: RateBound::LambdaMaxPEps,
             ..IdClfQpConfig::default()
         };
         assert_eq!(cfg.outputs, StanceOutputs::Knee);
