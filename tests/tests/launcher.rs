@@ -359,3 +359,43 @@ fn a_bad_configuration_exits_with_code_1_naming_the_file() {
     assert_eq!(code, 1);
     assert!(stderr.contains("broken.toml:2: loop.period_us"), "{stderr}");
 }
+
+#[test]
+fn a_second_run_with_a_running_run_id_is_refused_at_once_naming_the_first() {
+    let dir = scratch_dir("run-id");
+    let (cfg, ev_path) = write_config(&dir, LAUNCH, &[proc("a", "normal", "")]);
+    let run_id = format!("dupid{}", std::process::id());
+    let first = stance(&["run", cfg.to_str().unwrap(), "--run-id", &run_id])
+        .spawn()
+        .unwrap();
+    let first_pid = first.id();
+    wait_for_events(&ev_path, Duration::from_secs(30), "a running", |e| {
+        count(e, "running", "a") == 1
+    });
+    let t0 = std::time::Instant::now();
+    let second = stance(&["run", cfg.to_str().unwrap(), "--run-id", &run_id])
+        .spawn()
+        .unwrap();
+    let (code, stdout, stderr) = finish(second);
+    let took = t0.elapsed();
+    assert_eq!(code, 1, "stdout: {stdout}\nstderr: {stderr}");
+    assert!(
+        stderr.contains(&format!("run id \"{run_id}\" is in use by another stance run (launcher pid {first_pid}, config {}", cfg.display())),
+        "{stderr}"
+    );
+    // The second run started nothing: the first's process is still the only one.
+    assert_eq!(count(&events(&ev_path), "start", "a"), 1);
+    eprintln!(
+        "second run refused after {:.0} ms",
+        took.as_secs_f64() * 1e3
+    );
+    // SAFETY: kill has no memory-safety preconditions.
+    unsafe { libc::kill(first_pid as i32, libc::SIGTERM) };
+    let (code, stdout, stderr) = finish(first);
+    assert_eq!(code, 0, "stdout: {stdout}\nstderr: {stderr}");
+    // The id is free again once its run has ended.
+    let lock = std::env::temp_dir()
+        .join("stance-runs")
+        .join(format!("{run_id}.lock"));
+    assert!(!lock.exists(), "{} left behind", lock.display());
+}

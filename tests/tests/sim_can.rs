@@ -344,12 +344,8 @@ fn kill_the_controller(lockstep: bool) -> Option<serde_json::Value> {
     } else {
         "sim-can-kill"
     });
-    let cfg = variant(&dir, |t| {
-        t.replace(
-            "binary = \"stance-controller\"",
-            "binary = \"stance-controller\"\nrestart = \"on-failure\"\nmax_restarts = 2",
-        )
-    });
+    // The shipped file as it is: its controller restarts on failure (at most 3 times).
+    let cfg = variant(&dir, |t| t);
     let run_id = format!("simcankill{}{}", std::process::id(), u8::from(lockstep));
     let json = dir.join("summary.json");
     let mut args = vec![
@@ -512,19 +508,20 @@ fn kill_the_controller(lockstep: bool) -> Option<serde_json::Value> {
         .iter()
         .find(|c| c.header.seq == last_dead)
         .map(|c| c.torque);
-    // Safe mode sends −d q̇ from the drive's latest reading (this cycle's, or up to
-    // lost_after = 3 cycles old when replies are late), or zero torque for a lost drive. On
-    // a loaded machine which reading that was cannot be told from outside, so the check is
-    // the bound every such torque obeys and no controller's command does: |τ| ≤ d · max |q̇|
-    // over the safe window, plus a torque count of slack.
-    // The reading a damping torque came from can be up to lost_after = 3 cycles older than
-    // the step it is applied in: the peak is taken over the window and the 4 cycles before.
+    // Safe mode sends −d q̇ with q̇ the rate of the believed positions over the last 4–8
+    // cycles, the newest up to lost_after = 3 cycles old (can-io's plausibility module), or
+    // zero torque for a lost drive. On a loaded machine which readings those were cannot be
+    // told from outside, so the check is the bound every such torque obeys and no
+    // controller's command does: |τ| ≤ d · (max |q̇| + the rate's resolution) over the safe
+    // window and the 12 cycles before, plus a torque count of slack.
     let first_seq = window.iter().map(|t| t.header.seq).min().unwrap_or(0);
     let rates: Vec<&SimTruth> = seen
         .truth
         .iter()
-        .filter(|t| t.header.seq + 4 >= first_seq && t.header.seq < safe_to)
+        .filter(|t| t.header.seq + 12 >= first_seq && t.header.seq < safe_to)
         .collect();
+    // 14-bit joint positions differenced over at least 4 ms: about 0.1 rad/s, doubled.
+    let rate_resolution = 0.2;
     // What can-io sent the drives from the safe entry on (the frames of a cycle go out before
     // its health sample): never more than damping. This is the safety authority's own
     // output, whatever the bus and the emulated drives then make of it.
@@ -563,7 +560,7 @@ fn kill_the_controller(lockstep: bool) -> Option<serde_json::Value> {
         };
         let peak_rate = rates.iter().map(|t| t.qd[3 + j].abs()).fold(0.0, f64::max);
         // One torque count at the joint is 130 N·m / 2048 ≈ 0.06 N·m.
-        let bound = d[j] * peak_rate + 0.2;
+        let bound = d[j] * (peak_rate + rate_resolution) + 0.2;
         assert!(
             c.kp == 0.0 && (c.torque * gear).abs() <= bound,
             "can-io sent joint {j} {:.3} N·m (kp {}) in safe mode, more than damping ({bound:.3} N·m)",
@@ -580,7 +577,7 @@ fn kill_the_controller(lockstep: bool) -> Option<serde_json::Value> {
     if lockstep {
         for (j, dj) in d.iter().enumerate() {
             let peak_rate = rates.iter().map(|t| t.qd[3 + j].abs()).fold(0.0, f64::max);
-            let bound = dj * peak_rate + 0.1;
+            let bound = dj * (peak_rate + rate_resolution) + 0.1;
             for t in &window {
                 let applied = t.applied_torque[j];
                 assert!(
@@ -714,4 +711,290 @@ fn sim_devices_is_validated_and_makes_can_io_the_cycle_owner() {
         err.contains("sim.devices") && err.contains("virtual"),
         "{err}"
     );
+}
+
+/// Sends `frames` on `can/leg0` of run `run_id` as a second node, one every `gap`, and
+/// returns how many went out. A forger's or a faulty node's view of the bus.
+fn inject(
+    run_id: &str,
+    gap: Duration,
+    mut frames: impl FnMut(u64) -> stance_can::CanFrame,
+    n: u64,
+) -> u64 {
+    let ipc = Ipc::open(&RunId::new(run_id).unwrap(), "forger").unwrap();
+    let mut bus = ipc
+        .publisher_on::<stance_msgs::CanFrame>("can/leg0")
+        .unwrap();
+    let mut sent = 0;
+    for i in 0..n {
+        // The virtual bus's wire form (processes/can-io/src/virtual_bus.rs): classic data
+        // frames only here.
+        let f = frames(i);
+        let mut w = stance_msgs::CanFrame {
+            header: stance_msgs::Header::new(i, stance_rt::MonotonicClock::now(), Role::Unknown),
+            id: f.id(),
+            len: f.len() as u32,
+            ..Default::default()
+        };
+        w.data[..f.len()].copy_from_slice(f.data());
+        if bus.publish(&w).is_ok() {
+            sent += 1;
+        }
+        std::thread::sleep(gap);
+    }
+    sent
+}
+
+#[test]
+fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_bound() {
+    built();
+    let dir = scratch_dir("sim-can-forged");
+    let cfg = variant(&dir, |t| t);
+    let run_id = format!("simcanforged{}", std::process::id());
+    let child = stance(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--run-id",
+        &run_id,
+        "--duration",
+        "9",
+        "--set",
+        "record.enabled=false",
+    ]);
+    let mut o = Observer::open(&run_id);
+    o.for_a_while(Duration::from_secs(3));
+    // Forged knee replies on the drives' reply id: well formed, in range, fault 0, jumping
+    // by 1 rad at the joint (2 rad at the drive) every frame, at about twice the cycle rate;
+    // then garbage (any bytes) for both drives.
+    let ranges = stance_can::mit::MitRanges::for_model_name("AK10-9").unwrap();
+    let knee = stance_can::mit::MitCodec::new(1, ranges);
+    let started_ns = stance_rt::MonotonicClock::now();
+    let forger = {
+        let run_id = run_id.clone();
+        std::thread::spawn(move || {
+            let forged = inject(
+                &run_id,
+                Duration::from_micros(400),
+                |i| {
+                    let r = stance_can::mit::MitReply {
+                        motor_id: 1,
+                        position: if i % 2 == 0 { -1.0 } else { -3.0 },
+                        velocity: 0.5,
+                        torque: 0.0,
+                        temperature: Some(30),
+                        fault: Some(stance_can::mit::MitFault::None),
+                    };
+                    knee.encode_reply(&r, 0).unwrap().0
+                },
+                4_000,
+            );
+            let mut x: u64 = 0x2545_F491_4F6C_DD1D;
+            let garbage = inject(
+                &run_id,
+                Duration::from_micros(150),
+                |i| {
+                    x ^= x << 13;
+                    x ^= x >> 7;
+                    x ^= x << 17;
+                    let mut b = x.to_le_bytes();
+                    b[0] = 1 + (i % 2) as u8;
+                    stance_can::CanFrame::new_standard(0, &b).unwrap()
+                },
+                7_000,
+            );
+            (forged, garbage, stance_rt::MonotonicClock::now())
+        })
+    };
+    while !forger.is_finished() {
+        o.for_a_while(Duration::from_millis(50));
+    }
+    let (forged, garbage, stopped_ns) = forger.join().unwrap();
+    o.for_a_while(Duration::from_secs(1));
+    let (code, stdout, stderr) = finish(child);
+    o.drain();
+    assert_eq!(code, 0, "stdout: {stdout}\nstderr: {stderr}");
+    assert!(
+        forged + garbage >= 10_000,
+        "{forged} forged + {garbage} garbage frames sent"
+    );
+    // Named.
+    assert!(
+        stderr.contains("knee drive (MIT, CAN id 0x01) sends replies that cannot be believed"),
+        "no report naming the knee drive:\n{stderr}"
+    );
+    // Detected within 20 ms of the first forged frame.
+    let during: Vec<&Health> = o
+        .seen
+        .can_io
+        .iter()
+        .filter(|h| h.header.publish_ns > started_ns && h.header.publish_ns < stopped_ns)
+        .collect();
+    let implausible = |h: &Health| {
+        is_state(h, ProcessState::Safe)
+            && stance_msgs::HealthDetail::from_raw(h.detail)
+                == Some(stance_msgs::HealthDetail::SafeImplausibleReply)
+    };
+    let first = during
+        .iter()
+        .find(|h| implausible(h))
+        .expect("can-io never entered safe mode on the forged replies");
+    assert!(
+        first.header.publish_ns - started_ns < 20_000_000 + 5_000_000,
+        "safe mode {:.1} ms after the first forged frame",
+        (first.header.publish_ns - started_ns) as f64 * 1e-6
+    );
+    // From then on, as long as the forger sends, safe mode throughout.
+    let last = during.iter().rev().find(|h| implausible(h)).unwrap();
+    let held: Vec<&&Health> = during
+        .iter()
+        .filter(|h| {
+            h.header.publish_ns >= first.header.publish_ns
+                && h.header.publish_ns <= last.header.publish_ns
+        })
+        .collect();
+    let mut changes = Vec::new();
+    for h in &held {
+        let now = (h.state(), stance_msgs::HealthDetail::from_raw(h.detail));
+        if changes.last().map(|(_, s)| *s) != Some(now) {
+            changes.push((h.header.seq, now));
+        }
+    }
+    assert!(
+        held.iter().all(|h| is_state(h, ProcessState::Safe)),
+        "can-io left safe mode while forged replies came: {changes:?}"
+    );
+    // Every frame can-io sent the drives in that window: damping of the true velocity at
+    // most, and never more than safe_torque_max (10 N·m). The damping velocity is the rate
+    // of believed positions, which one believed bad reading moves by at most 5.25 rad/s
+    // (processes/can-io/tests/plausibility.rs).
+    let gear = 2.0;
+    let d: [f64; 2] = [2.0, 1.0];
+    let safe_torque_max = 10.0;
+    let sent: Vec<&stance_msgs::CanFrame> = o
+        .seen
+        .drive_frames
+        .iter()
+        .filter(|f| {
+            f.header.publish_ns > first.header.publish_ns
+                && f.header.publish_ns < last.header.publish_ns
+        })
+        .collect();
+    assert!(sent.len() > 1_000, "{} frames in safe mode", sent.len());
+    let truth: Vec<&SimTruth> = o
+        .seen
+        .truth
+        .iter()
+        .filter(|t| {
+            t.header.publish_ns + 20_000_000 > first.header.publish_ns
+                && t.header.publish_ns < last.header.publish_ns
+        })
+        .collect();
+    let mut worst = [0.0f64; 2];
+    for f in &sent {
+        let j = (f.id - 1) as usize;
+        let frame = stance_can::CanFrame::new_standard(f.id, &f.data[..8]).unwrap();
+        let stance_can::mit::MitRequest::Command(c) =
+            stance_can::mit::MitCodec::new(f.id as u8, ranges)
+                .decode_request(&frame)
+                .unwrap()
+        else {
+            continue;
+        };
+        // The true velocity over the 20 ms before the frame.
+        let peak = truth
+            .iter()
+            .filter(|t| {
+                t.header.publish_ns <= f.header.publish_ns
+                    && t.header.publish_ns + 20_000_000 > f.header.publish_ns
+            })
+            .map(|t| t.qd[3 + j].abs())
+            .fold(0.0, f64::max);
+        let tau = (c.torque * gear).abs();
+        worst[j] = worst[j].max(tau);
+        let bound = (d[j] * (peak + 5.25)).min(safe_torque_max) + 0.2;
+        assert!(
+            c.kp == 0.0 && tau <= bound,
+            "can-io sent joint {j} {tau:.3} N·m (kp {}) with forged replies on the bus, bound {bound:.3} N·m (true |q̇| ≤ {peak:.3} rad/s)",
+            c.kp
+        );
+    }
+    // What the drives applied once the safe frames had reached them (a few cycles after the
+    // entry: a drive applies its last frame until the next one comes), and where the knee
+    // went: nowhere the leg should not.
+    for t in truth
+        .iter()
+        .filter(|t| t.header.publish_ns > first.header.publish_ns + 5_000_000)
+    {
+        for j in 0..2 {
+            assert!(
+                t.applied_torque[j].abs() <= safe_torque_max + 0.2,
+                "joint {j} applied {:.3} N·m with forged replies on the bus",
+                t.applied_torque[j]
+            );
+        }
+        assert!(
+            t.qd[3].abs() < 10.0,
+            "the true knee reached {:.2} rad/s",
+            t.qd[3]
+        );
+    }
+    eprintln!(
+        "{forged} forged + {garbage} garbage frames; safe {:.1} ms after the first; {} safe frames, largest |τ| knee {:.2} / ankle {:.2} N·m",
+        (first.header.publish_ns - started_ns) as f64 * 1e-6,
+        sent.len(),
+        worst[0],
+        worst[1]
+    );
+}
+
+#[test]
+fn safe_torque_max_and_the_reply_checks_are_validated_naming_the_field() {
+    let cfg = load_variant(|t| t).unwrap();
+    let can = cfg.can.unwrap();
+    assert_eq!(can.safe_torque_max, [10.0, 10.0]);
+    assert_eq!(can.checks, stance_config::ReplyChecks::default());
+    let bad = |edit: &str| {
+        load_variant(|t| t.replace("safe_torque_max = [10.0, 10.0]", edit)).unwrap_err()
+    };
+    let e = bad("safe_torque_max = [90.0, 10.0]");
+    assert!(
+        e.contains("can.safe_torque_max")
+            && e.contains("at most the joint's torque_limit (80 / 120 N·m)"),
+        "{e}"
+    );
+    let e = bad("safe_torque_max = [5.0]");
+    assert!(
+        e.contains("can.safe_torque_max") && e.contains("[knee, ankle]"),
+        "{e}"
+    );
+    let e = load_variant(|t| {
+        t.replace(
+            "\n[can.knee]",
+            "\n[can.checks]\nreject_limit = 0\n\n[can.knee]",
+        )
+    })
+    .unwrap_err();
+    assert!(
+        e.contains("can.checks.reject_limit") && e.contains("allowed 1..=64"),
+        "{e}"
+    );
+    let e = load_variant(|t| {
+        t.replace(
+            "\n[can.knee]",
+            "\n[can.checks]\nmax_velocity = [20.0, -1.0]\n\n[can.knee]",
+        )
+    })
+    .unwrap_err();
+    assert!(
+        e.contains("can.checks.max_velocity") && e.contains("each > 0 rad/s"),
+        "{e}"
+    );
+    let e = load_variant(|t| {
+        t.replace(
+            "\n[can.knee]",
+            "\n[can.checks]\nmax_jerk = 1.0\n\n[can.knee]",
+        )
+    })
+    .unwrap_err();
+    assert!(e.contains("max_jerk"), "{e}");
 }

@@ -17,6 +17,7 @@ use stance_msgs::{Command, Header, N_JOINTS, Role, SensorsRaw, sensor_valid};
 use crate::bus::{Bus, BusError};
 use crate::drive::{Cia402Drive, Drive};
 use crate::joint::JointMap;
+use crate::plausibility::{ReplyChecker, ReplyCounts, ReplyPlausibility, ReplyRejection};
 use crate::safety::{JointFeedback, SafetyAuthority, SafetyInput, SafetyOutput};
 use crate::sensors::SensorSet;
 
@@ -44,6 +45,8 @@ pub struct CycleSettings {
     pub reply_id: u32,
     /// Consecutive cycles without a valid reply after which a drive counts as lost.
     pub lost_after: u32,
+    /// What a reply must satisfy to be believed.
+    pub plausibility: ReplyPlausibility,
 }
 
 /// Bus counters since start.
@@ -62,8 +65,10 @@ pub struct BusCounters {
     /// Cycles spent bus-off.
     pub bus_off_cycles: u64,
     /// Valid drive replies missing (one per drive and cycle; for CiA 402: TPDO1 and
-    /// TPDO2 not both in).
+    /// TPDO2 not both in; a reply not believed counts here too).
     pub missing_replies: u64,
+    /// Drive readings not believed ([`crate::plausibility`]), all drives and reasons.
+    pub rejected_replies: u64,
     /// CiA 402 emergency (EMCY) messages received.
     pub emcy: u64,
     /// CANopen heartbeats received.
@@ -90,6 +95,12 @@ pub struct DriveStatus {
     /// CiA 402: the drive left "operation enabled" (or "operational") during the cycle and
     /// is held disabled until can-io restarts.
     pub latched_off: bool,
+    /// Readings not believed since start, by reason.
+    pub rejections: ReplyCounts,
+    /// Too many readings were not believed lately: the drive counts as faulted.
+    pub implausible: bool,
+    /// The reason of the last rejection.
+    pub last_rejection: Option<ReplyRejection>,
 }
 
 /// What of a drive's feedback arrived this cycle (MIT: the reply is both parts).
@@ -114,6 +125,10 @@ pub struct CanCycle<B: Bus> {
     last_reading: [Option<(f64, f64)>; N_JOINTS],
     /// The drives' replies are the last frames of a cycle (see [`CanCycle::set_replies_end_cycle`]).
     replies_end_cycle: bool,
+    /// Replies are checked before they are believed.
+    checker: ReplyChecker,
+    /// The cycle being sensed.
+    k: u64,
 }
 
 impl<B: Bus> CanCycle<B> {
@@ -138,6 +153,8 @@ impl<B: Bus> CanCycle<B> {
             bus_off: false,
             last_reading: [None; N_JOINTS],
             replies_end_cycle: false,
+            checker: ReplyChecker::new(settings.plausibility),
+            k: 0,
         }
     }
 
@@ -158,6 +175,7 @@ impl<B: Bus> CanCycle<B> {
     pub fn sense(&mut self, k: u64, t_k: u64, reply_deadline_ns: u64) -> &SensorsRaw {
         self.raw = SensorsRaw::default();
         self.raw.header = Header::new(k, t_k, Role::CanIo);
+        self.k = k;
         self.feedback = [JointFeedback::default(); N_JOINTS];
         self.bus_off = false;
         if let Some(s) = self.sensors.as_mut() {
@@ -187,9 +205,28 @@ impl<B: Bus> CanCycle<B> {
                 Err(_) => break,
             }
         }
+        // CiA 402: position (TPDO1) and velocity (TPDO2) are checked together, once both
+        // are in (MIT replies were checked as they came).
+        for (j, g) in got.iter_mut().enumerate() {
+            if *g == COMPLETE
+                && matches!(self.drives.get(j), Some(Drive::Cia402(_)))
+                && let (Some(q), Some(v)) = (self.feedback[j].position, self.feedback[j].velocity)
+                && let Err(why) = self.checker.check(j, k, q, v)
+            {
+                self.counters.rejected_replies += 1;
+                self.status[j].last_rejection = Some(why);
+                self.disbelieve(j);
+                *g = 0;
+            }
+        }
+        let implausible = self.checker.end_cycle(k);
         for (j, g) in got.iter().enumerate() {
             let s = &mut self.status[j];
             let fb = &mut self.feedback[j];
+            s.implausible = implausible[j];
+            s.rejections = self.checker.counts(j);
+            fb.implausible = implausible[j];
+            fb.damping_velocity = self.checker.damping_velocity(j, k);
             if *g == COMPLETE {
                 s.missing_in_row = 0;
                 s.lost = false;
@@ -213,6 +250,23 @@ impl<B: Bus> CanCycle<B> {
             self.raw.valid |= s.valid_bits();
         }
         &self.raw
+    }
+
+    /// Takes back drive `j`'s reading of this cycle: not in `sensors/raw`, not feedback.
+    fn disbelieve(&mut self, j: usize) {
+        let bits = (sensor_valid::JOINT_POSITION
+            | sensor_valid::JOINT_VELOCITY
+            | sensor_valid::JOINT_TORQUE
+            | sensor_valid::JOINT_TEMPERATURE)
+            << j;
+        self.raw.valid &= !bits;
+        if let Some(jr) = self.raw.joints.get_mut(j) {
+            *jr = Default::default();
+        }
+        if let Some(fb) = self.feedback.get_mut(j) {
+            fb.position = None;
+            fb.velocity = None;
+        }
     }
 
     fn on_frame(&mut self, f: &CanFrame, got: &mut [u8; N_JOINTS]) {
@@ -259,9 +313,23 @@ impl<B: Bus> CanCycle<B> {
         };
         match m.codec.decode_reply(f) {
             Ok(r) => {
-                self.on_reply(j, &m, &r);
-                if let Some(g) = got.get_mut(j) {
-                    *g = COMPLETE;
+                let q = m.map.position(r.position);
+                let v = m.map.velocity(r.velocity);
+                match self.checker.check(j, self.k, q, v) {
+                    Ok(()) => {
+                        self.on_reply(j, &m, &r);
+                        if let Some(g) = got.get_mut(j) {
+                            *g = COMPLETE;
+                        }
+                    }
+                    Err(why) => {
+                        // Not believed: neither its reading nor its fault bits are used
+                        // (too many of these are a fault of their own).
+                        self.counters.rejected_replies += 1;
+                        if let Some(s) = self.status.get_mut(j) {
+                            s.last_rejection = Some(why);
+                        }
+                    }
                 }
             }
             Err(_) => self.counters.malformed += 1,
@@ -280,6 +348,21 @@ impl<B: Bus> CanCycle<B> {
             self.counters.unknown_ids += 1;
             return;
         };
+        // A second TPDO of the same kind in one cycle: a forged or replayed stream (or a
+        // late one); the first stands, the second is counted.
+        let part = match id & !0x7F {
+            0x180 => TPDO1_IN,
+            0x280 => TPDO2_IN,
+            _ => 0,
+        };
+        if part != 0 && *g & part != 0 {
+            self.counters.rejected_replies += 1;
+            let _ = self.checker.reject_duplicate(j, self.k);
+            if let Some(s) = self.status.get_mut(j) {
+                s.last_rejection = Some(ReplyRejection::Duplicate);
+            }
+            return;
+        }
         match id & !0x7F {
             0x180 => match CstTpdo1::decode(f, c.node) {
                 Ok(t) => {
@@ -440,6 +523,11 @@ impl<B: Bus> CanCycle<B> {
         out
     }
 
+    /// The reply checks.
+    pub fn checker(&self) -> &ReplyChecker {
+        &self.checker
+    }
+
     /// The safety authority.
     pub fn authority(&self) -> &SafetyAuthority {
         &self.authority
@@ -488,9 +576,28 @@ fn count_send(sent: Result<(), BusError>, counters: &mut BusCounters, bus_off: &
     }
 }
 
+/// "N replies not believed lately (reason counts since start)" for a drive in trouble.
+fn rejection_report(who: &str, s: &DriveStatus, lines: &mut Vec<String>) {
+    if !s.implausible {
+        return;
+    }
+    let reasons: Vec<String> = ReplyRejection::ALL
+        .iter()
+        .filter(|r| s.rejections.by_reason[r.index()] > 0)
+        .map(|r| format!("{} {}", r.name(), s.rejections.by_reason[r.index()]))
+        .collect();
+    lines.push(format!(
+        "{who} sends replies that cannot be believed (forged, garbage or a second sender on its id): {} rejected since start ({}), last: {}",
+        s.rejections.total(),
+        reasons.join(", "),
+        s.last_rejection.map_or("?", ReplyRejection::name)
+    ));
+}
+
 fn cia402_report(name: &str, c: &Cia402Drive, s: &DriveStatus, lines: &mut Vec<String>) {
     let n = c.node.get();
     let who = format!("{name} drive (CiA 402, node {n:#04x})");
+    rejection_report(&who, s, lines);
     if s.lost {
         lines.push(format!(
             "{who} stopped answering: TPDO1 {:#05x} and TPDO2 {:#05x} not both in for {} cycles (expected both after every SYNC)",
@@ -542,6 +649,7 @@ pub fn drive_report(
 
 fn mit_report(name: &str, d: &MitDrive, s: &DriveStatus, reply_id: u32, lines: &mut Vec<String>) {
     let id = d.codec.motor_id();
+    rejection_report(&format!("{name} drive (MIT, CAN id {id:#04x})"), s, lines);
     if s.lost {
         lines.push(format!(
             "{name} drive (MIT, CAN id {id:#04x}) stopped answering: no valid reply on id {reply_id:#05x} for {} cycles (expected one per cycle)",

@@ -15,6 +15,7 @@ pub mod cycle;
 pub mod drive;
 pub mod frame_log;
 pub mod joint;
+pub mod plausibility;
 pub mod safety;
 pub mod sensors;
 pub mod setup;

@@ -263,7 +263,7 @@ fn run_with<B: Bus>(
     let n = cycle.counters();
     let (logged, unlogged) = reporter.finish();
     tracing::info!(
-        "can-io: {k} cycles ({} overruns), {} safe entries, {} transitions, {} rejected, {} limited (clamped or cut at a range end), {} error frames, {} unknown ids, {} malformed, {} missing replies",
+        "can-io: {k} cycles ({} overruns), {} safe entries, {} transitions, {} rejected, {} limited (clamped or cut at a range end), {} error frames, {} unknown ids, {} malformed, {} missing replies, {} readings not believed",
         periodic.overruns(),
         cycle.authority().counters().safe_entries,
         cycle.authority().counters().transitions,
@@ -272,8 +272,24 @@ fn run_with<B: Bus>(
         n.error_frames,
         n.unknown_ids,
         n.malformed,
-        n.missing_replies
+        n.missing_replies,
+        n.rejected_replies
     );
+    for (j, name) in stance_can_io::cycle::JOINT_NAMES.iter().enumerate() {
+        let r = cycle.checker().counts(j);
+        if r.total() > 0 {
+            let reasons: Vec<String> = stance_can_io::plausibility::ReplyRejection::ALL
+                .iter()
+                .map(|why| format!("{} {}", why.name(), r.by_reason[why.index()]))
+                .collect();
+            tracing::warn!(
+                "can-io: {name} drive: {} readings not believed ({}); {} times implausible (safe mode)",
+                r.total(),
+                reasons.join(", "),
+                r.implausible_entries
+            );
+        }
+    }
     if unlogged > 0 {
         tracing::warn!("can-io: {logged} transitions logged, {unlogged} not (report queue full)");
     }

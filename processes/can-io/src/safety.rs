@@ -11,6 +11,8 @@
 //! - a drive fault, an over-temperature, a drive that stopped answering, or bus-off enter
 //!   safe mode at once, and keep it while they last;
 //! - safe mode is left only after R consecutive accepted commands with no fault;
+//! - safe-mode damping uses only believed readings (see [`crate::plausibility`]) and is
+//!   clamped to `safe_torque_max` per joint;
 //! - whatever is sent (applied, held or safe) is clamped to the joint's torque limit, and
 //!   a torque that pushes a joint further beyond its range is cut to zero.
 
@@ -44,6 +46,9 @@ pub struct SafetyConfig {
     pub joints: [JointLimits; N_JOINTS],
     /// What safe mode sends.
     pub safe_mode: SafeMode,
+    /// Per joint, the largest |torque| safe mode sends (N·m, ≥ 0), whatever the velocity
+    /// it damps: no reading can make safe mode push harder.
+    pub safe_torque_max: [f64; N_JOINTS],
     /// M: cycles the last command may be held.
     pub hold_cycles: u32,
     /// R: consecutive accepted commands needed to leave safe mode (≥ 1).
@@ -68,6 +73,13 @@ pub struct JointFeedback {
     /// reply that was late (e.g. to a command sent at the deadline) does not turn damping
     /// into zero torque; a command's torque still needs this cycle's position.
     pub last_reading: Option<(f64, f64)>,
+    /// The velocity safe-mode damping uses (rad/s): the rate of the believed positions
+    /// ([`crate::plausibility::ReplyChecker::damping_velocity`]); without it, the believed
+    /// drive velocity.
+    pub damping_velocity: Option<f64>,
+    /// Too many of the drive's readings were not believed lately
+    /// ([`crate::plausibility`]): a fault.
+    pub implausible: bool,
 }
 
 /// Everything the authority decides on, for cycle k.
@@ -267,8 +279,14 @@ impl SafetyAuthority {
             SafeMode::Damping(d) => {
                 let mut t = [0.0; N_JOINTS];
                 for j in 0..N_JOINTS {
-                    let v = joints[j].velocity.or(joints[j].last_reading.map(|r| r.1));
-                    t[j] = v.map_or(0.0, |v| -d[j] * v);
+                    // Only believed readings reach here (the cycle drops the others).
+                    let fb = &joints[j];
+                    let v = fb
+                        .damping_velocity
+                        .or(fb.velocity)
+                        .or(fb.last_reading.map(|r| r.1));
+                    let m = self.cfg.safe_torque_max[j].max(0.0);
+                    t[j] = v.map_or(0.0, |v| (-d[j] * v).clamp(-m, m));
                 }
                 t
             }
@@ -313,6 +331,9 @@ fn fault_reason(input: &SafetyInput<'_>) -> Option<HealthDetail> {
     }
     if input.joints.iter().any(|j| j.fault || j.lost) {
         return Some(HealthDetail::SafeDriveFault);
+    }
+    if input.joints.iter().any(|j| j.implausible) {
+        return Some(HealthDetail::SafeImplausibleReply);
     }
     if input.joints.iter().any(|j| j.over_temperature) {
         return Some(HealthDetail::SafeOverTemperature);

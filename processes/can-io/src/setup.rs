@@ -3,7 +3,7 @@
 
 use stance_can::dbc::DbcSetupError;
 use stance_can::mit::{MitCodec, MitRanges, UnknownModel};
-use stance_config::{CanConfig, CanSafeMode, DriveProtocol, LoopConfig, MissPolicy};
+use stance_config::{CanConfig, CanSafeMode, DriveProtocol, LoopConfig, MissPolicy, ReplyChecks};
 use stance_msgs::N_JOINTS;
 
 use stance_can::canopen::NodeId;
@@ -11,6 +11,7 @@ use stance_can::canopen::NodeId;
 use crate::cycle::{CycleSettings, JOINT_NAMES, MitDrive};
 use crate::drive::{Cia402Drive, Drive};
 use crate::joint::JointMap;
+use crate::plausibility::{JointPlausibility, ReplyPlausibility};
 use crate::safety::{JointLimits, SafeMode, SafetyConfig};
 use crate::sensors::{SensorField, SensorMapping, SensorSet};
 
@@ -56,6 +57,30 @@ pub struct Parts {
     pub safety: SafetyConfig,
     /// DBC sensors, if configured.
     pub sensors: Option<SensorSet>,
+}
+
+/// The reply checks of `[can.checks]` for joints with these allowed ranges (rad), a loop
+/// period (ns) and `lost_after` (a reference older than that is dropped).
+pub fn plausibility(
+    checks: &ReplyChecks,
+    ranges: [(f64, f64); N_JOINTS],
+    period_ns: u64,
+    lost_after: u32,
+) -> ReplyPlausibility {
+    ReplyPlausibility {
+        joints: core::array::from_fn(|j| JointPlausibility {
+            position_min: ranges[j].0 - checks.range_margin,
+            position_max: ranges[j].1 + checks.range_margin,
+            max_velocity: checks.max_velocity[j],
+            max_acceleration: checks.max_acceleration[j],
+        }),
+        period_s: period_ns as f64 * 1e-9,
+        position_tolerance: checks.position_tolerance,
+        velocity_tolerance: checks.velocity_tolerance,
+        reject_limit: checks.reject_limit,
+        reject_window: checks.reject_window_cycles,
+        reanchor_after: lost_after,
+    }
 }
 
 /// Builds the parts; `dbc_text` is the content of `can.sensors.dbc` when configured.
@@ -109,6 +134,12 @@ pub fn build(
         };
     }
     let drives: [Drive; N_JOINTS] = [drives[0], drives[1]];
+    let plausibility = plausibility(
+        &can.checks,
+        joints.map(|l| (l.position_min, l.position_max)),
+        lp.period_ns,
+        can.lost_after_cycles,
+    );
     let sensors = match &can.sensors {
         None => None,
         Some(s) => {
@@ -134,6 +165,7 @@ pub fn build(
         settings: CycleSettings {
             reply_id: can.reply_id,
             lost_after: can.lost_after_cycles,
+            plausibility,
         },
         safety: SafetyConfig {
             joints,
@@ -141,6 +173,7 @@ pub fn build(
                 CanSafeMode::Damping(d) => SafeMode::Damping(d),
                 CanSafeMode::ZeroTorque => SafeMode::ZeroTorque,
             },
+            safe_torque_max: can.safe_torque_max,
             hold_cycles: match lp.miss_policy {
                 MissPolicy::Hold => lp.hold_cycles,
                 MissPolicy::Safe => 0,

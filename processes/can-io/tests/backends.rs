@@ -153,6 +153,12 @@ fn mit_cycle_runs_over_the_virtual_bus() {
         CycleSettings {
             reply_id: 0,
             lost_after: 3,
+            plausibility: stance_can_io::setup::plausibility(
+                &stance_config::ReplyChecks::default(),
+                [(-2.0, 2.0); 2],
+                1_000_000,
+                3,
+            ),
         },
         None,
         SafetyAuthority::new(SafetyConfig {
@@ -162,6 +168,7 @@ fn mit_cycle_runs_over_the_virtual_bus() {
                 position_max: 1.0,
             }; 2],
             safe_mode: SafeMode::ZeroTorque,
+            safe_torque_max: [1000.0; 2],
             hold_cycles: 2,
             rearm_cycles: 2,
         }),

@@ -70,6 +70,7 @@ fn authority() -> SafetyAuthority {
             },
         ],
         safe_mode: SafeMode::Damping([1.0, 1.0]),
+        safe_torque_max: [1000.0; 2],
         hold_cycles: 2,
         rearm_cycles: R,
     })
@@ -84,6 +85,18 @@ fn cycle_with(bus: FakeBus, sensors: Option<SensorSet>) -> CanCycle<FakeBus> {
         CycleSettings {
             reply_id: REPLY_ID,
             lost_after: LOST_AFTER,
+            // The scripted drives hold a position while reporting a velocity, which no
+            // joint does: these tests are about the cycle, so velocity against position is
+            // let through here (it is tested in tests/plausibility.rs).
+            plausibility: stance_can_io::setup::plausibility(
+                &stance_config::ReplyChecks {
+                    velocity_tolerance: 100.0,
+                    ..stance_config::ReplyChecks::default()
+                },
+                [(-2.0, 2.0); 2],
+                1_000_000,
+                LOST_AFTER,
+            ),
         },
         sensors,
         authority(),
@@ -137,7 +150,7 @@ fn commands_reach_the_drives_in_drive_coordinates_after_rearm() {
     assert!(near(b.drives[0].last_torque.unwrap(), -10.0, KNEE_T_COUNT));
     assert!(near(b.drives[1].last_torque.unwrap(), 3.0, ANKLE_T_COUNT));
     // Replies report the drive's torque back in joint coordinates.
-    let raw = *c.sense(9, 0, 0);
+    let raw = *c.sense(u64::from(R), 0, 0);
     assert!(near(raw.joints[0].torque, 10.0, KNEE_T_COUNT));
     assert!(near(raw.joints[1].torque, 6.0, 2.0 * ANKLE_T_COUNT));
 }

@@ -193,6 +193,20 @@ fn record_session() -> (String, u64) {
         CycleSettings {
             reply_id: REPLY_ID,
             lost_after: 3,
+            // The scripted drives move in steps no leg makes: this test is about the log,
+            // so the reply checks let every reading through.
+            plausibility: stance_can_io::setup::plausibility(
+                &stance_config::ReplyChecks {
+                    max_velocity: [1e3; 2],
+                    max_acceleration: [1e6; 2],
+                    position_tolerance: 1.0,
+                    velocity_tolerance: 100.0,
+                    ..stance_config::ReplyChecks::default()
+                },
+                [(-2.0, 2.0); 2],
+                1_000_000,
+                3,
+            ),
         },
         None,
         SafetyAuthority::new(SafetyConfig {
@@ -202,6 +216,7 @@ fn record_session() -> (String, u64) {
                 position_max: 1.5,
             }; 2],
             safe_mode: SafeMode::Damping([2.0, 1.0]),
+            safe_torque_max: [1000.0; 2],
             hold_cycles: 2,
             rearm_cycles: 2,
         }),

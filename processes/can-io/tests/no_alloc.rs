@@ -44,6 +44,12 @@ fn a_cycle_allocates_nothing_after_construction() {
         CycleSettings {
             reply_id: REPLY_ID,
             lost_after: 3,
+            plausibility: stance_can_io::setup::plausibility(
+                &stance_config::ReplyChecks::default(),
+                [(-2.0, 2.0); 2],
+                1_000_000,
+                3,
+            ),
         },
         Some(SensorSet::new(dbc, &mapping).unwrap()),
         SafetyAuthority::new(SafetyConfig {
@@ -53,6 +59,7 @@ fn a_cycle_allocates_nothing_after_construction() {
                 position_max: 1.0,
             }; 2],
             safe_mode: SafeMode::Damping([1.0, 1.0]),
+            safe_torque_max: [1000.0; 2],
             hold_cycles: 2,
             rearm_cycles: 3,
         }),
@@ -116,6 +123,12 @@ fn recording_every_frame_allocates_nothing_in_the_cycle() {
         CycleSettings {
             reply_id: REPLY_ID,
             lost_after: 3,
+            plausibility: stance_can_io::setup::plausibility(
+                &stance_config::ReplyChecks::default(),
+                [(-2.0, 2.0); 2],
+                1_000_000,
+                3,
+            ),
         },
         None,
         SafetyAuthority::new(SafetyConfig {
@@ -125,6 +138,7 @@ fn recording_every_frame_allocates_nothing_in_the_cycle() {
                 position_max: 1.0,
             }; 2],
             safe_mode: SafeMode::ZeroTorque,
+            safe_torque_max: [1000.0; 2],
             hold_cycles: 2,
             rearm_cycles: 3,
         }),
@@ -184,6 +198,12 @@ fn a_cia402_cycle_allocates_nothing_after_construction() {
         CycleSettings {
             reply_id: REPLY_ID,
             lost_after: 3,
+            plausibility: stance_can_io::setup::plausibility(
+                &stance_config::ReplyChecks::default(),
+                [(-2.0, 2.0); 2],
+                1_000_000,
+                3,
+            ),
         },
         None,
         SafetyAuthority::new(SafetyConfig {
@@ -193,6 +213,7 @@ fn a_cia402_cycle_allocates_nothing_after_construction() {
                 position_max: 1.0,
             }; 2],
             safe_mode: SafeMode::Damping([1.0, 1.0]),
+            safe_torque_max: [1000.0; 2],
             hold_cycles: 2,
             rearm_cycles: 3,
         }),

@@ -27,6 +27,7 @@ fn cfg(safe_mode: SafeMode) -> SafetyConfig {
             },
         ],
         safe_mode,
+        safe_torque_max: [1000.0; 2],
         hold_cycles: M,
         rearm_cycles: R,
     }
@@ -292,7 +293,7 @@ fn torque_is_clamped_and_cut_beyond_the_range() {
 #[test]
 fn faults_force_safe_at_once_and_hold_it_while_they_last() {
     type Fault = fn(&mut SafetyInput<'_>);
-    let cases: [(Fault, HealthDetail); 4] = [
+    let cases: [(Fault, HealthDetail); 5] = [
         (|i| i.joints[1].fault = true, HealthDetail::SafeDriveFault),
         (|i| i.joints[0].lost = true, HealthDetail::SafeDriveFault),
         (
@@ -300,6 +301,10 @@ fn faults_force_safe_at_once_and_hold_it_while_they_last() {
             HealthDetail::SafeOverTemperature,
         ),
         (|i| i.bus_off = true, HealthDetail::SafeBusOff),
+        (
+            |i| i.joints[1].implausible = true,
+            HealthDetail::SafeImplausibleReply,
+        ),
     ];
     for (set, detail) in cases {
         let mut a = SafetyAuthority::new(cfg(SafeMode::Damping(D)));
@@ -333,6 +338,37 @@ fn faults_force_safe_at_once_and_hold_it_while_they_last() {
             Applied::Fresh
         );
     }
+}
+
+#[test]
+fn safe_damping_uses_the_position_rate_and_never_pushes_past_safe_torque_max() {
+    let mut c = cfg(SafeMode::Damping(D));
+    c.safe_torque_max = [10.0, 4.0];
+    let mut a = SafetyAuthority::new(c);
+    let mut input = SafetyInput {
+        seq: 0,
+        command: None,
+        joints: joints(),
+        bus_off: false,
+    };
+    // The position rate, not the drive's velocity (1.0 / −2.0 rad/s), is damped.
+    input.joints[0].damping_velocity = Some(3.0);
+    input.joints[1].damping_velocity = Some(-1.0);
+    let o = a.on_cycle(&input);
+    assert_eq!(o.applied, Applied::Safe);
+    assert_eq!(o.torque, [-6.0, 1.5]);
+    // However fast the joint seems to move, safe mode pushes at most safe_torque_max.
+    input.seq = 1;
+    input.joints[0].damping_velocity = Some(-40.0);
+    input.joints[1].damping_velocity = Some(40.0);
+    let o = a.on_cycle(&input);
+    assert_eq!(o.torque, [10.0, -4.0]);
+    // Without a position rate, the believed drive velocity.
+    input.seq = 2;
+    input.joints[0].damping_velocity = None;
+    input.joints[1].damping_velocity = None;
+    let o = a.on_cycle(&input);
+    assert_eq!(o.torque, [-2.0, 3.0]);
 }
 
 fn any_f64() -> impl Strategy<Value = f64> {

@@ -27,6 +27,12 @@ fn reporter() -> (
         CycleSettings {
             reply_id: 0,
             lost_after: 3,
+            plausibility: stance_can_io::setup::plausibility(
+                &stance_config::ReplyChecks::default(),
+                [(-2.0, 2.0); 2],
+                1_000_000,
+                3,
+            ),
         },
     )
     .unwrap()

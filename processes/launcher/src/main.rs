@@ -10,6 +10,7 @@ mod observe;
 mod plot;
 mod report;
 mod run;
+mod run_lock;
 mod summary;
 mod supervisor;
 

@@ -124,6 +124,8 @@ struct Launcher {
     /// The MCAP file the set's logger writes, if it has one.
     recording: Option<PathBuf>,
     _ipc: Ipc,
+    /// This run's id is this launcher's until it ends (dropped last).
+    _lock: crate::run_lock::RunLock,
 }
 
 /// Why the supervision ended.
@@ -155,6 +157,8 @@ impl Launcher {
             Some(id) => RunId::new(id)?,
             None => RunId::generate(&config.name),
         };
+        // Before anything joins the run's shared memory.
+        let lock = crate::run_lock::RunLock::acquire(run_id.as_str(), &config_path)?;
         let duration = match args.duration {
             Some(d) if d.is_finite() && d > 0.0 => Some(Duration::from_secs_f64(d)),
             Some(d) => anyhow::bail!("--duration {d}: must be a positive number of seconds"),
@@ -201,6 +205,7 @@ impl Launcher {
             observed: crate::observe::Observed::default(),
             recording,
             _ipc: ipc,
+            _lock: lock,
         })
     }
 

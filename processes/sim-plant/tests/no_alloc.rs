@@ -85,6 +85,8 @@ fn the_emulated_devices_allocate_nothing_per_cycle() {
         reply_window_ns: 100_000,
         lost_after_cycles: 3,
         safe_mode: CanSafeMode::ZeroTorque,
+        safe_torque_max: [10.0; 2],
+        checks: stance_config::ReplyChecks::default(),
         joints: [joint(1, "AK10-9"), joint(2, "AK80-64")],
         sensors: Some(CanSensors {
             dbc_path: "x".into(),
@@ -188,6 +190,8 @@ fn the_cia402_emulation_allocates_nothing_per_frame() {
         reply_window_ns: 100_000,
         lost_after_cycles: 3,
         safe_mode: CanSafeMode::ZeroTorque,
+        safe_torque_max: [10.0; 2],
+        checks: stance_config::ReplyChecks::default(),
         joints: [knee, ankle],
         sensors: None,
         log: None,

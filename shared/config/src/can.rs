@@ -12,6 +12,8 @@
 //! lost_after_cycles = 3        # a drive silent this many cycles counts as lost → safe mode
 //! safe_mode = "damping"        # damping | zero-torque
 //! safe_damping = [2.0, 1.0]    # knee, ankle (N·m·s/rad), with damping
+//! safe_torque_max = [10.0, 10.0] # |τ| safe mode sends at most (N·m); see can_checks.rs
+//!                              # for [can.checks], what a drive reply must satisfy
 //! log = "runs/{run_id}.candump" # candump -l record of every frame sent / received;
 //!                              # omit for none; relative to the working directory
 //! log_queue = 8192             # frames in flight to the log writer before drops count
@@ -45,7 +47,13 @@ use stance_msgs::N_JOINTS;
 use toml::Spanned;
 
 use crate::ConfigError;
+pub use crate::can_checks::{RawReplyChecks, ReplyChecks};
+use crate::can_checks::{pair, validate_checks};
 use crate::run::one_of;
+
+/// `can.safe_torque_max` when not given (N·m per joint, at most the torque limit): damping
+/// of 2 N·m·s/rad at 5 rad/s.
+pub const DEFAULT_SAFE_TORQUE_MAX: f64 = 10.0;
 use crate::source::Source;
 
 /// Field names a DBC signal may be mapped to.
@@ -107,6 +115,10 @@ pub struct RawCan {
     pub safe_mode: Spanned<String>,
     /// Damping per joint (N·m·s/rad).
     pub safe_damping: Option<Spanned<Vec<f64>>>,
+    /// Most |torque| safe mode sends, per joint (N·m).
+    pub safe_torque_max: Option<Spanned<Vec<f64>>>,
+    /// What a drive reply must satisfy to be believed.
+    pub checks: Option<RawReplyChecks>,
     /// Frame log path template (`{run_id}` is replaced).
     pub log: Option<Spanned<String>>,
     /// Frame log queue capacity (frames).
@@ -288,6 +300,10 @@ pub struct CanConfig {
     pub lost_after_cycles: u32,
     /// Safe mode.
     pub safe_mode: CanSafeMode,
+    /// Most |torque| safe mode sends, per joint (N·m, 0..=torque_limit).
+    pub safe_torque_max: [f64; N_JOINTS],
+    /// What a drive reply must satisfy to be believed.
+    pub checks: ReplyChecks,
     /// Knee (0) and ankle (1).
     pub joints: [CanJoint; N_JOINTS],
     /// DBC sensors, if any.
@@ -445,6 +461,19 @@ pub(crate) fn validate_can(
             ),
         ));
     }
+    let limits = [knee.torque_limit, ankle.torque_limit];
+    let safe_torque_max = pair(
+        src,
+        &raw.safe_torque_max,
+        "can.safe_torque_max",
+        limits.map(|l| l.min(DEFAULT_SAFE_TORQUE_MAX)),
+        |j, x| x >= 0.0 && x <= limits[j],
+        &format!(
+            "each >= 0 N·m and at most the joint's torque_limit ({} / {} N·m)",
+            limits[0], limits[1]
+        ),
+    )?;
+    let checks = validate_checks(src, raw.checks.as_ref())?;
     let sensors = raw
         .sensors
         .as_ref()
@@ -459,6 +488,8 @@ pub(crate) fn validate_can(
         reply_window_ns: reply_window_us as u64 * 1000,
         lost_after_cycles,
         safe_mode,
+        safe_torque_max,
+        checks,
         joints: [knee, ankle],
         sensors,
         log,

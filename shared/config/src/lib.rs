@@ -14,6 +14,7 @@
 //! a field in [`raw::RawFile`], and a validated form in [`RunConfig`].
 
 pub mod can;
+mod can_checks;
 pub mod controller;
 mod error;
 pub mod force;
@@ -30,7 +31,7 @@ mod source;
 
 pub use can::{
     CanBackend, CanConfig, CanJoint, CanLogConfig, CanSafeMode, CanSensors, CanSignal,
-    DriveProtocol,
+    DriveProtocol, ReplyChecks,
 };
 pub use controller::ControllerConfig;
 pub use error::ConfigError;

@@ -46,6 +46,9 @@ wire_enum! {
         QpFallback = 9 => "qp-fallback",
         /// Re-arming after safe mode.
         Rearming = 10 => "rearming",
+        /// Safe mode entered because a drive's replies were not believed (duplicates,
+        /// jumps, out of range, velocity against position).
+        SafeImplausibleReply = 11 => "safe-implausible-reply",
     }
 }
 

@@ -1,0 +1,203 @@
+//! `[can.checks]` and `[can] safe_torque_max`: what a drive reply must satisfy to be
+//! believed, and the most safe mode may push. Every field is optional; the defaults suit
+//! the simulated leg and a walking human (measured: `README.md`, "Drive replies are
+//! checked").
+//!
+//! ```toml
+//! [can]
+//! safe_torque_max = [10.0, 10.0]   # knee, ankle: |τ| safe mode sends at most (N·m, ≤ torque_limit)
+//!
+//! [can.checks]
+//! max_velocity = [20.0, 20.0]      # |q̇| a joint can reach (rad/s)
+//! max_acceleration = [20000.0, 20000.0] # |q̈| a joint can reach, heel strike included (rad/s²)
+//! range_margin = 0.3               # angles believed up to this far outside the joint's range (rad)
+//! position_tolerance = 0.001       # encoder resolution and noise per reading (rad)
+//! velocity_tolerance = 1.0         # drive velocity noise per reading (rad/s)
+//! reject_limit = 5                 # this many readings not believed ...
+//! reject_window_cycles = 100       # ... within this many cycles: safe mode, naming the drive
+//! ```
+
+use serde::Deserialize;
+use stance_msgs::N_JOINTS;
+use toml::Spanned;
+
+use crate::ConfigError;
+use crate::source::Source;
+
+/// `[can.checks]` as written.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawReplyChecks {
+    /// Per joint (rad/s).
+    pub max_velocity: Option<Spanned<Vec<f64>>>,
+    /// Per joint (rad/s²).
+    pub max_acceleration: Option<Spanned<Vec<f64>>>,
+    /// rad.
+    pub range_margin: Option<Spanned<f64>>,
+    /// rad.
+    pub position_tolerance: Option<Spanned<f64>>,
+    /// rad/s.
+    pub velocity_tolerance: Option<Spanned<f64>>,
+    /// Rejections.
+    pub reject_limit: Option<Spanned<i64>>,
+    /// Cycles.
+    pub reject_window_cycles: Option<Spanned<i64>>,
+}
+
+/// `[can.checks]`, validated.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReplyChecks {
+    /// Largest believable |q̇| per joint (rad/s, > 0).
+    pub max_velocity: [f64; N_JOINTS],
+    /// Largest believable |q̈| per joint (rad/s², > 0).
+    pub max_acceleration: [f64; N_JOINTS],
+    /// Angles are believed up to this far outside `can.<joint>.range` (rad, ≥ 0).
+    pub range_margin: f64,
+    /// Position noise per reading (rad, ≥ 0).
+    pub position_tolerance: f64,
+    /// Velocity noise per reading (rad/s, ≥ 0).
+    pub velocity_tolerance: f64,
+    /// Rejections within the window that put the leg in safe mode (1..=64).
+    pub reject_limit: u32,
+    /// The window (cycles, ≥ 1).
+    pub reject_window_cycles: u32,
+}
+
+impl Default for ReplyChecks {
+    fn default() -> Self {
+        Self {
+            max_velocity: [20.0; N_JOINTS],
+            max_acceleration: [20_000.0; N_JOINTS],
+            range_margin: 0.3,
+            position_tolerance: 0.001,
+            velocity_tolerance: 1.0,
+            reject_limit: 5,
+            reject_window_cycles: 100,
+        }
+    }
+}
+
+/// `[knee, ankle]`, each finite and allowed by `ok`.
+pub(crate) fn pair(
+    src: &Source<'_>,
+    v: &Option<Spanned<Vec<f64>>>,
+    field: &str,
+    default: [f64; N_JOINTS],
+    ok: impl Fn(usize, f64) -> bool,
+    allowed: &str,
+) -> Result<[f64; N_JOINTS], ConfigError> {
+    let Some(v) = v else { return Ok(default) };
+    let x = v.get_ref();
+    let good = x.len() == N_JOINTS
+        && x.iter()
+            .enumerate()
+            .all(|(j, x)| x.is_finite() && ok(j, *x));
+    if !good {
+        return Err(src.error_at(
+            v.span(),
+            field,
+            format!("{x:?} is not allowed: give [knee, ankle], {allowed}"),
+        ));
+    }
+    Ok([x[0], x[1]])
+}
+
+fn real(
+    src: &Source<'_>,
+    v: &Option<Spanned<f64>>,
+    field: &str,
+    default: f64,
+    ok: impl Fn(f64) -> bool,
+    allowed: &str,
+) -> Result<f64, ConfigError> {
+    let Some(v) = v else { return Ok(default) };
+    let x = *v.get_ref();
+    if !(x.is_finite() && ok(x)) {
+        return Err(src.error_at(v.span(), field, format!("{x} is not allowed: {allowed}")));
+    }
+    Ok(x)
+}
+
+fn count(
+    src: &Source<'_>,
+    v: &Option<Spanned<i64>>,
+    field: &str,
+    default: u32,
+    range: (i64, i64),
+) -> Result<u32, ConfigError> {
+    let Some(v) = v else { return Ok(default) };
+    let x = *v.get_ref();
+    if x < range.0 || x > range.1 {
+        return Err(src.error_at(
+            v.span(),
+            field,
+            format!("{x} is out of range: allowed {}..={}", range.0, range.1),
+        ));
+    }
+    Ok(x as u32)
+}
+
+/// Validates `[can.checks]` (absent: the defaults).
+pub(crate) fn validate_checks(
+    src: &Source<'_>,
+    raw: Option<&RawReplyChecks>,
+) -> Result<ReplyChecks, ConfigError> {
+    let d = ReplyChecks::default();
+    let Some(raw) = raw else { return Ok(d) };
+    Ok(ReplyChecks {
+        max_velocity: pair(
+            src,
+            &raw.max_velocity,
+            "can.checks.max_velocity",
+            d.max_velocity,
+            |_, x| x > 0.0,
+            "each > 0 rad/s",
+        )?,
+        max_acceleration: pair(
+            src,
+            &raw.max_acceleration,
+            "can.checks.max_acceleration",
+            d.max_acceleration,
+            |_, x| x > 0.0,
+            "each > 0 rad/s²",
+        )?,
+        range_margin: real(
+            src,
+            &raw.range_margin,
+            "can.checks.range_margin",
+            d.range_margin,
+            |x| x >= 0.0,
+            "give a margin >= 0 rad",
+        )?,
+        position_tolerance: real(
+            src,
+            &raw.position_tolerance,
+            "can.checks.position_tolerance",
+            d.position_tolerance,
+            |x| x >= 0.0,
+            "give a tolerance >= 0 rad",
+        )?,
+        velocity_tolerance: real(
+            src,
+            &raw.velocity_tolerance,
+            "can.checks.velocity_tolerance",
+            d.velocity_tolerance,
+            |x| x >= 0.0,
+            "give a tolerance >= 0 rad/s",
+        )?,
+        reject_limit: count(
+            src,
+            &raw.reject_limit,
+            "can.checks.reject_limit",
+            d.reject_limit,
+            (1, 64),
+        )?,
+        reject_window_cycles: count(
+            src,
+            &raw.reject_window_cycles,
+            "can.checks.reject_window_cycles",
+            d.reject_window_cycles,
+            (1, 100_000),
+        )?,
+    })
+}
