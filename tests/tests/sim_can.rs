@@ -494,9 +494,11 @@ fn kill_the_controller(lockstep: bool) -> Option<serde_json::Value> {
         .iter()
         .filter(|t| t.header.seq >= safe_from && t.header.seq < safe_to)
         .collect();
-    // In lockstep a cycle without a command lasts the 1 s time-out: the safe window is the
-    // restart's few cycles and the R re-arm cycles; in real time it runs at the period.
-    let least = if lockstep { 10 } else { 50 };
+    // The safe window lasts at least until R fresh commands of the restarted controller
+    // came (R = 10, [loop] rearm_cycles): in lockstep the restart's few cycles (each waits
+    // the 1 s time-out) and the R re-arm cycles; in real time the restart (tens of ms, as
+    // fast as the machine spawns the controller and loads its model) and the R cycles.
+    let least = 9;
     assert!(
         window.len() > least,
         "{} truth samples in safe mode",
@@ -714,18 +716,20 @@ fn sim_devices_is_validated_and_makes_can_io_the_cycle_owner() {
 }
 
 /// Sends `frames` on `can/leg0` of run `run_id` as a second node, one every `gap`, and
-/// returns how many went out. A forger's or a faulty node's view of the bus.
+/// returns how many went out and when the first did. A forger's or a faulty node's view of
+/// the bus.
 fn inject(
     run_id: &str,
     gap: Duration,
     mut frames: impl FnMut(u64) -> stance_can::CanFrame,
     n: u64,
-) -> u64 {
+) -> (u64, u64) {
     let ipc = Ipc::open(&RunId::new(run_id).unwrap(), "forger").unwrap();
     let mut bus = ipc
         .publisher_on::<stance_msgs::CanFrame>("can/leg0")
         .unwrap();
     let mut sent = 0;
+    let mut first_ns = 0;
     for i in 0..n {
         // The virtual bus's wire form (processes/can-io/src/virtual_bus.rs): classic data
         // frames only here.
@@ -738,11 +742,14 @@ fn inject(
         };
         w.data[..f.len()].copy_from_slice(f.data());
         if bus.publish(&w).is_ok() {
+            if sent == 0 {
+                first_ns = stance_rt::MonotonicClock::now();
+            }
             sent += 1;
         }
         std::thread::sleep(gap);
     }
-    sent
+    (sent, first_ns)
 }
 
 #[test]
@@ -765,14 +772,13 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
     o.for_a_while(Duration::from_secs(3));
     // Forged knee replies on the drives' reply id: well formed, in range, fault 0, jumping
     // by 1 rad at the joint (2 rad at the drive) every frame, at about twice the cycle rate;
-    // then garbage (any bytes) for both drives.
+    // then garbage (any bytes) for both drives, and random load cell frames.
     let ranges = stance_can::mit::MitRanges::for_model_name("AK10-9").unwrap();
     let knee = stance_can::mit::MitCodec::new(1, ranges);
-    let started_ns = stance_rt::MonotonicClock::now();
     let forger = {
         let run_id = run_id.clone();
         std::thread::spawn(move || {
-            let forged = inject(
+            let (forged, started_ns) = inject(
                 &run_id,
                 Duration::from_micros(400),
                 |i| {
@@ -789,7 +795,7 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
                 4_000,
             );
             let mut x: u64 = 0x2545_F491_4F6C_DD1D;
-            let garbage = inject(
+            let (garbage, _) = inject(
                 &run_id,
                 Duration::from_micros(150),
                 |i| {
@@ -797,18 +803,27 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
                     x ^= x >> 7;
                     x ^= x << 17;
                     let mut b = x.to_le_bytes();
+                    if i % 3 == 2 {
+                        // A random load cell force frame (LoadCell_Force, 0x110).
+                        return stance_can::CanFrame::new_standard(0x110, &b).unwrap();
+                    }
                     b[0] = 1 + (i % 2) as u8;
                     stance_can::CanFrame::new_standard(0, &b).unwrap()
                 },
                 7_000,
             );
-            (forged, garbage, stance_rt::MonotonicClock::now())
+            (
+                forged,
+                garbage,
+                started_ns,
+                stance_rt::MonotonicClock::now(),
+            )
         })
     };
     while !forger.is_finished() {
         o.for_a_while(Duration::from_millis(50));
     }
-    let (forged, garbage, stopped_ns) = forger.join().unwrap();
+    let (forged, garbage, started_ns, stopped_ns) = forger.join().unwrap();
     o.for_a_while(Duration::from_secs(1));
     let (code, stdout, stderr) = finish(child);
     o.drain();
@@ -821,6 +836,11 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
     assert!(
         stderr.contains("knee drive (MIT, CAN id 0x01) sends replies that cannot be believed"),
         "no report naming the knee drive:\n{stderr}"
+    );
+    // Random load cell frames: full-scale values are not believed, and counted.
+    assert!(
+        !stderr.contains(" 0 sensor values out of range"),
+        "no load cell value was out of range:\n{stderr}"
     );
     // Detected within 20 ms of the first forged frame.
     let during: Vec<&Health> = o
@@ -839,7 +859,7 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
         .find(|h| implausible(h))
         .expect("can-io never entered safe mode on the forged replies");
     assert!(
-        first.header.publish_ns - started_ns < 20_000_000 + 5_000_000,
+        first.header.publish_ns - started_ns < 20_000_000,
         "safe mode {:.1} ms after the first forged frame",
         (first.header.publish_ns - started_ns) as f64 * 1e-6
     );
@@ -997,4 +1017,24 @@ fn safe_torque_max_and_the_reply_checks_are_validated_naming_the_field() {
     })
     .unwrap_err();
     assert!(e.contains("max_jerk"), "{e}");
+    // A DBC signal's physical range: default per field, or given, and then checked.
+    let fz = |c: &stance_config::RunConfig| {
+        let s = &c.can.as_ref().unwrap().sensors.as_ref().unwrap().signals;
+        s.iter().find(|s| s.field == "load_cell.fz").unwrap().range
+    };
+    assert_eq!(fz(&load_variant(|t| t).unwrap()), (-2500.0, 2500.0));
+    let with = |r: &str| {
+        load_variant(|t| {
+            t.replace(
+                "field = \"load_cell.fz\"",
+                &format!("field = \"load_cell.fz\"\nrange = {r}"),
+            )
+        })
+    };
+    assert_eq!(fz(&with("[-900.0, 100.0]").unwrap()), (-900.0, 100.0));
+    let e = with("[100.0, -900.0]").unwrap_err();
+    assert!(
+        e.contains("can.sensors.signal.range") && e.contains("min < max"),
+        "{e}"
+    );
 }

@@ -69,6 +69,8 @@ pub struct BusCounters {
     pub missing_replies: u64,
     /// Drive readings not believed ([`crate::plausibility`]), all drives and reasons.
     pub rejected_replies: u64,
+    /// DBC sensor values outside their physical range (not stored).
+    pub sensor_out_of_range: u64,
     /// CiA 402 emergency (EMCY) messages received.
     pub emcy: u64,
     /// CANopen heartbeats received.
@@ -248,6 +250,7 @@ impl<B: Bus> CanCycle<B> {
         }
         if let Some(s) = &self.sensors {
             self.raw.valid |= s.valid_bits();
+            self.counters.sensor_out_of_range = s.out_of_range();
         }
         &self.raw
     }

@@ -263,7 +263,7 @@ fn run_with<B: Bus>(
     let n = cycle.counters();
     let (logged, unlogged) = reporter.finish();
     tracing::info!(
-        "can-io: {k} cycles ({} overruns), {} safe entries, {} transitions, {} rejected, {} limited (clamped or cut at a range end), {} error frames, {} unknown ids, {} malformed, {} missing replies, {} readings not believed",
+        "can-io: {k} cycles ({} overruns), {} safe entries, {} transitions, {} rejected, {} limited (clamped or cut at a range end), {} error frames, {} unknown ids, {} malformed, {} missing replies, {} readings not believed, {} sensor values out of range",
         periodic.overruns(),
         cycle.authority().counters().safe_entries,
         cycle.authority().counters().transitions,
@@ -273,7 +273,8 @@ fn run_with<B: Bus>(
         n.unknown_ids,
         n.malformed,
         n.missing_replies,
-        n.rejected_replies
+        n.rejected_replies,
+        n.sensor_out_of_range
     );
     for (j, name) in stance_can_io::cycle::JOINT_NAMES.iter().enumerate() {
         let r = cycle.checker().counts(j);

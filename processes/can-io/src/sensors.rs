@@ -1,6 +1,7 @@
 //! Sensor frames described by a DBC file, decoded into `sensors/raw` fields. A group
 //! (load cell, IMU orientation / rate / acceleration, insole) is valid in a cycle only when
-//! every signal bound to it arrived in that cycle, decoded and inside its DBC range.
+//! every signal bound to it arrived in that cycle, decoded, inside its DBC range and inside
+//! its physical range (`can.sensors.signal.range`; a value outside is counted, not stored).
 
 use stance_can::CanFrame;
 use stance_can::dbc::{Binding, DbcSetupError, SensorCodec};
@@ -85,6 +86,8 @@ pub struct SensorMapping {
     pub field: SensorField,
     /// Physical value · scale is stored.
     pub scale: f64,
+    /// Stored values outside [min, max] are not believed.
+    pub range: (f64, f64),
 }
 
 const GROUPS: [u32; 5] = [
@@ -100,6 +103,9 @@ const GROUPS: [u32; 5] = [
 pub struct SensorSet {
     codec: SensorCodec<SensorField>,
     scale: [f64; 25],
+    range: [(f64, f64); 25],
+    /// Values outside their physical range since start.
+    out_of_range: u64,
     /// Per group: the bits of its bound fields.
     bound: [u32; 5],
     seen: u32,
@@ -114,11 +120,15 @@ impl SensorSet {
             .collect();
         let codec = SensorCodec::from_dbc_text(dbc_text, &bindings)?;
         let mut scale = [1.0; 25];
+        let mut range = [(f64::NEG_INFINITY, f64::INFINITY); 25];
         let mut bound = [0u32; 5];
         for m in mapping {
             let b = m.field.bit();
             if let Some(s) = scale.get_mut(b as usize) {
                 *s = m.scale;
+            }
+            if let Some(r) = range.get_mut(b as usize) {
+                *r = m.range;
             }
             for (g, mask) in GROUPS.iter().zip(bound.iter_mut()) {
                 if m.field.group() == *g {
@@ -129,6 +139,8 @@ impl SensorSet {
         Ok(Self {
             codec,
             scale,
+            range,
+            out_of_range: 0,
             bound,
             seen: 0,
         })
@@ -158,6 +170,11 @@ impl SensorSet {
             }
             let b = v.field.bit();
             let x = v.value * self.scale.get(b as usize).copied().unwrap_or(1.0);
+            let (lo, hi) = self.range.get(b as usize).copied().unwrap_or((x, x));
+            if !(lo..=hi).contains(&x) {
+                self.out_of_range += 1;
+                continue;
+            }
             let slot = match v.field {
                 SensorField::LoadCell(i) => raw.load_cell.get_mut(usize::from(i)),
                 SensorField::Quaternion(i) => raw.imu.orientation.get_mut(usize::from(i)),
@@ -172,6 +189,11 @@ impl SensorSet {
             }
         }
         true
+    }
+
+    /// Values outside their physical range since start (not stored).
+    pub fn out_of_range(&self) -> u64 {
+        self.out_of_range
     }
 
     /// Every configured signal arrived this cycle (nothing more to wait for).

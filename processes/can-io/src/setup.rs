@@ -154,6 +154,7 @@ pub fn build(
                         field: SensorField::from_name(&m.field)
                             .ok_or_else(|| SetupError::Field(m.field.clone()))?,
                         scale: m.scale,
+                        range: m.range,
                     })
                 })
                 .collect::<Result<Vec<_>, SetupError>>()?;

@@ -286,6 +286,7 @@ fn dbc_load_cell_is_decoded_and_valid_only_when_complete() {
             signal: s.to_string(),
             field: SensorField::from_name(f).unwrap(),
             scale: 1.0,
+            range: stance_config::can::default_sensor_range(f),
         })
         .collect();
     let set = SensorSet::new(&dbc, &mapping).unwrap();
@@ -312,6 +313,18 @@ fn dbc_load_cell_is_decoded_and_valid_only_when_complete() {
     assert!(near(raw.load_cell[2], -250.5, 1e-9));
     assert!(near(raw.load_cell[4], 12.34, 1e-9));
     assert_eq!(c.counters().unknown_ids, 0);
+    assert_eq!(c.counters().sensor_out_of_range, 0);
+    // Fz = −3 000.0 N → −30000 = 0x8AD0: inside the DBC's encoding, outside the load cell's
+    // physical range (±2 500 N): not stored, counted, and the load cell invalid.
+    let crushing = [0xE8, 0x03, 0, 0, 0xD0, 0x8A, 8, 0];
+    c.bus_mut()
+        .inject(CanFrame::new_standard(272, &crushing).unwrap());
+    c.bus_mut()
+        .inject(CanFrame::new_standard(273, &moment).unwrap());
+    let raw = *c.sense(2, 0, 0);
+    assert_eq!(raw.valid & sensor_valid::LOAD_CELL, 0);
+    assert_eq!(raw.load_cell[2], 0.0);
+    assert_eq!(c.counters().sensor_out_of_range, 1);
 }
 
 proptest::proptest! {

@@ -28,6 +28,7 @@ fn a_cycle_allocates_nothing_after_construction() {
         signal: s.to_string(),
         field: SensorField::from_name(f).unwrap(),
         scale: 1.0,
+        range: stance_config::can::default_sensor_range(f),
     })
     .collect::<Vec<_>>();
     let drive = |id, model| MitDrive {

@@ -180,6 +180,7 @@ fn can_io_sensors(cfg: &RunConfig) -> SensorSet {
             signal: m.signal.clone(),
             field: SensorField::from_name(&m.field).unwrap(),
             scale: m.scale,
+            range: m.range,
         })
         .collect();
     SensorSet::new(DBC, &mapping).unwrap()

@@ -76,6 +76,7 @@ fn the_emulated_devices_allocate_nothing_per_cycle() {
         signal: s.into(),
         field: f.into(),
         scale: 1.0,
+        range: stance_config::can::default_sensor_range(f),
     });
     let can = CanConfig {
         backend: CanBackend::Virtual,

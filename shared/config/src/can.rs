@@ -38,6 +38,9 @@
 //! signal = "Fx"
 //! field = "load_cell.fx"       # see SENSOR_FIELDS
 //! scale = 1.0                  # stored value = DBC physical value · scale
+//! range = [-2500.0, 2500.0]    # stored values outside are not believed (counted, the
+//!                              # group is invalid that cycle); default per field, see
+//!                              # default_sensor_range
 //! ```
 
 use std::path::PathBuf;
@@ -180,6 +183,8 @@ pub struct RawSignal {
     pub field: Spanned<String>,
     /// Scale.
     pub scale: Option<Spanned<f64>>,
+    /// Physical range of the stored value.
+    pub range: Option<Spanned<Vec<f64>>>,
 }
 
 /// Back end.
@@ -246,6 +251,27 @@ pub struct CanSignal {
     pub field: String,
     /// Scale (finite).
     pub scale: f64,
+    /// Stored values outside [min, max] (field units) are not believed.
+    pub range: (f64, f64),
+}
+
+/// The physical range a field's stored value is believed in when `range` is not given:
+/// what the sensor can measure on a walking leg, wide enough for running and a stumble,
+/// narrow enough that a full-scale garbage value is caught. Load cell forces ±2 500 N
+/// (a 100 kg user at 2.5 body weights) and moments ±250 N·m; quaternion components ±1.05;
+/// angular rate ±35 rad/s (a ±2 000 °/s gyro); specific force ±160 m/s² (±16 g); insole
+/// cells 0–2 000 N and the total 0–5 000 N (negative pressure is not a reading).
+pub fn default_sensor_range(field: &str) -> (f64, f64) {
+    match field.split('.').collect::<Vec<_>>().as_slice() {
+        ["load_cell", a] if a.starts_with('f') => (-2500.0, 2500.0),
+        ["load_cell", _] => (-250.0, 250.0),
+        ["imu", a] if a.starts_with('q') => (-1.05, 1.05),
+        ["imu", a] if a.starts_with('g') => (-35.0, 35.0),
+        ["imu", _] => (-160.0, 160.0),
+        ["insole", "total"] => (-50.0, 5000.0),
+        ["insole", _] => (-50.0, 2000.0),
+        _ => (f64::NEG_INFINITY, f64::INFINITY),
+    }
 }
 
 /// DBC sensors, validated.
@@ -751,11 +777,26 @@ fn validate_sensors(src: &Source<'_>, raw: &RawSensors) -> Result<CanSensors, Co
             )?,
             None => 1.0,
         };
+        let range = match &s.range {
+            Some(r) => {
+                let v = r.get_ref();
+                if !(v.len() == 2 && v.iter().all(|x| x.is_finite()) && v[0] < v[1]) {
+                    return Err(src.error_at(
+                        r.span(),
+                        "can.sensors.signal.range",
+                        format!("{v:?} is not allowed: give [min, max], finite, min < max, in the field's units (after scale)"),
+                    ));
+                }
+                (v[0], v[1])
+            }
+            None => default_sensor_range(field),
+        };
         signals.push(CanSignal {
             message: s.message.get_ref().clone(),
             signal: s.signal.get_ref().clone(),
             field: field.clone(),
             scale,
+            range,
         });
     }
     Ok(CanSensors { dbc_path, signals })
