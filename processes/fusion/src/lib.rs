@@ -116,6 +116,7 @@ fn add(a: FusionCounters, b: FusionCounters) -> FusionCounters {
         invalid_load_cell: a.invalid_load_cell + b.invalid_load_cell,
         invalid_insole: a.invalid_insole + b.invalid_insole,
         flat_foot: a.flat_foot + b.flat_foot,
+        joint_disagreements: a.joint_disagreements + b.joint_disagreements,
     }
 }
 

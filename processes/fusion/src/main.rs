@@ -66,12 +66,13 @@ fn run(args: &Args) -> anyhow::Result<()> {
     ctx.stopping();
     let c = stage.counters();
     tracing::info!(
-        "fusion: {} cycles, {} unusable states, {} dropped samples; rejected: {} time, {} joints, {} pitch, {} contact",
+        "fusion: {} cycles, {} unusable states, {} dropped samples; rejected: {} time, {} joints ({} with encoder and velocity disagreeing: a stuck encoder?), {} pitch, {} contact",
         stats.cycles(),
         stage.unusable(),
         raw_sub.stats().seq_gaps,
         c.rejected_time,
         c.invalid_joints,
+        c.joint_disagreements,
         c.invalid_pitch,
         c.invalid_contact
     );

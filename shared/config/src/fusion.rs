@@ -13,6 +13,8 @@
 //! knee_range = [-0.2, 2.2944]     # rad
 //! ankle_range = [-0.7236, 0.5491] # rad
 //! max_velocity = 20.0             # rad/s
+//! agreement_window_s = 0.02       # the angle moves by ∫ drive velocity over this window (0: off)
+//! agreement_tolerance = 0.02      # rad; else the joint is invalid (a stuck encoder)
 //! [fusion.pitch]
 //! kp = 2.0                       # accelerometer correction (only long after a flat foot)
 //! ki = 0.5
@@ -94,6 +96,10 @@ pub struct RawJoints {
     pub ankle_range: Option<Spanned<Vec<f64>>>,
     /// rad/s.
     pub max_velocity: Real,
+    /// s.
+    pub agreement_window_s: Real,
+    /// rad.
+    pub agreement_tolerance: Real,
 }
 
 /// `[fusion.pitch]`.
@@ -303,6 +309,16 @@ pub(crate) fn validate_fusion(
             &j.max_velocity,
             "joints.max_velocity",
             d.joints.max_velocity,
+        ),
+        agreement_window_s: w.real(
+            &j.agreement_window_s,
+            "joints.agreement_window_s",
+            d.joints.agreement_window_s,
+        ),
+        agreement_tolerance: w.real(
+            &j.agreement_tolerance,
+            "joints.agreement_tolerance",
+            d.joints.agreement_tolerance,
         ),
     };
     let p = &raw.pitch;

@@ -104,6 +104,11 @@ pub struct JointConfig {
     pub position_range: [(f64, f64); N_JOINTS],
     /// Largest accepted |velocity| (rad/s). Above → invalid.
     pub max_velocity: f64,
+    /// The window over which the angle must move by the drive velocity's integral (s,
+    /// ≤ 0.06; 0: no check).
+    pub agreement_window_s: f64,
+    /// How far they may differ over the window (rad, > 0).
+    pub agreement_tolerance: f64,
 }
 
 impl Default for JointConfig {
@@ -112,13 +117,17 @@ impl Default for JointConfig {
     /// foot (its ~30 Hz mode rang at every heel strike at 25 Hz); differentiating 14-bit
     /// encoders instead would want ~25 Hz, set it so on such hardware. Ranges are the URDF
     /// limits widened by 0.2 rad: knee [−0.2, 2.29], ankle [−0.72, 0.55]; 20 rad/s (twice
-    /// the knee speed limit).
+    /// the knee speed limit). Encoder and velocity agree within 0.02 rad over 20 ms: a
+    /// stuck encoder is caught in 20 ms once the joint moves at 1 rad/s or faster; a drive
+    /// velocity lagging 2 ms behind a 5 rad/s change errs by 0.01 rad.
     fn default() -> Self {
         Self {
             velocity_cutoff_hz: 100.0,
             use_drive_velocity: true,
             position_range: [(-0.2, 2.2944), (-0.7236, 0.5491)],
             max_velocity: 20.0,
+            agreement_window_s: 0.02,
+            agreement_tolerance: 0.02,
         }
     }
 }
@@ -319,6 +328,18 @@ impl FusionConfig {
             j.max_velocity,
             pos,
             "a positive rate in rad/s",
+        )?;
+        check(
+            "joints.agreement_window_s",
+            j.agreement_window_s,
+            |v| (0.0..=0.06).contains(&v),
+            "a window of 0 to 0.06 s (0: no check)",
+        )?;
+        check(
+            "joints.agreement_tolerance",
+            j.agreement_tolerance,
+            pos,
+            "a positive angle in rad",
         )?;
         for (lo, hi) in j.position_range {
             check(

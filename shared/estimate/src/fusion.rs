@@ -58,6 +58,9 @@ pub struct FusionCounters {
     pub invalid_insole: u64,
     /// Samples whose pitch was corrected by the flat-foot kinematics.
     pub flat_foot: u64,
+    /// Samples on which a joint's encoder and drive velocity disagreed (a stuck encoder, a
+    /// lying velocity); counted in `invalid_joints` too.
+    pub joint_disagreements: u64,
 }
 
 /// The fusion stage: filters and their state.
@@ -156,7 +159,8 @@ impl Fusion {
         // Joints.
         let joints = self
             .joints
-            .step(&cfg.joints, &raw.joints, bits, (!first).then_some(dt));
+            .step(&cfg.joints, &raw.joints, bits, t, (!first).then_some(dt));
+        self.counters.joint_disagreements = self.joints.disagreements();
         match joints {
             Some(j) => {
                 for (i, e) in j.iter().enumerate() {

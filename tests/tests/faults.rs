@@ -1,0 +1,179 @@
+//! Sensor faults of `[[sim.fault]]` against the shipped walk (`config/sim.toml`), in the
+//! in-process chain (plant → fusion → force term → law, `stance_tests::closed_loop`), judged
+//! by the simulator's truth: a stuck knee encoder is refused by fusion before the stuck
+//! reading is far from the truth, the controller then sends no torque command while it
+//! stays stuck, and the true knee stays inside its stops.
+
+use stance_msgs::{CommandMode, state_valid};
+use stance_tests::closed_loop::{Chain, ChainOptions};
+
+fn shipped_with(extra: &str) -> stance_config::RunConfig {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/sim.toml");
+    let text = stance_testkit::with_stand_in_binaries(
+        &std::fs::read_to_string(&path).unwrap(),
+        "/bin/true",
+    );
+    let text = text.replace("\n[force]", &format!("\n{extra}\n[force]"));
+    let bins = stance_config::BinarySearch { dirs: vec![] };
+    stance_config::load_str(&path, &text, &bins).unwrap()
+}
+
+/// One stuck-knee-encoder run from `start` (s) for 1.5 s: (ms to refusal, how far the stuck
+/// reading was from the truth by then (rad), the true knee speed at the onset (rad/s)).
+fn stuck_knee(start: f64) -> (u64, f64, f64) {
+    let dur = 1.5;
+    let run = shipped_with(&format!(
+        "[[sim.fault]]\nkind = \"stuck-encoder\"\njoint = \"knee\"\nstart_s = {start}\nduration_s = {dur}\n"
+    ));
+    let mut chain = Chain::new(&ChainOptions::from_run(&run).unwrap());
+    let onset = (start * 1000.0).round() as u64;
+    let end = ((start + dur) * 1000.0).round() as u64;
+    let mut stuck_at = None;
+    let mut refused_at = None;
+    let mut worst_off: f64 = 0.0;
+    let mut speed = 0.0;
+    let (lo, hi) = (0.0, 2.094); // the knee's stops (URDF)
+    for k in 0..(end + 500) {
+        let c = chain.step();
+        let q_true = c.truth.q[3];
+        let valid = c.state.valid & state_valid::JOINTS != 0;
+        if k == onset {
+            speed = c.truth.qd[3].abs();
+        }
+        if (onset..end).contains(&k) {
+            let held = *stuck_at.get_or_insert(c.raw.joints[0].position);
+            if refused_at.is_none() {
+                worst_off = worst_off.max((q_true - held).abs());
+                if !valid {
+                    refused_at = Some(k);
+                }
+            }
+            if let Some(r) = refused_at {
+                // Refused and no torque command while the encoder stays stuck.
+                assert!(
+                    !valid,
+                    "{start} s, cycle {k}: the stuck knee was taken again ({r})"
+                );
+                assert_ne!(
+                    c.command.mode(),
+                    Some(CommandMode::Torque),
+                    "{start} s, cycle {k}: torque commanded on a stuck encoder"
+                );
+            }
+        }
+        assert!(
+            (lo - 0.05..=hi + 0.05).contains(&q_true),
+            "{start} s, cycle {k}: the true knee at {q_true:.3} rad, past its stops"
+        );
+    }
+    let r = refused_at.unwrap_or_else(|| panic!("{start} s: the stuck encoder was never refused"));
+    (r - onset, worst_off, speed)
+}
+
+/// Onsets across the stride (the walk's stride is about 1.2 s): wherever it sticks, the
+/// reading is refused before it is 0.03 rad (1.7°) from the truth (the agreement tolerance,
+/// 0.02 rad, plus a cycle's motion), which takes at most 20 ms when it sticks with the knee
+/// moving at 2 rad/s or faster; a slow or turning knee takes longer to fall that far behind
+/// (measured up to 82 ms at a turnaround).
+#[test]
+fn a_stuck_knee_encoder_is_refused_and_the_knee_stays_inside_its_stops() {
+    for start in [3.0, 3.3, 3.5, 3.7, 3.9, 4.1, 4.3, 4.6] {
+        let (ms, off, speed) = stuck_knee(start);
+        eprintln!(
+            "stuck at {start} s (true knee {speed:.2} rad/s): refused after {ms} ms, the reading then {off:.4} rad off"
+        );
+        assert!(
+            off < 0.03,
+            "{start} s: the stuck reading was {off} rad off when refused"
+        );
+        if speed >= 2.0 {
+            assert!(
+                ms <= 20,
+                "{start} s: refused {ms} ms after it stuck at {speed} rad/s"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_walk_without_faults_never_has_encoder_and_velocity_disagree() {
+    let run = shipped_with("");
+    let mut chain = Chain::new(&ChainOptions::from_run(&run).unwrap());
+    for k in 0..8_000u64 {
+        let c = chain.step();
+        if k > 10 {
+            assert_ne!(
+                c.state.valid & state_valid::JOINTS,
+                0,
+                "cycle {k}: joints invalid without a fault"
+            );
+        }
+    }
+}
+
+/// Every other sensor and actuator fault kind of `[[sim.fault]]`, 0.5 s from 3.0 s in the
+/// shipped walk: a faulted joint reading is refused in the cycle it arrives (no torque
+/// command on it), other faults are ridden through, no command is non-finite or past a
+/// torque limit, and the true joints stay inside their stops (0.05 rad of slack).
+#[test]
+fn each_fault_kind_is_refused_or_ridden_through_inside_the_stops() {
+    let cases: [(&str, bool); 8] = [
+        ("kind = \"dropout\"\nsensor = \"encoder\"", true),
+        ("kind = \"nan-burst\"\nsensor = \"encoder\"", true),
+        // Fusion differentiates the angle while the drive velocity is NaN.
+        ("kind = \"nan-burst\"\nsensor = \"joint-velocity\"", false),
+        ("kind = \"dropout\"\nsensor = \"gyro\"", false),
+        ("kind = \"dropout\"\nsensor = \"load-cell\"", false),
+        ("kind = \"nan-burst\"\nsensor = \"insole\"", false),
+        ("kind = \"load-cell-offset\"\nvalue = 0.1", false),
+        (
+            "kind = \"torque-disturbance\"\njoint = \"knee\"\nvalue = 20.0",
+            false,
+        ),
+    ];
+    let stops = [(0.0, 2.094), (-0.524, 0.349)]; // URDF knee, ankle
+    let limits = [80.0, 120.0];
+    for (fault, joint_reading) in cases {
+        let run = shipped_with(&format!(
+            "[[sim.fault]]\n{fault}\nstart_s = 3.0\nduration_s = 0.5\n"
+        ));
+        let mut chain = Chain::new(&ChainOptions::from_run(&run).unwrap());
+        let mut torque_cmds_in_fault = 0;
+        for k in 0..5_000u64 {
+            let c = chain.step();
+            let in_fault = (3_000..3_500).contains(&k);
+            if in_fault && joint_reading {
+                assert_eq!(
+                    c.state.valid & state_valid::JOINTS,
+                    0,
+                    "{fault}: cycle {k}: the faulted joint reading was used"
+                );
+            }
+            if in_fault && c.command.mode() == Some(CommandMode::Torque) {
+                torque_cmds_in_fault += 1;
+            }
+            for j in 0..2 {
+                let t = c.command.torque[j];
+                assert!(
+                    t.is_finite() && t.abs() <= limits[j] + 1e-9,
+                    "{fault}: cycle {k}: joint {j} commanded {t} N·m"
+                );
+                let q = c.truth.q[3 + j];
+                assert!(
+                    (stops[j].0 - 0.05..=stops[j].1 + 0.05).contains(&q),
+                    "{fault}: cycle {k}: true joint {j} at {q:.3} rad, past its stops"
+                );
+            }
+        }
+        if joint_reading {
+            assert_eq!(
+                torque_cmds_in_fault, 0,
+                "{fault}: torque commanded on a faulted joint reading"
+            );
+        }
+        eprintln!(
+            "{}: {torque_cmds_in_fault} torque commands of 500 in the fault",
+            fault.replace('\n', ", ")
+        );
+    }
+}
