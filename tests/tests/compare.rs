@@ -75,3 +75,57 @@ fn lockstep_compare_is_deterministic_and_walks() {
     assert!(exact["samples"].as_u64().unwrap() > 1000);
     assert!(exact["rmse"][1].as_f64().unwrap() < 1e-9);
 }
+
+#[test]
+fn ctrl_c_stops_the_whole_comparison_with_exit_130_and_no_table() {
+    use std::io::{BufRead, BufReader};
+    let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml");
+    let mut child = Command::new(bin("stance"))
+        .args([
+            "compare",
+            config,
+            "--controllers",
+            "pd,id-clf-qp-exact,id-clf-qp-estimated",
+        ])
+        .args(["--duration", "60", "--seeds", "1,2"])
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Interrupt once the first run has started walking.
+    let mut err = BufReader::new(child.stderr.take().unwrap());
+    let mut seen = String::new();
+    loop {
+        let mut line = String::new();
+        assert!(
+            err.read_line(&mut line).unwrap() > 0,
+            "compare ended early:\n{seen}"
+        );
+        seen.push_str(&line);
+        if line.contains("stance compare: pd — seed 1") {
+            break;
+        }
+    }
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    // SAFETY: kill has no memory-safety preconditions.
+    unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut err, &mut rest).unwrap();
+    let out = child.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(130),
+        "stdout: {stdout}\nstderr: {seen}{rest}"
+    );
+    assert!(
+        rest.contains("stance compare: interrupted during run 1 of 6 (pd seed 1): no table"),
+        "{rest}"
+    );
+    assert!(
+        !rest.contains("id-clf-qp-exact — seed"),
+        "a run started after Ctrl-C:\n{rest}"
+    );
+    assert!(!stdout.contains("heel"), "a table was printed:\n{stdout}");
+}

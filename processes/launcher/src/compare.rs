@@ -110,6 +110,9 @@ pub fn main(args: &CompareArgs) -> ExitCode {
     }
 }
 
+/// Exit code of a comparison stopped by SIGINT / SIGTERM (128 + SIGINT, as shells report it).
+pub const EXIT_INTERRUPTED: u8 = 130;
+
 fn compare(args: &CompareArgs) -> anyhow::Result<u8> {
     if !(args.duration.is_finite() && args.duration > 0.0) {
         anyhow::bail!(
@@ -157,6 +160,10 @@ fn compare(args: &CompareArgs) -> anyhow::Result<u8> {
         }
         None => None,
     };
+    // One flag for the whole comparison: Ctrl-C stops the run under way (its launcher sees
+    // the signal too) and then the comparison, with no table of a part of it.
+    let term = stance_rt::install_termination_flag()?;
+    let total = kinds.len() * seeds.len();
     let mut rows = Vec::new();
     let mut runs = Vec::new();
     for kind in kinds {
@@ -189,6 +196,14 @@ fn compare(args: &CompareArgs) -> anyhow::Result<u8> {
             );
             let run_args = RunArgs::new(config.clone(), Some(run_id), set, args.warmup);
             let (code, summary) = run_summarized(&run_args, false)?;
+            if term.is_raised() {
+                eprintln!(
+                    "stance compare: interrupted during run {} of {total} ({} seed {seed}): no table",
+                    rows.len() + 1,
+                    kind.name()
+                );
+                return Ok(EXIT_INTERRUPTED);
+            }
             if let Some(path) = &recording {
                 eprintln!("stance compare: recorded {}", path.display());
             }

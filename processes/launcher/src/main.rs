@@ -38,7 +38,7 @@ enum Commands {
     Run(run::RunArgs),
     /// Run the same simulated walk (lockstep, same seed and terrain) once per controller and
     /// print a table: tracking per domain, peak torque, CLF bound, force estimate against the
-    /// truth, QP failures, deadline misses. Exit code 2 if any run failed.
+    /// truth, QP failures, deadline misses. Exit code 2 if any run failed, 130 if interrupted (Ctrl-C: the run under way stops, no table).
     Compare(compare::CompareArgs),
     /// Read a recording (MCAP from stance-logger) and print its walking metrics, the cycle
     /// owner's deadline misses and latency, and the samples the logger could not take.
