@@ -227,7 +227,12 @@ proptest! {
 #[test]
 fn a_walk_advances_x_and_fills_the_state() {
     let m = model();
-    let mut f = Fusion::new(&m, config()).unwrap();
+    // The synthetic joints jump between stance and swing (knee 0.1 ↔ 0.6 rad at zero
+    // velocity), which the encoder-velocity agreement check rightly refuses: off here (it
+    // is tested in tests/joints.rs and against the walk in tests/tests/faults.rs).
+    let mut cfg = config();
+    cfg.joints.agreement_window_s = 0.0;
+    let mut f = Fusion::new(&m, cfg).unwrap();
     let dt = 1e-3;
     let mut k = 0u64;
     let mut stride_x = vec![];
