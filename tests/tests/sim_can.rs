@@ -4,7 +4,9 @@
 //! cycles and nothing of the dead controller is applied (checked from the torques the
 //! emulated drives applied, `sim/truth.applied_torque`); the restarted controller gets
 //! control back after the re-arm condition; a drive that goes silent is named and the
-//! leg goes to safe mode.
+//! leg goes to safe mode; forged and garbage replies (and random load cell frames) from a
+//! second node on the bus are named, put the leg in safe mode while they come, and never
+//! make safe mode push past its bound; `safe_torque_max` and `[can.checks]` are validated.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command as Proc, Stdio};
