@@ -1024,35 +1024,26 @@ fn safe_torque_max_and_the_reply_checks_are_validated_naming_the_field() {
         e.contains("can.safe_torque_max") && e.contains("[knee, ankle]"),
         "{e}"
     );
-    let e = load_variant(|t| {
-        t.replace(
-            "\n[can.knee]",
-            "\n[can.checks]\nreject_limit = 0\n\n[can.knee]",
-        )
-    })
-    .unwrap_err();
+    let checks = |body: &str| {
+        load_variant(|t| {
+            t.replace(
+                "\n[can.knee]",
+                &format!("\n[can.checks]\n{body}\n\n[can.knee]"),
+            )
+        })
+        .unwrap_err()
+    };
+    let e = checks("reject_limit = 0");
     assert!(
         e.contains("can.checks.reject_limit") && e.contains("allowed 1..=64"),
         "{e}"
     );
-    let e = load_variant(|t| {
-        t.replace(
-            "\n[can.knee]",
-            "\n[can.checks]\nmax_velocity = [20.0, -1.0]\n\n[can.knee]",
-        )
-    })
-    .unwrap_err();
+    let e = checks("max_velocity = [20.0, -1.0]");
     assert!(
         e.contains("can.checks.max_velocity") && e.contains("each > 0 rad/s"),
         "{e}"
     );
-    let e = load_variant(|t| {
-        t.replace(
-            "\n[can.knee]",
-            "\n[can.checks]\nmax_jerk = 1.0\n\n[can.knee]",
-        )
-    })
-    .unwrap_err();
+    let e = checks("max_jerk = 1.0");
     assert!(e.contains("max_jerk"), "{e}");
     // A DBC signal's physical range: default per field, or given, and then checked.
     let fz = |c: &stance_config::RunConfig| {

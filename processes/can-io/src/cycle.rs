@@ -101,8 +101,6 @@ pub struct DriveStatus {
     pub rejections: ReplyCounts,
     /// Too many readings were not believed lately: the drive counts as faulted.
     pub implausible: bool,
-    /// The reason of the last rejection.
-    pub last_rejection: Option<ReplyRejection>,
 }
 
 /// What of a drive's feedback arrived this cycle (MIT: the reply is both parts).
@@ -213,10 +211,8 @@ impl<B: Bus> CanCycle<B> {
             if *g == COMPLETE
                 && matches!(self.drives.get(j), Some(Drive::Cia402(_)))
                 && let (Some(q), Some(v)) = (self.feedback[j].position, self.feedback[j].velocity)
-                && let Err(why) = self.checker.check(j, k, q, v)
+                && self.checker.check(j, k, q, v).is_err()
             {
-                self.counters.rejected_replies += 1;
-                self.status[j].last_rejection = Some(why);
                 self.disbelieve(j);
                 *g = 0;
             }
@@ -250,7 +246,6 @@ impl<B: Bus> CanCycle<B> {
         }
         if let Some(s) = &self.sensors {
             self.raw.valid |= s.valid_bits();
-            self.counters.sensor_out_of_range = s.out_of_range();
         }
         &self.raw
     }
@@ -318,20 +313,12 @@ impl<B: Bus> CanCycle<B> {
             Ok(r) => {
                 let q = m.map.position(r.position);
                 let v = m.map.velocity(r.velocity);
-                match self.checker.check(j, self.k, q, v) {
-                    Ok(()) => {
-                        self.on_reply(j, &m, &r);
-                        if let Some(g) = got.get_mut(j) {
-                            *g = COMPLETE;
-                        }
-                    }
-                    Err(why) => {
-                        // Not believed: neither its reading nor its fault bits are used
-                        // (too many of these are a fault of their own).
-                        self.counters.rejected_replies += 1;
-                        if let Some(s) = self.status.get_mut(j) {
-                            s.last_rejection = Some(why);
-                        }
+                // Not believed: neither its reading nor its fault bits are used (the
+                // checker counts it; too many are a fault of their own).
+                if self.checker.check(j, self.k, q, v).is_ok() {
+                    self.on_reply(j, &m, &r);
+                    if let Some(g) = got.get_mut(j) {
+                        *g = COMPLETE;
                     }
                 }
             }
@@ -359,11 +346,7 @@ impl<B: Bus> CanCycle<B> {
             _ => 0,
         };
         if part != 0 && *g & part != 0 {
-            self.counters.rejected_replies += 1;
-            let _ = self.checker.reject_duplicate(j, self.k);
-            if let Some(s) = self.status.get_mut(j) {
-                s.last_rejection = Some(ReplyRejection::Duplicate);
-            }
+            self.checker.reject_duplicate(j, self.k);
             return;
         }
         match id & !0x7F {
@@ -536,9 +519,13 @@ impl<B: Bus> CanCycle<B> {
         &self.authority
     }
 
-    /// Bus counters.
+    /// Bus counters (with the reply checker's and the sensors' counts).
     pub fn counters(&self) -> BusCounters {
-        self.counters
+        BusCounters {
+            rejected_replies: self.checker.total(),
+            sensor_out_of_range: self.sensors.as_ref().map_or(0, SensorSet::out_of_range),
+            ..self.counters
+        }
     }
 
     /// What the cycle knows of drive `j`.
@@ -584,16 +571,11 @@ fn rejection_report(who: &str, s: &DriveStatus, lines: &mut Vec<String>) {
     if !s.implausible {
         return;
     }
-    let reasons: Vec<String> = ReplyRejection::ALL
-        .iter()
-        .filter(|r| s.rejections.by_reason[r.index()] > 0)
-        .map(|r| format!("{} {}", r.name(), s.rejections.by_reason[r.index()]))
-        .collect();
     lines.push(format!(
         "{who} sends replies that cannot be believed (forged, garbage or a second sender on its id): {} rejected since start ({}), last: {}",
         s.rejections.total(),
-        reasons.join(", "),
-        s.last_rejection.map_or("?", ReplyRejection::name)
+        s.rejections.reasons(),
+        s.rejections.last.map_or("?", ReplyRejection::name)
     ));
 }
 

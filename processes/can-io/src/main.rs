@@ -279,14 +279,10 @@ fn run_with<B: Bus>(
     for (j, name) in stance_can_io::cycle::JOINT_NAMES.iter().enumerate() {
         let r = cycle.checker().counts(j);
         if r.total() > 0 {
-            let reasons: Vec<String> = stance_can_io::plausibility::ReplyRejection::ALL
-                .iter()
-                .map(|why| format!("{} {}", why.name(), r.by_reason[why.index()]))
-                .collect();
             tracing::warn!(
                 "can-io: {name} drive: {} readings not believed ({}); {} times implausible (safe mode)",
                 r.total(),
-                reasons.join(", "),
+                r.reasons(),
                 r.implausible_entries
             );
         }

@@ -121,12 +121,27 @@ pub struct ReplyCounts {
     pub by_reason: [u64; 5],
     /// Times the drive became implausible.
     pub implausible_entries: u64,
+    /// The reason of the last rejection.
+    pub last: Option<ReplyRejection>,
 }
 
 impl ReplyCounts {
     /// All rejections.
     pub fn total(&self) -> u64 {
         self.by_reason.iter().sum()
+    }
+
+    /// "position jump 3, duplicate 2" — the reasons seen, with their counts. Allocates: for
+    /// logs and reports, off the cycle.
+    pub fn reasons(&self) -> String {
+        ReplyRejection::ALL
+            .iter()
+            .filter_map(|r| {
+                let n = self.by_reason.get(r.index()).copied().unwrap_or(0);
+                (n > 0).then(|| format!("{} {n}", r.name()))
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
     }
 }
 
@@ -276,9 +291,8 @@ impl ReplyChecker {
 
     /// Counts a second answer of drive `j` in cycle `k` that was not checked (CiA 402: a
     /// TPDO that came twice). Always a rejection.
-    pub fn reject_duplicate(&mut self, j: usize, k: u64) -> ReplyRejection {
+    pub fn reject_duplicate(&mut self, j: usize, k: u64) {
         self.record(j, k, ReplyRejection::Duplicate);
-        ReplyRejection::Duplicate
     }
 
     fn record(&mut self, j: usize, k: u64, why: ReplyRejection) {
@@ -292,6 +306,7 @@ impl ReplyChecker {
         if let Some(c) = s.counts.by_reason.get_mut(why.index()) {
             *c += 1;
         }
+        s.counts.last = Some(why);
         if let Some(slot) = s.recent.get_mut(s.head) {
             *slot = k;
         }
@@ -397,5 +412,10 @@ impl ReplyChecker {
     /// Drive `j`'s rejections since start.
     pub fn counts(&self, j: usize) -> ReplyCounts {
         self.joints.get(j).map(|s| s.counts).unwrap_or_default()
+    }
+
+    /// Every drive's rejections since start.
+    pub fn total(&self) -> u64 {
+        self.joints.iter().map(|s| s.counts.total()).sum()
     }
 }

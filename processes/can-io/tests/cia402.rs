@@ -49,18 +49,7 @@ fn cycle(bus: CanOpenBus) -> CanCycle<CanOpenBus> {
         CycleSettings {
             reply_id: 0,
             lost_after: 2,
-            // The scripted nodes report a fixed position with a velocity, which no joint
-            // does: these tests are about the protocol, so the reply checks let it through
-            // (velocity against position is tested in tests/plausibility.rs).
-            plausibility: stance_can_io::setup::plausibility(
-                &stance_config::ReplyChecks {
-                    velocity_tolerance: 100.0,
-                    ..stance_config::ReplyChecks::default()
-                },
-                [(-2.0, 2.0); 2],
-                1_000_000,
-                2,
-            ),
+            plausibility: common::checks_for_scripted_drives(2),
         },
         None,
         SafetyAuthority::new(SafetyConfig {

@@ -85,18 +85,7 @@ fn cycle_with(bus: FakeBus, sensors: Option<SensorSet>) -> CanCycle<FakeBus> {
         CycleSettings {
             reply_id: REPLY_ID,
             lost_after: LOST_AFTER,
-            // The scripted drives hold a position while reporting a velocity, which no
-            // joint does: these tests are about the cycle, so velocity against position is
-            // let through here (it is tested in tests/plausibility.rs).
-            plausibility: stance_can_io::setup::plausibility(
-                &stance_config::ReplyChecks {
-                    velocity_tolerance: 100.0,
-                    ..stance_config::ReplyChecks::default()
-                },
-                [(-2.0, 2.0); 2],
-                1_000_000,
-                LOST_AFTER,
-            ),
+            plausibility: common::checks_for_scripted_drives(LOST_AFTER),
         },
         sensors,
         authority(),

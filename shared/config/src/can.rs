@@ -338,7 +338,7 @@ pub struct CanConfig {
     pub log: Option<CanLogConfig>,
 }
 
-fn int(
+pub(crate) fn int(
     src: &Source<'_>,
     v: &Option<Spanned<i64>>,
     field: &str,
@@ -361,7 +361,7 @@ fn int(
     Ok(x)
 }
 
-fn real(
+pub(crate) fn real(
     src: &Source<'_>,
     v: &Spanned<f64>,
     field: &str,
@@ -443,20 +443,14 @@ pub(crate) fn validate_can(
         &[("damping", true), ("zero-torque", false)],
     )?;
     let safe_mode = match (mode, &raw.safe_damping) {
-        (true, Some(d)) => {
-            let v = d.get_ref();
-            let ok = v.len() == N_JOINTS && v.iter().all(|x| x.is_finite() && *x >= 0.0);
-            if !ok {
-                return Err(src.error_at(
-                    d.span(),
-                    "can.safe_damping",
-                    format!(
-                        "{v:?} is not allowed: give [knee, ankle], each finite and >= 0 N·m·s/rad"
-                    ),
-                ));
-            }
-            CanSafeMode::Damping([v[0], v[1]])
-        }
+        (true, Some(_)) => CanSafeMode::Damping(pair(
+            src,
+            &raw.safe_damping,
+            "can.safe_damping",
+            [0.0; N_JOINTS],
+            |_, x| x >= 0.0,
+            "each finite and >= 0 N·m·s/rad",
+        )?),
         (true, None) => {
             return Err(src.error_at(
                 raw.safe_mode.span(),

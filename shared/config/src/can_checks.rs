@@ -22,7 +22,11 @@ use stance_msgs::N_JOINTS;
 use toml::Spanned;
 
 use crate::ConfigError;
+use crate::can::{int, real};
 use crate::source::Source;
+
+/// Largest `reject_limit` (can-io keeps that many recent rejections per drive).
+const MAX_REJECT_LIMIT: i64 = 64;
 
 /// `[can.checks]` as written.
 #[derive(Debug, Default, Deserialize)]
@@ -102,7 +106,8 @@ pub(crate) fn pair(
     Ok([x[0], x[1]])
 }
 
-fn real(
+/// An optional real, checked by `can.rs`'s rule when given.
+fn real_or(
     src: &Source<'_>,
     v: &Option<Spanned<f64>>,
     field: &str,
@@ -110,31 +115,8 @@ fn real(
     ok: impl Fn(f64) -> bool,
     allowed: &str,
 ) -> Result<f64, ConfigError> {
-    let Some(v) = v else { return Ok(default) };
-    let x = *v.get_ref();
-    if !(x.is_finite() && ok(x)) {
-        return Err(src.error_at(v.span(), field, format!("{x} is not allowed: {allowed}")));
-    }
-    Ok(x)
-}
-
-fn count(
-    src: &Source<'_>,
-    v: &Option<Spanned<i64>>,
-    field: &str,
-    default: u32,
-    range: (i64, i64),
-) -> Result<u32, ConfigError> {
-    let Some(v) = v else { return Ok(default) };
-    let x = *v.get_ref();
-    if x < range.0 || x > range.1 {
-        return Err(src.error_at(
-            v.span(),
-            field,
-            format!("{x} is out of range: allowed {}..={}", range.0, range.1),
-        ));
-    }
-    Ok(x as u32)
+    v.as_ref()
+        .map_or(Ok(default), |v| real(src, v, field, ok, allowed))
 }
 
 /// Validates `[can.checks]` (absent: the defaults).
@@ -161,7 +143,7 @@ pub(crate) fn validate_checks(
             |_, x| x > 0.0,
             "each > 0 rad/s²",
         )?,
-        range_margin: real(
+        range_margin: real_or(
             src,
             &raw.range_margin,
             "can.checks.range_margin",
@@ -169,7 +151,7 @@ pub(crate) fn validate_checks(
             |x| x >= 0.0,
             "give a margin >= 0 rad",
         )?,
-        position_tolerance: real(
+        position_tolerance: real_or(
             src,
             &raw.position_tolerance,
             "can.checks.position_tolerance",
@@ -177,7 +159,7 @@ pub(crate) fn validate_checks(
             |x| x >= 0.0,
             "give a tolerance >= 0 rad",
         )?,
-        velocity_tolerance: real(
+        velocity_tolerance: real_or(
             src,
             &raw.velocity_tolerance,
             "can.checks.velocity_tolerance",
@@ -185,19 +167,21 @@ pub(crate) fn validate_checks(
             |x| x >= 0.0,
             "give a tolerance >= 0 rad/s",
         )?,
-        reject_limit: count(
+        reject_limit: int(
             src,
             &raw.reject_limit,
             "can.checks.reject_limit",
-            d.reject_limit,
-            (1, 64),
-        )?,
-        reject_window_cycles: count(
+            (1, MAX_REJECT_LIMIT),
+            i64::from(d.reject_limit),
+            "rejections",
+        )? as u32,
+        reject_window_cycles: int(
             src,
             &raw.reject_window_cycles,
             "can.checks.reject_window_cycles",
-            d.reject_window_cycles,
             (1, 100_000),
-        )?,
+            i64::from(d.reject_window_cycles),
+            "cycles",
+        )? as u32,
     })
 }

@@ -116,7 +116,10 @@ impl Fusion {
 
     /// What was refused so far.
     pub fn counters(&self) -> FusionCounters {
-        self.counters
+        FusionCounters {
+            joint_disagreements: self.joints.disagreements(),
+            ..self.counters
+        }
     }
 
     /// The gyro-bias estimate on the pitch rate (rad/s).
@@ -160,7 +163,6 @@ impl Fusion {
         let joints = self
             .joints
             .step(&cfg.joints, &raw.joints, bits, t, (!first).then_some(dt));
-        self.counters.joint_disagreements = self.joints.disagreements();
         match joints {
             Some(j) => {
                 for (i, e) in j.iter().enumerate() {

@@ -14,6 +14,24 @@ use stance_can_io::bus::{Bus, BusError};
 
 pub const REPLY_ID: u32 = 0x000;
 
+/// Reply checks for scripted drives, which hold a position while reporting a velocity (no
+/// joint does that): velocity against position is let through, every other check stays
+/// (velocity against position is tested in tests/plausibility.rs). 1 kHz, joints in
+/// [−2, 2] rad.
+pub fn checks_for_scripted_drives(
+    lost_after: u32,
+) -> stance_can_io::plausibility::ReplyPlausibility {
+    stance_can_io::setup::plausibility(
+        &stance_config::ReplyChecks {
+            velocity_tolerance: 100.0,
+            ..stance_config::ReplyChecks::default()
+        },
+        [(-2.0, 2.0); 2],
+        1_000_000,
+        lost_after,
+    )
+}
+
 pub struct FakeDrive {
     pub codec: MitCodec,
     pub position: f64,
