@@ -1,29 +1,50 @@
-//! The logger never slows or changes the loop: the main job in lockstep (deterministic, so
-//! two runs of the same seed give the same numbers) once with its logger alive to the end and
-//! once with the logger killed with SIGKILL mid-run. The killed run still completes every
-//! cycle, the launcher goes on (the logger is not critical), and the loop's outcome — cycles,
-//! deadline misses, every walking metric — is identical to the undisturbed run's.
+//! A killed logger spoils neither the loop nor the recording.
+//!
+//! - The main job in lockstep (deterministic, so two runs of the same seed give the same
+//!   numbers) once with its logger alive to the end and once with the logger killed with
+//!   SIGKILL mid-run. The killed run still completes every cycle, the launcher goes on (the
+//!   logger is not critical), and the loop's outcome — cycles, deadline misses, every walking
+//!   metric — is identical to the undisturbed run's.
+//! - The main job in real time with the logger killed mid-run: the launcher repairs the
+//!   file, which then opens with a seeking reader (the mcap crate's summary and chunk
+//!   indexes; and the Python `mcap` package's `make_reader` where it is installed), holds
+//!   every cycle up to one second before the kill, and the summary says it ended early.
 
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+use stance_msgs::SimTruth;
 use stance_tests::{bin, pid_of, scratch_dir};
 
 /// Simulated seconds: long enough that the kill lands mid-run on a fast machine too.
 const SIMULATED_S: u32 = 60;
 
-fn run(dir: &std::path::Path, name: &str, kill_logger: bool) -> serde_json::Value {
+/// What a run did.
+struct Ran {
+    summary: serde_json::Value,
+    /// CLOCK_MONOTONIC ns just before the logger was killed.
+    killed_at_ns: Option<u64>,
+}
+
+fn run(dir: &std::path::Path, name: &str, kill_logger: bool, lockstep: bool) -> Ran {
     let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml");
     let json = dir.join(format!("{name}.json"));
     let mcap = dir.join(format!("{name}.mcap"));
     let run_id = format!("lk{name}{}", std::process::id());
-    let sets = [
-        "sim.clock=lockstep".to_string(),
-        format!("sim.stop_after_s={SIMULATED_S}"),
-        "controller.force_wait_us=200000".into(),
-        "controller.qp.time_limit_us=1000000".into(),
-        format!("record.out={:?}", mcap.display().to_string()),
-    ];
+    let sets = if lockstep {
+        vec![
+            "sim.clock=lockstep".to_string(),
+            format!("sim.stop_after_s={SIMULATED_S}"),
+            "controller.force_wait_us=200000".into(),
+            "controller.qp.time_limit_us=1000000".into(),
+            format!("record.out={:?}", mcap.display().to_string()),
+        ]
+    } else {
+        vec![
+            "sim.stop_after_s=6".to_string(),
+            format!("record.out={:?}", mcap.display().to_string()),
+        ]
+    };
     let mut cmd = Command::new(bin("stance"));
     cmd.args(["run", config, "--run-id", &run_id, "--summary-json"])
         .arg(&json)
@@ -33,14 +54,16 @@ fn run(dir: &std::path::Path, name: &str, kill_logger: bool) -> serde_json::Valu
         .stderr(Stdio::piped());
     let child = cmd.spawn().expect("start stance run");
     let mut killed = false;
+    let mut killed_at_ns = None;
     if kill_logger {
         // Once the cycle owner is up and the loop walking, kill the logger.
         let end = Instant::now() + Duration::from_secs(60);
         while Instant::now() < end && pid_of("stance-sim-plant", &run_id).is_none() {
             std::thread::sleep(Duration::from_millis(5));
         }
-        std::thread::sleep(Duration::from_millis(500));
+        std::thread::sleep(Duration::from_millis(if lockstep { 500 } else { 3000 }));
         if let Some(pid) = pid_of("stance-logger", &run_id) {
+            killed_at_ns = Some(stance_rt::MonotonicClock::now());
             // SAFETY: kill(2) on the logger this test's launcher started.
             killed = unsafe { libc::kill(pid, libc::SIGKILL) } == 0;
         }
@@ -72,15 +95,33 @@ fn run(dir: &std::path::Path, name: &str, kill_logger: bool) -> serde_json::Valu
             exits.contains("SIGKILL") || exits.contains("signal 9"),
             "{name}: the logger's exit is not the kill: {exits}"
         );
+        // The launcher repaired the file and says so.
+        let early = &s["recording"]["ended_early"];
+        assert_eq!(early["repaired"], true, "{name}: {early}");
+        assert!(
+            early["cause"].as_str().unwrap().contains("SIGKILL"),
+            "{name}: {early}"
+        );
+        assert!(stdout.contains("ENDED EARLY"), "{name}: {stdout}");
+    } else {
+        assert!(s["recording"]["ended_early"].is_null(), "{name}");
     }
-    s
+    let file = std::fs::File::open(&mcap).unwrap();
+    assert!(
+        stance_record::is_finished(file).unwrap(),
+        "{name}: the recording has no footer"
+    );
+    Ran {
+        summary: s,
+        killed_at_ns,
+    }
 }
 
 #[test]
 fn a_logger_killed_mid_run_changes_nothing_in_the_loop() {
     let dir = scratch_dir("logger-kill");
-    let whole = run(&dir, "whole", false);
-    let killed = run(&dir, "killed", true);
+    let whole = run(&dir, "whole", false, true).summary;
+    let killed = run(&dir, "killed", true, true).summary;
     let cycles = u64::from(SIMULATED_S) * 1000;
     for (name, s) in [("whole", &whole), ("killed", &killed)] {
         assert_eq!(s["cycles"].as_u64(), Some(cycles), "{name}");
@@ -118,5 +159,108 @@ fn a_logger_killed_mid_run_changes_nothing_in_the_loop() {
         "{}",
         String::from_utf8_lossy(&report.stderr)
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `sim/truth` through the summary and chunk indexes, as a seeking reader takes it:
+/// (log time, cycle) of every message.
+fn indexed_truth(file: &[u8]) -> Vec<(u64, u64)> {
+    let summary = mcap::Summary::read(file)
+        .expect("the summary section reads")
+        .expect("the file has a summary");
+    let mut out = Vec::new();
+    for index in &summary.chunk_indexes {
+        for m in summary.stream_chunk(file, index).unwrap() {
+            let m = m.unwrap();
+            if m.channel.topic == stance_msgs::topic::SIM_TRUTH {
+                let t: SimTruth = stance_record::decode(&m.data).unwrap();
+                out.push((m.log_time, t.header.seq));
+            }
+        }
+    }
+    out.sort_unstable();
+    out
+}
+
+#[test]
+fn a_logger_killed_in_a_real_time_walk_leaves_a_file_every_reader_opens() {
+    let dir = scratch_dir("logger-kill-rt");
+    let ran = run(&dir, "rt", true, false);
+    let killed_at = ran.killed_at_ns.unwrap();
+    let path = dir.join("rt.mcap");
+    let bytes = std::fs::read(&path).unwrap();
+    let truth = indexed_truth(&bytes);
+    assert!(!truth.is_empty());
+    // Every cycle from the first recorded one up to one second before the kill.
+    let horizon = killed_at - 1_000_000_000;
+    let upto: Vec<u64> = truth
+        .iter()
+        .filter(|(t, _)| *t <= horizon)
+        .map(|&(_, k)| k)
+        .collect();
+    let last = truth.last().unwrap();
+    assert!(
+        last.0 >= horizon,
+        "the file ends {:.3} s before the kill",
+        (killed_at - last.0) as f64 * 1e-9
+    );
+    assert!(
+        upto.len() > 1000,
+        "{} cycles before the horizon",
+        upto.len()
+    );
+    let missing: Vec<u64> = upto
+        .windows(2)
+        .filter(|w| w[1] != w[0] + 1)
+        .map(|w| w[0])
+        .collect();
+    assert!(
+        missing.is_empty(),
+        "sim/truth has gaps after cycles {missing:?}"
+    );
+    eprintln!(
+        "kept {} sim/truth cycles; the file ends {:.3} s before the kill",
+        truth.len(),
+        (killed_at - last.0) as f64 * 1e-9
+    );
+    // The file says it ended early.
+    let rec = stance_record::Recording::read(std::io::Cursor::new(&bytes)).unwrap();
+    assert!(rec.complete);
+    let recovery = rec.metadata(stance_record::RECOVERY_RECORD).unwrap();
+    assert_eq!(recovery["ended_early"], "true");
+    assert!(recovery["cause"].contains("SIGKILL"), "{recovery:?}");
+    let report = Command::new(bin("stance"))
+        .args(["report", path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&report.stdout);
+    assert!(
+        report.status.success() && text.contains("ENDED EARLY"),
+        "{text}"
+    );
+    // The Python package's standard reader, where it is installed (not by the README).
+    let python = Command::new("python3")
+        .args([
+            "-c",
+            "import sys\nfrom mcap.reader import make_reader\n\
+             r = make_reader(open(sys.argv[1], 'rb'))\n\
+             print(sum(1 for _ in r.iter_messages(topics=['sim/truth'])))",
+        ])
+        .arg(&path)
+        .output();
+    match python {
+        Ok(out) if out.status.success() => {
+            let n: usize = String::from_utf8_lossy(&out.stdout).trim().parse().unwrap();
+            assert_eq!(n, truth.len(), "the Python mcap reader");
+        }
+        Ok(out) if String::from_utf8_lossy(&out.stderr).contains("No module named") => {
+            eprintln!("python mcap package not installed: checked with the mcap crate only")
+        }
+        Ok(out) => panic!(
+            "the Python mcap reader failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        ),
+        Err(e) => eprintln!("no python3 ({e}): checked with the mcap crate only"),
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -8,6 +8,7 @@ mod force_source;
 mod model_eval;
 mod observe;
 mod plot;
+mod recovery;
 mod report;
 mod run;
 mod run_lock;

@@ -35,6 +35,9 @@ pub struct Report {
     /// Whether the logger finished the file (footer present); otherwise it was read up to its
     /// last complete chunk.
     pub complete: bool,
+    /// The repair's `recovery` record when the logger died before finishing the file and
+    /// the launcher repaired it (cause, messages kept, last log time).
+    pub ended_early: Option<BTreeMap<String, String>>,
     /// Messages per topic.
     pub messages: BTreeMap<String, usize>,
     /// Samples the logger could not take, per topic (its `drops` record; empty if it was
@@ -107,6 +110,7 @@ pub fn report_of(rec: &Recording, file: &str, warmup_s: f64) -> anyhow::Result<R
     Ok(Report {
         file: file.to_string(),
         complete: rec.complete,
+        ended_early: rec.metadata(stance_record::RECOVERY_RECORD).cloned(),
         messages: rec
             .messages
             .iter()
@@ -187,6 +191,18 @@ fn run(args: &ReportArgs) -> anyhow::Result<()> {
             )
         }
     );
+    if let Some(e) = &r.ended_early {
+        let at = e
+            .get("last_log_time_ns")
+            .zip(e.get("run_start_ns"))
+            .and_then(|(t, t0)| Some((t.parse::<u64>().ok()?, t0.parse::<u64>().ok()?)))
+            .map(|(t, t0)| format!(" at {:.2} s of the run", t.saturating_sub(t0) as f64 * 1e-9))
+            .unwrap_or_default();
+        println!(
+            "  ENDED EARLY{at}: {} (repaired; the file holds everything up to the logger's last complete chunk)",
+            e.get("cause").map_or("cause not recorded", String::as_str)
+        );
+    }
     let l = &r.end_to_end_latency_us;
     println!(
         "  cycles:           {} (owner's last heartbeat), {} deadline misses, {} safe-mode entries",

@@ -123,6 +123,8 @@ struct Launcher {
     observed: crate::observe::Observed,
     /// The MCAP file the set's logger writes, if it has one.
     recording: Option<PathBuf>,
+    /// Set when the logger left its file unfinished (the launcher repaired it).
+    recording_ended_early: Option<crate::recovery::EndedEarly>,
     _ipc: Ipc,
     /// This run's id is this launcher's until it ends (dropped last).
     _lock: crate::run_lock::RunLock,
@@ -204,6 +206,7 @@ impl Launcher {
             observer,
             observed: crate::observe::Observed::default(),
             recording,
+            recording_ended_early: None,
             _ipc: ipc,
             _lock: lock,
         })
@@ -211,6 +214,7 @@ impl Launcher {
 
     fn execute(&mut self, print: bool) -> (u8, Summary) {
         let t0 = Instant::now();
+        let start_ns = stance_rt::MonotonicClock::now();
         tracing::info!("run {} from {}", self.run_id, self.config_path.display());
         let ending = match self.start_all() {
             Ok(()) => self.supervise(t0),
@@ -220,6 +224,7 @@ impl Launcher {
         if let Some(o) = self.observer.take() {
             self.observed = o.finish();
         }
+        self.repair_recording(start_ns);
         let (code, reason) = match ending {
             Ending::Asked(r) => (0, r),
             Ending::Critical(r) => (EXIT_CRITICAL, r),
@@ -437,6 +442,34 @@ impl Launcher {
         }
     }
 
+    /// Once every process has stopped: a recording its logger did not finish is repaired
+    /// so that every MCAP reader opens it, and the summary says it ended early.
+    fn repair_recording(&mut self, run_start_ns: u64) {
+        let Some(path) = &self.recording else { return };
+        let logger = processes_of_role(&self.processes, stance_msgs::Role::Logger);
+        let cause = match logger.map(|m| m.exits.join("; ")) {
+            Some(exits) if !exits.is_empty() => format!("the logger {exits}"),
+            _ => "the logger did not finish the file".to_owned(),
+        };
+        self.recording_ended_early =
+            crate::recovery::repair_if_unfinished(path, &cause, run_start_ns);
+        if let Some(e) = &self.recording_ended_early {
+            match &e.error {
+                None => tracing::warn!(
+                    "recording {} ended early ({}); repaired: {} messages kept",
+                    path.display(),
+                    e.cause,
+                    e.messages_kept
+                ),
+                Some(why) => tracing::error!(
+                    "recording {} ended early ({}) and could not be repaired: {why}",
+                    path.display(),
+                    e.cause
+                ),
+            }
+        }
+    }
+
     fn summary(&self, reason: &str, exit_code: u8, wall_s: f64) -> Summary {
         let us = |ns: u64| ns as f64 / 1000.0;
         let mut processes = Vec::new();
@@ -501,6 +534,7 @@ impl Launcher {
                     path: path.display().to_string(),
                     bytes: std::fs::metadata(path).map(|m| m.len()).ok(),
                     dropped_samples: logger.map(|m| m.totals.dropped_samples).unwrap_or(0),
+                    ended_early: self.recording_ended_early.clone(),
                 }
             }),
         }

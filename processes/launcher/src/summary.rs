@@ -93,6 +93,8 @@ pub struct RecordingSummary {
     /// not take, and cycles a publisher skipped (a late controller answers only the newest
     /// state); `stance report` has them per topic.
     pub dropped_samples: u64,
+    /// Set when the logger died before finishing the file (it was then repaired).
+    pub ended_early: Option<crate::recovery::EndedEarly>,
 }
 
 impl Summary {
@@ -143,6 +145,22 @@ impl Summary {
                     r.dropped_samples
                 ),
                 None => println!("  recording:        {} (not written)", r.path),
+            }
+            if let Some(e) = &r.ended_early {
+                let at = e
+                    .at_s
+                    .map(|t| format!("at {t:.2} s of the run"))
+                    .unwrap_or_else(|| "before its first sample".into());
+                match &e.error {
+                    None => println!(
+                        "                    ENDED EARLY {at}: {}; repaired ({} messages up to its last complete chunk)",
+                        e.cause, e.messages_kept
+                    ),
+                    Some(why) => println!(
+                        "                    ENDED EARLY: {}; NOT repaired ({why}): only stance report reads it",
+                        e.cause
+                    ),
+                }
             }
         }
         if let Some(w) = &self.walk {

@@ -70,8 +70,10 @@ pub const QUEUE: usize = 32 * 1024;
 /// Longest wait for the next `sensors/raw` before the other topics are drained anyway (ns).
 pub const DRAIN_EVERY_NS: u64 = 20_000_000;
 
-/// Longest time a chunk stays open (ns): the most a SIGKILL can lose.
-pub const CHUNK_PERIOD_NS: u64 = 1_000_000_000;
+/// Longest time a chunk stays open (ns): the most a SIGKILL can lose (chunks also close
+/// at 256 KiB, every few tens of ms in a walk). Half the 1 s the recording promises, so
+/// that the queue to the writer and the drain period fit in the rest.
+pub const CHUNK_PERIOD_NS: u64 = 500_000_000;
 
 #[cfg(test)]
 mod tests {

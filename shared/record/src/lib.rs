@@ -30,18 +30,21 @@
 //! [`Recording::read`] takes a whole file into memory and hands out typed samples per topic in
 //! publish order ([`Recording::samples`]); [`RecordReader`] streams entries. Neither needs the
 //! summary or footer: a file whose writer was killed reads up to its last complete chunk.
+//! [`recover`] copies such a file into a finished one that every MCAP reader opens.
 //!
 //! The crate does no I/O of its own: it writes to a `Write + Seek` and reads from a `Read`
 //! that the caller opens.
 
 mod codec;
 mod reader;
+mod recover;
 mod schema;
 mod topics;
 mod writer;
 
 pub use codec::{decode, encode};
 pub use reader::{AttachmentEntry, ChannelInfo, Entry, RawMessage, RecordReader, Recording, Timed};
+pub use recover::{RECOVERY_RECORD, RecoverError, Recovery, is_finished, recover};
 pub use schema::{SchemaError, schema_of};
 pub use topics::{AnySample, Recordable, can_topic};
 pub use writer::{Codec, RecordWriter, WriterOptions};

@@ -40,6 +40,22 @@ pub enum Codec {
     Lz4,
 }
 
+/// The mcap crate's options for `options` (shared with [`crate::recover`]).
+pub(crate) fn mcap_options(options: WriterOptions) -> WriteOptions {
+    let compression = match options.compression {
+        Codec::None => None,
+        Codec::Zstd => Some(Compression::Zstd),
+        Codec::Lz4 => Some(Compression::Lz4),
+    };
+    WriteOptions::new()
+        .compression(compression)
+        .chunk_size(Some(options.chunk_bytes))
+        .profile("")
+        .library(concat!("stance-record ", env!("CARGO_PKG_VERSION")))
+        // Compress on the writer's own thread: the machine's other CPU belongs to the loop.
+        .compression_threads(0)
+}
+
 /// An MCAP file being written.
 pub struct RecordWriter<W: Write + Seek> {
     mcap: mcap::Writer<W>,
@@ -66,20 +82,8 @@ impl<W: Write + Seek> core::fmt::Debug for RecordWriter<W> {
 impl<W: Write + Seek> RecordWriter<W> {
     /// Starts a file on `out` (header record written at once).
     pub fn new(out: W, options: WriterOptions) -> Result<Self, WriteError> {
-        let compression = match options.compression {
-            Codec::None => None,
-            Codec::Zstd => Some(Compression::Zstd),
-            Codec::Lz4 => Some(Compression::Lz4),
-        };
-        let opts = WriteOptions::new()
-            .compression(compression)
-            .chunk_size(Some(options.chunk_bytes))
-            .profile("")
-            .library(concat!("stance-record ", env!("CARGO_PKG_VERSION")))
-            // Compress on the writer's own thread: the machine's other CPU belongs to the loop.
-            .compression_threads(0);
         Ok(Self {
-            mcap: opts.create(out)?,
+            mcap: mcap_options(options).create(out)?,
             schemas: HashMap::new(),
             channels: HashMap::new(),
             buf: Vec::with_capacity(4096),

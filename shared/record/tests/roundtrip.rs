@@ -3,37 +3,13 @@
 //! SIGKILL) reads up to its last closed chunk, every recovered message intact.
 
 use std::collections::BTreeMap;
-use std::io::{Cursor, Seek, SeekFrom, Write};
-use std::sync::{Arc, Mutex};
+use std::io::Cursor;
 
 use stance_msgs::{CanFrame, Command, Header, Health, Role, SensorsRaw, topic};
 use stance_record::{AnySample, Codec, RecordWriter, Recording, WriterOptions, can_topic};
 
-/// An output whose bytes the test can copy while the writer still holds it: what a reader
-/// finds on disk after the writing process is killed.
-#[derive(Clone, Default)]
-struct Shared(Arc<Mutex<Cursor<Vec<u8>>>>);
-
-impl Shared {
-    fn bytes(&self) -> Vec<u8> {
-        self.0.lock().unwrap().get_ref().clone()
-    }
-}
-
-impl Write for Shared {
-    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        self.0.lock().unwrap().write(buf)
-    }
-    fn flush(&mut self) -> std::io::Result<()> {
-        Ok(())
-    }
-}
-
-impl Seek for Shared {
-    fn seek(&mut self, pos: SeekFrom) -> std::io::Result<u64> {
-        self.0.lock().unwrap().seek(pos)
-    }
-}
+mod common;
+use common::Shared;
 
 fn sensors(k: u64) -> SensorsRaw {
     let mut s = SensorsRaw {
