@@ -203,7 +203,7 @@ fn logger_pid(run_id: &str) -> Option<i32> {
 }
 
 #[test]
-fn a_logger_killed_with_sigkill_leaves_a_file_readable_to_its_last_chunk() {
+fn a_logger_killed_with_sigkill_leaves_a_file_the_launcher_repairs_to_its_last_chunk() {
     let dir = scratch("sigkill");
     let run_id = format!("logkill{}", std::process::id());
     let root = config_dir();
@@ -290,8 +290,13 @@ wait = "event"
 
     let bytes = std::fs::read(&out).unwrap();
     let rec = Recording::read(Cursor::new(&bytes)).unwrap();
-    assert!(!rec.complete, "killed: no footer\n{text}");
-    assert!(rec.stopped_by.is_some());
+    // The logger left no footer; the launcher repaired the file when the run ended.
+    assert!(rec.complete, "repaired: a footer\n{text}");
+    let recovery = rec
+        .metadata(stance_record::RECOVERY_RECORD)
+        .expect("the repair's record");
+    assert!(recovery["cause"].contains("SIGKILL"), "{recovery:?}");
+    assert!(text.contains("ENDED EARLY"), "{text}");
     let raw = seqs(rec.raw(topic::SENSORS_RAW));
     assert!(
         raw.len() >= 1000,
