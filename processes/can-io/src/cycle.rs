@@ -9,7 +9,9 @@
 //! Allocation-free after construction; bus trouble is counted, never fatal.
 
 use stance_can::CanFrame;
-use stance_can::canopen::{CstTpdo1, CstTpdo2, Emcy, NmtState, decode_heartbeat, sync_frame};
+use stance_can::canopen::{
+    CstTpdo1, CstTpdo2, Emcy, NmtState, decode_heartbeat, heartbeat_frame, sync_frame,
+};
 use stance_can::cia402::{DriveState, controlword, decode_statusword};
 use stance_can::mit::{MitCodec, MitCommand, MitFault, MitReply};
 use stance_msgs::{Command, Header, N_JOINTS, Role, SensorsRaw, sensor_valid};
@@ -47,6 +49,9 @@ pub struct CycleSettings {
     pub lost_after: u32,
     /// What a reply must satisfy to be believed.
     pub plausibility: ReplyPlausibility,
+    /// The drives' watch on can-io, when a CiA 402 drive is in the set: the cycle sends
+    /// can-io's heartbeat for it.
+    pub host_watch: Option<crate::host_watch::HostWatch>,
 }
 
 /// Bus counters since start.
@@ -504,6 +509,14 @@ impl<B: Bus> CanCycle<B> {
         // with TPDO1 and TPDO2.
         if sync {
             let sent = self.bus.send(&sync_frame());
+            count_send(sent, &mut self.counters, &mut self.bus_off);
+        }
+        // can-io's heartbeat, which the CiA 402 drives' consumer watches: it stops with can-io.
+        if let Some(w) = self.settings.host_watch
+            && w.heartbeat_due(k)
+        {
+            let hb = heartbeat_frame(w.host_node, NmtState::Operational);
+            let sent = self.bus.send(&hb);
             count_send(sent, &mut self.counters, &mut self.bus_off);
         }
         out

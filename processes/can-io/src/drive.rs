@@ -14,6 +14,7 @@ use stance_msgs::N_JOINTS;
 
 use crate::bus::Bus;
 use crate::cycle::{JOINT_NAMES, MitDrive};
+use crate::host_watch::HostWatch;
 use crate::joint::JointMap;
 use crate::startup::{StartupError, enter_motor_mode_one};
 use crate::startup_cia402::{Cia402StartupError, configure, enable, first_cycle_frames};
@@ -168,6 +169,7 @@ pub fn bring_up<B: Bus>(
     bus: &mut B,
     drives: &mut [Drive; N_JOINTS],
     reply_id: u32,
+    host_watch: Option<&HostWatch>,
     timeout_ns: u64,
 ) -> Result<(), BringUpError> {
     for (j, d) in drives.iter_mut().enumerate() {
@@ -176,7 +178,7 @@ pub fn bring_up<B: Bus>(
             Drive::Mit(m) => {
                 enter_motor_mode_one(bus, joint, m, reply_id, timeout_ns)?;
             }
-            Drive::Cia402(c) => configure(bus, joint, c, timeout_ns)?,
+            Drive::Cia402(c) => configure(bus, joint, c, host_watch, timeout_ns)?,
         }
     }
     for (j, d) in drives.iter().enumerate() {

@@ -14,6 +14,7 @@ pub mod candump;
 pub mod cycle;
 pub mod drive;
 pub mod frame_log;
+pub mod host_watch;
 pub mod joint;
 pub mod plausibility;
 pub mod safety;

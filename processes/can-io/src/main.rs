@@ -12,7 +12,7 @@ use anyhow::{Context, bail};
 use clap::Parser;
 use stance_can_io::bus::Bus;
 use stance_can_io::cycle::CanCycle;
-use stance_can_io::drive::bring_up;
+use stance_can_io::drive::{Drive, bring_up};
 use stance_can_io::frame_log::{FrameLog, LoggingBus};
 use stance_can_io::safety::SafetyAuthority;
 use stance_can_io::socketcan_bus::SocketCanBus;
@@ -149,8 +149,26 @@ fn run_with<B: Bus>(
         &mut bus,
         &mut parts.drives,
         parts.settings.reply_id,
+        parts.settings.host_watch.as_ref(),
         can.startup_timeout_ms * 1_000_000,
     )?;
+    if let Some(w) = &parts.settings.host_watch {
+        tracing::info!(
+            "can-io: CiA 402 drives watch can-io: no command for {} ms or no heartbeat (node {}, every {} cycles) for {} ms → {}",
+            w.rpdo_timeout_ms,
+            w.host_node.get(),
+            w.heartbeat_every,
+            w.heartbeat_timeout_ms,
+            can.watchdog.on_timeout.name()
+        );
+    }
+    if parts.drives.iter().any(|d| matches!(d, Drive::Mit(_))) {
+        let say = "can-io: MIT drives have no CAN object for their own time-out: set it on each drive (its serial set-up menu, set_can_time_out; 0 = none, the factory setting), or a dead can-io leaves them on their last torque";
+        match can.backend {
+            CanBackend::SocketCan => tracing::warn!("{say}"),
+            CanBackend::Virtual => tracing::info!("{say}"),
+        }
+    }
     tracing::info!(
         "can-io: drives up (MIT: motor mode, CiA 402: operation enabled) on {:?} ({:?})",
         can.bus,

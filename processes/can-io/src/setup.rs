@@ -10,6 +10,7 @@ use stance_can::canopen::NodeId;
 
 use crate::cycle::{CycleSettings, JOINT_NAMES, MitDrive};
 use crate::drive::{Cia402Drive, Drive};
+use crate::host_watch::HostWatch;
 use crate::joint::JointMap;
 use crate::plausibility::{JointPlausibility, ReplyPlausibility};
 use crate::safety::{JointLimits, SafeMode, SafetyConfig};
@@ -167,6 +168,11 @@ pub fn build(
             reply_id: can.reply_id,
             lost_after: can.lost_after_cycles,
             plausibility,
+            host_watch: drives
+                .iter()
+                .any(|d| matches!(d, Drive::Cia402(_)))
+                .then(|| HostWatch::new(&can.watchdog, lp.period_ns))
+                .flatten(),
         },
         safety: SafetyConfig {
             joints,

@@ -5,7 +5,9 @@
 //!    map — RPDO1 = controlword + target torque, TPDO1 = statusword + position, TPDO2 =
 //!    velocity + torque, all on every SYNC (transmission type 1) — written with the CiA 301
 //!    remap sequence; modes of operation 0x6060 = 10 (CST); the rated torque 0x6076 read
-//!    into the drive's torque scale.
+//!    into the drive's torque scale; the drive's watch on can-io ([`HostWatch`]): RPDO1's
+//!    deadline 0x1400 sub 5, the heartbeat consumer 0x1016 sub 1 and the abort connection
+//!    option code 0x6007, each write acknowledged and read back.
 //! 2. [`enable`]: NMT start; controlword 0x6040 written step by step (shutdown → switch on →
 //!    enable operation, a fault reset first when the drive is in fault) until the
 //!    statusword 0x6041 says "operation enabled"; then the mode display 0x6061 must be CST.
@@ -28,6 +30,8 @@ use stance_msgs::N_JOINTS;
 
 use crate::bus::{Bus, BusError};
 use crate::drive::{Cia402Drive, Drive};
+use crate::host_watch::HostWatch;
+use stance_can::canopen::watchdog;
 
 /// CiA 402 in the low 16 bits of the device type 0x1000.
 const PROFILE_402: u32 = 402;
@@ -254,6 +258,55 @@ impl<B: Bus> Link<'_, B> {
         Ok(())
     }
 
+    /// Writes `index:sub` and reads it back: a drive that acknowledges a time-out and
+    /// keeps another would leave the leg unguarded.
+    fn write_checked(
+        &mut self,
+        req: &CanFrame,
+        index: u16,
+        sub: u8,
+        value: u32,
+        what: &str,
+    ) -> Result<(), Cia402StartupError> {
+        let step = format!("SDO write {index:#06x}:{sub:02x} = {value:#x} ({what})");
+        self.write(req, index, sub, &step)?;
+        let step = format!("SDO read back of {index:#06x}:{sub:02x} ({what})");
+        let got = self.read(index, sub, &step)?.value_u32().unwrap_or(0);
+        if got != value {
+            return Err(self.unexpected(&step, format!("{got:#x}"), format!("{value:#x}")));
+        }
+        Ok(())
+    }
+
+    /// The drive's watch on can-io: RPDO1 deadline, heartbeat consumer, reaction.
+    fn watch_host(&mut self, w: &HostWatch) -> Result<(), Cia402StartupError> {
+        let node = self.drive.node;
+        let index = watchdog::rpdo_communication(PDO1);
+        self.write_checked(
+            &sdo::download_u16(node, index, watchdog::EVENT_TIMER_SUB, w.rpdo_timeout_ms),
+            index,
+            watchdog::EVENT_TIMER_SUB,
+            u32::from(w.rpdo_timeout_ms),
+            "RPDO1 deadline, ms",
+        )?;
+        let entry = watchdog::consumer_heartbeat_entry(w.host_node, w.heartbeat_timeout_ms);
+        self.write_checked(
+            &sdo::download_u32(node, watchdog::CONSUMER_HEARTBEAT, 1, entry),
+            watchdog::CONSUMER_HEARTBEAT,
+            1,
+            entry,
+            "heartbeat consumer: can-io's node id, ms",
+        )?;
+        let code = w.on_timeout.code();
+        self.write_checked(
+            &sdo::download_i16(node, watchdog::ABORT_CONNECTION, 0, code),
+            watchdog::ABORT_CONNECTION,
+            0,
+            u32::from(code as u16),
+            "abort connection option code",
+        )
+    }
+
     fn statusword(&mut self) -> Result<(u16, DriveState), Cia402StartupError> {
         let step = "SDO read of the statusword 0x6041";
         let sw = self
@@ -277,6 +330,7 @@ pub fn configure<B: Bus>(
     bus: &mut B,
     joint: &'static str,
     drive: &mut Cia402Drive,
+    host_watch: Option<&HostWatch>,
     timeout_ns: u64,
 ) -> Result<(), Cia402StartupError> {
     let mut l = Link {
@@ -319,6 +373,9 @@ pub fn configure<B: Bus>(
     let scale = TorqueScale::new(rated)
         .map_err(|e| l.unexpected(step, e.to_string(), "a rated torque > 0 mN·m".into()))?;
     drive.torque = Some(scale);
+    if let Some(w) = host_watch {
+        l.watch_host(w)?;
+    }
     Ok(())
 }
 

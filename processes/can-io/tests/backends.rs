@@ -151,6 +151,7 @@ fn mit_cycle_runs_over_the_virtual_bus() {
         bus,
         drives,
         CycleSettings {
+            host_watch: None,
             reply_id: 0,
             lost_after: 3,
             plausibility: stance_can_io::setup::plausibility(

@@ -47,6 +47,7 @@ fn cycle(bus: CanOpenBus) -> CanCycle<CanOpenBus> {
         bus,
         drives(Some(2500)),
         CycleSettings {
+            host_watch: None,
             reply_id: 0,
             lost_after: 2,
             plausibility: common::checks_for_scripted_drives(2),
@@ -85,7 +86,7 @@ fn start_up_sends_the_cia_301_frames_and_names_an_sdo_abort() {
     // is configured first.
     bus.abort = Some((0x6060, 0x0609_0030));
     let mut d = drives(None);
-    let e = bring_up(&mut bus, &mut d, 0, 10_000_000).unwrap_err();
+    let e = bring_up(&mut bus, &mut d, 0, None, 10_000_000).unwrap_err();
     let msg = e.to_string();
     assert!(
         msg.contains(
@@ -122,7 +123,7 @@ fn start_up_sends_the_cia_301_frames_and_names_an_sdo_abort() {
     // [0x01, n], and the cycle's first RPDO1 (enable operation 0x000F, 0 ‰) and a SYNC.
     let mut bus = CanOpenBus::new(vec![Node::new(1), Node::new(2)]);
     let mut d = drives(None);
-    bring_up(&mut bus, &mut d, 0, 10_000_000).unwrap();
+    bring_up(&mut bus, &mut d, 0, None, 10_000_000).unwrap();
     assert_eq!(d[1].as_cia402().unwrap().torque.unwrap().rated_nm(), 2.5);
     let s: Vec<(u32, Vec<u8>)> = bus
         .sent

@@ -83,6 +83,7 @@ fn cycle_with(bus: FakeBus, sensors: Option<SensorSet>) -> CanCycle<FakeBus> {
         bus,
         drives(),
         CycleSettings {
+            host_watch: None,
             reply_id: REPLY_ID,
             lost_after: LOST_AFTER,
             plausibility: common::checks_for_scripted_drives(LOST_AFTER),

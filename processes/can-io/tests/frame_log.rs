@@ -191,6 +191,7 @@ fn record_session() -> (String, u64) {
         bus,
         drives,
         CycleSettings {
+            host_watch: None,
             reply_id: REPLY_ID,
             lost_after: 3,
             // The scripted drives move in steps no leg makes: this test is about the log,

@@ -43,6 +43,7 @@ fn a_cycle_allocates_nothing_after_construction() {
         ]),
         [drive(1, AkModel::Ak10_9), drive(2, AkModel::Ak80_9)],
         CycleSettings {
+            host_watch: None,
             reply_id: REPLY_ID,
             lost_after: 3,
             plausibility: stance_can_io::setup::plausibility(
@@ -122,6 +123,7 @@ fn recording_every_frame_allocates_nothing_in_the_cycle() {
         bus,
         [drive(1, AkModel::Ak10_9), drive(2, AkModel::Ak80_9)],
         CycleSettings {
+            host_watch: None,
             reply_id: REPLY_ID,
             lost_after: 3,
             plausibility: stance_can_io::setup::plausibility(
@@ -197,6 +199,7 @@ fn a_cia402_cycle_allocates_nothing_after_construction() {
         CanOpenBus::new(vec![Node::new(1), Node::new(2)]),
         [drive(1), drive(2)],
         CycleSettings {
+            host_watch: None,
             reply_id: REPLY_ID,
             lost_after: 3,
             plausibility: stance_can_io::setup::plausibility(

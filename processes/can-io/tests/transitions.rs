@@ -25,6 +25,7 @@ fn reporter() -> (
     TransitionReporter::start(
         [drive(1, AkModel::Ak10_9), drive(2, AkModel::Ak80_9)],
         CycleSettings {
+            host_watch: None,
             reply_id: 0,
             lost_after: 3,
             plausibility: stance_can_io::setup::plausibility(

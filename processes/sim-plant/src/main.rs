@@ -263,6 +263,7 @@ fn run_emulated(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> 
             reply_delay_ns: (0, 0),
             step_timeout_ns: 2 * LOCKSTEP_TIMEOUT_NS,
             drive_watchdog_ns: 2 * LOCKSTEP_TIMEOUT_NS,
+            deadline_floor_ns: 2 * LOCKSTEP_TIMEOUT_NS,
         }
     } else {
         sim.emulation
@@ -287,7 +288,7 @@ fn run_emulated(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> 
     emu.set_silent(plant.drive_silent());
     ctx.running(HealthDetail::None);
     tracing::info!(
-        "sim-plant: emulating the [can] drives and sensors on virtual bus {:?} (reply delay {}–{} µs, step time-out {} µs, drive watchdog {} µs); can-io owns the cycle",
+        "sim-plant: emulating the [can] drives and sensors on virtual bus {:?} (reply delay {}–{} µs, step time-out {} µs, MIT drive time-out {} µs); can-io owns the cycle",
         can.bus,
         sim.emulation.reply_delay_ns.0 / 1000,
         sim.emulation.reply_delay_ns.1 / 1000,

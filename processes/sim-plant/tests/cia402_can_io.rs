@@ -50,6 +50,12 @@ struct Bridge {
     now: u64,
     /// Joint torques of each plant step.
     applied: Vec<[f64; 2]>,
+    /// When each step was taken (fake clock, ns).
+    applied_ns: Vec<u64>,
+    /// Every frame the drives sent, with its time.
+    heard: Vec<(u64, CanFrame)>,
+    /// Heartbeats 0x77F [05] can-io sent.
+    heartbeats: u64,
     /// t_0: the first cycle starts a period after the start-up's last frame.
     t0: u64,
 }
@@ -59,8 +65,10 @@ impl Bridge {
         if self.emu.step_due(self.now) {
             let t = self.emu.take_step(self.now);
             self.applied.push(t);
+            self.applied_ns.push(self.now);
         }
         while let Some(f) = self.emu.due_reply(self.now) {
+            self.heard.push((self.now, f));
             self.rx.push_back(f);
         }
     }
@@ -68,6 +76,9 @@ impl Bridge {
 
 impl Bus for Bridge {
     fn send(&mut self, frame: &CanFrame) -> Result<(), BusError> {
+        if frame.id() == 0x77F && frame.data() == [0x05] {
+            self.heartbeats += 1;
+        }
         self.emu.on_frame(frame, self.now);
         self.now += 5_000;
         self.pump();
@@ -117,6 +128,9 @@ fn setup(cfg: &RunConfig) -> (Bridge, Parts) {
         rx: VecDeque::new(),
         now: 1_000_000,
         applied: Vec::new(),
+        applied_ns: Vec::new(),
+        heard: Vec::new(),
+        heartbeats: 0,
         t0: 0,
     };
     let parts = stance_can_io::setup::build(can, &cfg.loop_, Some(DBC)).unwrap();
@@ -126,7 +140,14 @@ fn setup(cfg: &RunConfig) -> (Bridge, Parts) {
 fn up(cfg: &RunConfig) -> CanCycle<Bridge> {
     let (mut bus, mut parts) = setup(cfg);
     let can = cfg.can.as_ref().unwrap();
-    bring_up(&mut bus, &mut parts.drives, can.reply_id, 100_000_000).unwrap();
+    bring_up(
+        &mut bus,
+        &mut parts.drives,
+        can.reply_id,
+        parts.settings.host_watch.as_ref(),
+        100_000_000,
+    )
+    .unwrap();
     bus.t0 = bus.now + cfg.loop_.period_ns;
     // No sensors here: the cycle waits for drive frames only.
     CanCycle::new(
@@ -269,7 +290,7 @@ fn a_drive_that_never_answers_an_sdo_is_named() {
     let cfg = config(false, true);
     let (mut bus, mut parts) = setup(&cfg);
     bus.emu.set_silent([false, true]);
-    let e = bring_up(&mut bus, &mut parts.drives, 0, 50_000_000).unwrap_err();
+    let e = bring_up(&mut bus, &mut parts.drives, 0, None, 50_000_000).unwrap_err();
     assert!(matches!(e, BringUpError::Cia402(_)), "{e:?}");
     let msg = e.to_string();
     assert!(
@@ -321,4 +342,68 @@ fn a_drive_fault_in_the_cycle_enters_safe_mode_and_is_named() {
         .unwrap()
         .statusword();
     assert_eq!(st & 0x4F, 0x08, "still in fault: {st:#06x}");
+}
+
+#[test]
+fn a_can_io_that_dies_costs_at_most_the_rpdo_deadline_it_configured() {
+    let cfg = config(true, true);
+    let w = cfg.can.as_ref().unwrap().watchdog;
+    assert_eq!((w.rpdo_timeout_ms, w.heartbeat_timeout_ms), (20, 50));
+    let mut c = up(&cfg);
+    let rearm = cfg.loop_.rearm_cycles as u64;
+    let torque = [2.0, -1.0];
+    run(&mut c, &cfg, 0, rearm + 10, torque);
+    assert_eq!(c.authority().mode(), Mode::Armed);
+    // can-io sent its heartbeat 0x77F [05] every 10 cycles (cycles 0, 10, …).
+    let b = c.bus_mut();
+    assert_eq!(b.heartbeats, (rearm + 10).div_ceil(10));
+    let steps_before = b.applied.len();
+    // can-io dies after its last cycle: no RPDO, no SYNC, no heartbeat from now on.
+    let dead_at = b.now;
+    let end = dead_at + 100_000_000;
+    while b.now < end {
+        if b.recv_until(end).unwrap().is_none() {
+            break;
+        }
+    }
+    let after: Vec<(u64, [f64; 2])> = b.applied_ns[steps_before..]
+        .iter()
+        .copied()
+        .zip(b.applied[steps_before..].iter().copied())
+        .collect();
+    assert!(!after.is_empty(), "the plant steps on its time-out");
+    let deadline = dead_at + 20_000_000 + cfg.loop_.period_ns;
+    for (t, tau) in &after {
+        if *t > deadline {
+            assert_eq!(
+                *tau,
+                [0.0, 0.0],
+                "{:.1} ms after can-io died",
+                (*t - dead_at) as f64 * 1e-6
+            );
+        }
+    }
+    let held = after.iter().filter(|(t, _)| *t <= deadline).count();
+    let zero_from = after
+        .iter()
+        .find(|(_, tau)| *tau == [0.0, 0.0])
+        .map(|(t, _)| (t - dead_at) as f64 * 1e-6)
+        .unwrap();
+    eprintln!(
+        "held the last torque for {held} steps; zero torque from {zero_from:.1} ms after can-io's last cycle"
+    );
+    assert!(zero_from <= 21.0, "{zero_from} ms");
+    // Both drives are in fault and said why: EMCY 0x8250 (RPDO time-out) on 0x81 / 0x82.
+    for (j, d) in b.emu.drives().iter().enumerate() {
+        let sw = d.as_cia402().unwrap().statusword();
+        assert_eq!(sw & 0x4F, 0x08, "joint {j}: statusword {sw:#06x}");
+    }
+    for id in [0x081, 0x082] {
+        assert!(
+            b.heard
+                .iter()
+                .any(|(t, f)| *t > dead_at && f.id() == id && f.data()[..2] == [0x50, 0x82]),
+            "EMCY 0x8250 from {id:#x}"
+        );
+    }
 }

@@ -1,7 +1,9 @@
 //! The emulated CiA 402 drive against frames packed by hand from the CiA 301 / CiA 402
 //! layouts (PROTOCOLS.md): SDO request and response bytes, abort codes, the PDO remap
 //! procedure, RPDO / TPDO bytes, statusword patterns of each state, a state-machine walk
-//! with fault and fault reset, torque only in operation enabled, and the RPDO watchdog.
+//! with fault and fault reset, torque only in operation enabled, and the drive's watch on its
+//! host as the host configures it (RPDO deadline 0x1400 sub 5, heartbeat consumer 0x1016,
+//! abort connection option code 0x6007), none out of the box.
 
 use stance_can::CanFrame;
 use stance_sim_plant::emulation::cia402_drive::{Cia402DriveEmu, Cia402Effect};
@@ -9,9 +11,14 @@ use stance_sim_plant::emulation::mit_drive::{DriveMapping, JointReading};
 
 const NODE: u8 = 3;
 const DELAY: u64 = 150_000;
+/// The RPDO deadline the tests configure (20 ms = 0x14).
 const WATCHDOG: u64 = 20_000_000;
 
 fn drive() -> Cia402DriveEmu {
+    drive_with_floor(0)
+}
+
+fn drive_with_floor(floor_ns: u64) -> Cia402DriveEmu {
     // Rated 2.5 N·m, 4096 increments per revolution, reversed, 2:1, offset 0.1 rad.
     Cia402DriveEmu::new(
         stance_can::canopen::NodeId::new(NODE).unwrap(),
@@ -22,8 +29,33 @@ fn drive() -> Cia402DriveEmu {
         },
         4096,
         2500,
-        WATCHDOG,
+        floor_ns,
     )
+}
+
+/// SDO download acknowledgement bytes for `index:sub`.
+fn ack(index: u16, sub: u8) -> [u8; 8] {
+    let [lo, hi] = index.to_le_bytes();
+    [0x60, lo, hi, sub, 0, 0, 0, 0]
+}
+
+/// RPDO1's deadline (0x1400 sub 5, u16 ms) written byte by byte: 2B 00 14 05 ms_lo ms_hi.
+fn set_rpdo_deadline(d: &mut Cia402DriveEmu, ms: u16) {
+    let [a, b] = ms.to_le_bytes();
+    assert_eq!(
+        sdo(d, 0, [0x2B, 0x00, 0x14, 0x05, a, b, 0, 0]),
+        ack(0x1400, 5)
+    );
+}
+
+/// Mapped, CST, operational, enabled at `t` with target torque 200 ‰ (−1 N·m at the joint).
+fn enabled(d: &mut Cia402DriveEmu, t: u64) {
+    remap(d);
+    sdo(d, 0, [0x2F, 0x60, 0x60, 0x00, 0x0A, 0, 0, 0]);
+    nmt(d, 0x01, NODE);
+    rpdo(d, t, 0x06, 0);
+    rpdo(d, t, 0x0F, 200);
+    assert!((d.joint_torque(t) + 1.0).abs() < 1e-12);
 }
 
 fn frame(id: u32, data: &[u8]) -> CanFrame {
@@ -304,14 +336,17 @@ fn the_state_machine_walk_with_fault_and_torque_only_when_enabled() {
 }
 
 #[test]
-fn the_watchdog_faults_an_enabled_drive_that_gets_no_rpdo() {
+fn the_rpdo_deadline_the_host_sets_faults_an_enabled_drive_that_gets_no_rpdo() {
     let mut d = drive();
-    remap(&mut d);
-    sdo(&mut d, 0, [0x2F, 0x60, 0x60, 0x00, 0x0A, 0, 0, 0]);
-    nmt(&mut d, 0x01, NODE);
+    set_rpdo_deadline(&mut d, 20);
+    // Read back: 4B 00 14 05 14 00 (2 bytes), and sub 0 says sub 5 exists.
+    assert_eq!(
+        sdo(&mut d, 0, [0x40, 0x00, 0x14, 0x05, 0, 0, 0, 0]),
+        [0x4B, 0x00, 0x14, 0x05, 0x14, 0x00, 0, 0]
+    );
+    assert_eq!(sdo(&mut d, 0, [0x40, 0x00, 0x14, 0x00, 0, 0, 0, 0])[4], 5);
     let t = 5_000_000;
-    rpdo(&mut d, t, 0x06, 0);
-    rpdo(&mut d, t, 0x0F, 200);
+    enabled(&mut d, t);
     assert!(
         (d.joint_torque(t + WATCHDOG) + 1.0).abs() < 1e-12,
         "held until the watchdog"
@@ -344,4 +379,113 @@ fn the_watchdog_faults_an_enabled_drive_that_gets_no_rpdo() {
     nmt(&mut d, 0x81, NODE);
     let b = d.pop_due(DELAY, &r).unwrap();
     assert_eq!((b.id(), b.data()), (0x703, &[0x00][..]));
+}
+
+#[test]
+fn out_of_the_box_a_drive_keeps_its_last_command_when_the_host_goes_silent() {
+    // What the host must fix at start-up: a real drive has no deadline until it is set.
+    let mut d = drive();
+    let t = 5_000_000;
+    enabled(&mut d, t);
+    let later = t + 1_000_000_000;
+    d.tick(later);
+    assert!((d.joint_torque(later) + 1.0).abs() < 1e-12, "held for 1 s");
+    assert!(is(d.statusword(), 0x6F, 0x27), "still operation enabled");
+    assert_eq!(d.next_due(), None, "nothing armed");
+}
+
+#[test]
+fn the_heartbeat_consumer_faults_the_drive_once_the_watched_heartbeat_stops() {
+    let mut d = drive();
+    let r = JointReading::default();
+    // 0x1016:01 = node 127, 50 ms, as CODESYS writes it: 23 16 10 01 32 00 7f 00.
+    assert_eq!(
+        sdo(&mut d, 0, [0x23, 0x16, 0x10, 0x01, 0x32, 0x00, 0x7F, 0x00]),
+        ack(0x1016, 1)
+    );
+    assert_eq!(
+        sdo(&mut d, 0, [0x40, 0x16, 0x10, 0x01, 0, 0, 0, 0]),
+        [0x43, 0x16, 0x10, 0x01, 0x32, 0x00, 0x7F, 0x00]
+    );
+    let t = 5_000_000;
+    enabled(&mut d, t);
+    // Not armed before the first heartbeat (CiA 301).
+    d.tick(t + 200_000_000);
+    assert!(is(d.statusword(), 0x6F, 0x27));
+    // The host's heartbeat 0x77F [05] arms it; a heartbeat of another node does not count.
+    let hb = t + 200_000_000;
+    assert_eq!(
+        d.on_frame(&frame(0x77F, &[0x05]), hb, DELAY, &r),
+        Cia402Effect::Heartbeat
+    );
+    assert_eq!(
+        d.on_frame(&frame(0x77E, &[0x05]), hb + 40_000_000, DELAY, &r),
+        Cia402Effect::NotMine
+    );
+    // RPDOs keep coming (no RPDO deadline set): only the heartbeat is missing.
+    rpdo(&mut d, hb + 50_000_000, 0x0F, 200);
+    d.tick(hb + 50_000_000);
+    assert!(is(d.statusword(), 0x6F, 0x27), "not yet expired");
+    assert_eq!(d.next_due(), Some(hb + 50_000_001));
+    d.tick(hb + 50_000_001);
+    assert_eq!(d.joint_torque(hb + 50_000_001), 0.0);
+    assert!(is(d.statusword(), 0x4F, 0x08), "fault");
+    // EMCY 0x8130 (heartbeat error), error register generic + communication.
+    let e = d.pop_due(hb + 50_000_001, &r).unwrap();
+    assert_eq!(
+        (e.id(), e.data()),
+        (0x083, &[0x30, 0x81, 0x11, 0, 0, 0, 0, 0][..])
+    );
+}
+
+#[test]
+fn the_abort_connection_option_code_chooses_the_reaction() {
+    let r = JointReading::default();
+    let t = 5_000_000;
+    let late = t + WATCHDOG + 1;
+    // 0x6007 = 2 (2B 07 60 00 02 00): disable voltage → switch on disabled.
+    let mut d = drive();
+    set_rpdo_deadline(&mut d, 20);
+    assert_eq!(
+        sdo(&mut d, 0, [0x2B, 0x07, 0x60, 0x00, 0x02, 0x00, 0, 0]),
+        ack(0x6007, 0)
+    );
+    enabled(&mut d, t);
+    d.tick(late);
+    assert_eq!(d.joint_torque(late), 0.0);
+    assert!(is(d.statusword(), 0x4F, 0x40), "{:#06x}", d.statusword());
+    let e = d.pop_due(late, &r).unwrap();
+    assert_eq!(&e.data()[..2], &[0x50, 0x82]);
+    // 3: quick stop → no torque, then switch on disabled.
+    let mut d = drive();
+    set_rpdo_deadline(&mut d, 20);
+    sdo(&mut d, 0, [0x2B, 0x07, 0x60, 0x00, 0x03, 0x00, 0, 0]);
+    enabled(&mut d, t);
+    d.tick(late);
+    assert_eq!(d.joint_torque(late), 0.0);
+    assert!(!is(d.statusword(), 0x6F, 0x27));
+    // 0: no action — the drive keeps the torque (what the host must never configure).
+    let mut d = drive();
+    set_rpdo_deadline(&mut d, 20);
+    sdo(&mut d, 0, [0x2B, 0x07, 0x60, 0x00, 0x00, 0x00, 0, 0]);
+    enabled(&mut d, t);
+    d.tick(late);
+    assert!((d.joint_torque(late) + 1.0).abs() < 1e-12);
+    // Out of range (7): abort 0609 0030 (value range exceeded).
+    assert_eq!(
+        sdo(&mut d, 0, [0x2B, 0x07, 0x60, 0x00, 0x07, 0x00, 0, 0]),
+        [0x80, 0x07, 0x60, 0x00, 0x30, 0x00, 0x09, 0x06]
+    );
+}
+
+#[test]
+fn a_deadline_below_the_floor_is_stretched_to_it() {
+    let mut d = drive_with_floor(40_000_000);
+    set_rpdo_deadline(&mut d, 20);
+    let t = 5_000_000;
+    enabled(&mut d, t);
+    d.tick(t + 30_000_000);
+    assert!(is(d.statusword(), 0x6F, 0x27), "20 ms is stretched to 40");
+    d.tick(t + 40_000_001);
+    assert!(is(d.statusword(), 0x4F, 0x08));
 }

@@ -88,6 +88,7 @@ fn the_emulated_devices_allocate_nothing_per_cycle() {
         safe_mode: CanSafeMode::ZeroTorque,
         safe_torque_max: [10.0; 2],
         checks: stance_config::ReplyChecks::default(),
+        watchdog: Default::default(),
         joints: [joint(1, "AK10-9"), joint(2, "AK80-64")],
         sensors: Some(CanSensors {
             dbc_path: "x".into(),
@@ -193,6 +194,7 @@ fn the_cia402_emulation_allocates_nothing_per_frame() {
         safe_mode: CanSafeMode::ZeroTorque,
         safe_torque_max: [10.0; 2],
         checks: stance_config::ReplyChecks::default(),
+        watchdog: Default::default(),
         joints: [knee, ankle],
         sensors: None,
         log: None,

@@ -13,7 +13,8 @@
 //! safe_mode = "damping"        # damping | zero-torque
 //! safe_damping = [2.0, 1.0]    # knee, ankle (N·m·s/rad), with damping
 //! safe_torque_max = [10.0, 10.0] # |τ| safe mode sends at most (N·m); see can_checks.rs
-//!                              # for [can.checks], what a drive reply must satisfy
+//!                              # for [can.checks], what a drive reply must satisfy, and
+//!                              # can_watchdog.rs for [can.watchdog], the drives' own time-out
 //! log = "runs/{run_id}.candump" # candump -l record of every frame sent / received;
 //!                              # omit for none; relative to the working directory
 //! log_queue = 8192             # frames in flight to the log writer before drops count
@@ -52,6 +53,8 @@ use toml::Spanned;
 use crate::ConfigError;
 pub use crate::can_checks::{RawReplyChecks, ReplyChecks};
 use crate::can_checks::{pair, validate_checks};
+use crate::can_watchdog::validate_watchdog;
+pub use crate::can_watchdog::{DriveTimeoutReaction, DriveWatchdog, RawWatchdog};
 use crate::run::one_of;
 
 /// `can.safe_torque_max` when not given (N·m per joint, at most the torque limit): damping
@@ -122,6 +125,8 @@ pub struct RawCan {
     pub safe_torque_max: Option<Spanned<Vec<f64>>>,
     /// What a drive reply must satisfy to be believed.
     pub checks: Option<RawReplyChecks>,
+    /// `[can.watchdog]`.
+    pub watchdog: Option<RawWatchdog>,
     /// Frame log path template (`{run_id}` is replaced).
     pub log: Option<Spanned<String>>,
     /// Frame log queue capacity (frames).
@@ -330,6 +335,8 @@ pub struct CanConfig {
     pub safe_torque_max: [f64; N_JOINTS],
     /// What a drive reply must satisfy to be believed.
     pub checks: ReplyChecks,
+    /// The drives' own watch on can-io (configured on CiA 402 drives at start-up).
+    pub watchdog: DriveWatchdog,
     /// Knee (0) and ankle (1).
     pub joints: [CanJoint; N_JOINTS],
     /// DBC sensors, if any.
@@ -494,6 +501,12 @@ pub(crate) fn validate_can(
         ),
     )?;
     let checks = validate_checks(src, raw.checks.as_ref())?;
+    let cia402_nodes: Vec<u8> = [&knee, &ankle]
+        .iter()
+        .filter(|j| j.protocol == DriveProtocol::Cia402)
+        .map(|j| j.node_id)
+        .collect();
+    let watchdog = validate_watchdog(src, raw.watchdog.as_ref(), &cia402_nodes)?;
     let sensors = raw
         .sensors
         .as_ref()
@@ -510,6 +523,7 @@ pub(crate) fn validate_can(
         safe_mode,
         safe_torque_max,
         checks,
+        watchdog,
         joints: [knee, ankle],
         sensors,
         log,

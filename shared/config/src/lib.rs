@@ -15,6 +15,7 @@
 
 pub mod can;
 mod can_checks;
+mod can_watchdog;
 pub mod controller;
 mod error;
 pub mod force;
@@ -31,7 +32,7 @@ mod source;
 
 pub use can::{
     CanBackend, CanConfig, CanJoint, CanLogConfig, CanSafeMode, CanSensors, CanSignal,
-    DriveProtocol, ReplyChecks,
+    DriveProtocol, DriveTimeoutReaction, DriveWatchdog, ReplyChecks,
 };
 pub use controller::ControllerConfig;
 pub use error::ConfigError;

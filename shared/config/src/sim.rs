@@ -172,9 +172,15 @@ pub struct EmulationConfig {
     /// Without a command from every answering drive, the plant steps this long (ns) after
     /// its last step with what the drives apply on their own.
     pub step_timeout_ns: u64,
-    /// A drive that received no command for this long (ns) applies zero torque; until
-    /// then it keeps applying its last command (as AK firmware does).
+    /// An MIT drive that received no command for this long (ns) applies zero torque; until
+    /// then it keeps applying its last command (as AK firmware does with its CAN time-out
+    /// set on the drive). A CiA 402 drive instead honours the deadline and heartbeat
+    /// consumer time its host configured (`[can.watchdog]`), and none if it configured none.
     pub drive_watchdog_ns: u64,
+    /// The shortest CiA 402 deadline the emulated drives honour (ns): 0 in real time; in
+    /// lockstep the lockstep time-out, as a slow cycle there is not a dead host. Not read
+    /// from the file.
+    pub deadline_floor_ns: u64,
 }
 
 impl Default for EmulationConfig {
@@ -184,6 +190,7 @@ impl Default for EmulationConfig {
             reply_delay_ns: (100_000, 300_000),
             step_timeout_ns: 2_000_000,
             drive_watchdog_ns: 20_000_000,
+            deadline_floor_ns: 0,
         }
     }
 }
@@ -828,6 +835,7 @@ fn validate_emulation(
         reply_delay_ns,
         step_timeout_ns,
         drive_watchdog_ns,
+        deadline_floor_ns: d.deadline_floor_ns,
     })
 }
 

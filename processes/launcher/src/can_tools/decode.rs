@@ -290,6 +290,11 @@ fn cia402(d: &Devices, f: &CanFrame) -> Option<String> {
         _ => {}
     }
     let (base, node) = (id & 0x780, (id & 0x7F) as u8);
+    if base == 0x700 && node == d.host_node {
+        return Some(format!(
+            "can-io heartbeat (node {node}), watched by the drives"
+        ));
+    }
     let (joint, _) = d.cia402.iter().find(|(_, n)| *n == node)?;
     let what = match base {
         0x080 => "EMCY",

@@ -60,6 +60,9 @@ pub struct Devices {
     pub reply_id: u32,
     /// CiA 402 nodes: (joint, node id).
     pub cia402: Vec<(&'static str, u8)>,
+    /// can-io's heartbeat node id (`[can.watchdog] host_node_id`), which the CiA 402 drives
+    /// watch.
+    pub host_node: u8,
     /// DBC sensors.
     pub dbc: Option<DbcDevices>,
 }
@@ -158,6 +161,7 @@ impl Devices {
                 DriveProtocol::Cia402 => d.cia402.push((joint, c.node_id)),
             }
         }
+        d.host_node = can.watchdog.host_node_id;
         if let Some(s) = &can.sensors {
             let text = std::fs::read_to_string(&s.dbc_path).with_context(|| {
                 format!("can.sensors.dbc: cannot read {}", s.dbc_path.display())

@@ -23,17 +23,26 @@
 //!   reading at the time it leaves.
 //! - **Torque**: the target torque (per mille of rated) applied at the joint through the
 //!   `[can]` mapping, only in operation enabled with mode 10; zero otherwise.
-//! - **Watchdog**: once RPDOs flow, an enabled drive that receives none for the watchdog
-//!   time enters fault (EMCY 0x8250, RPDO time-out) and applies zero torque; the cause is
-//!   gone with the next RPDO, so a fault reset can clear it.
+//! - **Its watch on the host** (`stance_can::canopen::watchdog`), as the host configures it —
+//!   none out of the box, like a real drive: RPDO1's deadline (0x1400 sub 5, ms) once RPDOs
+//!   flow, and the heartbeat consumer (0x1016 sub 1) once the watched heartbeat has been
+//!   heard. When either expires in operation enabled, the drive reacts as 0x6007 says
+//!   (default 1): 1 fault (EMCY 0x8250 for the RPDO deadline, 0x8130 for the heartbeat;
+//!   the cause is gone with the next RPDO, so a fault reset can clear it), 2 disable
+//!   voltage, 3 quick stop, 0 nothing. It applies zero torque from the expiry on (except
+//!   with 0). Deadlines shorter than the floor given at construction are stretched to it
+//!   (lockstep: a slow cycle is not a dead host).
 //!
 //! Pure and allocation-free: time comes in as an argument (ns).
 
 use stance_can::CanFrame;
 use stance_can::canopen::sdo::{self, SdoRequest};
+use stance_can::canopen::watchdog::{
+    ABORT_CONNECTION, AbortConnection, CONSUMER_HEARTBEAT, decode_consumer_heartbeat_entry,
+};
 use stance_can::canopen::{Emcy, NmtCommand, NmtState, NodeId, SdoAbortCode, cob, decode_nmt};
 use stance_can::cia402::drive::DriveModel;
-use stance_can::cia402::{DriveState, object};
+use stance_can::cia402::{DriveState, controlword as cw, object};
 
 use super::mit_drive::{DriveMapping, JointReading};
 
@@ -41,6 +50,10 @@ use super::mit_drive::{DriveMapping, JointReading};
 pub const DEVICE_TYPE: u32 = 0x0002_0192;
 /// EMCY error code of an RPDO time-out (CiA 301: 0x8250).
 pub const EMCY_RPDO_TIMEOUT: u16 = 0x8250;
+/// EMCY error code of a heartbeat (life guard) error (CiA 301: 0x8130).
+pub const EMCY_HEARTBEAT: u16 = 0x8130;
+/// 0x6007 out of the box: fault.
+const DEFAULT_ABORT_CONNECTION: i16 = 1;
 /// Cyclic synchronous torque.
 const CST: i8 = 10;
 /// Frames waiting to leave, at most.
@@ -63,6 +76,8 @@ pub enum Cia402Effect {
     Rpdo,
     /// An RPDO outside operational: ignored.
     Ignored,
+    /// The watched host heartbeat.
+    Heartbeat,
 }
 
 /// One PDO's communication and mapping parameters.
@@ -71,6 +86,8 @@ struct Pdo {
     /// COB-ID; bit 31 set = not valid.
     cob_id: u32,
     transmission: u8,
+    /// Sub 5 (ms): for an RPDO its deadline, 0 = none.
+    event_timer_ms: u16,
     map: [u32; 8],
     n: u8,
 }
@@ -84,6 +101,7 @@ impl Pdo {
         Self {
             cob_id: if valid { cob_id } else { cob_id | 0x8000_0000 },
             transmission: 255,
+            event_timer_ms: 0,
             map,
             n: u8::from(first.is_some()),
         }
@@ -121,7 +139,7 @@ pub struct Cia402DriveEmu {
     map: DriveMapping,
     counts_per_rev: u32,
     rated_mnm: u32,
-    watchdog_ns: u64,
+    deadline_floor_ns: u64,
     nmt: NmtState,
     model: DriveModel,
     target_torque: i16,
@@ -132,6 +150,11 @@ pub struct Cia402DriveEmu {
     heartbeat_ms: u16,
     heartbeat_next: Option<u64>,
     last_rpdo_ns: Option<u64>,
+    /// 0x1016 sub 1: the host heartbeat watched.
+    consumer_heartbeat: u32,
+    last_host_heartbeat_ns: Option<u64>,
+    /// 0x6007.
+    abort_connection: i16,
     watchdog_fault: bool,
     fresh: bool,
     outbox: [Option<(u64, u64, Out)>; OUTBOX],
@@ -160,13 +183,14 @@ fn mappable(kind_rpdo: bool, entry: u32) -> bool {
 impl Cia402DriveEmu {
     /// A powered drive (NMT pre-operational, switch on disabled, default map) with node id
     /// `node`, the joint mapping, its encoder's increments per revolution of the drive
-    /// shaft, its rated torque 0x6076 (mN·m, > 0) and the RPDO watchdog (ns).
+    /// shaft, its rated torque 0x6076 (mN·m, > 0) and the shortest deadline it honours (ns;
+    /// 0 in real time).
     pub fn new(
         node: NodeId,
         map: DriveMapping,
         counts_per_rev: u32,
         rated_torque_mnm: u32,
-        watchdog_ns: u64,
+        deadline_floor_ns: u64,
     ) -> Self {
         let n = |k| u32::from(node.get()) + k;
         let mut model = DriveModel::new();
@@ -176,7 +200,7 @@ impl Cia402DriveEmu {
             map,
             counts_per_rev: counts_per_rev.max(1),
             rated_mnm: rated_torque_mnm.max(1),
-            watchdog_ns,
+            deadline_floor_ns,
             nmt: NmtState::PreOperational,
             model,
             target_torque: 0,
@@ -192,6 +216,9 @@ impl Cia402DriveEmu {
             heartbeat_ms: 0,
             heartbeat_next: None,
             last_rpdo_ns: None,
+            consumer_heartbeat: 0,
+            last_host_heartbeat_ns: None,
+            abort_connection: DEFAULT_ABORT_CONNECTION,
             watchdog_fault: false,
             fresh: false,
             outbox: [None; OUTBOX],
@@ -255,7 +282,8 @@ impl Cia402DriveEmu {
         self.dropped
     }
 
-    /// Whether `f` is for this drive (NMT, SYNC, its SDO requests or a valid RPDO id).
+    /// Whether `f` is for this drive (NMT, SYNC, its SDO requests, a valid RPDO id or the
+    /// heartbeat it watches).
     pub fn addressed(&self, f: &CanFrame) -> bool {
         if f.is_error() || f.is_extended() || f.is_remote() {
             return false;
@@ -265,6 +293,44 @@ impl Cia402DriveEmu {
             || id == cob::SYNC
             || id == cob::sdo_request(self.node)
             || self.rpdo.iter().any(|p| p.valid() && p.cob_id == id)
+            || self.watched_heartbeat_id() == Some(id)
+    }
+
+    /// The COB-ID of the heartbeat 0x1016 watches, if any.
+    fn watched_heartbeat_id(&self) -> Option<u32> {
+        decode_consumer_heartbeat_entry(self.consumer_heartbeat).map(|(n, _)| 0x700 + u32::from(n))
+    }
+
+    fn stretched(&self, ms: u16) -> u64 {
+        (u64::from(ms) * 1_000_000).max(self.deadline_floor_ns)
+    }
+
+    /// When the host's time is up, if it is watched and heard from: the RPDO deadline's and
+    /// the heartbeat's expiry (ns), each `None` when not armed.
+    fn expiries(&self) -> [Option<u64>; 2] {
+        let rpdo = self
+            .last_rpdo_ns
+            .filter(|_| self.rpdo[0].event_timer_ms > 0)
+            .map(|t| t.saturating_add(self.stretched(self.rpdo[0].event_timer_ms)));
+        let heartbeat = decode_consumer_heartbeat_entry(self.consumer_heartbeat)
+            .zip(self.last_host_heartbeat_ns)
+            .map(|((_, ms), t)| t.saturating_add(self.stretched(ms)));
+        [rpdo, heartbeat]
+    }
+
+    /// Whether the host's time is up at `now_ns` (and the drive reacts to it).
+    fn host_lost(&self, now_ns: u64) -> Option<u16> {
+        if self.abort_connection == 0 {
+            return None;
+        }
+        let [rpdo, heartbeat] = self.expiries();
+        if rpdo.is_some_and(|t| now_ns > t) {
+            Some(EMCY_RPDO_TIMEOUT)
+        } else if heartbeat.is_some_and(|t| now_ns > t) {
+            Some(EMCY_HEARTBEAT)
+        } else {
+            None
+        }
     }
 
     fn push(&mut self, due: u64, out: Out) {
@@ -332,14 +398,28 @@ impl Cia402DriveEmu {
         self.nmt = to;
     }
 
-    /// Lets time pass to `now_ns`: the RPDO watchdog and the heartbeat producer.
+    /// Lets time pass to `now_ns`: the RPDO deadline and the heartbeat consumer.
     pub fn tick(&mut self, now_ns: u64) {
-        if let Some(t) = self.last_rpdo_ns
-            && self.model.torque_enabled()
-            && now_ns.saturating_sub(t) > self.watchdog_ns
-        {
-            self.watchdog_fault = true;
-            self.raise_fault(EMCY_RPDO_TIMEOUT, now_ns);
+        if !self.model.torque_enabled() {
+            return;
+        }
+        let Some(code) = self.host_lost(now_ns) else {
+            return;
+        };
+        match AbortConnection::from_code(self.abort_connection) {
+            Some(AbortConnection::Fault) => {
+                self.watchdog_fault = true;
+                self.raise_fault(code, now_ns);
+            }
+            Some(AbortConnection::DisableVoltage) => {
+                self.emcy(code, now_ns);
+                self.set_controlword(cw::DISABLE_VOLTAGE, now_ns);
+            }
+            Some(AbortConnection::QuickStop) => {
+                self.emcy(code, now_ns);
+                self.set_controlword(cw::QUICK_STOP, now_ns);
+            }
+            Some(AbortConnection::NoAction) | None => {}
         }
     }
 
@@ -382,6 +462,13 @@ impl Cia402DriveEmu {
                 }
             }
             return Cia402Effect::Sync;
+        }
+        if self.watched_heartbeat_id() == Some(id) {
+            if f.len() != 1 {
+                return Cia402Effect::Malformed;
+            }
+            self.last_host_heartbeat_ns = Some(now_ns);
+            return Cia402Effect::Heartbeat;
         }
         if id == cob::sdo_request(self.node) {
             let Ok(req) = sdo::parse_request(f, self.node) else {
@@ -445,12 +532,15 @@ impl Cia402DriveEmu {
                     self.map,
                     self.counts_per_rev,
                     self.rated_mnm,
-                    self.watchdog_ns,
+                    self.deadline_floor_ns,
                 );
                 self.tpdo = fresh.tpdo;
+                self.consumer_heartbeat = 0;
+                self.last_host_heartbeat_ns = None;
                 if cmd == NmtCommand::ResetNode {
                     self.model = fresh.model;
                     self.target_torque = 0;
+                    self.abort_connection = DEFAULT_ABORT_CONNECTION;
                     self.heartbeat_ms = 0;
                     self.heartbeat_next = None;
                 }
@@ -544,9 +634,10 @@ impl Cia402DriveEmu {
                 .get(k)
                 .ok_or(A::NoObject)?;
             return match (mapping, sub) {
-                (false, 0) => Ok((2, 1)),
+                (false, 0) => Ok((if rx { 5 } else { 2 }, 1)),
                 (false, 1) => Ok((p.cob_id, 4)),
                 (false, 2) => Ok((u32::from(p.transmission), 1)),
+                (false, 5) if rx => Ok((u32::from(p.event_timer_ms), 2)),
                 (true, 0) => Ok((u32::from(p.n), 1)),
                 (true, 1..=8) => Ok((p.map.get(usize::from(sub - 1)).copied().unwrap_or(0), 4)),
                 _ => Err(A::NoSubindex),
@@ -561,6 +652,12 @@ impl Cia402DriveEmu {
         };
         let enabled = self.model.torque_enabled();
         match index {
+            CONSUMER_HEARTBEAT => match sub {
+                0 => Ok((1, 1)),
+                1 => Ok((self.consumer_heartbeat, 4)),
+                _ => Err(A::NoSubindex),
+            },
+            ABORT_CONNECTION => one(u32::from(self.abort_connection as u16), 2),
             0x1000 => one(DEVICE_TYPE, 4),
             0x1001 => one(u32::from(self.model.state() == DriveState::Fault), 1),
             0x1017 => one(u32::from(self.heartbeat_ms), 2),
@@ -633,6 +730,11 @@ impl Cia402DriveEmu {
                 p.transmission = v as u8;
                 Ok(())
             }
+            (false, 5) if rx => {
+                need(2)?;
+                p.event_timer_ms = v as u16;
+                Ok(())
+            }
             (true, 0) => {
                 need(1)?;
                 if p.valid() {
@@ -683,7 +785,22 @@ impl Cia402DriveEmu {
         if let Some((rx, mapping, k)) = self.pdo_of(index) {
             return self.write_pdo(rx, mapping, k, sub, v, len);
         }
+        if index == CONSUMER_HEARTBEAT && !pdo {
+            return match sub {
+                0 => Err(A::ReadOnly),
+                1 if len > 4 => Err(A::LengthTooHigh),
+                1 if len < 4 => Err(A::LengthTooLow),
+                1 => {
+                    self.consumer_heartbeat = v;
+                    // Monitoring starts with the first heartbeat after the change.
+                    self.last_host_heartbeat_ns = None;
+                    Ok(())
+                }
+                _ => Err(A::NoSubindex),
+            };
+        }
         let (writable, size) = match index {
+            ABORT_CONNECTION => (true, 2),
             0x1000 => (false, 4),
             0x1001 => (false, 1),
             0x1017 => (true, 2),
@@ -716,6 +833,13 @@ impl Cia402DriveEmu {
                 self.heartbeat_next = (self.heartbeat_ms > 0)
                     .then(|| now_ns.saturating_add(u64::from(self.heartbeat_ms) * 1_000_000));
             }
+            ABORT_CONNECTION => {
+                let code = v as u16 as i16;
+                if AbortConnection::from_code(code).is_none() {
+                    return Err(A::ValueRange);
+                }
+                self.abort_connection = code;
+            }
             object::CONTROLWORD => self.set_controlword(v as u16, now_ns),
             object::MODES_OF_OPERATION => {
                 if v as u8 as i8 != CST {
@@ -729,11 +853,9 @@ impl Cia402DriveEmu {
     }
 
     /// The joint torque (N·m) the drive applies: the target torque in operation enabled
-    /// with mode CST while NMT operational and the watchdog has not expired; else zero.
+    /// with mode CST while NMT operational and its host is not lost; else zero.
     pub fn joint_torque(&self, now_ns: u64) -> f64 {
-        let expired = self
-            .last_rpdo_ns
-            .is_some_and(|t| now_ns.saturating_sub(t) > self.watchdog_ns);
+        let expired = self.host_lost(now_ns).is_some();
         if !self.model.torque_enabled()
             || self.model.mode_display() != CST
             || self.nmt != NmtState::Operational
@@ -793,18 +915,19 @@ impl Cia402DriveEmu {
         }
     }
 
-    /// When something is next due: a frame, a heartbeat or the watchdog's expiry.
+    /// When something is next due: a frame, a heartbeat or the host's time running out.
     pub fn next_due(&self) -> Option<u64> {
-        let watchdog = self
-            .last_rpdo_ns
-            .filter(|_| self.model.torque_enabled())
-            .map(|t| t.saturating_add(self.watchdog_ns).saturating_add(1));
+        let watching = self.model.torque_enabled() && self.abort_connection != 0;
+        let [rpdo, heartbeat] = self
+            .expiries()
+            .map(|t| t.filter(|_| watching).map(|t| t.saturating_add(1)));
         self.outbox
             .iter()
             .flatten()
             .map(|(due, _, _)| *due)
             .chain(self.heartbeat_next)
-            .chain(watchdog)
+            .chain(rpdo)
+            .chain(heartbeat)
             .min()
     }
 }

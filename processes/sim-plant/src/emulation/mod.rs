@@ -8,8 +8,11 @@
 //! operational (CiA 402) has received a command since the last step — the cycle's commands:
 //! MIT command frames, CiA 402 RPDOs (the cycle's SYNC follows them) — or, when they do not come (can-io
 //! dead, a cycle lost), `step_timeout` after the last step with what real drives would apply
-//! on their own: their last command until their watchdog expires, then zero torque (a CiA
-//! 402 drive also enters fault, with EMCY 0x8250). Until the first full set of commands
+//! on their own: an MIT drive its last command until its CAN time-out (set on the drive:
+//! `sim.emulation.drive_watchdog_us`) expires, then zero torque; a CiA 402 drive its last
+//! command until the RPDO deadline or heartbeat consumer time its host configured expires,
+//! then what its 0x6007 says (can-io's `[can.watchdog]`; fault with EMCY 0x8250 by default),
+//! and its last command for ever if the host configured none. Until the first full set of commands
 //! (can-io's start-up zero torques) the plant does not move; that set releases the leg
 //! without a step and the initial state's sensor frames go out, so can-io's cycle k reads
 //! the state the direct plant's cycle k reads; the step time-out runs from the first
@@ -209,7 +212,7 @@ impl Emulator {
                         map,
                         cpr,
                         rated,
-                        emu.drive_watchdog_ns,
+                        emu.deadline_floor_ns,
                     ))
                 }
             });

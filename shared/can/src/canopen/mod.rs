@@ -1,11 +1,13 @@
 //! CANopen (CiA 301): node ids and COB-IDs, NMT, SYNC, heartbeat, EMCY, expedited SDO,
-//! and PDO mapping and packing for a CiA 402 drive in cyclic synchronous torque.
+//! PDO mapping and packing for a CiA 402 drive in cyclic synchronous torque, and the drive's
+//! own watch on its host ([`watchdog`]).
 
 mod abort;
 mod emcy;
 pub mod nmt;
 pub mod pdo;
 pub mod sdo;
+pub mod watchdog;
 
 pub use abort::SdoAbortCode;
 pub use emcy::{Emcy, EmcyClass};

@@ -1,0 +1,175 @@
+//! `[can.watchdog]`: the drives' own watch on can-io, so that a can-io that dies (killed,
+//! hung, its computer off) costs at most a configured time. Every field is optional.
+//!
+//! ```toml
+//! [can.watchdog]
+//! rpdo_timeout_ms = 20          # CiA 402: RPDO1 deadline (0x1400 sub 5): no command this long → on_timeout
+//! heartbeat_ms = 10             # CiA 402: can-io's heartbeat 0x700 + host_node_id, this often
+//! heartbeat_timeout_ms = 50     # CiA 402: the drive's consumer time for it (0x1016 sub 1), ≥ 2 heartbeats
+//! host_node_id = 127            # can-io's heartbeat node id (not a drive's)
+//! on_timeout = "fault"          # CiA 402 0x6007: fault | disable-voltage | quick-stop
+//! ```
+//!
+//! CiA 402 drives get these at start-up over SDO, each write checked. MIT (AK) drives have
+//! no CAN object for their time-out: it is set on the drive over its serial set-up menu
+//! (`set_can_time_out`, in the drive's control cycles; 0 = none, the factory setting), and
+//! can-io says so at start-up.
+
+use serde::Deserialize;
+use toml::Spanned;
+
+use crate::ConfigError;
+use crate::can::int;
+use crate::source::Source;
+
+/// `[can.watchdog]` as written.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawWatchdog {
+    /// ms.
+    pub rpdo_timeout_ms: Option<Spanned<i64>>,
+    /// ms.
+    pub heartbeat_ms: Option<Spanned<i64>>,
+    /// ms.
+    pub heartbeat_timeout_ms: Option<Spanned<i64>>,
+    /// Node id.
+    pub host_node_id: Option<Spanned<i64>>,
+    /// fault | disable-voltage | quick-stop.
+    pub on_timeout: Option<Spanned<String>>,
+}
+
+/// What a CiA 402 drive does when can-io's commands or heartbeat stop (its 0x6007).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DriveTimeoutReaction {
+    /// Fault (fault reaction, then fault; zero torque).
+    Fault,
+    /// Disable voltage (power stage off at once: the joint goes limp).
+    DisableVoltage,
+    /// Quick stop (the drive's quick-stop ramp, then switch on disabled).
+    QuickStop,
+}
+
+impl DriveTimeoutReaction {
+    /// The config spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Fault => "fault",
+            Self::DisableVoltage => "disable-voltage",
+            Self::QuickStop => "quick-stop",
+        }
+    }
+}
+
+/// `[can.watchdog]`, validated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DriveWatchdog {
+    /// RPDO1 deadline of each CiA 402 drive (ms, 1..=1000).
+    pub rpdo_timeout_ms: u16,
+    /// can-io's heartbeat period (ms, 1..=1000).
+    pub heartbeat_ms: u16,
+    /// The drives' consumer time for can-io's heartbeat (ms, ≥ 2 · heartbeat_ms, ≤ 10 000).
+    pub heartbeat_timeout_ms: u16,
+    /// can-io's heartbeat node id (1..=127, no drive's).
+    pub host_node_id: u8,
+    /// The drives' reaction.
+    pub on_timeout: DriveTimeoutReaction,
+}
+
+impl Default for DriveWatchdog {
+    /// 20 ms without a command or 50 ms without a heartbeat (sent every 10 ms) → fault.
+    fn default() -> Self {
+        Self {
+            rpdo_timeout_ms: 20,
+            heartbeat_ms: 10,
+            heartbeat_timeout_ms: 50,
+            host_node_id: 127,
+            on_timeout: DriveTimeoutReaction::Fault,
+        }
+    }
+}
+
+/// Validates `[can.watchdog]` (absent: the defaults); `drive_nodes` are the CiA 402
+/// joints' node ids, which can-io's heartbeat id must not take.
+pub(crate) fn validate_watchdog(
+    src: &Source<'_>,
+    raw: Option<&RawWatchdog>,
+    drive_nodes: &[u8],
+) -> Result<DriveWatchdog, ConfigError> {
+    let d = DriveWatchdog::default();
+    let Some(raw) = raw else {
+        if drive_nodes.contains(&d.host_node_id) {
+            return Err(src.error(
+                "can.watchdog.host_node_id",
+                format!(
+                    "the default {} is a drive's node id: set [can.watchdog] host_node_id to a free node id 1..=127",
+                    d.host_node_id
+                ),
+            ));
+        }
+        return Ok(d);
+    };
+    let rpdo_timeout_ms = int(
+        src,
+        &raw.rpdo_timeout_ms,
+        "can.watchdog.rpdo_timeout_ms",
+        (1, 1000),
+        i64::from(d.rpdo_timeout_ms),
+        "ms",
+    )?;
+    let heartbeat_ms = int(
+        src,
+        &raw.heartbeat_ms,
+        "can.watchdog.heartbeat_ms",
+        (1, 1000),
+        i64::from(d.heartbeat_ms),
+        "ms",
+    )?;
+    let heartbeat_timeout_ms = int(
+        src,
+        &raw.heartbeat_timeout_ms,
+        "can.watchdog.heartbeat_timeout_ms",
+        (2 * heartbeat_ms, 10_000),
+        i64::from(d.heartbeat_timeout_ms).max(2 * heartbeat_ms),
+        "ms (at least two of can-io's heartbeats, can.watchdog.heartbeat_ms)",
+    )?;
+    let host_node_id = int(
+        src,
+        &raw.host_node_id,
+        "can.watchdog.host_node_id",
+        (1, 127),
+        i64::from(d.host_node_id),
+        "(a CANopen node id)",
+    )? as u8;
+    if drive_nodes.contains(&host_node_id) {
+        let span = raw.host_node_id.as_ref().map(Spanned::span);
+        let msg = format!(
+            "{host_node_id} is a CiA 402 drive's node id ({drive_nodes:?}): can-io's heartbeat needs a free node id 1..=127"
+        );
+        return Err(match span {
+            Some(s) => src.error_at(s, "can.watchdog.host_node_id", msg),
+            None => src.error("can.watchdog.host_node_id", msg),
+        });
+    }
+    let on_timeout = match &raw.on_timeout {
+        None => d.on_timeout,
+        Some(v) => match v.get_ref().as_str() {
+            "fault" => DriveTimeoutReaction::Fault,
+            "disable-voltage" => DriveTimeoutReaction::DisableVoltage,
+            "quick-stop" => DriveTimeoutReaction::QuickStop,
+            other => {
+                return Err(src.error_at(
+                    v.span(),
+                    "can.watchdog.on_timeout",
+                    format!("{other:?} is not allowed: fault | disable-voltage | quick-stop"),
+                ));
+            }
+        },
+    };
+    Ok(DriveWatchdog {
+        rpdo_timeout_ms: rpdo_timeout_ms as u16,
+        heartbeat_ms: heartbeat_ms as u16,
+        heartbeat_timeout_ms: heartbeat_timeout_ms as u16,
+        host_node_id,
+        on_timeout,
+    })
+}
