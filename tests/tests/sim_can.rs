@@ -661,6 +661,110 @@ fn a_drive_that_stops_answering_puts_the_leg_in_safe_mode_and_is_named() {
     assert!(late.iter().all(|t| t.applied_torque[1] == 0.0));
 }
 
+/// A panic in can-io's cycle (injected at cycle 2500, 2.5 s of simulated time) still sends
+/// every drive its shutdown frames — zero torque, then "exit motor mode" — before can-io
+/// exits: the plant's truth has zero applied torque within two plant steps, not after the
+/// drives' 20 ms time-out, and the run ends as a critical failure naming the panic.
+#[test]
+fn a_panic_in_the_can_io_cycle_still_sends_every_drive_its_shutdown_frames() {
+    built();
+    let dir = scratch_dir("sim-can-panic");
+    const PANIC_AT: u64 = 2500;
+    let cfg = variant(&dir, |t| {
+        let head = "name = \"can-io\"\nrole = \"can-io\"\nbinary = \"stance-can-io\"\n";
+        assert!(t.contains(head));
+        t.replace(
+            head,
+            &format!("{head}args = [\"--inject-panic-at-cycle\", \"{PANIC_AT}\"]\n"),
+        )
+    });
+    let run_id = format!("simcanpanic{}", std::process::id());
+    let mut child = stance(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--run-id",
+        &run_id,
+        "--duration",
+        "8",
+        "--set",
+        "record.enabled=false",
+    ]);
+    let mut o = Observer::open(&run_id);
+    let end = Instant::now() + Duration::from_secs(30);
+    while child.try_wait().unwrap().is_none() && Instant::now() < end {
+        o.for_a_while(Duration::from_millis(50));
+    }
+    let (code, stdout, stderr) = finish(child);
+    o.drain();
+    assert_eq!(
+        code, 2,
+        "a critical failure\nstdout: {stdout}\nstderr: {stderr}"
+    );
+    assert!(
+        stderr.contains(&format!("the cycle panicked in cycle {PANIC_AT}"))
+            && stderr.contains("were sent to every drive"),
+        "{stderr}"
+    );
+    // The last frames can-io sent each drive: a zero-torque command, then exit motor mode.
+    for id in [1u32, 2] {
+        let sent: Vec<&stance_msgs::CanFrame> =
+            o.seen.drive_frames.iter().filter(|f| f.id == id).collect();
+        assert!(sent.len() > 2000, "drive {id}: {} frames seen", sent.len());
+        let last = sent[sent.len() - 1];
+        let before = sent[sent.len() - 2];
+        assert_eq!(
+            last.data[..8],
+            [0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFD],
+            "drive {id}"
+        );
+        // MIT torque command with kp = kd = 0 and t = 0: the 12-bit torque at mid-range
+        // (0x7FF of 0xFFF for a symmetric range), kp and kd counts zero.
+        let t12 = (u16::from(before.data[6] & 0x0F) << 8) | u16::from(before.data[7]);
+        let kp = (u16::from(before.data[3] & 0x0F) << 8) | u16::from(before.data[4]);
+        let kd = (u16::from(before.data[5]) << 4) | u16::from(before.data[6] >> 4);
+        assert_eq!((kp, kd), (0, 0), "drive {id}: {:02x?}", &before.data[..8]);
+        assert!(
+            (2046..=2048).contains(&t12),
+            "drive {id}: torque count {t12}"
+        );
+    }
+    // The plant: torque until the panic; from the first step after it (the shutdown's zero
+    // command), zero — a drive left on its last command would hold it for its 20 ms
+    // time-out, on the plant's 2 ms time-out steps (as it did before can-io caught panics).
+    // Truth k is stamped k ms: the step of cycle k's command.
+    let sim_s = |t: &SimTruth| t.header.stamp_ns as f64 * 1e-9;
+    let panic_s = PANIC_AT as f64 * 1e-3;
+    let before: Vec<&SimTruth> = o
+        .seen
+        .truth
+        .iter()
+        .filter(|t| sim_s(t) > panic_s - 0.1 && sim_s(t) < panic_s - 0.0005)
+        .collect();
+    assert!(
+        before.iter().any(|t| t.applied_torque != [0.0, 0.0]),
+        "the leg was under torque before the panic"
+    );
+    let after: Vec<&SimTruth> = o
+        .seen
+        .truth
+        .iter()
+        .filter(|t| sim_s(t) >= panic_s - 0.0005)
+        .collect();
+    assert!(
+        !after.is_empty(),
+        "no plant step after the panic: the shutdown's zero command never reached the plant"
+    );
+    for t in &after {
+        assert_eq!(
+            t.applied_torque,
+            [0.0, 0.0],
+            "{:.3} s: torque after the panic",
+            sim_s(t)
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// The shipped sim-can file with `edit` applied, validated (binaries pointed at /bin/true).
 fn load_variant(edit: impl Fn(String) -> String) -> Result<stance_config::RunConfig, String> {
     let path = config_dir().join("sim-can.toml");

@@ -4,7 +4,9 @@
 //! command of the cycle until the deadline, and sends the torques the safety authority
 //! allows. Every safety transition is logged (naming the drive at fault) and published in
 //! `health`. On shutdown the drives are sent zero torque and "exit motor mode" (MIT) or
-//! "disable voltage" and NMT stop (CiA 402).
+//! "disable voltage" and NMT stop (CiA 402) — also when the cycle panics: the panic is
+//! caught, those frames go out, and can-io exits with an error naming it (a SIGKILL or a
+//! power loss leaves it to the drives' own time-out, `[can.watchdog]`).
 
 use std::process::ExitCode;
 
@@ -23,6 +25,9 @@ use stance_config::{LoopConfig, SimClock, SimConfig, SimDevices};
 use stance_msgs::{Command, ProcessState, Role, SensorsRaw};
 use stance_process::{ProcessArgs, ProcessContext};
 use stance_rt::{LatencyStats, MonotonicClock, PeriodicLoop};
+
+/// The cycle's panic, kept by the panic hook until the drives have their shutdown frames.
+static PANIC_REPORT: std::sync::Mutex<Option<String>> = std::sync::Mutex::new(None);
 
 /// Latency percentiles go into `health` every this many cycles (the HDR query walks the
 /// histogram).
@@ -82,6 +87,10 @@ impl Pacing {
 struct Args {
     #[command(flatten)]
     common: ProcessArgs,
+    /// Fault injection for the safety tests: panic in cycle N, to check that the drives
+    /// still get their shutdown frames.
+    #[arg(long, hide = true, value_name = "N")]
+    inject_panic_at_cycle: Option<u64>,
 }
 
 fn main() -> ExitCode {
@@ -114,13 +123,25 @@ fn run(args: &Args) -> anyhow::Result<()> {
     let done = match can.backend {
         CanBackend::Virtual => {
             let bus = VirtualBus::open(&ctx.ipc, &can.bus, Role::CanIo, 0, ctx.wait_strategy())?;
-            run_with(&mut ctx, LoggingBus::new(bus, rec), parts, &can)
+            run_with(
+                &mut ctx,
+                LoggingBus::new(bus, rec),
+                parts,
+                &can,
+                args.inject_panic_at_cycle,
+            )
         }
         CanBackend::SocketCan => {
             let bus = SocketCanBus::open(&can.bus).with_context(|| {
                 format!("can.bus: cannot open SocketCAN interface {:?}", can.bus)
             })?;
-            run_with(&mut ctx, LoggingBus::new(bus, rec), parts, &can)
+            run_with(
+                &mut ctx,
+                LoggingBus::new(bus, rec),
+                parts,
+                &can,
+                args.inject_panic_at_cycle,
+            )
         }
     };
     if let Some(log) = log {
@@ -143,6 +164,7 @@ fn run_with<B: Bus>(
     mut bus: LoggingBus<B>,
     mut parts: stance_can_io::setup::Parts,
     can: &stance_config::CanConfig,
+    inject_panic_at: Option<u64>,
 ) -> anyhow::Result<()> {
     let lp = ctx.run.loop_;
     bring_up(
@@ -213,70 +235,100 @@ fn run_with<B: Bus>(
         None
     };
     let mut readers_given_up = 0u64;
-    while !ctx.term.is_raised() && pacing.stop_after.is_none_or(|n| k < n) {
-        if !pacing.lockstep {
-            periodic.wait_next();
+    // A panic in the cycle must not leave the drives on their last torque: it is caught here
+    // and the shutdown frames below go out. Only the drives and the bus are used after it.
+    // The hook only keeps the message and its location, printed once the frames are out: no
+    // backtrace, whose capture alone took 82 ms here (debug build, RUST_BACKTRACE=1) while
+    // the drives held the last torque.
+    std::panic::set_hook(Box::new(|info| {
+        let report = info.to_string();
+        if let Ok(mut p) = PANIC_REPORT.lock() {
+            *p = Some(report);
         }
-        if let Some(gate) = acks.as_mut()
-            && let stance_process::AckWait::GaveUp(_) = gate.wait(k, pacing.command_wait_ns)
-        {
-            readers_given_up += 1;
+    }));
+    let looped = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        while !ctx.term.is_raised() && pacing.stop_after.is_none_or(|n| k < n) {
+            if inject_panic_at == Some(k) {
+                panic!("injected at cycle {k} (--inject-panic-at-cycle)");
+            }
+            if !pacing.lockstep {
+                periodic.wait_next();
+            }
+            if let Some(gate) = acks.as_mut()
+                && let stance_process::AckWait::GaveUp(_) = gate.wait(k, pacing.command_wait_ns)
+            {
+                readers_given_up += 1;
+            }
+            let t_k = MonotonicClock::now();
+            let mut raw = *cycle.sense(k, t_k, t_k + pacing.reply_wait_ns());
+            if let Some(p) = pacing.period_ns {
+                raw.header.stamp_ns = k.saturating_mul(p);
+            }
+            raw.header.publish_ns = MonotonicClock::now();
+            let published = sensors.publish(&raw).is_ok();
+            let cmd = if published {
+                commands
+                    .wait_until(t_k + pacing.command_wait_ns, |c| c.header.seq == k)
+                    .ok()
+                    .flatten()
+            } else {
+                None
+            };
+            if cmd.is_some() {
+                last_latency_ns = MonotonicClock::now().saturating_sub(t_k);
+                e2e.record(last_latency_ns);
+            }
+            let out = cycle.act(k, cmd.as_ref());
+            let state = cycle.authority().health_state(&out);
+            if state != last_state {
+                transitions.send(Transition {
+                    k,
+                    from: last_state.0,
+                    to: state.0,
+                    detail: state.1,
+                    drives: cycle.statuses(),
+                });
+                last_state = state;
+            }
+            let c = cycle.authority().counters();
+            ctx.health.set_state(state.0, state.1);
+            let h = ctx.health.health_mut();
+            h.header.seq = k;
+            h.cycles = k + 1;
+            h.deadline_misses = c.missing;
+            h.rejected_inputs = c.rejected;
+            h.safe_entries = c.safe_entries;
+            // Missing drive replies and frames the frame log could not take.
+            h.dropped_samples = cycle.counters().missing_replies + cycle.bus_mut().log_dropped();
+            if (k + 1).is_multiple_of(LATENCY_EVERY) {
+                ctx.health.set_latency(last_latency_ns, &e2e);
+            } else {
+                ctx.health.health_mut().last_latency_ns = last_latency_ns;
+            }
+            ctx.health.publish(MonotonicClock::now());
+            k += 1;
         }
-        let t_k = MonotonicClock::now();
-        let mut raw = *cycle.sense(k, t_k, t_k + pacing.reply_wait_ns());
-        if let Some(p) = pacing.period_ns {
-            raw.header.stamp_ns = k.saturating_mul(p);
-        }
-        raw.header.publish_ns = MonotonicClock::now();
-        let published = sensors.publish(&raw).is_ok();
-        let cmd = if published {
-            commands
-                .wait_until(t_k + pacing.command_wait_ns, |c| c.header.seq == k)
-                .ok()
-                .flatten()
-        } else {
-            None
-        };
-        if cmd.is_some() {
-            last_latency_ns = MonotonicClock::now().saturating_sub(t_k);
-            e2e.record(last_latency_ns);
-        }
-        let out = cycle.act(k, cmd.as_ref());
-        let state = cycle.authority().health_state(&out);
-        if state != last_state {
-            transitions.send(Transition {
-                k,
-                from: last_state.0,
-                to: state.0,
-                detail: state.1,
-                drives: cycle.statuses(),
-            });
-            last_state = state;
-        }
-        let c = cycle.authority().counters();
-        ctx.health.set_state(state.0, state.1);
-        let h = ctx.health.health_mut();
-        h.header.seq = k;
-        h.cycles = k + 1;
-        h.deadline_misses = c.missing;
-        h.rejected_inputs = c.rejected;
-        h.safe_entries = c.safe_entries;
-        // Missing drive replies and frames the frame log could not take.
-        h.dropped_samples = cycle.counters().missing_replies + cycle.bus_mut().log_dropped();
-        if (k + 1).is_multiple_of(LATENCY_EVERY) {
-            ctx.health.set_latency(last_latency_ns, &e2e);
-        } else {
-            ctx.health.health_mut().last_latency_ns = last_latency_ns;
-        }
-        ctx.health.publish(MonotonicClock::now());
-        k += 1;
-    }
-    ctx.health.set_latency(last_latency_ns, &e2e);
+    }));
     for d in *cycle.drives() {
         d.shutdown_frames(|f| {
             let _ = cycle.bus_mut().send(f);
         });
     }
+    drop(std::panic::take_hook());
+    if let Err(payload) = looped {
+        if let Some(report) = PANIC_REPORT.lock().ok().and_then(|mut p| p.take()) {
+            eprintln!("stance-can-io: {report}");
+        }
+        let why = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied())
+            .unwrap_or("no message");
+        bail!(
+            "the cycle panicked in cycle {k} ({why}): zero torque and exit motor mode (MIT) / disable voltage (CiA 402) were sent to every drive"
+        );
+    }
+    ctx.health.set_latency(last_latency_ns, &e2e);
     ctx.health.set_state(ProcessState::Stopping, last_state.1);
     let n = cycle.counters();
     let (logged, unlogged) = reporter.finish();
