@@ -1,11 +1,18 @@
-//! Sensor faults of `[[sim.fault]]` against the shipped walk (`config/sim.toml`), in the
-//! in-process chain (plant → fusion → force term → law, `stance_tests::closed_loop`), judged
-//! by the simulator's truth: a stuck knee encoder is refused by fusion before the stuck
+//! Sensor faults of `[[sim.fault]]` against the shipped walk (`config/sim.toml`), judged by
+//! the simulator's truth: a stuck knee encoder is refused by fusion before the stuck
 //! reading is far from the truth, the controller then sends no torque command while it
-//! stays stuck, and the true knee stays inside its stops.
+//! stays stuck, and the true knee stays inside its stops; every other kind is refused or
+//! ridden through. First in the in-process chain (plant → fusion → force term → law,
+//! `stance_tests::closed_loop`), then with the real process set (`stance run`, lockstep,
+//! recorded), read back from the recording.
 
-use stance_msgs::{CommandMode, state_valid};
+use std::collections::BTreeMap;
+use std::process::Command as Proc;
+
+use stance_msgs::{Command, CommandMode, SimTruth, State, state_valid};
+use stance_record::Recording;
 use stance_tests::closed_loop::{Chain, ChainOptions};
+use stance_tests::{bin, scratch_dir};
 
 fn shipped_with(extra: &str) -> stance_config::RunConfig {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/sim.toml");
@@ -176,4 +183,195 @@ fn each_fault_kind_is_refused_or_ridden_through_inside_the_stops() {
             fault.replace('\n', ", ")
         );
     }
+}
+
+/// One lockstep run of the real process set (`config/sim.toml`) with `fault` added, 4 s of
+/// simulated time, recorded: (state, command, truth) by cycle.
+fn run_processes(
+    dir: &std::path::Path,
+    name: &str,
+    fault: &str,
+) -> BTreeMap<u64, (Option<State>, Option<Command>, Option<SimTruth>)> {
+    let config_dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../config");
+    let text = std::fs::read_to_string(format!("{config_dir}/sim.toml"))
+        .unwrap()
+        .replace(
+            "\"model/prosthesis.urdf\"",
+            &format!("\"{config_dir}/model/prosthesis.urdf\""),
+        )
+        .replace(
+            "\"gait/winter_gait_angles.csv\"",
+            &format!("\"{config_dir}/gait/winter_gait_angles.csv\""),
+        )
+        .replace("\n[force]", &format!("\n[[sim.fault]]\n{fault}\n\n[force]"));
+    let config = dir.join(format!("{name}.toml"));
+    std::fs::write(&config, text).unwrap();
+    let mcap = dir.join(format!("{name}.mcap"));
+    let out = Proc::new(bin("stance"))
+        .arg("run")
+        .arg(&config)
+        .args(["--run-id", &format!("faults{name}{}", std::process::id())])
+        .args([
+            "--set",
+            "sim.clock=lockstep",
+            "--set",
+            "sim.stop_after_s=4",
+            "--set",
+            "controller.force_wait_us=200000",
+            "--set",
+            "controller.qp.time_limit_us=1000000",
+            "--set",
+        ])
+        .arg(format!("record.out={:?}", mcap.display().to_string()))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{name}: stance run: {}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rec = Recording::read(std::fs::File::open(&mcap).unwrap()).unwrap();
+    assert!(rec.complete, "{name}: recording not finished");
+    let mut by_cycle: BTreeMap<u64, (Option<State>, Option<Command>, Option<SimTruth>)> =
+        BTreeMap::new();
+    for s in rec.samples::<State>().unwrap() {
+        by_cycle.entry(s.sample.header.seq).or_default().0 = Some(s.sample);
+    }
+    for c in rec.samples::<Command>().unwrap() {
+        by_cycle.entry(c.sample.header.seq).or_default().1 = Some(c.sample);
+    }
+    for t in rec.samples::<SimTruth>().unwrap() {
+        by_cycle.entry(t.sample.header.seq).or_default().2 = Some(t.sample);
+    }
+    let _ = std::fs::remove_file(&mcap);
+    by_cycle
+}
+
+/// The real process set, each fault kind 0.5 s from 3.0 s (the stuck encoder from 3.3 s,
+/// mid-swing): a faulted joint reading is refused — a dropped or NaN encoder in the cycle it
+/// arrives, a stuck one within 20 ms here (the knee is fast at 3.3 s; the in-process test
+/// covers the whole stride) — and no torque is commanded on it afterwards; every command is
+/// finite and inside its torque limit; the true joints stay inside their stops. Every cycle
+/// of the run is in the recording with its state, command and truth.
+#[test]
+fn each_fault_kind_with_the_real_process_set() {
+    let dir = scratch_dir("faults-processes");
+    let cases: [(&str, &str, bool); 9] = [
+        (
+            "stuck",
+            "kind = \"stuck-encoder\"\njoint = \"knee\"\nstart_s = 3.3\nduration_s = 0.5",
+            true,
+        ),
+        (
+            "dropout-encoder",
+            "kind = \"dropout\"\nsensor = \"encoder\"",
+            true,
+        ),
+        (
+            "nan-encoder",
+            "kind = \"nan-burst\"\nsensor = \"encoder\"",
+            true,
+        ),
+        (
+            "nan-velocity",
+            "kind = \"nan-burst\"\nsensor = \"joint-velocity\"",
+            false,
+        ),
+        (
+            "dropout-gyro",
+            "kind = \"dropout\"\nsensor = \"gyro\"",
+            false,
+        ),
+        (
+            "dropout-load-cell",
+            "kind = \"dropout\"\nsensor = \"load-cell\"",
+            false,
+        ),
+        (
+            "nan-insole",
+            "kind = \"nan-burst\"\nsensor = \"insole\"",
+            false,
+        ),
+        (
+            "load-cell-offset",
+            "kind = \"load-cell-offset\"\nvalue = 0.1",
+            false,
+        ),
+        (
+            "torque-disturbance",
+            "kind = \"torque-disturbance\"\njoint = \"knee\"\nvalue = 20.0",
+            false,
+        ),
+    ];
+    let stops = [(0.0, 2.094), (-0.524, 0.349)]; // URDF knee, ankle
+    let limits = [80.0, 120.0];
+    for (name, fault, joint_reading) in cases {
+        let fault = if fault.contains("start_s") {
+            fault.to_string()
+        } else {
+            format!("{fault}\nstart_s = 3.0\nduration_s = 0.5")
+        };
+        let onset: u64 = if name == "stuck" { 3_300 } else { 3_000 };
+        let cycles = run_processes(&dir, name, &fault);
+        let missing = (0..4_000u64)
+            .filter(|k| {
+                cycles
+                    .get(k)
+                    .is_none_or(|(s, c, t)| s.is_none() || c.is_none() || t.is_none())
+            })
+            .count();
+        assert_eq!(missing, 0, "{name}: cycles missing from the recording");
+        let mut refused_at = None;
+        let mut torque_in_fault = 0;
+        for (&k, (s, c, t)) in cycles.range(..4_000) {
+            let (s, c, t) = (s.unwrap(), c.unwrap(), t.unwrap());
+            let in_fault = (onset..onset + 500).contains(&k);
+            let valid = s.valid & state_valid::JOINTS != 0;
+            if in_fault && joint_reading && refused_at.is_none() && !valid {
+                refused_at = Some(k);
+            }
+            if in_fault && c.mode() == Some(CommandMode::Torque) {
+                torque_in_fault += 1;
+                if let Some(r) = refused_at {
+                    assert!(
+                        !joint_reading,
+                        "{name}: cycle {k}: torque commanded on the faulted joint (refused at {r})"
+                    );
+                }
+            }
+            if in_fault && joint_reading && refused_at.is_some() {
+                assert!(
+                    !valid,
+                    "{name}: cycle {k}: the faulted reading was taken again"
+                );
+            }
+            for j in 0..2 {
+                let tau = c.torque[j];
+                assert!(
+                    tau.is_finite() && tau.abs() <= limits[j] + 1e-9,
+                    "{name}: cycle {k}: joint {j} commanded {tau} N·m"
+                );
+                let q = t.q[3 + j];
+                assert!(
+                    (stops[j].0 - 0.05..=stops[j].1 + 0.05).contains(&q),
+                    "{name}: cycle {k}: true joint {j} at {q:.3} rad, past its stops"
+                );
+            }
+        }
+        if joint_reading {
+            let r = refused_at.unwrap_or_else(|| panic!("{name}: never refused"));
+            let ms = r - onset;
+            let bound = if name == "stuck" { 20 } else { 0 };
+            assert!(ms <= bound, "{name}: refused {ms} ms after the onset");
+            eprintln!(
+                "{name}: refused {ms} ms after the onset, {torque_in_fault} torque commands in the fault before"
+            );
+        } else {
+            eprintln!(
+                "{name}: ridden through, {torque_in_fault} torque commands of 500 in the fault"
+            );
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }
