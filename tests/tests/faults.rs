@@ -185,13 +185,12 @@ fn each_fault_kind_is_refused_or_ridden_through_inside_the_stops() {
     }
 }
 
+/// A recorded cycle: its state, command and truth (each absent if not recorded).
+type Cycle = (Option<State>, Option<Command>, Option<SimTruth>);
+
 /// One lockstep run of the real process set (`config/sim.toml`) with `fault` added, 4 s of
 /// simulated time, recorded: (state, command, truth) by cycle.
-fn run_processes(
-    dir: &std::path::Path,
-    name: &str,
-    fault: &str,
-) -> BTreeMap<u64, (Option<State>, Option<Command>, Option<SimTruth>)> {
+fn run_processes(dir: &std::path::Path, name: &str, fault: &str) -> BTreeMap<u64, Cycle> {
     let config_dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../config");
     let text = std::fs::read_to_string(format!("{config_dir}/sim.toml"))
         .unwrap()
@@ -233,8 +232,7 @@ fn run_processes(
     );
     let rec = Recording::read(std::fs::File::open(&mcap).unwrap()).unwrap();
     assert!(rec.complete, "{name}: recording not finished");
-    let mut by_cycle: BTreeMap<u64, (Option<State>, Option<Command>, Option<SimTruth>)> =
-        BTreeMap::new();
+    let mut by_cycle: BTreeMap<u64, Cycle> = BTreeMap::new();
     for s in rec.samples::<State>().unwrap() {
         by_cycle.entry(s.sample.header.seq).or_default().0 = Some(s.sample);
     }
