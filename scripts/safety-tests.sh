@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# The safety tests, N times in a row (default 20), stopping at the first failure: the
+# real-process tests of can-io's safety authority and the drives' shutdown —
+#   sim_can: both controller-kill tests, forged/garbage replies, the silent drive, a panic
+#            in can-io's cycle;
+#   faults:  every [[sim.fault]] kind with the real process set;
+#   logger_kill: a killed logger changes nothing in the loop, its file is repaired.
+# Each run's output goes to target/safety-tests/run-<i>.log. Run it idle, and once beside a
+# build (`cargo build --release --workspace` in another shell) for the loaded case.
+#   scripts/safety-tests.sh [N]
+set -uo pipefail
+cd "$(dirname "$0")/.."
+n=${1:-20}
+cargo build --workspace --bins
+cargo test -p stance-tests --no-run --test sim_can --test faults --test logger_kill
+mkdir -p target/safety-tests
+for i in $(seq 1 "$n"); do
+  log=target/safety-tests/run-$i.log
+  start=$(date +%s)
+  if cargo test -p stance-tests --test sim_can -- killing forged drive_that_stops panic >"$log" 2>&1 \
+    && cargo test -p stance-tests --test faults -- real_process >>"$log" 2>&1 \
+    && cargo test -p stance-tests --test logger_kill >>"$log" 2>&1; then
+    echo "run $i/$n: passed ($(( $(date +%s) - start )) s)"
+  else
+    echo "run $i/$n: FAILED ($(( $(date +%s) - start )) s), see $log"
+    grep -E "panicked at|FAILED" "$log" | head -10
+    exit 1
+  fi
+done
+echo "the safety tests passed $n runs in a row ($(date -u +%Y-%m-%d))"
