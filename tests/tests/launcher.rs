@@ -360,6 +360,42 @@ fn a_bad_configuration_exits_with_code_1_naming_the_file() {
     assert!(stderr.contains("broken.toml:2: loop.period_us"), "{stderr}");
 }
 
+/// Bad usage exits with 1, as `--help` documents (2 is a critical process death): a missing
+/// argument, a value that does not parse, a file that is not a recording; `--help` is 0.
+#[test]
+fn bad_usage_exits_with_code_1_and_says_what_is_wrong() {
+    let cases: [(&[&str], &str); 4] = [
+        (
+            &["run"],
+            "the following required arguments were not provided",
+        ),
+        (
+            &["run", "x.toml", "--duration", "abc"],
+            "invalid value 'abc' for '--duration",
+        ),
+        (&["plot", "x.mcap"], "--out"),
+        (&["frobnicate"], "unrecognized subcommand"),
+    ];
+    for (args, says) in cases {
+        let (code, _, stderr) = finish(stance(args).spawn().unwrap());
+        assert_eq!(code, 1, "{args:?}: {stderr}");
+        assert!(stderr.contains(says), "{args:?}: {stderr}");
+    }
+    let readme = concat!(env!("CARGO_MANIFEST_DIR"), "/../README.md");
+    for tool in ["report", "plot"] {
+        let mut args = vec![tool, readme];
+        if tool == "plot" {
+            args.extend(["--out", "/tmp"]);
+        }
+        let (code, stdout, stderr) = finish(stance(&args).spawn().unwrap());
+        assert_eq!(code, 1, "{tool}: {stdout}{stderr}");
+        assert!(stderr.contains("not an MCAP recording"), "{tool}: {stderr}");
+    }
+    let (code, stdout, _) = finish(stance(&["--help"]).spawn().unwrap());
+    assert_eq!(code, 0);
+    assert!(stdout.contains("Usage: stance"));
+}
+
 #[test]
 fn a_second_run_with_a_running_run_id_is_refused_at_once_naming_the_first() {
     let dir = scratch_dir("run-id");

@@ -62,8 +62,20 @@ enum ModelCommand {
     Eval(model_eval::EvalArgs),
 }
 
+/// Exit code of bad usage (a missing argument, a value that does not parse), as for a bad
+/// configuration: 2 means a critical process died, so clap's own 2 would mislead.
+const EXIT_USAGE: u8 = 1;
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            // --help and --version are not errors: clap prints them and says 0.
+            let code = if e.use_stderr() { EXIT_USAGE } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
     match cli.command {
         Commands::Run(args) => run::main(&args),
         Commands::Compare(args) => compare::main(&args),

@@ -166,14 +166,7 @@ fn run(args: &ReportArgs) -> anyhow::Result<()> {
     if !(args.warmup.is_finite() && args.warmup >= 0.0) {
         anyhow::bail!("--warmup {}: must be a number of seconds ≥ 0", args.warmup);
     }
-    let f = std::fs::File::open(&args.file)
-        .map_err(|e| anyhow::anyhow!("cannot open {}: {e}", args.file.display()))?;
-    let rec = Recording::read(std::io::BufReader::new(f)).map_err(|e| {
-        anyhow::anyhow!(
-            "{}: not a readable MCAP recording: {e}",
-            args.file.display()
-        )
-    })?;
+    let rec = crate::plot::read_recording(&args.file)?;
     let r = report_of(&rec, &args.file.display().to_string(), args.warmup)?;
     println!();
     println!(

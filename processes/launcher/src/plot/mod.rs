@@ -158,7 +158,9 @@ pub fn main(args: &PlotArgs) -> ExitCode {
     }
 }
 
-fn read(path: &Path) -> anyhow::Result<Recording> {
+/// Reads a recording, refusing a file that is not one (no channel and no footer: not MCAP,
+/// or cut before its first record); `stance report` reads through it too.
+pub(crate) fn read_recording(path: &Path) -> anyhow::Result<Recording> {
     let f = std::fs::File::open(path)
         .map_err(|e| anyhow::anyhow!("cannot open {}: {e}", path.display()))?;
     let rec = Recording::read(std::io::BufReader::new(f))
@@ -188,7 +190,7 @@ fn run(args: &PlotArgs) -> anyhow::Result<()> {
     }
     let mut runs = Vec::new();
     for path in &args.files {
-        let rec = read(path)?;
+        let rec = read_recording(path)?;
         let name = path.display().to_string();
         runs.push(Run::from_recording(&rec, &name, args.warmup)?);
     }
