@@ -396,6 +396,49 @@ fn bad_usage_exits_with_code_1_and_says_what_is_wrong() {
     assert!(stdout.contains("Usage: stance"));
 }
 
+/// A CPU the machine does not have, with real time required: start-up fails naming the
+/// file, the process, the field and what the machine has.
+#[test]
+fn a_cpu_the_machine_lacks_is_named_with_the_file_and_the_fix() {
+    let dir = scratch_dir("cpu-pin");
+    let config_dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../config");
+    let text = std::fs::read_to_string(format!("{config_dir}/sim.toml"))
+        .unwrap()
+        .replace("required = false", "required = true")
+        .replace(
+            "\"model/prosthesis.urdf\"",
+            &format!("\"{config_dir}/model/prosthesis.urdf\""),
+        )
+        .replace(
+            "\"gait/winter_gait_angles.csv\"",
+            &format!("\"{config_dir}/gait/winter_gait_angles.csv\""),
+        )
+        .replace(
+            "binary = \"stance-fusion\"\n",
+            "binary = \"stance-fusion\"\ncpu = 64\n",
+        );
+    let cfg = dir.join("pinned.toml");
+    std::fs::write(&cfg, text).unwrap();
+    let child = stance(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--set",
+        "record.enabled=false",
+        "--duration",
+        "2",
+    ])
+    .spawn()
+    .unwrap();
+    let (code, _, stderr) = finish(child);
+    assert_eq!(code, 3, "{stderr}");
+    assert!(
+        stderr.contains("pinned.toml: [[process]] \"fusion\": real-time settings")
+            && stderr.contains("cannot pin to CPU 64")
+            && stderr.contains("online CPUs, numbered from 0: set cpu to one of them"),
+        "{stderr}"
+    );
+}
+
 #[test]
 fn a_second_run_with_a_running_run_id_is_refused_at_once_naming_the_first() {
     let dir = scratch_dir("run-id");

@@ -96,7 +96,13 @@ impl ProcessContext {
         };
         let guard = settings
             .apply()
-            .with_context(|| format!("process {:?}: real-time settings", self.me.name))?;
+            .with_context(|| {
+                format!(
+                    "{}: [[process]] {:?}: real-time settings (priority, cpu; [rt] lock_memory, dma_latency, required)",
+                    self.run.path.display(),
+                    self.me.name
+                )
+            })?;
         if !guard.applied.is_empty() {
             tracing::info!(
                 "{}: real-time settings applied: {}",

@@ -43,7 +43,7 @@ pub enum RtError {
     PriorityRange(u8),
     /// `sched_setaffinity` failed.
     #[error(
-        "cannot pin to CPU {cpu}: {source} (this machine has {online} online CPUs, numbered from 0)"
+        "cannot pin to CPU {cpu}: {source} (this machine has {online} online CPUs, numbered from 0: set cpu to one of them, or remove it)"
     )]
     Affinity {
         /// Requested CPU.
