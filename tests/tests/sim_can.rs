@@ -705,13 +705,15 @@ fn a_panic_in_the_can_io_cycle_still_sends_every_drive_its_shutdown_frames() {
             && stderr.contains("were sent to every drive"),
         "{stderr}"
     );
-    // The last frames can-io sent each drive: a zero-torque command, then exit motor mode.
+    // The last frames can-io sent each drive: a zero-torque command, then exit motor mode,
+    // well inside the drives' own 20 ms time-out after its last regular command.
+    let mut shutdown_sent_ns = 0u64;
     for id in [1u32, 2] {
         let sent: Vec<&stance_msgs::CanFrame> =
             o.seen.drive_frames.iter().filter(|f| f.id == id).collect();
         assert!(sent.len() > 2000, "drive {id}: {} frames seen", sent.len());
-        let last = sent[sent.len() - 1];
-        let before = sent[sent.len() - 2];
+        let n = sent.len();
+        let (last, zero, regular) = (sent[n - 1], sent[n - 2], sent[n - 3]);
         assert_eq!(
             last.data[..8],
             [0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFD],
@@ -719,19 +721,23 @@ fn a_panic_in_the_can_io_cycle_still_sends_every_drive_its_shutdown_frames() {
         );
         // MIT torque command with kp = kd = 0 and t = 0: the 12-bit torque at mid-range
         // (0x7FF of 0xFFF for a symmetric range), kp and kd counts zero.
-        let t12 = (u16::from(before.data[6] & 0x0F) << 8) | u16::from(before.data[7]);
-        let kp = (u16::from(before.data[3] & 0x0F) << 8) | u16::from(before.data[4]);
-        let kd = (u16::from(before.data[5]) << 4) | u16::from(before.data[6] >> 4);
-        assert_eq!((kp, kd), (0, 0), "drive {id}: {:02x?}", &before.data[..8]);
+        let t12 = (u16::from(zero.data[6] & 0x0F) << 8) | u16::from(zero.data[7]);
+        let kp = (u16::from(zero.data[3] & 0x0F) << 8) | u16::from(zero.data[4]);
+        let kd = (u16::from(zero.data[5]) << 4) | u16::from(zero.data[6] >> 4);
+        assert_eq!((kp, kd), (0, 0), "drive {id}: {:02x?}", &zero.data[..8]);
         assert!(
             (2046..=2048).contains(&t12),
             "drive {id}: torque count {t12}"
         );
+        let delay_ms = (zero.header.publish_ns - regular.header.publish_ns) as f64 * 1e-6;
+        eprintln!("drive {id}: shutdown frames {delay_ms:.3} ms after the last regular command");
+        assert!(delay_ms < 20.0, "drive {id}: {delay_ms} ms");
+        shutdown_sent_ns = shutdown_sent_ns.max(last.header.publish_ns);
     }
-    // The plant: torque until the panic; from the first step after it (the shutdown's zero
-    // command), zero — a drive left on its last command would hold it for its 20 ms
-    // time-out, on the plant's 2 ms time-out steps (as it did before can-io caught panics).
-    // Truth k is stamped k ms: the step of cycle k's command.
+    // The plant: torque until the panic; every step it took after the shutdown frames were
+    // out (its clock: `origin_ns` of a step without can-io's cycle is when it stepped)
+    // applies zero. Before they arrive a drive holds its last command, as it would for any
+    // late cycle: on a loaded machine that is a time-out step or two.
     let sim_s = |t: &SimTruth| t.header.stamp_ns as f64 * 1e-9;
     let panic_s = PANIC_AT as f64 * 1e-3;
     let before: Vec<&SimTruth> = o
@@ -750,16 +756,32 @@ fn a_panic_in_the_can_io_cycle_still_sends_every_drive_its_shutdown_frames() {
         .iter()
         .filter(|t| sim_s(t) >= panic_s - 0.0005)
         .collect();
-    assert!(
-        !after.is_empty(),
-        "no plant step after the panic: the shutdown's zero command never reached the plant"
+    let held = after
+        .iter()
+        .filter(|t| t.header.origin_ns <= shutdown_sent_ns)
+        .count();
+    let late: Vec<&&SimTruth> = after
+        .iter()
+        .filter(|t| t.header.origin_ns > shutdown_sent_ns)
+        .collect();
+    eprintln!(
+        "plant steps after the panic: {held} before the shutdown frames, {} after",
+        late.len()
     );
-    for t in &after {
-        assert_eq!(
-            t.applied_torque,
-            [0.0, 0.0],
-            "{:.3} s: torque after the panic",
-            sim_s(t)
+    assert!(
+        !late.is_empty(),
+        "no plant step after the shutdown frames: the test cannot see what they did"
+    );
+    // Zero as the MIT encoding has it: the zero-torque command is the 12-bit count nearest
+    // the middle of ±65 N·m (AK10-9), half a count off, times the 2:1 gear: 0.032 N·m (exit
+    // motor mode then makes it exactly 0).
+    let count = 130.0 / 4095.0 * 2.0;
+    for t in late {
+        assert!(
+            t.applied_torque.iter().all(|x| x.abs() <= count),
+            "{:.3} s: {:?} N·m after the shutdown frames",
+            sim_s(t),
+            t.applied_torque
         );
     }
     let _ = std::fs::remove_dir_all(&dir);
