@@ -305,7 +305,7 @@ fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow]) {
         println!("  (the human's cadence implies {e:.1} heel strikes per run)");
     }
     println!();
-    let w = [22, 9, 10, 11, 11, 11, 11, 11, 10, 10, 12, 12, 7, 7];
+    let w = [22, 9, 10, 11, 11, 11, 11, 11, 10, 10, 12, 12, 12, 12, 7, 7];
     let head = [
         ("controller", ""),
         ("heel", "strikes"),
@@ -319,6 +319,8 @@ fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow]) {
         ("CLF ok %", "planned"),
         ("F RMSE N", "z"),
         ("F R²", "z"),
+        ("ΣF R² st", "z"),
+        ("ΣF R² st", "knee"),
         ("QP", "fails"),
         ("safe", "cmds"),
     ];
@@ -359,6 +361,8 @@ fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow]) {
             agg(&rs, |w| w.clf.planned, 100.0, 1),
             agg(&rs, |w| fit_or_nan(&w.force, w.force.rmse[1]), 1.0, 1),
             agg(&rs, |w| fit_or_nan(&w.force, w.force.r2[1]), 1.0, 2),
+            agg(&rs, truth(|t| t.stance_external_force.r2[1]), 1.0, 2),
+            agg(&rs, truth(|t| t.stance_external_force.r2[3]), 1.0, 2),
             agg(&rs, |w| w.qp_failures as f64, 1.0, 0),
             agg(&rs, |w| w.safe_commands as f64, 1.0, 0),
         ]);
@@ -378,7 +382,10 @@ fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow]) {
     );
     println!("  CLF ok: stance QP solutions meeting V̇ ≤ −c V without relaxation;");
     println!(
-        "  F: the controller's force term against the simulator's truth, vertical (z) row, over all cycles and in swing (no ground contact);"
+        "  F: the controller's force term alone against the simulator's truth, vertical (z) row, over all cycles (not the study's measure);"
+    );
+    println!(
+        "  ΣF (the study's Fig. 7.3b): the QP's J_cᵀλ + F against the truth's J_cᵀλ + J_fᵀF_f, in true stance where the QP ran, z and knee rows;"
     );
     println!(
         "  sensed is compared with the truth one cycle older (force-est's truth_seq); deadline misses over all runs: {misses}."

@@ -413,6 +413,7 @@ impl Plant {
             qd: self.qd.into(),
             interaction_wrench: interaction.wrench.into(),
             interaction_joint: interaction.joint.into(),
+            contact_joint: contact.generalized.into(),
             ground_reaction: grf.into(),
             applied_torque: motor,
             terrain: self.terrain.kind.id(),

@@ -179,6 +179,10 @@ pub struct IdClfSolution {
     pub lambda: SVector<f64, N_CONTACT>,
     /// J_cᵀ λ per model DoF.
     pub constraint_force: SVector<f64, N_DOF>,
+    /// The external force of the solution, J_cᵀλ + F = D q̈ + H − B u (F as the QP used
+    /// it: its part in range(J_cᵀ) is carried by λ, so only the sum means anything): the
+    /// study's Fig. 7.3b quantity.
+    pub external_force: SVector<f64, N_DOF>,
     /// CLF relaxation ζ ≥ 0 (1/s).
     pub zeta: f64,
     /// V_ε.
@@ -359,8 +363,13 @@ impl IdClfQp {
             StanceOutputs::Knee => w.ankle_torque,
             StanceOutputs::KneeAnkle => x[U0 + 1],
         };
+        let t = input.terms;
+        let mut external = t.mass_matrix * qdd + t.nonlinear_effects;
+        external[N_DOF - 2] -= x[U0];
+        external[N_DOF - 1] -= ankle;
         Ok(IdClfSolution {
             qdd,
+            external_force: external,
             torque: [x[U0], ankle],
             lambda,
             constraint_force: jc.transpose() * lambda,

@@ -273,6 +273,7 @@ impl ControlLaw {
             header,
             domain: state.domain,
             qp_status: WireQpStatus::NotRun.to_raw(),
+            external_force: [f64::NAN; N_DOF],
             ..ControllerDiag::default()
         };
         let mut cmd = Command {
@@ -311,6 +312,7 @@ impl ControlLaw {
             match self.solve_stance(model, state, force, &q, &qd, &out, &mut diag) {
                 Ok(sol) => {
                     cmd.constraint_force = sol.constraint_force.into();
+                    diag.external_force = sol.external_force.into();
                     sol.torque
                 }
                 Err(status) => {

@@ -292,6 +292,19 @@ fn qp_equals_hard_constrained_inverse_dynamics_where_nothing_binds() {
         // λ is the full constraint force: J_cᵀλ reported.
         let jc_l = c.contact().0.transpose() * lambda;
         assert!(rel(&sol.constraint_force, &jc_l) <= TOL, "{}", c.name);
+        // The external force is J_cᵀλ + F of the analytic solution, i.e. its D q̈ + H − B u
+        // (the split between λ and F is the QP's; the sum is not).
+        let t = &c.terms;
+        let mut ext = t.mass_matrix * qdd + t.nonlinear_effects;
+        ext[N_DOF - 2] -= u[0];
+        ext[N_DOF - 1] -= u[1];
+        assert!(
+            rel(&sol.external_force, &ext) <= TOL,
+            "{}: external force {} against the analytic {}",
+            c.name,
+            sol.external_force,
+            ext
+        );
     }
     println!("analytic comparison on {compared} states, worst relative error {worst:.2e}");
     assert!(compared >= 10, "only {compared} states qualified");

@@ -7,15 +7,17 @@
 //! the periodogram of the whole record (mean removed, no window: Parseval's split of the
 //! variance). Paired by `seq` with the fused `state` of the same cycle: the fused joint
 //! velocities' and pitch's errors; with `diag/controller`: the tracking error of the true
-//! joint angles against the controller's desired ones, per true domain.
+//! joint angles against the controller's desired ones, per true domain, and in true stance
+//! the study's Fig. 7.3b comparison: the QP's external force J_cᵀλ + F against the truth's
+//! J_cᵀλ_true + J_fᵀF_f (`contact_joint + interaction_joint`), per model DoF.
 
 use rustfft::FftPlanner;
 use rustfft::num_complex::Complex;
 use serde::Serialize;
-use stance_msgs::{ControllerDiag, Domain, N_JOINTS, SimTruth, State, state_valid};
+use stance_msgs::{ControllerDiag, Domain, N_DOF, N_JOINTS, SimTruth, State, state_valid};
 
-use crate::accumulate::DomainErrors;
-use crate::stats::Moments;
+use crate::accumulate::{DomainErrors, ForceFit};
+use crate::stats::{Moments, PairFit};
 
 /// The chatter figure counts power above this frequency (Hz).
 pub const CHATTER_HZ: f64 = 40.0;
@@ -77,6 +79,9 @@ pub struct TruthWalk {
     pub fused_pitch_max: f64,
     /// RMS of fused − true pitch (rad).
     pub fused_pitch_rms: f64,
+    /// In true stance, cycles the QP ran: its external force J_cᵀλ + F against the truth's
+    /// J_cᵀλ_true + J_fᵀF_f (the study's Fig. 7.3b), per model DoF.
+    pub stance_external_force: ForceFit,
 }
 
 /// The parts of a truth sample the pairing keeps.
@@ -87,6 +92,16 @@ struct TruthLite {
     joints: [f64; N_JOINTS],
     rates: [f64; N_JOINTS],
     domain: Option<Domain>,
+    /// J_cᵀλ_true + J_fᵀF_f.
+    external: [f64; N_DOF],
+}
+
+/// What the pairing keeps of a diagnostics sample.
+#[derive(Debug, Clone, Copy)]
+struct DiagLite {
+    seq: u64,
+    desired: [f64; N_JOINTS],
+    external: [f64; N_DOF],
 }
 
 /// The accumulator.
@@ -107,8 +122,9 @@ pub struct TruthMetrics {
     truths: Vec<Option<TruthLite>>,
     /// (seq, pitch, knee rate, ankle rate) of fused states whose joints and pitch are valid.
     states: Vec<Option<(u64, [f64; 3])>>,
-    /// (seq, desired angles) of diagnostics.
-    diags: Vec<Option<(u64, [f64; N_JOINTS])>>,
+    /// Diagnostics waiting for their truth.
+    diags: Vec<Option<DiagLite>>,
+    external: [PairFit; N_DOF],
     track: [[Moments; N_JOINTS]; 2],
     track_cycles: [u64; 2],
     fused_cycles: u64,
@@ -139,6 +155,7 @@ impl TruthMetrics {
             truths: vec![None; RECENT],
             states: vec![None; RECENT],
             diags: vec![None; RECENT],
+            external: Default::default(),
             track: Default::default(),
             track_cycles: [0; 2],
             fused_cycles: 0,
@@ -189,6 +206,7 @@ impl TruthMetrics {
             joints: [t.q[3], t.q[4]],
             rates: [t.qd[3], t.qd[4]],
             domain,
+            external: core::array::from_fn(|i| t.contact_joint[i] + t.interaction_joint[i]),
         };
         self.truths[slot(seq)] = Some(lite);
         if let Some((s, v)) = self.states[slot(seq)]
@@ -196,10 +214,10 @@ impl TruthMetrics {
         {
             self.add_state(&lite, v);
         }
-        if let Some((s, d)) = self.diags[slot(seq)]
-            && s == seq
+        if let Some(d) = self.diags[slot(seq)]
+            && d.seq == seq
         {
-            self.add_diag(&lite, d);
+            self.add_diag(&lite, &d);
         }
     }
 
@@ -230,9 +248,14 @@ impl TruthMetrics {
         if d.safe_reason != stance_msgs::SafeReason::None.to_raw() {
             return;
         }
-        self.diags[slot(seq)] = Some((seq, d.desired));
+        let lite = DiagLite {
+            seq,
+            desired: d.desired,
+            external: d.external_force,
+        };
+        self.diags[slot(seq)] = Some(lite);
         if let Some(t) = self.truths[slot(seq)].filter(|t| t.seq == seq) {
-            self.add_diag(&t, d.desired);
+            self.add_diag(&t, &lite);
         }
     }
 
@@ -246,15 +269,25 @@ impl TruthMetrics {
         }
     }
 
-    fn add_diag(&mut self, t: &TruthLite, desired: [f64; N_JOINTS]) {
+    fn add_diag(&mut self, t: &TruthLite, d: &DiagLite) {
         let i = match t.domain {
             Some(Domain::Stance) => 0,
             Some(Domain::Swing) => 1,
             _ => return,
         };
         self.track_cycles[i] += 1;
-        for ((acc, q), d) in self.track[i].iter_mut().zip(t.joints).zip(desired) {
-            acc.push(q - d);
+        for ((acc, q), want) in self.track[i].iter_mut().zip(t.joints).zip(d.desired) {
+            acc.push(q - want);
+        }
+        // NaN when no QP solution was used (PD, fallback, the first cycles of stance).
+        if i == 0 && d.external.iter().all(|v| v.is_finite()) {
+            for (fit, (e, truth)) in self
+                .external
+                .iter_mut()
+                .zip(d.external.iter().zip(t.external))
+            {
+                fit.push(*e, truth);
+            }
         }
     }
 
@@ -294,6 +327,11 @@ impl TruthMetrics {
                 self.fused_pitch_max
             },
             fused_pitch_rms: self.fused_pitch.rms(),
+            stance_external_force: ForceFit {
+                samples: self.external[0].n,
+                rmse: core::array::from_fn(|i| self.external[i].rmse()),
+                r2: core::array::from_fn(|i| self.external[i].r2()),
+            },
         }
     }
 }
@@ -415,5 +453,56 @@ mod tests {
         assert!((s.fused_pitch_max - 0.02).abs() < 1e-12);
         assert_eq!(s.stance.cycles, 4);
         assert!((s.stance.knee_rms - 0.1).abs() < 1e-12);
+    }
+
+    /// Fig. 7.3b: the QP's J_cᵀλ + F against the truth's contact + interaction force, in
+    /// true stance only, only where the QP ran (not NaN). An estimate off by a constant c
+    /// has RMSE c and R² = 1 − c² / var(truth).
+    #[test]
+    fn the_external_force_pairs_in_true_stance_where_the_qp_ran() {
+        let mut m = TruthMetrics::new(WalkSettings::default(), 0);
+        let n = 200u64;
+        for k in 0..n {
+            let stance = k % 4 != 3;
+            let mut t = truth(
+                k,
+                if stance {
+                    Domain::Stance
+                } else {
+                    Domain::Swing
+                },
+                0.0,
+                [0.0; 2],
+            );
+            let z = 600.0 + 100.0 * (k as f64 * 0.1).sin();
+            t.contact_joint[1] = z - 50.0;
+            t.interaction_joint[1] = 50.0;
+            let mut d = ControllerDiag {
+                header: t.header,
+                external_force: [f64::NAN; N_DOF],
+                ..ControllerDiag::default()
+            };
+            if k % 8 != 0 {
+                // The QP ran: z off by 10 N; in swing it would be far off (never counted).
+                d.external_force = [0.0; N_DOF];
+                d.external_force[1] = if stance { z + 10.0 } else { -1e4 };
+            }
+            m.push_diag(&d);
+            m.push_truth(&t);
+        }
+        let f = m.summary().stance_external_force;
+        // Stance cycles (3 of 4) minus those without a QP (k % 8 == 0, all in stance).
+        let expected = (0..n).filter(|k| k % 4 != 3 && k % 8 != 0).count() as u64;
+        assert_eq!(f.samples, expected);
+        assert!((f.rmse[1] - 10.0).abs() < 1e-9, "{}", f.rmse[1]);
+        let zs: Vec<f64> = (0..n)
+            .filter(|k| k % 4 != 3 && k % 8 != 0)
+            .map(|k| 600.0 + 100.0 * (k as f64 * 0.1).sin())
+            .collect();
+        let mean = zs.iter().sum::<f64>() / zs.len() as f64;
+        let var = zs.iter().map(|z| (z - mean).powi(2)).sum::<f64>() / zs.len() as f64;
+        assert!((f.r2[1] - (1.0 - 100.0 / var)).abs() < 1e-9, "{}", f.r2[1]);
+        // The x row: truth and estimate both 0: constant truth, R² undefined.
+        assert!(f.r2[0].is_nan());
     }
 }

@@ -1,6 +1,6 @@
 //! `diag/controller`: what the controller did this cycle and why.
 
-use crate::{N_JOINTS, ZeroCopySend, header::Header, wire_enum};
+use crate::{N_DOF, N_JOINTS, ZeroCopySend, header::Header, wire_enum};
 use serde::{Deserialize, Serialize};
 
 wire_enum! {
@@ -89,4 +89,8 @@ pub struct ControllerDiag {
     pub safe_reason: u32,
     /// With `state-invalid`: the `state_valid` bits the law needed that the state lacked.
     pub missing_state: u32,
+    /// The QP's external force, J_cᵀλ + F (F the force term it used), per model DoF
+    /// (N, N, N·m, N·m, N·m): the study's Fig. 7.3b quantity, against the truth's
+    /// `contact_joint + interaction_joint`. NaN when no QP solution was used this cycle.
+    pub external_force: [f64; N_DOF],
 }

@@ -19,6 +19,10 @@ pub struct SimTruth {
     pub interaction_wrench: [f64; 3],
     /// The same projected to joint space (Jᵀ_socket · wrench), per model DoF.
     pub interaction_joint: [f64; N_DOF],
+    /// The ground's contact forces in joint space (Σ J_cᵀ F_c over the contact points), per
+    /// model DoF: with `interaction_joint`, the truth of the study's Fig. 7.3b quantity
+    /// J_cᵀλ + J_fᵀF_f.
+    pub contact_joint: [f64; N_DOF],
     /// True ground reaction on the foot, world frame: Fx (N), Fz (N), My about the ankle (N·m).
     pub ground_reaction: [f64; 3],
     /// Torques actually applied this cycle, knee and ankle (N·m).
