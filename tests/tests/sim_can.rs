@@ -257,6 +257,8 @@ struct Seen {
     controller_pid: Option<u32>,
     /// can-io's frames to the MIT drives on the bus (ids 1 and 2), as they were sent.
     drive_frames: Vec<stance_msgs::CanFrame>,
+    /// Steps the emulating plant took on its own time-out (its last health sample).
+    plant_timeout_steps: u64,
 }
 
 struct Observer {
@@ -305,6 +307,7 @@ impl Observer {
             match h.header.role() {
                 Some(Role::CanIo) => self.seen.can_io.push(h),
                 Some(Role::Controller) => self.seen.controller_pid = Some(h.pid),
+                Some(Role::SimPlant) => self.seen.plant_timeout_steps = h.deadline_misses,
                 _ => {}
             }
         }
@@ -563,13 +566,20 @@ fn kill_the_controller(lockstep: bool) -> Option<serde_json::Value> {
             continue; // enter / exit motor mode, zero position
         };
         let peak_rate = rates.iter().map(|t| t.qd[3 + j].abs()).fold(0.0, f64::max);
+        // can-io differences believed positions over at least MIN_RATE_SPAN (4) cycles. In
+        // real time the emulated plant steps on its own time-out when a can-io cycle comes
+        // late (a loaded machine), so those readings can hold one step more of motion than
+        // the cycles they span: 5 steps over 4 periods. (Lockstep never steps on a time-out.)
+        let span = 4.0; // MIN_RATE_SPAN, processes/can-io/src/plausibility.rs
+        let extra_step = if lockstep { 1.0 } else { (span + 1.0) / span };
         // One torque count at the joint is 130 N·m / 2048 ≈ 0.06 N·m.
-        let bound = d[j] * (peak_rate + rate_resolution) + 0.2;
+        let bound = d[j] * (peak_rate * extra_step + rate_resolution) + 0.2;
         assert!(
             c.kp == 0.0 && (c.torque * gear).abs() <= bound,
-            "can-io sent joint {j} {:.3} N·m (kp {}) in safe mode, more than damping ({bound:.3} N·m)",
+            "can-io sent joint {j} {:.3} N·m (kp {}) in safe mode, more than damping ({bound:.3} N·m; the plant took {} time-out steps in the run)",
             c.torque * gear,
-            c.kp
+            c.kp,
+            seen.plant_timeout_steps
         );
     }
     // What the drives applied (lockstep: every step applies the frames of its own cycle, the
