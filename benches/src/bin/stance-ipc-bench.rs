@@ -74,6 +74,9 @@ struct Output {
 }
 
 fn main() -> ExitCode {
+    // As stance's own processes: iceoryx2 says only errors (its "no config file" notice
+    // on every start is not one), unless IOX2_LOG_LEVEL asks for more.
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
     let args = Args::parse();
     let result = match &args.pong {
         Some(mode) => pong(mode, &args),

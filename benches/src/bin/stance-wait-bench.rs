@@ -39,6 +39,9 @@ struct Args {
 }
 
 fn main() -> ExitCode {
+    // As stance's own processes: iceoryx2 says only errors (its "no config file" notice
+    // on every start is not one), unless IOX2_LOG_LEVEL asks for more.
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
     match run(&Args::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

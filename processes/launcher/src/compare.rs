@@ -190,7 +190,8 @@ fn compare(args: &CompareArgs) -> anyhow::Result<u8> {
             }
             let run_id = format!("cmp-{}-{}-{seed}", std::process::id(), kind.to_raw());
             eprintln!(
-                "stance compare: {} — seed {seed}, {} simulated s in lockstep",
+                "stance compare: run {} of {total}: {} — seed {seed}, {} simulated s in lockstep",
+                rows.len() + 1,
                 kind.name(),
                 args.duration
             );
