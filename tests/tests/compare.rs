@@ -103,7 +103,7 @@ fn ctrl_c_stops_the_whole_comparison_with_exit_130_and_no_table() {
             "compare ended early:\n{seen}"
         );
         seen.push_str(&line);
-        if line.contains("stance compare: pd — seed 1") {
+        if line.contains("stance compare: run 1 of 6: pd — seed 1") {
             break;
         }
     }
