@@ -85,3 +85,48 @@ fn report_of_a_recorded_lockstep_walk_equals_the_live_summary() {
         assert_eq!(n.as_str(), Some("0"), "logger dropped samples on {topic}");
     }
 }
+
+/// `stance repair` on a file a killed writer left (the recording crate's fixture): finished
+/// afterwards with every complete chunk's message (the Python mcap reader saw 52 in the
+/// fixture's own repair), a second repair has nothing to do, and a file that is not a
+/// recording is refused.
+#[test]
+fn stance_repair_finishes_a_killed_writers_file_and_refuses_other_files() {
+    let dir = scratch_dir("repair");
+    let fixture = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../shared/record/tests/fixtures/killed.mcap"
+    );
+    let file = dir.join("killed.mcap");
+    std::fs::copy(fixture, &file).unwrap();
+    let repair = |path: &std::path::Path| {
+        let out = Command::new(bin("stance"))
+            .arg("repair")
+            .arg(path)
+            .output()
+            .unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stdout).into_owned()
+                + &String::from_utf8_lossy(&out.stderr),
+        )
+    };
+    let (code, text) = repair(&file);
+    assert_eq!(code, Some(0), "{text}");
+    assert!(text.contains("repaired: 52 messages"), "{text}");
+    assert!(stance_record::is_finished(std::fs::File::open(&file).unwrap()).unwrap());
+    let rec = stance_record::Recording::read(std::fs::File::open(&file).unwrap()).unwrap();
+    assert!(rec.complete);
+    assert_eq!(
+        rec.metadata(stance_record::RECOVERY_RECORD).unwrap()["cause"],
+        "repaired by stance repair"
+    );
+    let (code, text) = repair(&file);
+    assert_eq!(code, Some(0), "{text}");
+    assert!(text.contains("finished already"), "{text}");
+    let readme = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../README.md"));
+    let (code, text) = repair(readme);
+    assert_eq!(code, Some(1), "{text}");
+    assert!(text.contains("not an MCAP recording"), "{text}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

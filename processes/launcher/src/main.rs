@@ -44,6 +44,11 @@ enum Commands {
     /// Read a recording (MCAP from stance-logger) and print its walking metrics, the cycle
     /// owner's deadline misses and latency, and the samples the logger could not take.
     Report(report::ReportArgs),
+    /// Repair a recording whose logger died before finishing it (power loss, a killed
+    /// launcher): everything up to its last complete chunk is copied into a finished file
+    /// that every MCAP reader opens, with a `recovery` record. `stance run` does this itself
+    /// when its logger dies. Exit code 0 also when the file was finished already.
+    Repair(recovery::RepairArgs),
     /// Draw a recording's figures as PNG files: knee and ankle against time and τ, V̇ against
     /// its bound, torques, estimated against true force, latency histograms; several
     /// recordings (e.g. `stance compare --record`) also side by side.
@@ -80,6 +85,7 @@ fn main() -> ExitCode {
         Commands::Run(args) => run::main(&args),
         Commands::Compare(args) => compare::main(&args),
         Commands::Report(args) => report::main(&args),
+        Commands::Repair(args) => recovery::main(&args),
         Commands::Plot(args) => plot::main(&args),
         Commands::Model(ModelCommand::Eval(args)) => model_eval::main(&args),
         Commands::Can(cmd) => can_tools::main(&cmd),

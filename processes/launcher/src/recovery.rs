@@ -8,8 +8,44 @@ use std::fs::File;
 use std::io::{BufReader, BufWriter, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 
+use std::process::ExitCode;
+
 use serde::Serialize;
 use stance_record::{WriterOptions, is_finished, recover};
+
+/// Arguments of `stance repair`.
+#[derive(Debug, clap::Args)]
+pub struct RepairArgs {
+    /// The MCAP file to repair in place (a copy is written beside it and renamed over it).
+    file: PathBuf,
+}
+
+/// `stance repair`: 0 repaired or already finished, 1 not a recording or the repair failed.
+pub fn main(args: &RepairArgs) -> ExitCode {
+    let path = &args.file;
+    if let Err(e) = crate::plot::read_recording(path) {
+        eprintln!("stance repair: {e:#}");
+        return ExitCode::from(1);
+    }
+    match repair_if_unfinished(path, "repaired by stance repair", None) {
+        None => {
+            println!("{}: finished already, nothing to repair", path.display());
+            ExitCode::SUCCESS
+        }
+        Some(EndedEarly { error: Some(e), .. }) => {
+            eprintln!("stance repair: {}: {e}", path.display());
+            ExitCode::from(1)
+        }
+        Some(e) => {
+            println!(
+                "{}: repaired: {} messages up to its last complete chunk",
+                path.display(),
+                e.messages_kept
+            );
+            ExitCode::SUCCESS
+        }
+    }
+}
 
 /// How a recording ended early.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -29,9 +65,13 @@ pub struct EndedEarly {
 }
 
 /// Repairs `path` if its writer did not finish it; `None` if the file is finished or was
-/// never written. `run_start_ns` is the run's start (CLOCK_MONOTONIC ns), `cause` how the
-/// logger ended.
-pub fn repair_if_unfinished(path: &Path, cause: &str, run_start_ns: u64) -> Option<EndedEarly> {
+/// never written. `run_start_ns` is the run's start (CLOCK_MONOTONIC ns) when known,
+/// `cause` how the logger ended.
+pub fn repair_if_unfinished(
+    path: &Path,
+    cause: &str,
+    run_start_ns: Option<u64>,
+) -> Option<EndedEarly> {
     let mut file = File::open(path).ok()?;
     let failed = |error: String| EndedEarly {
         cause: cause.to_owned(),
@@ -46,11 +86,10 @@ pub fn repair_if_unfinished(path: &Path, cause: &str, run_start_ns: u64) -> Opti
         Err(e) => return Some(failed(format!("reading {}: {e}", path.display()))),
     }
     let tmp = beside(path, ".recovering");
-    let note = BTreeMap::from([
-        ("cause".to_owned(), cause.to_owned()),
-        ("repaired_by".to_owned(), "stance run".to_owned()),
-        ("run_start_ns".to_owned(), run_start_ns.to_string()),
-    ]);
+    let mut note = BTreeMap::from([("cause".to_owned(), cause.to_owned())]);
+    if let Some(t0) = run_start_ns {
+        note.insert("run_start_ns".to_owned(), t0.to_string());
+    }
     let result = file
         .seek(SeekFrom::Start(0))
         .map_err(|e| format!("reading {}: {e}", path.display()))
@@ -74,7 +113,8 @@ pub fn repair_if_unfinished(path: &Path, cause: &str, run_start_ns: u64) -> Opti
             cause: cause.to_owned(),
             at_s: kept
                 .last_log_time
-                .map(|t| t.saturating_sub(run_start_ns) as f64 * 1e-9),
+                .zip(run_start_ns)
+                .map(|(t, t0)| t.saturating_sub(t0) as f64 * 1e-9),
             messages_kept: kept.messages,
             repaired: true,
             error: None,

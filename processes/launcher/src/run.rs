@@ -452,7 +452,7 @@ impl Launcher {
             _ => "the logger did not finish the file".to_owned(),
         };
         self.recording_ended_early =
-            crate::recovery::repair_if_unfinished(path, &cause, run_start_ns);
+            crate::recovery::repair_if_unfinished(path, &cause, Some(run_start_ns));
         if let Some(e) = &self.recording_ended_early {
             match &e.error {
                 None => tracing::warn!(
