@@ -212,8 +212,9 @@ pub struct Pipeline<'a> {
 }
 
 /// Per-stage latencies from the header times of the same cycle (`seq`) on consecutive
-/// topics, and the end-to-end latency (command published − the cycle's `sensors/raw`
-/// origin), all in µs. A stage is measured on the cycles both its topics hold (the first
+/// topics, and origin → command published (command published − the cycle's `sensors/raw`
+/// origin; the run summary's end-to-end latency is the later time the cycle owner took it),
+/// all in µs. A stage is measured on the cycles both its topics hold (the first
 /// sample of a seq on a topic counts), inside `w` by the later sample's stamp; a stage with
 /// a topic absent from the recording is left out. Negative differences (a sample published
 /// before its input: impossible on one clock) are left out too.
@@ -243,7 +244,9 @@ pub fn latency(p: Pipeline<'_>, w: Window) -> Vec<Stage> {
         ("fusion: sensors/raw → state", &sensors, publish, p.state),
         ("force-est: state → force", &state, publish, p.force),
         ("controller: force → command", &force, publish, p.command),
-        ("end to end: origin → command", &sensors, origin, p.command),
+        // Not the run summary's end-to-end latency, which is when the cycle owner *took* the
+        // command (its own clock, in its health): this is when the controller published it.
+        ("origin → command published", &sensors, origin, p.command),
     ];
     let mut out = Vec::new();
     for (name, from, time, later) in stages {

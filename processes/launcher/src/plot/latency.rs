@@ -1,5 +1,6 @@
 //! Latency histograms: each stage of the pipeline (from the header times of the same cycle
-//! on consecutive topics) and end to end (command published − the cycle's origin).
+//! on consecutive topics) and origin → command published (not the summary's end-to-end
+//! latency, which is when the cycle owner took the command).
 
 use std::path::Path;
 
@@ -73,7 +74,7 @@ pub fn draw(
 pub fn latency(dir: &Path, r: &Run, size: Size) -> anyhow::Result<FigureInfo> {
     let file = format!("{}-latency.png", r.stem);
     let title = format!(
-        "{} — {}: latency per pipeline stage and end to end (header times of the same cycle)",
+        "{} — {}: latency per pipeline stage and origin → command published (header times of the same cycle)",
         r.stem, r.label
     );
     let rows = r.latency.len().div_ceil(2);
