@@ -189,6 +189,10 @@ pub fn force_dofs(points: &[ForcePoint]) -> Vec<usize> {
         .collect()
 }
 
+/// The name of the last latency stage, the cycle's origin to the command's publication
+/// (drawn side by side for several recordings).
+pub const END_TO_END_STAGE: &str = "origin → command published";
+
 /// One latency stage: its name and one value per cycle (µs).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Stage {

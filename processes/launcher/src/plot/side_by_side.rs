@@ -26,10 +26,11 @@ pub fn all(dir: &Path, rs: &[Run], size: Size) -> anyhow::Result<Vec<FigureInfo>
         clf(dir, rs, size)?,
         torque(dir, rs, size)?,
     ];
-    if rs
-        .iter()
-        .any(|r| r.latency.iter().any(|s| s.name.starts_with("end to end")))
-    {
+    if rs.iter().any(|r| {
+        r.latency
+            .iter()
+            .any(|s| s.name == super::data::END_TO_END_STAGE)
+    }) {
         out.push(end_to_end(dir, rs, size)?);
     }
     Ok(out)
@@ -154,7 +155,7 @@ fn end_to_end(dir: &Path, rs: &[Run], size: Size) -> anyhow::Result<FigureInfo> 
                 r,
                 r.latency
                     .iter()
-                    .find(|s| s.name.starts_with("end to end"))?,
+                    .find(|s| s.name == super::data::END_TO_END_STAGE)?,
             ))
         })
         .collect();
