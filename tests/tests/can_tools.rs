@@ -144,6 +144,33 @@ fn a_python_can_log_replays_onto_the_virtual_bus_with_its_timing() {
     }
 }
 
+/// A run nobody is on (a wrong run id or bus name): refused, not replayed into the void.
+#[test]
+fn replay_onto_a_bus_nobody_is_on_is_refused_naming_run_and_bus() {
+    let run = RunId::generate("canreplaynobody");
+    let out = Command::new(bin("stance"))
+        .args(["can", "replay"])
+        .arg(fixture("python_written.candump"))
+        .args([
+            "--run-id",
+            run.as_str(),
+            "--bus",
+            "leg9",
+            "--as-fast-as-possible",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains(&format!(
+            "nobody is on bus \"leg9\" of run \"{}\"",
+            run.as_str()
+        )),
+        "{err}"
+    );
+}
+
 #[test]
 fn as_fast_as_possible_replays_the_same_frames_in_order_onto_another_bus() {
     let got = replay("leg7", &["--as-fast-as-possible"]);

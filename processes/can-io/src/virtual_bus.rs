@@ -56,6 +56,13 @@ impl VirtualBus {
     }
 }
 
+impl VirtualBus {
+    /// Other processes on the bus now (subscribers of its topic besides this end's own).
+    pub fn listeners(&self) -> usize {
+        self.tx.subscribers().saturating_sub(1)
+    }
+}
+
 /// The wire form of a frame.
 pub fn to_wire(frame: &CanFrame, header: Header) -> WireFrame {
     let mut w = WireFrame {

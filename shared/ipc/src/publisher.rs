@@ -18,7 +18,7 @@ pub struct Publisher<T: Sample> {
     published: u64,
     failed: u64,
     // The services outlive the ports made from them.
-    _samples: SampleService<T>,
+    samples: SampleService<T>,
     _events: EventService,
 }
 
@@ -44,9 +44,15 @@ impl<T: Sample> Publisher<T> {
             notifier,
             published: 0,
             failed: 0,
-            _samples: samples,
+            samples,
             _events: events,
         }
+    }
+
+    /// Subscribers connected to this topic now (any process, this one's own included).
+    pub fn subscribers(&self) -> usize {
+        use iceoryx2::service::port_factory::PortFactory;
+        self.samples.dynamic_config().number_of_subscribers()
     }
 
     /// Copies `sample` into a loaned shared-memory sample, sends it and wakes the blocking

@@ -54,6 +54,9 @@ pub struct ReplayArgs {
     repeat: bool,
 }
 
+/// How long replay waits for another process on a virtual bus before refusing it.
+const LISTENER_WAIT: Duration = Duration::from_secs(2);
+
 /// After the last frame on a virtual bus, keep the publisher up this long so subscribers
 /// that poll take the last frames before the service goes.
 const LINGER: Duration = Duration::from_millis(200);
@@ -141,13 +144,29 @@ pub(super) fn main(args: &ReplayArgs) -> anyhow::Result<()> {
     let mut buses: BTreeMap<String, Box<dyn Bus>> = BTreeMap::new();
     for n in &names {
         let b: Box<dyn Bus> = match &ipc {
-            Some(ipc) => Box::new(VirtualBus::open(
-                ipc,
-                n,
-                Role::Launcher,
-                std::process::id(),
-                WaitStrategy::Spin,
-            )?),
+            Some(ipc) => {
+                let bus = VirtualBus::open(
+                    ipc,
+                    n,
+                    Role::Launcher,
+                    std::process::id(),
+                    WaitStrategy::Spin,
+                )?;
+                // Frames onto a bus nobody is on are lost: a run id or bus name that is not
+                // the running set's is an error, not a replay into the void.
+                let deadline = std::time::Instant::now() + LISTENER_WAIT;
+                while bus.listeners() == 0 && std::time::Instant::now() < deadline {
+                    std::thread::sleep(Duration::from_millis(10));
+                }
+                if bus.listeners() == 0 {
+                    bail!(
+                        "nobody is on bus {n:?} of run {:?} (waited {} s): is that run running (stance run prints its id), and is {n:?} its can.bus (choose with --bus)?",
+                        args.run_id.as_deref().unwrap_or(""),
+                        LISTENER_WAIT.as_secs()
+                    );
+                }
+                Box::new(bus)
+            }
             None => Box::new(SocketCanBus::open(n).with_context(|| {
                 format!("cannot open SocketCAN interface {n:?} (is it up? see scripts/can-up.sh)")
             })?),
