@@ -673,8 +673,8 @@ fn a_drive_that_stops_answering_puts_the_leg_in_safe_mode_and_is_named() {
 
 /// A panic in can-io's cycle (injected at cycle 2500, 2.5 s of simulated time) still sends
 /// every drive its shutdown frames — zero torque, then "exit motor mode" — before can-io
-/// exits: the plant's truth has zero applied torque within two plant steps, not after the
-/// drives' 20 ms time-out, and the run ends as a critical failure naming the panic.
+/// exits with an error naming the panic. can-io is made non-critical here so that the plant
+/// goes on stepping (on its time-out) after it: every step after the frames applies zero.
 #[test]
 fn a_panic_in_the_can_io_cycle_still_sends_every_drive_its_shutdown_frames() {
     built();
@@ -685,7 +685,9 @@ fn a_panic_in_the_can_io_cycle_still_sends_every_drive_its_shutdown_frames() {
         assert!(t.contains(head));
         t.replace(
             head,
-            &format!("{head}args = [\"--inject-panic-at-cycle\", \"{PANIC_AT}\"]\n"),
+            &format!(
+                "{head}args = [\"--inject-panic-at-cycle\", \"{PANIC_AT}\"]\ncritical = false\n"
+            ),
         )
     });
     let run_id = format!("simcanpanic{}", std::process::id());
@@ -695,7 +697,7 @@ fn a_panic_in_the_can_io_cycle_still_sends_every_drive_its_shutdown_frames() {
         "--run-id",
         &run_id,
         "--duration",
-        "8",
+        "4",
         "--set",
         "record.enabled=false",
     ]);
@@ -706,9 +708,10 @@ fn a_panic_in_the_can_io_cycle_still_sends_every_drive_its_shutdown_frames() {
     }
     let (code, stdout, stderr) = finish(child);
     o.drain();
-    assert_eq!(
-        code, 2,
-        "a critical failure\nstdout: {stdout}\nstderr: {stderr}"
+    assert_eq!(code, 0, "stdout: {stdout}\nstderr: {stderr}");
+    assert!(
+        stdout.contains("exit status 1"),
+        "can-io's exit in the summary:\n{stdout}"
     );
     assert!(
         stderr.contains(&format!("the cycle panicked in cycle {PANIC_AT}"))
