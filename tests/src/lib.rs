@@ -136,3 +136,19 @@ pub fn pid_of(binary: &str, run_id: &str) -> Option<i32> {
     }
     None
 }
+
+/// The shipped `config/sim.toml` with its model and gait paths made absolute, so that an
+/// edited copy can be written to a scratch directory and still load.
+pub fn shipped_sim_toml() -> String {
+    let config_dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../config");
+    std::fs::read_to_string(format!("{config_dir}/sim.toml"))
+        .expect("config/sim.toml")
+        .replace(
+            "\"model/prosthesis.urdf\"",
+            &format!("\"{config_dir}/model/prosthesis.urdf\""),
+        )
+        .replace(
+            "\"gait/winter_gait_angles.csv\"",
+            &format!("\"{config_dir}/gait/winter_gait_angles.csv\""),
+        )
+}

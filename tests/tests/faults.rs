@@ -191,17 +191,7 @@ type Cycle = (Option<State>, Option<Command>, Option<SimTruth>);
 /// One lockstep run of the real process set (`config/sim.toml`) with `fault` added, 4 s of
 /// simulated time, recorded: (state, command, truth) by cycle.
 fn run_processes(dir: &std::path::Path, name: &str, fault: &str) -> BTreeMap<u64, Cycle> {
-    let config_dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../config");
-    let text = std::fs::read_to_string(format!("{config_dir}/sim.toml"))
-        .unwrap()
-        .replace(
-            "\"model/prosthesis.urdf\"",
-            &format!("\"{config_dir}/model/prosthesis.urdf\""),
-        )
-        .replace(
-            "\"gait/winter_gait_angles.csv\"",
-            &format!("\"{config_dir}/gait/winter_gait_angles.csv\""),
-        )
+    let text = stance_tests::shipped_sim_toml()
         .replace("\n[force]", &format!("\n[[sim.fault]]\n{fault}\n\n[force]"));
     let config = dir.join(format!("{name}.toml"));
     std::fs::write(&config, text).unwrap();

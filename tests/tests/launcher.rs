@@ -401,18 +401,8 @@ fn bad_usage_exits_with_code_1_and_says_what_is_wrong() {
 #[test]
 fn a_cpu_the_machine_lacks_is_named_with_the_file_and_the_fix() {
     let dir = scratch_dir("cpu-pin");
-    let config_dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../config");
-    let text = std::fs::read_to_string(format!("{config_dir}/sim.toml"))
-        .unwrap()
+    let text = stance_tests::shipped_sim_toml()
         .replace("required = false", "required = true")
-        .replace(
-            "\"model/prosthesis.urdf\"",
-            &format!("\"{config_dir}/model/prosthesis.urdf\""),
-        )
-        .replace(
-            "\"gait/winter_gait_angles.csv\"",
-            &format!("\"{config_dir}/gait/winter_gait_angles.csv\""),
-        )
         .replace(
             "binary = \"stance-fusion\"\n",
             "binary = \"stance-fusion\"\ncpu = 64\n",
