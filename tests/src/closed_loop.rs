@@ -48,6 +48,8 @@ pub struct ChainOptions {
     pub law: LawConfig,
     /// The force source force-est publishes.
     pub force_source: ForceSource,
+    /// What `exact-offset` adds to the exact force (N, N, N·m, N·m, N·m).
+    pub force_offset: [f64; N_DOF],
     /// Moving-average window of the residual estimate.
     pub window: usize,
     /// Feed the residual estimator the plant's true q, q̇ instead of the fused state (to
@@ -74,6 +76,7 @@ impl ChainOptions {
         Self {
             sim,
             force_source: law.force_source(),
+            force_offset: [0.0; N_DOF],
             law,
             window: 1,
             residual_from_truth: false,
@@ -110,6 +113,7 @@ impl ChainOptions {
             sim,
             law,
             force_source: run.force.source,
+            force_offset: run.force.offset,
             window: run.force.residual.window,
             residual_from_truth: false,
             fusion: run.fusion,
@@ -130,6 +134,7 @@ pub struct Chain {
     residual: ResidualEstimator,
     law: ControlLaw,
     source: ForceSource,
+    force_offset: [f64; N_DOF],
     residual_from_truth: bool,
     state_from_truth: bool,
     phases: [stance_gait::PhaseVariable; 2],
@@ -176,6 +181,7 @@ impl Chain {
             residual,
             law,
             source: opts.force_source,
+            force_offset: opts.force_offset,
             residual_from_truth: opts.residual_from_truth,
             state_from_truth: opts.state_from_truth,
             phases,
@@ -285,6 +291,17 @@ impl Chain {
             ForceSource::Exact => {
                 let f = Coords::from(self.last_truth.interaction_joint);
                 force_sample(header, k.saturating_sub(1), Some(&f), 1, ForceSource::Exact)
+            }
+            ForceSource::ExactOffset => {
+                let f = Coords::from(self.last_truth.interaction_joint)
+                    + Coords::from(self.force_offset);
+                force_sample(
+                    header,
+                    k.saturating_sub(1),
+                    Some(&f),
+                    1,
+                    ForceSource::ExactOffset,
+                )
             }
             ForceSource::None => force_sample(header, k, None, 0, ForceSource::None),
         };

@@ -10,8 +10,12 @@ use stance_tests::closed_loop::{Chain, ChainOptions, CycleRecord};
 fn options(kind: ControllerKind, source: ForceSource) -> ChainOptions {
     let mut law = LawConfig {
         kind,
+        ess_force: source,
         ..LawConfig::default()
     };
+    if kind == ControllerKind::IdClfQpEss {
+        law.idclf.ess_eps_bar = Some(1.0); // the config file's default
+    }
     // No wall-clock limit on the solver: a test must not depend on the machine's load.
     law.idclf.settings = QpSettings::Tuned {
         max_iter: 50,

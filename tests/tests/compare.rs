@@ -120,7 +120,7 @@ fn ctrl_c_stops_the_whole_comparison_with_exit_130_and_no_table() {
         "stdout: {stdout}\nstderr: {seen}{rest}"
     );
     assert!(
-        rest.contains("stance compare: interrupted during run 1 of 6 (pd seed 1): no table"),
+        rest.contains("stance compare: interrupted during run 1 of 6 (pd — seed 1): no table"),
         "{rest}"
     );
     assert!(
@@ -128,4 +128,73 @@ fn ctrl_c_stops_the_whole_comparison_with_exit_130_and_no_table() {
         "a run started after Ctrl-C:\n{rest}"
     );
     assert!(!stdout.contains("heel"), "a table was printed:\n{stdout}");
+}
+
+/// `--sweep` runs every value as its own row; id-clf-qp-ess gets the study's force of ch. 6
+/// (exact + offset) and the offset really reaches the controller: against the truth, its
+/// force term is off by the offset's vertical −62 N (×2 at offset_scale 2).
+#[test]
+fn a_sweep_gives_one_row_per_value_and_ess_walks_on_the_exact_force_plus_its_offset() {
+    let dir = scratch_dir("compare-sweep");
+    let json = dir.join("sweep.json");
+    let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml");
+    let out = Command::new(bin("stance"))
+        .args(["compare", config, "--controllers", "id-clf-qp-ess"])
+        .args(["--duration", "3", "--warmup", "1"])
+        .args(["--sweep", "controller.qp.ess_eps_bar=none,1"])
+        .args(["--sweep", "force.offset_scale=1,2"])
+        .arg("--json")
+        .arg(&json)
+        .output()
+        .expect("run stance compare");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}\n{stdout}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for label in [
+        "id-clf-qp-ess ess_eps_bar=none offset_scale=1",
+        "id-clf-qp-ess ess_eps_bar=1 offset_scale=2",
+    ] {
+        assert!(stdout.contains(label), "no row {label:?}:\n{stdout}");
+    }
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let rows = report["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 4);
+    let sweeps: Vec<&str> = rows.iter().map(|r| r["sweep"].as_str().unwrap()).collect();
+    assert_eq!(
+        sweeps,
+        [
+            "ess_eps_bar=none offset_scale=1",
+            "ess_eps_bar=none offset_scale=2",
+            "ess_eps_bar=1 offset_scale=1",
+            "ess_eps_bar=1 offset_scale=2",
+        ]
+    );
+    for r in rows {
+        let what = r["sweep"].as_str().unwrap();
+        assert_eq!(r["exit_code"], 0, "{what}: {}", r["reason"]);
+        assert_eq!(r["force_source"], "exact-offset", "{what}");
+        let scale = if what.ends_with("offset_scale=2") {
+            2.0
+        } else {
+            1.0
+        };
+        // A constant error: its RMSE is the offset itself, exactly.
+        let rmse = &r["walk"]["force"]["rmse"];
+        for (row, offset) in [(0, 16.0), (1, 62.0), (2, 5.0)] {
+            let e = rmse[row].as_f64().unwrap();
+            assert!(
+                (e - scale * offset).abs() < 1e-6,
+                "{what}: row {row} RMSE {e}, offset {}",
+                scale * offset
+            );
+        }
+    }
+    // The ESS margin relaxes the CLF row; without it the bound is met.
+    let planned = |i: usize| rows[i]["walk"]["clf"]["planned"].as_f64().unwrap();
+    assert!(planned(0) > planned(2), "{} vs {}", planned(0), planned(2));
 }

@@ -76,6 +76,7 @@ fn record(kind: ControllerKind, source: ForceSource, out: &mut Vec<Value>) {
                 // The committed fixture's rate form (shared/control/tests/independent_solver.rs
                 // rebuilds its instances with it); change both together.
                 rate_bound: stance_control::RateBound::LambdaMaxPEps,
+                ess_eps_bar: (kind == ControllerKind::IdClfQpEss).then_some(1.0),
                 ..IdClfQpConfig::default()
             },
             ..LawConfig::default()

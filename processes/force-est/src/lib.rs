@@ -19,7 +19,9 @@
 //!   `estimate_seq = k`;
 //! * **exact** (simulation only): the truth's `interaction_joint` of cycle k−1 — the truth of
 //!   k is only published after the plant took command k, so waiting for it would deadlock
-//!   the lockstep chain. `estimate_seq = k − 1`.
+//!   the lockstep chain. `estimate_seq = k − 1`;
+//! * **exact-offset** (simulation only): the same plus `[force] offset × offset_scale`, a
+//!   constant error (the study's ESS experiment, ch. 6). `truth` stays the unbiased truth.
 //!
 //! In every mode, when the truth of the cycle the estimate refers to (`estimate_seq`) is in
 //! hand, it fills `truth` with `truth_valid = 1` and `truth_seq`. For **sensed** that cycle
@@ -75,7 +77,7 @@ pub struct ForceCounters {
     pub stale: u64,
     /// Estimated: the command of cycle k−1 was not in hand (or not usable).
     pub missing_command: u64,
-    /// Exact: the truth of cycle k−1 was not in hand.
+    /// Exact (and exact-offset): the truth of cycle k−1 was not in hand.
     pub missing_truth: u64,
     /// Steps the estimator or the projection rejected.
     pub rejected: u64,
@@ -129,6 +131,8 @@ pub struct ForceStage {
     model: Model<N_DOF>,
     socket: FrameId,
     source: ForceSource,
+    /// Added to the exact force by `exact-offset` (zeros otherwise).
+    offset: [f64; N_DOF],
     residual: ResidualEstimator,
     has_controller: bool,
     commands: Ring<Command>,
@@ -158,6 +162,7 @@ impl ForceStage {
             model,
             socket,
             source: config.source,
+            offset: config.offset,
             residual: ResidualEstimator::new(config.residual)?,
             has_controller,
             commands: Ring::new(),
@@ -224,6 +229,11 @@ impl ForceStage {
                 ForceSource::Sensed => (k, self.sensed(state), 1),
                 ForceSource::Exact => {
                     let f = self.exact(k);
+                    (k.saturating_sub(1), f, 1)
+                }
+                ForceSource::ExactOffset => {
+                    let offset = Coords::from(self.offset);
+                    let f = self.exact(k).map(|f| f + offset);
                     (k.saturating_sub(1), f, 1)
                 }
                 _ => {

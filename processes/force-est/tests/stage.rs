@@ -100,6 +100,30 @@ fn exact_is_the_truth_of_the_previous_cycle() {
 }
 
 #[test]
+fn exact_offset_is_the_truth_plus_the_configured_offset_beside_the_unbiased_truth() {
+    let offset = [-80.0, -310.0, -25.0, 0.0, 0.0]; // the study's, 5×
+    let model = stance_model::Model::from_urdf_str(URDF).unwrap();
+    let cfg = stance_config::ForceConfig {
+        source: ForceSource::ExactOffset,
+        offset,
+        ..stance_config::ForceConfig::default()
+    };
+    let mut s = stance_force_est::ForceStage::new(model, &cfg, true).unwrap();
+    s.on_truth(&truth(4));
+    let f = s.step(&state(5), 0);
+    assert_eq!((f.valid, f.estimate_seq, f.truth_valid), (1, 4, 1));
+    assert_eq!(f.source(), Some(ForceSource::ExactOffset));
+    let t = truth(4).interaction_joint;
+    for i in 0..5 {
+        assert_eq!(f.joint_force[i], t[i] + offset[i], "row {i}");
+    }
+    assert_eq!(f.truth, t, "the truth beside it carries no offset");
+    let f = s.step(&state(6), 0);
+    assert_eq!((f.valid, f.joint_force), (0, ZERO));
+    assert_eq!(s.counters().missing_truth, 1);
+}
+
+#[test]
 fn sensed_is_the_socket_wrench_through_the_jacobian_transpose() {
     let mut s = stage(ForceSource::Sensed, true);
     s.on_truth(&truth(2));

@@ -9,6 +9,14 @@
 //! out on a busy machine would make two runs differ; the QP's iteration cap still holds);
 //! `record.enabled=false` (the runs are not recorded), or with `--record <dir>`
 //! `record.enabled=true` and `record.out=<dir>/<controller>-seed<k>.mcap` (for `stance plot`).
+//!
+//! `--sweep KEY=V1,V2,…` (repeatable) runs every controller and seed once per value, every
+//! combination of the sweeps, and prints one row per controller and value: the study's ESS
+//! sweeps (ch. 6) are `--sweep controller.qp.ess_eps_bar=none,10,3,1` and `--sweep
+//! force.offset_scale=1,5,10`. `id-clf-qp-ess` walks on the study's force of that chapter,
+//! the exact force plus an offset (`force.source=exact-offset`), unless `--set` picks its
+//! source. Every run's configuration is loaded before the first starts, so a bad value
+//! fails at once, naming the run.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -47,10 +55,94 @@ pub struct CompareArgs {
     /// table shows the mean and the spread (default: the file's `sim.seed` only).
     #[arg(long, value_delimiter = ',')]
     seeds: Vec<u64>,
-    /// Record every run with the logger into `<DIR>/<controller>-seed<k>.mcap` (for
-    /// `stance plot`).
+    /// Record every run with the logger into `<DIR>/<controller>[-<sweep values>]-seed<k>.mcap`
+    /// (for `stance plot`).
     #[arg(long, value_name = "DIR")]
     record: Option<PathBuf>,
+    /// Sweep a parameter: `KEY=V1,V2,…` (e.g. `controller.qp.ess_eps_bar=none,10,3,1`);
+    /// repeatable, every combination runs; one table row per controller and value.
+    #[arg(long = "sweep", value_name = "KEY=V1,V2,…")]
+    sweep: Vec<String>,
+}
+
+/// Keys `stance compare` sets itself (or has its own flag for): not sweepable.
+const NOT_SWEPT: [(&str, &str); 6] = [
+    ("controller.kind", "use --controllers"),
+    ("sim.seed", "use --seeds"),
+    ("sim.clock", "compare runs in lockstep"),
+    ("sim.stop_after_s", "use --duration"),
+    ("record", "use --record"),
+    (
+        "force.source",
+        "compare sets the source each controller needs (--set force.source=… for id-clf-qp-ess)",
+    ),
+];
+
+/// One `--sweep`: a key and its values, as `--set` would take them.
+#[derive(Debug, Clone, PartialEq)]
+struct Sweep {
+    key: String,
+    values: Vec<String>,
+}
+
+impl Sweep {
+    fn parse(text: &str) -> anyhow::Result<Self> {
+        let Some((key, values)) = text.split_once('=') else {
+            anyhow::bail!(
+                "--sweep {text:?}: expected KEY=V1,V2,…, e.g. controller.qp.ess_eps_bar=none,10,3,1"
+            );
+        };
+        let key = key.trim().to_string();
+        let values: Vec<String> = values.split(',').map(|v| v.trim().to_string()).collect();
+        if key.is_empty() || values.iter().any(String::is_empty) {
+            anyhow::bail!("--sweep {text:?}: needs a key and one or more values, none empty");
+        }
+        if let Some((k, why)) = NOT_SWEPT
+            .iter()
+            .find(|(k, _)| key == *k || key.starts_with(&format!("{k}.")))
+        {
+            anyhow::bail!("--sweep {text:?}: {k} cannot be swept: {why}");
+        }
+        Ok(Self { key, values })
+    }
+
+    /// The key's last part, for the row label (`ess_eps_bar`).
+    fn short_key(&self) -> &str {
+        self.key.rsplit('.').next().unwrap_or(&self.key)
+    }
+}
+
+/// Every combination of the sweeps' values (one empty combination without sweeps), each as
+/// `(short key, value, KEY=VALUE)` per sweep.
+fn combinations(sweeps: &[Sweep]) -> Vec<Vec<(String, String, String)>> {
+    let mut out: Vec<Vec<(String, String, String)>> = vec![Vec::new()];
+    for sw in sweeps {
+        let mut next = Vec::with_capacity(out.len() * sw.values.len());
+        for combo in &out {
+            for v in &sw.values {
+                let mut c = combo.clone();
+                c.push((
+                    sw.short_key().to_string(),
+                    v.clone(),
+                    format!("{}={v}", sw.key),
+                ));
+                next.push(c);
+            }
+        }
+        out = next;
+    }
+    out
+}
+
+/// One run of the comparison, planned (and its configuration checked) before any starts.
+struct Planned {
+    kind: ControllerKind,
+    seed: u64,
+    /// `ess_eps_bar=10 offset_scale=5` (empty without sweeps).
+    label: String,
+    set: Vec<String>,
+    recording: Option<PathBuf>,
+    source: ForceSource,
 }
 
 /// One controller's run with one seed.
@@ -58,6 +150,9 @@ pub struct CompareArgs {
 pub struct CompareRow {
     /// Controller kind.
     pub controller: String,
+    /// The swept values of this run, `key=value` separated by blanks (empty without
+    /// `--sweep`).
+    pub sweep: String,
     /// Sensor-noise seed.
     pub seed: u64,
     /// Force source it used.
@@ -74,27 +169,42 @@ pub struct CompareRow {
     pub walk: Option<WalkSummary>,
 }
 
+impl CompareRow {
+    /// The table row it belongs to: the controller and the swept values.
+    fn label(&self) -> String {
+        if self.sweep.is_empty() {
+            self.controller.clone()
+        } else {
+            format!("{} {}", self.controller, self.sweep)
+        }
+    }
+}
+
 #[derive(Debug, Serialize)]
 struct CompareReport<'a> {
     config: String,
     duration_s: f64,
     warmup_s: f64,
     overrides: &'a [String],
+    sweeps: &'a [String],
     rows: Vec<CompareRow>,
     runs: Vec<Summary>,
 }
 
-/// The force source a stance law needs, as the `[force] source` name (`None`: leave as is).
-fn source_for(kind: ControllerKind) -> Option<&'static str> {
+/// The `[force] source` compare sets for `kind` (`None`: leave it as the file and `--set`
+/// have it). id-clf-qp-ess takes any source: the study's ESS experiment (ch. 6) gives it the
+/// exact force plus an offset, unless the user's `--set` chose one.
+fn source_for(kind: ControllerKind, user_set_source: bool) -> Option<ForceSource> {
+    if kind == ControllerKind::IdClfQpEss {
+        return (!user_set_source).then_some(ForceSource::ExactOffset);
+    }
     let law = LawConfig {
         kind,
         ..LawConfig::default()
     };
     match law.force_source() {
-        ForceSource::Exact => Some("exact"),
-        ForceSource::Estimated => Some("estimated"),
-        ForceSource::Sensed => Some("sensed"),
         ForceSource::None => None,
+        s => Some(s),
     }
 }
 
@@ -160,66 +270,54 @@ fn compare(args: &CompareArgs) -> anyhow::Result<u8> {
         }
         None => None,
     };
+    let sweeps = args
+        .sweep
+        .iter()
+        .map(|t| Sweep::parse(t))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let plans = plan(args, &config, &kinds, &seeds, &sweeps, record.as_deref())?;
     // One flag for the whole comparison: Ctrl-C stops the run under way (its launcher sees
     // the signal too) and then the comparison, with no table of a part of it.
     let term = stance_rt::install_termination_flag()?;
-    let total = kinds.len() * seeds.len();
+    let total = plans.len();
     let mut rows = Vec::new();
     let mut runs = Vec::new();
-    for kind in kinds {
-        for &seed in &seeds {
-            let mut set = args.set.clone();
-            set.push(format!("sim.seed={seed}"));
-            set.push(format!("controller.kind={}", kind.name()));
-            if let Some(source) = source_for(kind) {
-                set.push(format!("force.source={source}"));
-            }
-            set.push("sim.clock=lockstep".into());
-            set.push(format!("sim.stop_after_s={}", args.duration));
-            set.push("controller.force_wait_us=200000".into());
-            set.push("controller.qp.time_limit_us=1000000".into());
-            let recording = record
-                .as_ref()
-                .map(|d| d.join(format!("{}-seed{seed}.mcap", kind.name())));
-            match &recording {
-                Some(path) => {
-                    set.push("record.enabled=true".into());
-                    set.push(format!("record.out={:?}", path.display().to_string()));
-                }
-                None => set.push("record.enabled=false".into()),
-            }
-            let run_id = format!("cmp-{}-{}-{seed}", std::process::id(), kind.to_raw());
+    for (i, p) in plans.into_iter().enumerate() {
+        let what = if p.label.is_empty() {
+            format!("{} — seed {}", p.kind.name(), p.seed)
+        } else {
+            format!("{} {} — seed {}", p.kind.name(), p.label, p.seed)
+        };
+        eprintln!(
+            "stance compare: run {} of {total}: {what}, {} simulated s in lockstep",
+            i + 1,
+            args.duration
+        );
+        let run_id = format!("cmp-{}-{}", std::process::id(), i + 1);
+        let run_args = RunArgs::new(config.clone(), Some(run_id), p.set, args.warmup);
+        let (code, summary) = run_summarized(&run_args, false)?;
+        if term.is_raised() {
             eprintln!(
-                "stance compare: run {} of {total}: {} — seed {seed}, {} simulated s in lockstep",
-                rows.len() + 1,
-                kind.name(),
-                args.duration
+                "stance compare: interrupted during run {} of {total} ({what}): no table",
+                i + 1
             );
-            let run_args = RunArgs::new(config.clone(), Some(run_id), set, args.warmup);
-            let (code, summary) = run_summarized(&run_args, false)?;
-            if term.is_raised() {
-                eprintln!(
-                    "stance compare: interrupted during run {} of {total} ({} seed {seed}): no table",
-                    rows.len() + 1,
-                    kind.name()
-                );
-                return Ok(EXIT_INTERRUPTED);
-            }
-            if let Some(path) = &recording {
-                eprintln!("stance compare: recorded {}", path.display());
-            }
-            rows.push(CompareRow {
-                controller: kind.name().into(),
-                seed,
-                force_source: source_for(kind).unwrap_or("none").into(),
-                exit_code: code,
-                reason: summary.reason.clone(),
-                cycles: summary.cycles,
-                deadline_misses: summary.deadline_misses,
-                walk: summary.walk,
-            });
-            runs.push(summary);
+            return Ok(EXIT_INTERRUPTED);
         }
+        if let Some(path) = &p.recording {
+            eprintln!("stance compare: recorded {}", path.display());
+        }
+        rows.push(CompareRow {
+            controller: p.kind.name().into(),
+            sweep: p.label,
+            seed: p.seed,
+            force_source: p.source.name().into(),
+            exit_code: code,
+            reason: summary.reason.clone(),
+            cycles: summary.cycles,
+            deadline_misses: summary.deadline_misses,
+            walk: summary.walk,
+        });
+        runs.push(summary);
     }
     print_table(&config.display().to_string(), args, &rows);
     if let Some(path) = &args.json {
@@ -228,6 +326,7 @@ fn compare(args: &CompareArgs) -> anyhow::Result<u8> {
             duration_s: args.duration,
             warmup_s: args.warmup,
             overrides: &args.set,
+            sweeps: &args.sweep,
             rows: rows.clone(),
             runs,
         };
@@ -241,6 +340,88 @@ fn compare(args: &CompareArgs) -> anyhow::Result<u8> {
     } else {
         2
     })
+}
+
+/// Every run's overrides, recording and force source, each configuration loaded once to
+/// refuse a bad value before the first run starts.
+fn plan(
+    args: &CompareArgs,
+    config: &std::path::Path,
+    kinds: &[ControllerKind],
+    seeds: &[u64],
+    sweeps: &[Sweep],
+    record: Option<&std::path::Path>,
+) -> anyhow::Result<Vec<Planned>> {
+    let user: Vec<stance_config::Override> = args
+        .set
+        .iter()
+        .map(|s| stance_config::Override::parse(s).map_err(anyhow::Error::msg))
+        .collect::<anyhow::Result<_>>()?;
+    let user_set_source = user.iter().any(crate::force_source::sets_force_source);
+    let binaries = stance_config::BinarySearch::from_environment();
+    let mut plans = Vec::new();
+    for &kind in kinds {
+        for combo in combinations(sweeps) {
+            let label: Vec<String> = combo.iter().map(|(k, v, _)| format!("{k}={v}")).collect();
+            let label = label.join(" ");
+            for &seed in seeds {
+                let mut set = args.set.clone();
+                set.extend(combo.iter().map(|(_, _, kv)| kv.clone()));
+                set.push(format!("sim.seed={seed}"));
+                set.push(format!("controller.kind={}", kind.name()));
+                if let Some(source) = source_for(kind, user_set_source) {
+                    set.push(format!("force.source={}", source.name()));
+                }
+                set.push("sim.clock=lockstep".into());
+                set.push(format!("sim.stop_after_s={}", args.duration));
+                set.push("controller.force_wait_us=200000".into());
+                set.push("controller.qp.time_limit_us=1000000".into());
+                let recording = record.map(|d| {
+                    let tag: String = label
+                        .chars()
+                        .map(|c| {
+                            if c.is_ascii_alphanumeric() || c == '.' {
+                                c
+                            } else {
+                                '-'
+                            }
+                        })
+                        .collect();
+                    let name = if tag.is_empty() {
+                        format!("{}-seed{seed}.mcap", kind.name())
+                    } else {
+                        format!("{}-{tag}-seed{seed}.mcap", kind.name())
+                    };
+                    d.join(name)
+                });
+                match &recording {
+                    Some(path) => {
+                        set.push("record.enabled=true".into());
+                        set.push(format!("record.out={:?}", path.display().to_string()));
+                    }
+                    None => set.push("record.enabled=false".into()),
+                }
+                let overrides = set
+                    .iter()
+                    .map(|s| stance_config::Override::parse(s).map_err(anyhow::Error::msg))
+                    .collect::<anyhow::Result<Vec<_>>>()?;
+                let what = format!("{} {label} seed {seed}", kind.name());
+                let loaded = stance_config::load_with_overrides(config, &binaries, &overrides)
+                    .map_err(|e| anyhow::anyhow!("the run of {what}: {e}"))?;
+                crate::force_source::check(&loaded, &overrides)
+                    .map_err(|e| anyhow::anyhow!("the run of {what}: {e}"))?;
+                plans.push(Planned {
+                    kind,
+                    seed,
+                    label: label.clone(),
+                    set,
+                    recording,
+                    source: loaded.controller.law.force_source(),
+                });
+            }
+        }
+    }
+    Ok(plans)
 }
 
 /// Mean and half range of one metric over a controller's seeds ("—" when absent).
@@ -269,10 +450,10 @@ fn fit_or_nan(fit: &stance_metrics::ForceFit, value: f64) -> f64 {
 }
 
 fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow]) {
-    let mut order: Vec<&str> = Vec::new();
+    let mut order: Vec<String> = Vec::new();
     for r in rows {
-        if !order.contains(&r.controller.as_str()) {
-            order.push(&r.controller);
+        if !order.contains(&r.label()) {
+            order.push(r.label());
         }
     }
     let seeds: Vec<String> = {
@@ -294,6 +475,19 @@ fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow]) {
             format!(", --set {}", args.set.join(" --set "))
         }
     );
+    let sources: Vec<String> = {
+        let mut v: Vec<String> = Vec::new();
+        for r in rows.iter().filter(|r| r.force_source != "none") {
+            let t = format!("{} on {}", r.controller, r.force_source);
+            if !v.contains(&t) {
+                v.push(t);
+            }
+        }
+        v
+    };
+    if !sources.is_empty() {
+        println!("  (force sources: {})", sources.join(", "));
+    }
     if seeds.len() > 1 {
         println!("  (values: mean ± half the range over the seeds)");
     }
@@ -306,7 +500,31 @@ fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow]) {
         println!("  (the human's cadence implies {e:.1} heel strikes per run)");
     }
     println!();
-    let w = [22, 9, 10, 11, 11, 11, 11, 11, 10, 10, 12, 12, 12, 12, 7, 7];
+    let first = order
+        .iter()
+        .map(|n| n.chars().count() + 2)
+        .max()
+        .unwrap_or(0);
+    let w = [
+        first.max(22),
+        9,
+        10,
+        11,
+        11,
+        11,
+        11,
+        11,
+        11,
+        11,
+        11,
+        11,
+        12,
+        12,
+        12,
+        12,
+        7,
+        7,
+    ];
     let head = [
         ("controller", ""),
         ("heel", "strikes"),
@@ -317,7 +535,9 @@ fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow]) {
         ("swing °", "ankle"),
         ("at lim", "%"),
         ("chatter", "ankle %"),
-        ("CLF ok %", "planned"),
+        ("Δu st", "knee"),
+        ("Δu st", "ankle"),
+        ("ζ>0 %", "stance QP"),
         ("F RMSE N", "z"),
         ("F R²", "z"),
         ("ΣF R² st", "z"),
@@ -344,9 +564,13 @@ fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow]) {
         move |w: &WalkSummary| w.truth.as_ref().map_or(f64::NAN, f)
     };
     for name in order {
-        let rs: Vec<&CompareRow> = rows.iter().filter(|r| r.controller == name).collect();
+        let rs: Vec<&CompareRow> = rows.iter().filter(|r| r.label() == name).collect();
         if rs.iter().all(|r| r.walk.is_none()) {
-            println!("  {name:<22} (no controller diagnostics: {})", rs[0].reason);
+            println!(
+                "  {name:<width$} (no controller diagnostics: {})",
+                rs[0].reason,
+                width = w[0]
+            );
             continue;
         }
         line(&[
@@ -359,7 +583,9 @@ fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow]) {
             agg(&rs, truth(|t| t.swing.ankle_rms), deg, 2),
             agg(&rs, truth(|t| t.torque_at_limit_share), 100.0, 2),
             agg(&rs, truth(|t| t.chatter[1]), 100.0, 1),
-            agg(&rs, |w| w.clf.planned, 100.0, 1),
+            agg(&rs, truth(|t| t.stance_torque_step_rms[0]), 1.0, 2),
+            agg(&rs, truth(|t| t.stance_torque_step_rms[1]), 1.0, 2),
+            agg(&rs, |w| 1.0 - w.clf.planned, 100.0, 1),
             agg(&rs, |w| fit_or_nan(&w.force, w.force.rmse[1]), 1.0, 1),
             agg(&rs, |w| fit_or_nan(&w.force, w.force.r2[1]), 1.0, 2),
             agg(&rs, truth(|t| t.stance_external_force.r2[1]), 1.0, 2),
@@ -379,9 +605,14 @@ fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow]) {
         "  heel strikes, stance %, tracking (true joint angle − desired, by the true domain), at lim (cycles with an applied"
     );
     println!(
-        "  torque at its limit) and chatter (share of the true ankle velocity's power above 40 Hz): from sim/truth;"
+        "  torque at its limit), chatter (share of the true ankle velocity's power above 40 Hz) and Δu (RMS change of the"
     );
-    println!("  CLF ok: stance QP solutions meeting V̇ ≤ −c V without relaxation;");
+    println!(
+        "  applied torque from one stance cycle to the next, N·m: how harsh the input is): from sim/truth;"
+    );
+    println!(
+        "  ζ>0: stance QP solutions that relaxed the CLF row (V̇ ≤ −c V + ζ with ζ > 0; 0 = the bound met throughout);"
+    );
     println!(
         "  F: the controller's force term alone against the simulator's truth, vertical (z) row, over all cycles (not the study's measure);"
     );
@@ -393,5 +624,69 @@ fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow]) {
     );
     if !failed.is_empty() {
         println!("  failed runs: {}", failed.join("; "));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_sweep_parses_its_values_and_refuses_what_compare_sets_itself() {
+        let s = Sweep::parse("controller.qp.ess_eps_bar=none, 10,3").unwrap();
+        assert_eq!(s.key, "controller.qp.ess_eps_bar");
+        assert_eq!(s.values, ["none", "10", "3"]);
+        assert_eq!(s.short_key(), "ess_eps_bar");
+        for bad in [
+            "controller.kind=pd,id-clf-qp",
+            "sim.seed=1,2",
+            "record.out=a,b",
+            "force.source=exact,exact-offset",
+            "controller.qp.epsilon",
+            "controller.qp.epsilon=0.1,,0.2",
+            "=1,2",
+        ] {
+            assert!(Sweep::parse(bad).is_err(), "{bad} was accepted");
+        }
+        // A key that only starts like a refused one is fine.
+        assert!(Sweep::parse("sim.seeding=1").is_ok());
+    }
+
+    #[test]
+    fn combinations_are_the_cartesian_product_in_order() {
+        let a = Sweep::parse("controller.qp.ess_eps_bar=none,1").unwrap();
+        let b = Sweep::parse("force.offset_scale=1,5,10").unwrap();
+        let c = combinations(&[a, b]);
+        assert_eq!(c.len(), 6);
+        let labels: Vec<String> = c
+            .iter()
+            .map(|combo| {
+                combo
+                    .iter()
+                    .map(|(k, v, _)| format!("{k}={v}"))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            })
+            .collect();
+        assert_eq!(labels[0], "ess_eps_bar=none offset_scale=1");
+        assert_eq!(labels[5], "ess_eps_bar=1 offset_scale=10");
+        assert_eq!(c[4][1].2, "force.offset_scale=5");
+        assert_eq!(combinations(&[]), vec![Vec::new()]);
+    }
+
+    #[test]
+    fn ess_gets_the_studys_force_unless_the_user_chose_one() {
+        use ControllerKind as K;
+        assert_eq!(
+            source_for(K::IdClfQpEss, false),
+            Some(ForceSource::ExactOffset)
+        );
+        assert_eq!(source_for(K::IdClfQpEss, true), None);
+        assert_eq!(source_for(K::IdClfQpExact, true), Some(ForceSource::Exact));
+        assert_eq!(
+            source_for(K::IdClfQpEstimated, false),
+            Some(ForceSource::Estimated)
+        );
+        assert_eq!(source_for(K::Pd, false), None);
     }
 }

@@ -54,7 +54,7 @@ pub fn check(config: &RunConfig, overrides: &[Override]) -> Result<SourceFix, St
 
 /// Whether an override sets `[force] source` (also as `force = { source = … }` or with
 /// blanks around the dots, which the override parser accepts).
-fn sets_force_source(o: &Override) -> bool {
+pub(crate) fn sets_force_source(o: &Override) -> bool {
     let parts: Vec<&str> = o.key.split('.').map(str::trim).collect();
     match parts.as_slice() {
         ["force", "source"] => true,

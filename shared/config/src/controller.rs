@@ -22,7 +22,8 @@
 //! kp = [100.0, 100.0]            # ν_pd gains, 1/s²
 //! kd = [20.0, 20.0]              # 1/s
 //! torque_limit = [80.0, 120.0]   # N·m
-//! ess_eps_bar = 1.0              # id-clf-qp-ess only
+//! ess_eps_bar = 1.0              # id-clf-qp-ess only: ε̄ of the ESS margin (> 0), or "none"
+//!                                # for no margin (the study's sweep starts there)
 //! solver = "tuned"               # or "clarabel-defaults"
 //! max_iter = 50
 //! time_limit_us = 500
@@ -96,10 +97,19 @@ pub struct RawQp {
     pub relaxation_penalty: Option<Spanned<f64>>,
     pub relaxation_quadratic: Option<Spanned<f64>>,
     pub torque_limit: Option<Spanned<Vec<f64>>>,
-    pub ess_eps_bar: Option<Spanned<f64>>,
+    pub ess_eps_bar: Option<Spanned<EpsBar>>,
     pub solver: Option<Spanned<String>>,
     pub max_iter: Option<Spanned<i64>>,
     pub time_limit_us: Option<Spanned<i64>>,
+}
+
+/// `controller.qp.ess_eps_bar` as written: a number or a word (only `"none"` is allowed).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(untagged)]
+#[allow(missing_docs)]
+pub enum EpsBar {
+    Value(f64),
+    Word(String),
 }
 
 /// The validated `[controller]`.
@@ -133,6 +143,28 @@ pub const KINDS: [ControllerKind; 6] = [
 /// A stance law by its file name (`pd`, `id-clf-qp-estimated`, …).
 pub fn controller_kind(name: &str) -> Option<ControllerKind> {
     KINDS.iter().copied().find(|k| k.name() == name)
+}
+
+/// ε̄ of the ESS margin: a number in (0, 1e9] or `"none"` (no margin); default 1.
+fn eps_bar(src: &Source<'_>, v: &Option<Spanned<EpsBar>>) -> Result<Option<f64>, ConfigError> {
+    const FIELD: &str = "controller.qp.ess_eps_bar";
+    let Some(v) = v else { return Ok(Some(1.0)) };
+    match v.get_ref() {
+        EpsBar::Value(x) if x.is_finite() && *x > 0.0 && *x <= 1e9 => Ok(Some(*x)),
+        EpsBar::Word(w) if w == "none" => Ok(None),
+        EpsBar::Value(x) => Err(src.error_at(
+            v.span(),
+            FIELD,
+            format!(
+                "{x} is out of range: allowed a number in (0, 1e9], or \"none\" for no ESS margin"
+            ),
+        )),
+        EpsBar::Word(w) => Err(src.error_at(
+            v.span(),
+            FIELD,
+            format!("{w:?} is not allowed: a number in (0, 1e9], or \"none\" for no ESS margin"),
+        )),
+    }
 }
 
 fn strictly_positive(
@@ -302,14 +334,7 @@ pub(crate) fn validate_controller(
     } else {
         QpSettings::ClarabelDefaults
     };
-    let ess = real(
-        src,
-        &q.ess_eps_bar,
-        "controller.qp.ess_eps_bar",
-        (1e-9, 1e9),
-        "(> 0)",
-        dq.ess_eps_bar.unwrap_or(1.0),
-    )?;
+    let ess = eps_bar(src, &q.ess_eps_bar)?;
     let outputs = match &q.outputs {
         Some(o) => src.choice(
             o.get_ref(),
@@ -421,7 +446,7 @@ pub(crate) fn validate_controller(
             "knee, ankle in N·m, > 0",
             dq.torque_limit,
         )?,
-        ess_eps_bar: Some(ess),
+        ess_eps_bar: ess,
         settings,
     };
     let law = LawConfig {
@@ -453,6 +478,8 @@ pub(crate) fn validate_controller(
             dl.safe_damping,
         )?,
         idclf,
+        // Set by the loader from [force] source.
+        ess_force: dl.ess_force,
     };
     let force_wait_us = count(
         src,

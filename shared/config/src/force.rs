@@ -4,10 +4,17 @@
 //! ```toml
 //! [force]
 //! source = "estimated"   # estimated (residual dynamics) | sensed (load cell) | exact (sim only)
+//!                        # | exact-offset (sim only: exact + offset × offset_scale, the
+//!                        # study's ESS experiment, ch. 6)
 //! window = 1             # N of the moving average, 1..=64 (1 in simulation, ~10 on hardware)
 //! max_dt_s = 0.02        # longest accepted gap between states (s); longer restarts the history
 //! applied_cutoff_hz = 25 # low-pass on the model side (Hz; 0 = off); default: the fusion's
 //!                        # joint-velocity cut-off, so both sides of the residual lag alike
+//! offset = [-16.0, -62.0, -5.0, 0.0, 0.0]  # exact-offset only: added to the exact force,
+//!                        # rows base x (N), base z (N), base pitch (N·m), knee, ankle (N·m);
+//!                        # default the study's −16 N, −62 N, −5 N·m (10 % of its minimum)
+//! offset_scale = 1.0     # exact-offset only: multiplies the offset, 0..=100 (ch. 6: 5× stays
+//!                        # stable, 10× goes unstable)
 //! ```
 //!
 //! Every field is optional (defaults: estimated, the estimate crate's `ResidualConfig`).
@@ -15,7 +22,7 @@
 
 use serde::Deserialize;
 use stance_estimate::ResidualConfig;
-use stance_msgs::ForceSource;
+use stance_msgs::{ForceSource, N_DOF};
 use toml::Spanned;
 
 use crate::ConfigError;
@@ -34,7 +41,21 @@ pub struct RawForce {
     pub max_dt_s: Option<Spanned<f64>>,
     /// Model-side low-pass (Hz, 0 = off).
     pub applied_cutoff_hz: Option<Spanned<f64>>,
+    /// Offset of `exact-offset`, per model DoF (N, N, N·m, N·m, N·m).
+    pub offset: Option<Spanned<Vec<f64>>>,
+    /// Scale of that offset.
+    pub offset_scale: Option<Spanned<f64>>,
 }
+
+/// The study's constant force error of ch. 6 (−16 N, −62 N, −5 N·m on the rows of the
+/// human's hip force; 10 % of the minimum it saw), per model DoF: base x (N), base z (N),
+/// base pitch (N·m), knee and ankle (N·m, none).
+pub const STUDY_FORCE_OFFSET: [f64; N_DOF] = [-16.0, -62.0, -5.0, 0.0, 0.0];
+
+/// The largest |offset| component accepted (N or N·m): far beyond any walk's force.
+const MAX_OFFSET: f64 = 10_000.0;
+/// The largest offset scale accepted.
+const MAX_OFFSET_SCALE: f64 = 100.0;
 
 /// `[force]`, validated.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -46,6 +67,9 @@ pub struct ForceConfig {
     /// `applied_cutoff_hz` was not written: it follows `[fusion] joints.velocity_cutoff_hz`
     /// (resolved by the loader once both sections are validated).
     pub cutoff_follows_fusion: bool,
+    /// What `exact-offset` adds to the exact force: `offset × offset_scale`, per model DoF
+    /// (N, N, N·m, N·m, N·m); zeros for every other source.
+    pub offset: [f64; N_DOF],
 }
 
 impl Default for ForceConfig {
@@ -55,6 +79,7 @@ impl Default for ForceConfig {
             source: ForceSource::Estimated,
             residual: ResidualConfig::default(),
             cutoff_follows_fusion: true,
+            offset: [0.0; N_DOF],
         }
     }
 }
@@ -76,13 +101,17 @@ pub(crate) fn validate_force(
                     ("estimated", ForceSource::Estimated),
                     ("sensed", ForceSource::Sensed),
                     ("exact", ForceSource::Exact),
+                    ("exact-offset", ForceSource::ExactOffset),
                 ],
             )?;
-            if v == ForceSource::Exact && !has_sim {
+            if matches!(v, ForceSource::Exact | ForceSource::ExactOffset) && !has_sim {
                 return Err(src.error_at(
                     s.span(),
                     "force.source",
-                    "\"exact\" reads the simulator's truth and is only allowed with a [sim] section: use \"estimated\" or \"sensed\"",
+                    format!(
+                        "\"{}\" reads the simulator's truth and is only allowed with a [sim] section: use \"estimated\" or \"sensed\"",
+                        v.name()
+                    ),
                 ));
             }
             v
@@ -143,9 +172,76 @@ pub(crate) fn validate_force(
             format!("{value} is not allowed: {allowed}"),
         ));
     }
+    let offset = validate_offset(src, raw, source)?;
     Ok(ForceConfig {
         source,
         residual,
         cutoff_follows_fusion,
+        offset,
     })
+}
+
+/// `offset × offset_scale` for `exact-offset`; zeros for the other sources, which refuse
+/// the two fields (they would do nothing there).
+fn validate_offset(
+    src: &Source<'_>,
+    raw: &RawForce,
+    source: ForceSource,
+) -> Result<[f64; N_DOF], ConfigError> {
+    if source != ForceSource::ExactOffset {
+        for (given, field) in [
+            (raw.offset.as_ref().map(|v| v.span()), "force.offset"),
+            (
+                raw.offset_scale.as_ref().map(|v| v.span()),
+                "force.offset_scale",
+            ),
+        ] {
+            if let Some(span) = given {
+                return Err(src.error_at(
+                    span,
+                    field,
+                    format!(
+                        "only used with source = \"exact-offset\" (this file has \"{}\"): remove it or set force.source = \"exact-offset\"",
+                        source.name()
+                    ),
+                ));
+            }
+        }
+        return Ok([0.0; N_DOF]);
+    }
+    let offset = match &raw.offset {
+        Some(v) => {
+            let values = v.get_ref();
+            let ok = values.len() == N_DOF
+                && values
+                    .iter()
+                    .all(|x| x.is_finite() && x.abs() <= MAX_OFFSET);
+            if !ok {
+                return Err(src.error_at(
+                    v.span(),
+                    "force.offset",
+                    format!(
+                        "{values:?} is not allowed: {N_DOF} finite numbers within ±{MAX_OFFSET} (base x N, base z N, base pitch N·m, knee N·m, ankle N·m)"
+                    ),
+                ));
+            }
+            core::array::from_fn(|i| values[i])
+        }
+        None => STUDY_FORCE_OFFSET,
+    };
+    let scale = match &raw.offset_scale {
+        Some(v) => {
+            let x = *v.get_ref();
+            if !(x.is_finite() && (0.0..=MAX_OFFSET_SCALE).contains(&x)) {
+                return Err(src.error_at(
+                    v.span(),
+                    "force.offset_scale",
+                    format!("{x} is out of range: allowed 0..={MAX_OFFSET_SCALE}"),
+                ));
+            }
+            x
+        }
+        None => 1.0,
+    };
+    Ok(offset.map(|o| o * scale))
 }

@@ -169,7 +169,7 @@ pub fn load_str(
         }
         processes.insert(0, crate::record::logger_process(&src, r, &rt, binaries)?);
     }
-    let controller = validate_controller(&src, &raw.controller)?;
+    let mut controller = validate_controller(&src, &raw.controller)?;
     if controller.law.kind == stance_msgs::ControllerKind::IdClfQpExact && sim.is_none() {
         return Err(src.error(
             "controller.kind",
@@ -180,6 +180,8 @@ pub fn load_str(
     let gait = crate::gait::validate_gait(&src, raw.gait.as_ref(), sim.as_ref(), &processes)?;
     let fusion = crate::fusion::validate_fusion(&src, raw.fusion.as_ref())?;
     let mut force = crate::force::validate_force(&src, raw.force.as_ref(), sim.is_some())?;
+    // id-clf-qp-ess runs on whichever force the file gives it.
+    controller.law.ess_force = force.source;
     if force.cutoff_follows_fusion {
         let hz = fusion.joints.velocity_cutoff_hz;
         force.residual.applied_cutoff_hz = (hz > 0.0).then_some(hz);

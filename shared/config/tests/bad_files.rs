@@ -270,6 +270,20 @@ fn bad_cases() -> Vec<(
             "must be > 0",
         ),
         (
+            "ESS margin zero",
+            format!("{GOOD}\n[controller.qp]\ness_eps_bar = 0.0\n"),
+            Some(30),
+            "controller.qp.ess_eps_bar",
+            "(0, 1e9], or \"none\"",
+        ),
+        (
+            "ESS margin a word other than none",
+            format!("{GOOD}\n[controller.qp]\ness_eps_bar = \"off\"\n"),
+            Some(30),
+            "controller.qp.ess_eps_bar",
+            "\"none\" for no ESS margin",
+        ),
+        (
             "controller gains of the wrong length",
             format!("{GOOD}\n[controller.stance_pd]\nkp = [1.0, 2.0, 3.0]\n"),
             Some(30),
@@ -723,6 +737,45 @@ fn good_estimation_sections_validate_to_typed_values() {
         }
     );
     assert_eq!(c.force.source, ForceSource::Exact);
+    assert_eq!(c.force.offset, [0.0; 5]);
+
+    // exact-offset: the study's offset unless written, times the scale; and ESS runs on it.
+    let offset = |force: &str| {
+        check(&format!(
+            "{GOOD}{SIM}\n[controller]\nkind = \"id-clf-qp-ess\"\n[controller.qp]\ness_eps_bar = \"none\"\n\n[force]\nsource = \"exact-offset\"\n{force}"
+        ))
+        .unwrap()
+    };
+    let c = offset("");
+    assert_eq!(c.force.source, ForceSource::ExactOffset);
+    assert_eq!(c.force.offset, stance_config::force::STUDY_FORCE_OFFSET);
+    assert_eq!(c.force.offset, [-16.0, -62.0, -5.0, 0.0, 0.0]);
+    assert_eq!(c.controller.law.force_source(), ForceSource::ExactOffset);
+    assert_eq!(c.controller.law.idclf.ess_eps_bar, None);
+    let c = offset("offset = [1.0, 2.0, 3.0, 4.0, 5.0]\noffset_scale = 5\n");
+    assert_eq!(c.force.offset, [5.0, 10.0, 15.0, 20.0, 25.0]);
+    for (bad, field, fragment) in [
+        ("offset = [1.0, 2.0]\n", "force.offset", "5 finite numbers"),
+        (
+            "offset_scale = 200.0\n",
+            "force.offset_scale",
+            "allowed 0..=100",
+        ),
+    ] {
+        let err = check(&format!(
+            "{GOOD}{SIM}\n[force]\nsource = \"exact-offset\"\n{bad}"
+        ))
+        .unwrap_err();
+        assert_eq!(err.field, field, "{err}");
+        assert!(err.message.contains(fragment), "{err}");
+    }
+    // ESS follows whatever source the file gives it, F̂ by default.
+    let c = check(&format!(
+        "{GOOD}{SIM}\n[controller]\nkind = \"id-clf-qp-ess\"\n"
+    ))
+    .unwrap();
+    assert_eq!(c.controller.law.force_source(), ForceSource::Estimated);
+    assert_eq!(c.controller.law.idclf.ess_eps_bar, Some(1.0));
 }
 
 #[test]
@@ -872,7 +925,7 @@ fn bad_estimation_fields_name_file_line_field_and_what_is_allowed() {
             "source = \"guessed\"",
             "source = ",
             "force.source",
-            "\"estimated\", \"sensed\", \"exact\"",
+            "\"estimated\", \"sensed\", \"exact\", \"exact-offset\"",
         ),
         (
             "exact without sim",
@@ -881,6 +934,22 @@ fn bad_estimation_fields_name_file_line_field_and_what_is_allowed() {
             "source = ",
             "force.source",
             "only allowed with a [sim] section",
+        ),
+        (
+            "exact-offset without sim",
+            "source = \"sensed\"",
+            "source = \"exact-offset\"",
+            "source = ",
+            "force.source",
+            "\"exact-offset\" reads the simulator's truth",
+        ),
+        (
+            "an offset for another source",
+            "max_dt_s = 0.01",
+            "max_dt_s = 0.01\noffset_scale = 5.0",
+            "offset_scale",
+            "force.offset_scale",
+            "only used with source = \"exact-offset\" (this file has \"sensed\")",
         ),
         (
             "force window",

@@ -72,6 +72,10 @@ pub struct LawConfig {
     /// ID-CLF-QP weights, gains and limits (the RES-CLF is also evaluated for PD, for the
     /// diagnostics).
     pub idclf: IdClfQpConfig,
+    /// The force source of `id-clf-qp-ess`: its margin makes the CLF robust to the error of
+    /// whichever force it is given (the study's ch. 6: the exact force plus an offset; on
+    /// hardware F̂). The config loader sets it from `[force] source`.
+    pub ess_force: ForceSource,
 }
 
 impl Default for LawConfig {
@@ -91,6 +95,7 @@ impl Default for LawConfig {
             fallback: Fallback::Pd,
             safe_damping: [2.0, 2.0],
             idclf: IdClfQpConfig::default(),
+            ess_force: ForceSource::Estimated,
         }
     }
 }
@@ -100,7 +105,8 @@ impl LawConfig {
     pub fn force_source(&self) -> ForceSource {
         match self.kind {
             ControllerKind::IdClfQpExact => ForceSource::Exact,
-            ControllerKind::IdClfQpEstimated | ControllerKind::IdClfQpEss => ForceSource::Estimated,
+            ControllerKind::IdClfQpEstimated => ForceSource::Estimated,
+            ControllerKind::IdClfQpEss => self.ess_force,
             ControllerKind::IdClfQpSensed => ForceSource::Sensed,
             _ => ForceSource::None,
         }
@@ -200,10 +206,9 @@ impl ControlLaw {
         let clf = ResClf::new(&q, cfg.idclf.epsilon, cfg.idclf.rate_bound)
             .map_err(IdClfSetupError::from)?;
         let qp = if cfg.uses_qp() {
+            // id-clf-qp-ess with no ε̄ runs without the term: the "none" point of the
+            // study's ε̄ sweep (the same force, no margin).
             let mut idclf = cfg.idclf;
-            if cfg.kind == ControllerKind::IdClfQpEss && idclf.ess_eps_bar.is_none() {
-                idclf.ess_eps_bar = Some(1.0);
-            }
             if cfg.kind != ControllerKind::IdClfQpEss {
                 idclf.ess_eps_bar = None;
             }

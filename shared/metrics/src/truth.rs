@@ -67,6 +67,10 @@ pub struct TruthWalk {
     pub torque_at_limit_share: f64,
     /// Share of the true joint velocity's power above 40 Hz, knee and ankle, 0..1.
     pub chatter: [f64; N_JOINTS],
+    /// How harsh the input is in true stance: RMS of the applied torque's change from one
+    /// cycle to the next, knee and ankle (N·m per cycle; pairs of consecutive cycles both in
+    /// stance).
+    pub stance_torque_step_rms: [f64; N_JOINTS],
     /// Tracking of the true joint angles against the desired ones in true stance (rad).
     pub stance: DomainErrors,
     /// … in true swing (rad).
@@ -117,6 +121,9 @@ pub struct TruthMetrics {
     heel_strikes: u64,
     last_domain: Option<Domain>,
     at_limit: u64,
+    /// Seq and applied torque of the newest truth sample, if it was in stance.
+    last_stance_torque: Option<(u64, [f64; N_JOINTS])>,
+    torque_step: [Moments; N_JOINTS],
     series: [Vec<f32>; N_JOINTS],
     /// Truth samples waiting for their state / diagnostics, by seq % RECENT.
     truths: Vec<Option<TruthLite>>,
@@ -151,6 +158,8 @@ impl TruthMetrics {
             heel_strikes: 0,
             last_domain: None,
             at_limit: 0,
+            last_stance_torque: None,
+            torque_step: Default::default(),
             series: [Vec::new(), Vec::new()],
             truths: vec![None; RECENT],
             states: vec![None; RECENT],
@@ -194,6 +203,19 @@ impl TruthMetrics {
         let lim = &self.settings.torque_limit;
         if (0..N_JOINTS).any(|j| t.applied_torque[j].abs() >= lim[j] * (1.0 - 1e-9)) {
             self.at_limit += 1;
+        }
+        let torque = t.applied_torque;
+        if domain == Some(Domain::Stance) {
+            if let Some((s, prev)) = self.last_stance_torque
+                && s + 1 == seq
+            {
+                for ((m, u), p) in self.torque_step.iter_mut().zip(torque).zip(prev) {
+                    m.push(u - p);
+                }
+            }
+            self.last_stance_torque = Some((seq, torque));
+        } else {
+            self.last_stance_torque = None;
         }
         for j in 0..N_JOINTS {
             if self.series[j].len() < MAX_SERIES {
@@ -317,6 +339,7 @@ impl TruthMetrics {
             chatter: core::array::from_fn(|j| {
                 power_share_above(&self.series[j], self.settings.period_s, CHATTER_HZ)
             }),
+            stance_torque_step_rms: core::array::from_fn(|j| self.torque_step[j].rms()),
             stance: errors(0),
             swing: errors(1),
             fused_cycles: self.fused_cycles,
@@ -416,6 +439,17 @@ mod tests {
         assert_eq!(s.torque_at_limit, 1);
         // 10 ms at 120 steps/min: one stride per second, 0.01 expected.
         assert!((s.expected_heel_strikes.unwrap() - 0.01).abs() < 1e-12);
+        // Torque steps within stance only: 2→3 (+70, +20), 3→4 (−70, −20), then 6→7, 7→8,
+        // 8→9 (0, 0); none across swing.
+        let rms = s.stance_torque_step_rms;
+        assert!(
+            (rms[0] - (2.0 * 4900.0 / 5.0f64).sqrt()).abs() < 1e-9,
+            "{rms:?}"
+        );
+        assert!(
+            (rms[1] - (2.0 * 400.0 / 5.0f64).sqrt()).abs() < 1e-9,
+            "{rms:?}"
+        );
     }
 
     /// State and diagnostics pair with the truth of their cycle whichever arrives first.

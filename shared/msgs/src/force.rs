@@ -14,6 +14,9 @@ wire_enum! {
         Sensed = 2 => "sensed",
         /// The simulator's exact force (simulation only).
         Exact = 3 => "exact",
+        /// The simulator's exact force plus a constant offset (simulation only): the force
+        /// error of the study's ESS experiment (ch. 6), `[force] offset × offset_scale`.
+        ExactOffset = 4 => "exact-offset",
     }
 }
 
