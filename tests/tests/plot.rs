@@ -172,6 +172,57 @@ fn check_figures(out: &Path, flat_ok: &[&str]) -> Vec<String> {
                 );
             }
         }
+        // Lines are clipped to their panels: no pixel of a series' colour outside every
+        // plotting area (give or take the width of a line) (titles, captions, axes and the margins between panels are clear).
+        // The grey of the references and limits is left out: the axes' labels are grey too.
+        let areas: Vec<[usize; 4]> = fig["panels"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| {
+                let a: Vec<usize> = p["area"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|v| v.as_i64().unwrap().max(0) as usize)
+                    .collect();
+                [a[0], a[1], a[2], a[3]]
+            })
+            .collect();
+        let colours: BTreeSet<[u8; 3]> = fig["panels"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|p| p["series"].as_array().unwrap().iter())
+            .map(|s| {
+                let c: Vec<u8> = s["rgb"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|v| v.as_u64().unwrap() as u8)
+                    .collect();
+                [c[0], c[1], c[2]]
+            })
+            .filter(|c| *c != [90, 90, 90])
+            .collect();
+        let mut outside = 0;
+        for y in 0..img.height {
+            for x in 0..img.width {
+                // 6 px to spare: a 3 px line is 1 px wider than its clipped path, and the
+                // miter of a sharp turn just inside the edge reaches a few px further.
+                let inside = areas.iter().any(|a| {
+                    (a[0].saturating_sub(6)..a[1] + 6).contains(&x)
+                        && (a[2].saturating_sub(6)..a[3] + 6).contains(&y)
+                });
+                if !inside && colours.contains(&img.rgb[y * img.width + x]) {
+                    outside += 1;
+                }
+            }
+        }
+        assert_eq!(
+            outside, 0,
+            "{file}: {outside} pixels of a series' colour outside the plotting areas"
+        );
         files.push(file);
     }
     files

@@ -279,6 +279,7 @@ impl ControlLaw {
             domain: state.domain,
             qp_status: WireQpStatus::NotRun.to_raw(),
             external_force: [f64::NAN; N_DOF],
+            torque_limit: self.cfg.idclf.torque_limit,
             ..ControllerDiag::default()
         };
         let mut cmd = Command {

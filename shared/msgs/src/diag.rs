@@ -93,4 +93,8 @@ pub struct ControllerDiag {
     /// (N, N, N·m, N·m, N·m): the study's Fig. 7.3b quantity, against the truth's
     /// `contact_joint + interaction_joint`. NaN when no QP solution was used this cycle.
     pub external_force: [f64; N_DOF],
+    /// The torque limits the law clamps to, knee and ankle (N·m; 0 in recordings made
+    /// before the field existed).
+    #[serde(default)]
+    pub torque_limit: [f64; N_JOINTS],
 }

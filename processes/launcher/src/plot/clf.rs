@@ -105,11 +105,21 @@ pub fn torque(dir: &Path, r: &Run, size: Size) -> anyhow::Result<FigureInfo> {
         } else {
             stance_segments(r, |c| c.tau, |c| c.torque[j])
         };
-        let y = style::span(points.iter().flatten().map(|p| p.1));
+        let limit = r.torque_limit.map(|l| l[j]);
+        let y = style::span(
+            points
+                .iter()
+                .flatten()
+                .map(|p| p.1)
+                .chain(limit.into_iter().flat_map(|l| [l, -l])),
+        );
         let mut c = style::chart(area, &file, &caption, (x, y), (x_desc, "N·m"))?;
         let mut p = style::panel(&c, &caption);
         if by_time {
             style::shade_stance(&mut c, &file, &r.stance)?;
+        }
+        if let Some(l) = limit {
+            style::limit_lines(&mut c, &mut p, &file, l)?;
         }
         if !points.is_empty() {
             style::line(

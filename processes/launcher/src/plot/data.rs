@@ -14,20 +14,22 @@ pub const DOF_NAMES: [&str; N_DOF] = ["base x", "base z", "base pitch", "knee", 
 /// Units of the model DoFs' forces.
 pub const DOF_UNITS: [&str; N_DOF] = ["N", "N", "N·m", "N·m", "N·m"];
 
-/// The window of samples kept: stamps from `t0_ns + warmup_ns` on.
+/// The window of samples kept: stamps from `t0_ns + warmup_ns` to `t0_ns + end_ns`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Window {
     /// First stamp of the recording (ns): time zero of every axis.
     pub t0_ns: u64,
-    /// Warm-up left out (ns).
+    /// Warm-up left out (ns): the window's start (`stance plot --from`).
     pub warmup_ns: u64,
+    /// The window's end after time zero (ns; `u64::MAX`: to the end of the recording).
+    pub end_ns: u64,
 }
 
 impl Window {
-    /// Seconds from time zero of a sample stamped `stamp_ns`, or `None` inside the warm-up.
+    /// Seconds from time zero of a sample stamped `stamp_ns`, or `None` outside the window.
     pub fn time(&self, stamp_ns: u64) -> Option<f64> {
         let dt = stamp_ns.checked_sub(self.t0_ns)?;
-        (dt >= self.warmup_ns).then_some(dt as f64 * 1e-9)
+        (dt >= self.warmup_ns && dt <= self.end_ns).then_some(dt as f64 * 1e-9)
     }
 }
 
@@ -58,15 +60,22 @@ pub fn cycles(diags: &[ControllerDiag], w: Window) -> Vec<Cycle> {
         .iter()
         .filter_map(|d| {
             let t = w.time(d.header.stamp_ns)?;
+            // A safe command's diagnostics carry no law values (zeros): drawn as gaps, not
+            // as points at zero. The torque is what was commanded either way.
+            let law = if d.safe_reason == stance_msgs::SafeReason::None.to_raw() {
+                1.0
+            } else {
+                f64::NAN
+            };
             Some(Cycle {
                 t,
-                tau: d.tau,
+                tau: d.tau * law,
                 domain: Domain::from_raw(d.domain),
-                actual: [d.desired[0] + d.y[0], d.desired[1] + d.y[1]],
-                desired: d.desired,
+                actual: [(d.desired[0] + d.y[0]) * law, (d.desired[1] + d.y[1]) * law],
+                desired: [d.desired[0] * law, d.desired[1] * law],
                 torque: d.torque,
-                v_dot: d.v_dot,
-                bound: d.bound,
+                v_dot: d.v_dot * law,
+                bound: d.bound * law,
             })
         })
         .collect()
@@ -329,6 +338,7 @@ mod tests {
     const ALL: Window = Window {
         t0_ns: 0,
         warmup_ns: 0,
+        end_ns: u64::MAX,
     };
 
     #[test]
@@ -337,6 +347,7 @@ mod tests {
         let w = Window {
             t0_ns: 0,
             warmup_ns: 2 * MS,
+            end_ns: u64::MAX,
         };
         let c = cycles(&ds, w);
         assert_eq!(c.len(), 3, "cycles 0 and 1 are inside the 2 ms warm-up");
@@ -344,6 +355,28 @@ mod tests {
         assert!((c[1].actual[0] - (0.5 + 0.03)).abs() < 1e-15);
         assert!((c[1].actual[1] - (-0.12)).abs() < 1e-15);
         assert_eq!(c[1].desired, [0.5, -0.1]);
+        // --to: the window ends at 3 ms (inclusive).
+        let c = cycles(
+            &ds,
+            Window {
+                end_ns: 3 * MS,
+                ..w
+            },
+        );
+        assert_eq!(c.iter().map(|c| c.t).collect::<Vec<_>>(), [0.002, 0.003]);
+    }
+
+    #[test]
+    fn a_safe_commands_cycle_is_a_gap_not_a_point_at_zero() {
+        let mut d = diag(3, Domain::Stance, 0.4);
+        d.safe_reason = stance_msgs::SafeReason::StateInvalid.to_raw();
+        d.desired = [0.0; 2];
+        d.y = [0.0; 2];
+        d.torque = [1.5, -0.5];
+        let c = cycles(&[d], ALL)[0];
+        assert!(c.actual.iter().chain(&c.desired).all(|v| v.is_nan()));
+        assert!(c.tau.is_nan() && c.v_dot.is_nan() && c.bound.is_nan());
+        assert_eq!(c.torque, [1.5, -0.5]);
     }
 
     #[test]

@@ -43,6 +43,12 @@ pub struct PlotArgs {
     /// Leave the first seconds (by the samples' own clock) out of the figures.
     #[arg(long, default_value_t = 1.0)]
     warmup: f64,
+    /// Draw from this time on (s, the samples' own clock; replaces --warmup).
+    #[arg(long, value_name = "S")]
+    from: Option<f64>,
+    /// Draw up to this time (s, the samples' own clock; default the end of the recording).
+    #[arg(long, value_name = "S")]
+    to: Option<f64>,
     /// Figure width (px).
     #[arg(long, default_value_t = 1600)]
     width: u32,
@@ -66,11 +72,17 @@ pub struct Run {
     pub force: Vec<ForcePoint>,
     /// Latency stages.
     pub latency: Vec<Stage>,
+    /// The torque limits the controller clamped to, knee and ankle (N·m), when recorded.
+    pub torque_limit: Option<[f64; 2]>,
 }
 
 impl Run {
     /// Takes what the figures need from a recording; errors name what is missing.
-    pub fn from_recording(rec: &Recording, name: &str, warmup_s: f64) -> anyhow::Result<Self> {
+    pub fn from_recording(
+        rec: &Recording,
+        name: &str,
+        (from_s, to_s): (f64, Option<f64>),
+    ) -> anyhow::Result<Self> {
         fn take<T: Recordable>(rec: &Recording, name: &str) -> anyhow::Result<Vec<T>> {
             Ok(rec
                 .samples::<T>()
@@ -111,15 +123,27 @@ impl Run {
             .unwrap_or(0);
         let w = Window {
             t0_ns,
-            warmup_ns: (warmup_s * 1e9) as u64,
+            warmup_ns: (from_s * 1e9) as u64,
+            end_ns: to_s.map_or(u64::MAX, |t| (t * 1e9) as u64),
         };
         let cycles = data::cycles(&diags, w);
         if cycles.is_empty() {
+            let last = diags
+                .iter()
+                .map(|d| d.header.stamp_ns.saturating_sub(t0_ns))
+                .max()
+                .unwrap_or(0) as f64
+                * 1e-9;
             anyhow::bail!(
-                "{name}: every {} sample lies inside the {warmup_s} s warm-up: lower --warmup",
-                ControllerDiag::TOPIC
+                "{name}: no {} sample lies between {from_s} s and {} (the recording spans 0 to {last:.2} s): change --from/--warmup or --to",
+                ControllerDiag::TOPIC,
+                to_s.map_or("its end".to_string(), |t| format!("{t} s"))
             );
         }
+        let torque_limit = diags
+            .iter()
+            .map(|d| d.torque_limit)
+            .find(|l| l.iter().all(|v| v.is_finite() && *v > 0.0));
         let forces_h: Vec<Header> = forces.iter().map(|f| f.header).collect();
         let pipeline = Pipeline {
             sensors: &sensors,
@@ -136,6 +160,7 @@ impl Run {
             force: data::force_points(&forces, w),
             latency: data::latency(pipeline, w),
             cycles,
+            torque_limit,
         })
     }
 }
@@ -181,6 +206,15 @@ fn run(args: &PlotArgs) -> anyhow::Result<()> {
     if !(args.warmup.is_finite() && args.warmup >= 0.0) {
         anyhow::bail!("--warmup {}: must be a number of seconds ≥ 0", args.warmup);
     }
+    let from = args.from.unwrap_or(args.warmup);
+    if !(from.is_finite() && from >= 0.0) {
+        anyhow::bail!("--from {from}: must be a number of seconds ≥ 0");
+    }
+    if let Some(to) = args.to
+        && !(to.is_finite() && to > from)
+    {
+        anyhow::bail!("--to {to}: must be a number of seconds after --from / --warmup ({from})");
+    }
     if !(200..=8000).contains(&args.width) || !(200..=8000).contains(&args.height) {
         anyhow::bail!(
             "--width {} --height {}: each must be 200 to 8000 px",
@@ -192,7 +226,7 @@ fn run(args: &PlotArgs) -> anyhow::Result<()> {
     for path in &args.files {
         let rec = read_recording(path)?;
         let name = path.display().to_string();
-        runs.push(Run::from_recording(&rec, &name, args.warmup)?);
+        runs.push(Run::from_recording(&rec, &name, (from, args.to))?);
     }
     unique_labels(&mut runs);
     let mut stems: Vec<&str> = runs.iter().map(|r| r.stem.as_str()).collect();
@@ -288,6 +322,7 @@ mod tests {
             stance: vec![],
             force: vec![],
             latency: vec![],
+            torque_limit: None,
         };
         let mut rs = vec![run("a", "pd"), run("b", "pd"), run("c", "id-clf-qp")];
         unique_labels(&mut rs);

@@ -129,10 +129,24 @@ fn torque(dir: &Path, rs: &[Run], size: Size) -> anyhow::Result<FigureInfo> {
             .iter()
             .map(|r| phase_mean(&r.cycles, Domain::Stance, BINS, |c| c.torque[j]))
             .collect();
-        let y = style::span(means.iter().flatten().map(|p| p.1));
+        // The tightest limit of the runs drawn (they share one config but for the kind).
+        let limit = rs
+            .iter()
+            .filter_map(|r| r.torque_limit.map(|l| l[j]))
+            .reduce(f64::min);
+        let y = style::span(
+            means
+                .iter()
+                .flatten()
+                .map(|p| p.1)
+                .chain(limit.into_iter().flat_map(|l| [l, -l])),
+        );
         let caption = format!("{joint} torque in stance");
         let mut c = style::chart(area, &file, &caption, (0.0..1.0, y), ("τ", "N·m"))?;
         let mut p = style::panel(&c, &caption);
+        if let Some(l) = limit {
+            style::limit_lines(&mut c, &mut p, &file, l)?;
+        }
         for (k, (r, m)) in rs.iter().zip(means).enumerate() {
             if !m.is_empty() {
                 style::line(&mut c, &mut p, &file, (&r.label, color(k), 1), vec![m])?;

@@ -203,7 +203,9 @@ pub fn shade_stance(
 }
 
 /// Draws `segments` (each one polyline) in `color`, `width` px wide, with one legend entry,
-/// and records the series. A reference drawn 3 px wide under a 1 px measurement stays
+/// and records the series. Each polyline is cut where a value is not finite (an invalid
+/// sample is a gap, not a point at zero) and clipped to the chart's ranges (plotters does
+/// not clip: a spike beyond a robust range would run through the panel's title). A reference drawn 3 px wide under a 1 px measurement stays
 /// visible on both sides of it where the two coincide.
 pub fn line(
     c: &mut Chart<'_, '_>,
@@ -212,6 +214,11 @@ pub fn line(
     (name, color, width): (&str, RGBColor, u32),
     segments: Vec<Vec<(f64, f64)>>,
 ) -> anyhow::Result<()> {
+    let (xr, yr) = (c.x_range(), c.y_range());
+    let segments: Vec<Vec<(f64, f64)>> = segments
+        .iter()
+        .flat_map(|seg| clip(seg, &xr, &yr))
+        .collect();
     let mut first = true;
     for seg in segments {
         let s = c
@@ -228,6 +235,116 @@ pub fn line(
         rgb: [color.0, color.1, color.2],
     });
     Ok(())
+}
+
+/// Dashed grey lines at ±`limit` across the chart (a torque's limits), one legend entry.
+pub fn limit_lines(
+    c: &mut Chart<'_, '_>,
+    p: &mut PanelInfo,
+    file: &str,
+    limit: f64,
+) -> anyhow::Result<()> {
+    let x = c.x_range();
+    let style = GREY.stroke_width(1);
+    for (k, y) in [limit, -limit].into_iter().enumerate() {
+        let s = c
+            .draw_series(DashedLineSeries::new(
+                [(x.start, y), (x.end, y)],
+                8,
+                6,
+                style,
+            ))
+            .map_err(err(file))?;
+        if k == 0 {
+            s.label(format!("limit ±{limit} N·m"))
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], GREY.stroke_width(1))
+                });
+        }
+    }
+    p.series.push(SeriesInfo {
+        name: "torque limit".into(),
+        rgb: [GREY.0, GREY.1, GREY.2],
+    });
+    Ok(())
+}
+
+/// The parts of `points` inside `x × y`: polylines cut at non-finite points and where the
+/// line leaves the rectangle (Liang–Barsky per segment). A lone finite point between gaps
+/// draws nothing.
+pub fn clip(points: &[(f64, f64)], x: &Range<f64>, y: &Range<f64>) -> Vec<Vec<(f64, f64)>> {
+    let mut out = Vec::new();
+    let mut cur: Vec<(f64, f64)> = Vec::new();
+    let flush = |cur: &mut Vec<(f64, f64)>, out: &mut Vec<Vec<(f64, f64)>>| {
+        if cur.len() >= 2 {
+            out.push(std::mem::take(cur));
+        } else {
+            cur.clear();
+        }
+    };
+    for w in points.windows(2) {
+        let (p, q) = (w[0], w[1]);
+        let finite = [p.0, p.1, q.0, q.1].iter().all(|v| v.is_finite());
+        match finite.then(|| clip_segment(p, q, x, y)).flatten() {
+            Some((a, b, entered, left)) => {
+                if entered || cur.is_empty() {
+                    flush(&mut cur, &mut out);
+                    cur.push(a);
+                }
+                cur.push(b);
+                if left {
+                    flush(&mut cur, &mut out);
+                }
+            }
+            None => flush(&mut cur, &mut out),
+        }
+    }
+    flush(&mut cur, &mut out);
+    out
+}
+
+/// The part of segment p→q inside `x × y`, and whether it was cut at its start / end.
+#[allow(clippy::type_complexity)]
+fn clip_segment(
+    p: (f64, f64),
+    q: (f64, f64),
+    x: &Range<f64>,
+    y: &Range<f64>,
+) -> Option<((f64, f64), (f64, f64), bool, bool)> {
+    let (dx, dy) = (q.0 - p.0, q.1 - p.1);
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for (pi, qi) in [
+        (-dx, p.0 - x.start),
+        (dx, x.end - p.0),
+        (-dy, p.1 - y.start),
+        (dy, y.end - p.1),
+    ] {
+        if pi == 0.0 {
+            if qi < 0.0 {
+                return None;
+            }
+        } else {
+            let r = qi / pi;
+            if pi < 0.0 {
+                if r > t1 {
+                    return None;
+                }
+                t0 = t0.max(r);
+            } else {
+                if r < t0 {
+                    return None;
+                }
+                t1 = t1.min(r);
+            }
+        }
+    }
+    let at = |t: f64| (p.0 + t * dx, p.1 + t * dy);
+    Some((
+        if t0 > 0.0 { at(t0) } else { p },
+        if t1 < 1.0 { at(t1) } else { q },
+        t0 > 0.0,
+        t1 < 1.0,
+    ))
 }
 
 /// Draws the legend in the upper right corner.
@@ -282,6 +399,38 @@ mod tests {
         assert!((r.start - 0.9).abs() < 1e-12 && (r.end - 3.1).abs() < 1e-12);
         assert_eq!(span([2.0, 2.0]), 1.5..2.5);
         assert_eq!(span([]), 0.0..1.0);
+    }
+
+    #[test]
+    fn lines_are_cut_at_gaps_and_clipped_to_the_panel() {
+        let (x, y) = (0.0..10.0, -1.0..1.0);
+        // Inside throughout: one polyline, unchanged.
+        let inside = [(0.0, 0.0), (1.0, 0.5), (2.0, -0.5)];
+        assert_eq!(clip(&inside, &x, &y), vec![inside.to_vec()]);
+        // A NaN splits it; the lone point after it draws nothing.
+        let gap = [(0.0, 0.0), (1.0, 0.5), (2.0, f64::NAN), (3.0, 0.2)];
+        assert_eq!(clip(&gap, &x, &y), vec![vec![(0.0, 0.0), (1.0, 0.5)]]);
+        // A spike to 3 leaves at y = 1 and comes back at y = 1: two pieces ending / starting
+        // on the edge, where the straight line crosses it.
+        let spike = [(0.0, 0.0), (1.0, 3.0), (2.0, 0.0)];
+        let parts = clip(&spike, &x, &y);
+        assert_eq!(parts.len(), 2, "{parts:?}");
+        let close =
+            |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() < 1e-12;
+        assert!(close(parts[0][1], (1.0 / 3.0, 1.0)), "{parts:?}");
+        assert!(close(parts[1][0], (5.0 / 3.0, 1.0)), "{parts:?}");
+        assert!(close(parts[1][1], (2.0, 0.0)));
+        // Wholly outside: nothing; crossing the panel from outside to outside: the chord.
+        assert!(clip(&[(0.0, 5.0), (1.0, 6.0)], &x, &y).is_empty());
+        let across = clip(&[(0.0, -3.0), (4.0, 3.0)], &x, &y);
+        assert_eq!(across.len(), 1);
+        assert!(close(across[0][0], (4.0 / 3.0, -1.0)) && close(across[0][1], (8.0 / 3.0, 1.0)));
+        // Every point drawn lies in the panel.
+        for part in clip(&[(0.0, 0.0), (3.0, 9.0), (6.0, -9.0), (9.0, 0.5)], &x, &y) {
+            for (px, py) in part {
+                assert!(x.contains(&px) && (-1.0 - 1e-12..=1.0 + 1e-12).contains(&py));
+            }
+        }
     }
 
     #[test]

@@ -125,6 +125,7 @@ mod tests {
             cycles,
             force: vec![],
             latency: vec![],
+            torque_limit: None,
         }
     }
 
