@@ -198,3 +198,45 @@ fn a_sweep_gives_one_row_per_value_and_ess_walks_on_the_exact_force_plus_its_off
     let planned = |i: usize| rows[i]["walk"]["clf"]["planned"].as_f64().unwrap();
     assert!(planned(0) > planned(2), "{} vs {}", planned(0), planned(2));
 }
+
+/// `--recovery 10`: one swing is pushed so that the next stance starts with the knee off;
+/// the truth says how far off it landed and when each controller brought it back.
+#[test]
+fn the_recovery_scenario_lands_the_knee_off_and_times_its_return() {
+    let dir = scratch_dir("compare-recovery");
+    let json = dir.join("recovery.json");
+    let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml");
+    let out = Command::new(bin("stance"))
+        .args(["compare", config, "--controllers", "pd,id-clf-qp-estimated"])
+        .args(["--duration", "6", "--warmup", "1", "--recovery", "10"])
+        .arg("--json")
+        .arg(&json)
+        .output()
+        .expect("run stance compare");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}\n{stdout}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("recovery: one swing pushed"), "{stdout}");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    for r in report["rows"].as_array().unwrap() {
+        let name = r["controller"].as_str().unwrap();
+        let rec = &r["walk"]["truth"]["recovery"];
+        let heel_strike = rec["heel_strike_s"].as_f64().unwrap();
+        // The push starts at the first toe-off after 3 s; the stance after it is watched.
+        assert!((3.0..4.6).contains(&heel_strike), "{name}: {rec}");
+        let off = rec["initial_error"].as_f64().unwrap().to_degrees();
+        assert!(off > 5.0, "{name}: the knee landed only {off}° off");
+        assert!(rec["peak_error"].as_f64().unwrap() >= rec["initial_error"].as_f64().unwrap());
+        let first = rec["first_inside_s"].as_f64().expect("came back inside 1°");
+        assert!(
+            first > 0.0 && first < rec["stance_s"].as_f64().unwrap(),
+            "{name}: {rec}"
+        );
+        assert_eq!(r["walk"]["safe_commands"], 0, "{name}");
+    }
+}

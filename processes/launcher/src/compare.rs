@@ -17,6 +17,12 @@
 //! the exact force plus an offset (`force.source=exact-offset`), unless `--set` picks its
 //! source. Every run's configuration is loaded before the first starts, so a bad value
 //! fails at once, naming the run.
+//!
+//! `--recovery DEG` adds `sim.fault=[{kind="swing-knee-push", …}]`: from the first true
+//! toe-off after half the duration to the next heel strike the knee is pushed with DEG × the
+//! swing PD's knee stiffness (the same swing law for every controller, so every stance starts
+//! alike), and a second table gives per controller the knee's error at that heel strike and
+//! the time until it stays within 1° of its reference (from `sim/truth`).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -63,6 +69,14 @@ pub struct CompareArgs {
     /// repeatable, every combination runs; one table row per controller and value.
     #[arg(long = "sweep", value_name = "KEY=V1,V2,…")]
     sweep: Vec<String>,
+    /// The recovery scenario (the study's §7.4): in every run one swing is pushed so that
+    /// the leg lands with the knee about this many degrees off (a `swing-knee-push` fault of
+    /// DEG × the swing PD's knee stiffness, from the first true toe-off after half the
+    /// duration to the heel strike; it replaces the file's `[[sim.fault]]`s), and a table
+    /// says how far off each controller's stance started and how long it took to bring the
+    /// knee inside 1° for good.
+    #[arg(long, value_name = "DEG")]
+    recovery: Option<f64>,
 }
 
 /// Keys `stance compare` sets itself (or has its own flag for): not sweepable.
@@ -270,6 +284,18 @@ fn compare(args: &CompareArgs) -> anyhow::Result<u8> {
         }
         None => None,
     };
+    if let Some(deg) = args.recovery
+        && !(deg.is_finite() && deg != 0.0 && deg.abs() <= 25.0)
+    {
+        anyhow::bail!("--recovery {deg}: the knee offset must be 0 < |DEG| ≤ 25 degrees");
+    }
+    if args.recovery.is_some() && args.warmup >= args.duration / 2.0 {
+        anyhow::bail!(
+            "--recovery: the push comes after half the duration ({} s), inside the --warmup {} s: lengthen --duration or shorten --warmup",
+            args.duration / 2.0,
+            args.warmup
+        );
+    }
     let sweeps = args
         .sweep
         .iter()
@@ -359,6 +385,14 @@ fn plan(
         .collect::<anyhow::Result<_>>()?;
     let user_set_source = user.iter().any(crate::force_source::sets_force_source);
     let binaries = stance_config::BinarySearch::from_environment();
+    // The push that deflects the swing PD's knee by --recovery degrees (the file's gains).
+    let push = match args.recovery {
+        Some(deg) => {
+            let base = stance_config::load_with_overrides(config, &binaries, &user)?;
+            Some(deg.to_radians() * base.controller.law.swing_pd.kp[0])
+        }
+        None => None,
+    };
     let mut plans = Vec::new();
     for &kind in kinds {
         for combo in combinations(sweeps) {
@@ -367,6 +401,9 @@ fn plan(
             for &seed in seeds {
                 let mut set = args.set.clone();
                 set.extend(combo.iter().map(|(_, _, kv)| kv.clone()));
+                if let Some(torque) = push {
+                    set.push(recovery_fault(torque, args.duration));
+                }
                 set.push(format!("sim.seed={seed}"));
                 set.push(format!("controller.kind={}", kind.name()));
                 if let Some(source) = source_for(kind, user_set_source) {
@@ -424,6 +461,16 @@ fn plan(
     Ok(plans)
 }
 
+/// The `--set` of the recovery scenario's fault: `torque` (N·m) on the knee through the
+/// swing of the first true toe-off in [duration/2, 3·duration/4) of simulated time.
+fn recovery_fault(torque: f64, duration: f64) -> String {
+    format!(
+        "sim.fault=[{{kind=\"swing-knee-push\", value={torque}, start_s={}, duration_s={}}}]",
+        duration / 2.0,
+        duration / 4.0
+    )
+}
+
 /// Mean and half range of one metric over a controller's seeds ("—" when absent).
 fn agg(rows: &[&CompareRow], f: impl Fn(&WalkSummary) -> f64, scale: f64, digits: usize) -> String {
     let v: Vec<f64> = rows
@@ -447,6 +494,87 @@ fn agg(rows: &[&CompareRow], f: impl Fn(&WalkSummary) -> f64, scale: f64, digits
 /// A force-fit figure, or NaN (printed as "—") when the run had no estimate / truth pairs.
 fn fit_or_nan(fit: &stance_metrics::ForceFit, value: f64) -> f64 {
     if fit.samples > 0 { value } else { f64::NAN }
+}
+
+/// The recovery scenario's table: per row, the knee's error after the offset, its peak, and
+/// the time until it stays inside 1° (over the seeds that settled within that stance).
+fn print_recovery(rows: &[CompareRow]) {
+    let mut order: Vec<String> = Vec::new();
+    for r in rows {
+        if !order.contains(&r.label()) {
+            order.push(r.label());
+        }
+    }
+    let first = order
+        .iter()
+        .map(|n| n.chars().count() + 2)
+        .max()
+        .unwrap_or(0);
+    let w = [first.max(22), 8, 10, 10, 15, 11, 15, 15];
+    let line = |cells: &[String]| {
+        let mut out = String::from("  ");
+        for (i, c) in cells.iter().enumerate() {
+            if i == 0 {
+                out += &format!("{c:<width$}", width = w[i]);
+            } else {
+                out += &format!("{c:>width$}", width = w[i]);
+            }
+        }
+        println!("{out}");
+    };
+    println!();
+    println!(
+        "  recovery: one swing pushed (swing-knee-push); the stance after it started with the knee off"
+    );
+    line(&[
+        "controller".into(),
+        "seeds".into(),
+        "off °".into(),
+        "peak °".into(),
+        "first <1° s".into(),
+        "stays <1°".into(),
+        "from s".into(),
+        "stance s".into(),
+    ]);
+    let deg = 180.0 / std::f64::consts::PI;
+    for name in order {
+        let rs: Vec<&CompareRow> = rows.iter().filter(|r| r.label() == name).collect();
+        let rec = |f: fn(&stance_metrics::truth::Recovery) -> f64| {
+            move |w: &WalkSummary| w.truth.and_then(|t| t.recovery).map_or(f64::NAN, |r| f(&r))
+        };
+        let watched = rs
+            .iter()
+            .filter(|r| r.walk.as_ref().and_then(|w| w.truth?.recovery).is_some())
+            .count();
+        let settled = rs
+            .iter()
+            .filter(|r| {
+                r.walk
+                    .as_ref()
+                    .and_then(|w| w.truth?.recovery?.settle_s)
+                    .is_some()
+            })
+            .count();
+        line(&[
+            name.clone(),
+            format!("{watched}/{}", rs.len()),
+            agg(&rs, rec(|r| r.initial_error), deg, 1),
+            agg(&rs, rec(|r| r.peak_error), deg, 1),
+            agg(&rs, rec(|r| r.first_inside_s.unwrap_or(f64::NAN)), 1.0, 3),
+            format!("{settled}/{watched}"),
+            agg(&rs, rec(|r| r.settle_s.unwrap_or(f64::NAN)), 1.0, 3),
+            agg(&rs, rec(|r| r.stance_s), 1.0, 3),
+        ]);
+    }
+    println!(
+        "  off: |true knee − desired| at the heel strike after the pushed swing; first <1°: time from that heel strike until"
+    );
+    println!(
+        "  the error first came within 1°; stays <1°: seeds whose knee then stayed within 1° to the end of that stance, from:"
+    );
+    println!(
+        "  the time from the heel strike on which it did (over those seeds; — when none did)."
+    );
 }
 
 fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow]) {
@@ -593,6 +721,12 @@ fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow]) {
             agg(&rs, |w| w.qp_failures as f64, 1.0, 0),
             agg(&rs, |w| w.safe_commands as f64, 1.0, 0),
         ]);
+    }
+    if rows
+        .iter()
+        .any(|r| r.walk.as_ref().and_then(|w| w.truth?.recovery).is_some())
+    {
+        print_recovery(rows);
     }
     let misses: u64 = rows.iter().map(|r| r.deadline_misses).sum();
     let failed: Vec<String> = rows

@@ -13,12 +13,13 @@ use stance_metrics::{WalkMetrics, WalkSettings, WalkSummary};
 use stance_msgs::{ControllerDiag, Force, Role, SimTruth, State};
 
 /// The metrics' settings of a run: the human's cadence, the controller's torque limits, the
-/// cycle period.
+/// cycle period, the window of a `swing-knee-push` fault.
 pub fn walk_settings(config: &stance_config::RunConfig) -> WalkSettings {
     WalkSettings {
         cadence_spm: config.sim.as_ref().map(|s| s.human.cadence_spm),
         torque_limit: config.controller.law.idclf.torque_limit,
         period_s: config.loop_.period_ns as f64 * 1e-9,
+        recovery_window_s: config.sim.as_ref().and_then(|s| s.recovery_window_s()),
     }
 }
 

@@ -133,7 +133,7 @@ pub fn report_of(rec: &Recording, file: &str, warmup_s: f64) -> anyhow::Result<R
 }
 
 /// The metrics' settings the logger wrote into the file's `run` metadata (cadence, torque
-/// limits, period); the defaults for what a file does not say.
+/// limits, period, recovery window); the defaults for what a file does not say.
 fn settings_of(rec: &Recording) -> WalkSettings {
     let d = WalkSettings::default();
     let run = rec.metadata("run");
@@ -148,6 +148,7 @@ fn settings_of(rec: &Recording) -> WalkSettings {
             get("torque_limit_ankle").unwrap_or(d.torque_limit[1]),
         ],
         period_s: get("period_ns").map_or(d.period_s, |ns| ns * 1e-9),
+        recovery_window_s: get("recovery_from_s").zip(get("recovery_to_s")),
     }
 }
 

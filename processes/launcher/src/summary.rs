@@ -236,6 +236,28 @@ fn print_truth(t: &stance_metrics::TruthWalk) {
             t.fused_velocity_rms[0], t.fused_velocity_rms[1], t.fused_pitch_max, t.fused_pitch_rms
         );
     }
+    if let Some(r) = &t.recovery {
+        println!("  recovery:         {}", recovery_text(r));
+    }
+}
+
+/// One line on the stance that started off the trajectory.
+pub fn recovery_text(r: &stance_metrics::truth::Recovery) -> String {
+    let first = match r.first_inside_s {
+        Some(s) => format!("first inside 1° after {s:.3} s, "),
+        None => String::new(),
+    };
+    let settle = match r.settle_s {
+        Some(s) => format!("{first}inside for good from {s:.3} s on"),
+        None => format!("{first}not inside 1° for good by the end of that stance"),
+    };
+    format!(
+        "the knee {:.1}° off at the heel strike at {:.3} s after the pushed swing (peak {:.1}°); {settle} (stance {:.3} s)",
+        deg(r.initial_error),
+        r.heel_strike_s,
+        deg(r.peak_error),
+        r.stance_s
+    )
 }
 
 /// The walking section of the summary (also `stance report`).

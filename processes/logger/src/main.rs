@@ -47,6 +47,10 @@ fn run_info(ctx: &ProcessContext) -> RunInfo {
     ]);
     if let Some(sim) = &ctx.run.sim {
         run.insert("cadence_spm".to_owned(), sim.human.cadence_spm.to_string());
+        if let Some((from, to)) = sim.recovery_window_s() {
+            run.insert("recovery_from_s".to_owned(), from.to_string());
+            run.insert("recovery_to_s".to_owned(), to.to_string());
+        }
     }
     let config_name = ctx
         .run

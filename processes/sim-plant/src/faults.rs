@@ -1,6 +1,6 @@
 //! Fault injection: configured windows of sensor dropout, NaN bursts, stuck encoders, a load
-//! cell offset and a joint torque disturbance, applied to the published readings and to the
-//! plant's joint torques.
+//! cell offset, a joint torque disturbance and a knee push through one swing, applied to the
+//! published readings and to the plant's joint torques.
 
 use stance_config::{FaultConfig, FaultKind, SensorGroup};
 use stance_msgs::SensorsRaw;
@@ -19,6 +19,11 @@ pub struct Faults {
     load_cell_min: [f64; 6],
     /// Last published encoder values.
     last_encoder: [f64; 2],
+    /// Per fault: a once-only fault (swing-knee-push) is acting / has acted.
+    pushing: Vec<bool>,
+    fired: Vec<bool>,
+    /// The true contact of the last cycle the push logic saw.
+    last_contact: Option<bool>,
 }
 
 impl Faults {
@@ -30,6 +35,9 @@ impl Faults {
             memory: vec![[0.0; 6]; faults.len()],
             load_cell_min: [f64::INFINITY; 6],
             last_encoder: [0.0; 2],
+            pushing: vec![false; faults.len()],
+            fired: vec![false; faults.len()],
+            last_contact: None,
         }
     }
 
@@ -79,7 +87,9 @@ impl Faults {
                         *v += m;
                     }
                 }
-                FaultKind::TorqueDisturbance { .. } | FaultKind::DriveSilent(_) => {}
+                FaultKind::TorqueDisturbance { .. }
+                | FaultKind::DriveSilent(_)
+                | FaultKind::SwingKneePush { .. } => {}
             }
         }
         if r.valid & group_bits(SensorGroup::Encoder) != 0 {
@@ -95,6 +105,37 @@ impl Faults {
                 && Self::active(f, t_ns)
             {
                 out[joint as usize] = true;
+            }
+        }
+        out
+    }
+
+    /// The knee torque (N·m) of the `swing-knee-push` faults for the cycle at `t_ns`, given
+    /// the true contact of the cycle before (`in_contact`): a push starts at the first true
+    /// toe-off inside its window and ends at the next true heel strike (once per fault).
+    pub fn swing_knee_push(&mut self, t_ns: u64, in_contact: bool) -> f64 {
+        let last = self.last_contact.replace(in_contact);
+        let toe_off = last == Some(true) && !in_contact;
+        let heel_strike = last == Some(false) && in_contact;
+        let mut out = 0.0;
+        for ((f, pushing), fired) in self
+            .faults
+            .iter()
+            .zip(self.pushing.iter_mut())
+            .zip(self.fired.iter_mut())
+        {
+            let FaultKind::SwingKneePush { torque } = f.kind else {
+                continue;
+            };
+            if *pushing && heel_strike {
+                *pushing = false;
+            }
+            if !*fired && toe_off && Self::active(f, t_ns) {
+                *fired = true;
+                *pushing = true;
+            }
+            if *pushing {
+                out += torque;
             }
         }
         out

@@ -324,9 +324,10 @@ impl Plant {
     pub fn step(&mut self, command: [f64; 2]) -> Result<&SimTruth, StepError> {
         let motor = self.clamp_torque(command);
         let t0 = self.time();
-        let disturbance = self
-            .faults
-            .torque_disturbance(self.k.saturating_mul(self.period_ns));
+        let t_ns = self.k.saturating_mul(self.period_ns);
+        let mut disturbance = self.faults.torque_disturbance(t_ns);
+        // The true contact of cycle k−1 (this cycle's is known after its first sub-step).
+        disturbance[0] += self.faults.swing_knee_push(t_ns, self.in_contact);
         let h = self.period_s() / f64::from(self.substeps);
         let mut environment = Coords::<N>::zeros();
         let mut interaction_sum = Coords::<N>::zeros();

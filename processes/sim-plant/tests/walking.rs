@@ -178,3 +178,95 @@ fn ten_substeps_agree_with_forty() {
         .fold(0.0f64, f64::max);
     assert!(worst < 0.01, "largest difference over two strides: {worst}");
 }
+
+/// `swing-knee-push`: from the first true toe-off of its window to the next true heel strike
+/// the knee gets the push on top of the motor; before it the walk is bit for bit the
+/// undisturbed one; the leg lands with the knee more flexed; it acts once.
+#[test]
+fn a_swing_knee_push_acts_from_toe_off_to_heel_strike_and_lands_the_knee_flexed() {
+    use stance_config::{FaultConfig, FaultKind};
+    let torque = 40.0;
+    let mut cfg = walking();
+    cfg.faults = vec![FaultConfig {
+        kind: FaultKind::SwingKneePush { torque },
+        start_s: 1.5,
+        duration_s: 3.0,
+    }];
+    let (mut calm, mut pushed) = (plant(&walking()), plant(&cfg));
+    let pd = PdHarness::new();
+    let (mut last_calm, mut last_pushed) = (Domain::Stance.to_raw(), Domain::Stance.to_raw());
+    let mut parted = None;
+    let mut landed = None;
+    for k in 0..4000u64 {
+        let same = calm.state() == pushed.state();
+        let (tc, tp) = (pd.torque(&calm), pd.torque(&pushed));
+        calm.step(tc).unwrap();
+        pushed.step(tp).unwrap();
+        if same && parted.is_none() && calm.state() != pushed.state() {
+            // The first pushed cycle: from the same state, the push on the knee, after a true
+            // toe-off at or after 1.5 s. (Within 2 N·m: the toe still grazes the ground at
+            // toe-off, under the 10 N swing threshold, and its contact force answers the push
+            // during the cycle's sub-steps.)
+            let d = pushed.environment_generalized() - calm.environment_generalized();
+            assert!((d[3] - torque).abs() < 2.0, "knee row {}", d[3]);
+            assert_eq!(
+                last_pushed,
+                Domain::Swing.to_raw(),
+                "cycle {k}: not in swing"
+            );
+            assert!(k as f64 * 1e-3 >= 1.5, "cycle {k}: before the window");
+            parted = Some(k);
+        }
+        let (dc, dp) = (calm.truth().domain, pushed.truth().domain);
+        if parted.is_some()
+            && landed.is_none()
+            && dp == Domain::Stance.to_raw()
+            && last_pushed == Domain::Swing.to_raw()
+        {
+            landed = Some((k, pushed.truth().q[3]));
+        }
+        if let Some((_, q_pushed)) = landed
+            && dc == Domain::Stance.to_raw()
+            && last_calm == Domain::Swing.to_raw()
+        {
+            let q_calm = calm.truth().q[3];
+            assert!(
+                q_pushed - q_calm > 3f64.to_radians(),
+                "landed with the knee at {q_pushed} rad, undisturbed {q_calm} rad"
+            );
+            break;
+        }
+        last_calm = dc;
+        last_pushed = dp;
+    }
+    assert!(
+        parted.is_some() && landed.is_some(),
+        "{parted:?} {landed:?}"
+    );
+    // Once, from toe-off to heel strike only.
+    let mut faults = stance_sim_plant::faults::Faults::new(&cfg.faults);
+    let t = |s: f64| (s * 1e9) as u64;
+    assert_eq!(faults.swing_knee_push(t(1.0), true), 0.0);
+    assert_eq!(
+        faults.swing_knee_push(t(1.1), false),
+        0.0,
+        "toe-off before the window"
+    );
+    assert_eq!(faults.swing_knee_push(t(1.6), true), 0.0);
+    assert_eq!(
+        faults.swing_knee_push(t(2.0), false),
+        torque,
+        "toe-off in the window"
+    );
+    assert_eq!(faults.swing_knee_push(t(2.1), false), torque);
+    assert_eq!(
+        faults.swing_knee_push(t(2.4), true),
+        0.0,
+        "heel strike ends it"
+    );
+    assert_eq!(
+        faults.swing_knee_push(t(3.0), false),
+        0.0,
+        "a second toe-off"
+    );
+}

@@ -121,7 +121,8 @@ pub struct RawSensor {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawFault {
-    /// `dropout`, `nan-burst`, `stuck-encoder`, `load-cell-offset`, `torque-disturbance`.
+    /// `dropout`, `nan-burst`, `stuck-encoder`, `load-cell-offset`, `torque-disturbance`,
+    /// `drive-silent`, `swing-knee-push`.
     pub kind: Spanned<String>,
     /// Start (s of simulated time).
     pub start_s: Spanned<f64>,
@@ -131,7 +132,8 @@ pub struct RawFault {
     pub sensor: Option<Spanned<String>>,
     /// `knee` or `ankle` (stuck-encoder, torque-disturbance).
     pub joint: Option<Spanned<String>>,
-    /// Offset fraction (load-cell-offset) or torque (N·m, torque-disturbance).
+    /// Offset fraction (load-cell-offset) or torque (N·m, torque-disturbance,
+    /// swing-knee-push).
     pub value: Option<Spanned<f64>>,
 }
 
@@ -473,6 +475,14 @@ pub enum FaultKind {
     /// The joint's emulated drive is off the bus (`sim.devices = "can"` only): it neither
     /// receives nor replies; its watchdog decides what it applies.
     DriveSilent(FaultJoint),
+    /// Stance starts off the trajectory (the study's recovery test, §7.4): from the first
+    /// true toe-off inside the window to the next true heel strike, an external torque (N·m,
+    /// positive flexes) pushes the knee, so that the leg lands with the knee off its
+    /// reference and stance has to bring it back. Once per fault.
+    SwingKneePush {
+        /// N·m.
+        torque: f64,
+    },
 }
 
 /// One fault with its window.
@@ -546,6 +556,15 @@ impl SimConfig {
     /// Parameters of the selected terrain.
     pub fn terrain_params(&self) -> &TerrainParams {
         &self.terrains[self.terrain.index()]
+    }
+
+    /// The window (s, [start, end)) of the first `swing-knee-push` fault: the walking metrics
+    /// watch the stance after the first true toe-off in it for the recovery.
+    pub fn recovery_window_s(&self) -> Option<(f64, f64)> {
+        self.faults
+            .iter()
+            .find(|f| matches!(f.kind, FaultKind::SwingKneePush { .. }))
+            .map(|f| (f.start_s, f.start_s + f.duration_s))
     }
 }
 
@@ -990,6 +1009,7 @@ fn validate_fault(src: &Source<'_>, raw: &RawFault) -> Result<FaultConfig, Confi
         Offset,
         Torque,
         Silent,
+        SwingPush,
     }
     let k = one_of(
         src,
@@ -1002,6 +1022,7 @@ fn validate_fault(src: &Source<'_>, raw: &RawFault) -> Result<FaultConfig, Confi
             ("load-cell-offset", K::Offset),
             ("torque-disturbance", K::Torque),
             ("drive-silent", K::Silent),
+            ("swing-knee-push", K::SwingPush),
         ],
     )?;
     let start_s = real_in(src, &raw.start_s, "sim.fault.start_s", 0.0, 1.0e6, "s")?;
@@ -1079,6 +1100,9 @@ fn validate_fault(src: &Source<'_>, raw: &RawFault) -> Result<FaultConfig, Confi
             torque: value(-500.0, 500.0, "N·m")?,
         },
         K::Silent => FaultKind::DriveSilent(joint(&raw.joint)?),
+        K::SwingPush => FaultKind::SwingKneePush {
+            torque: value(-500.0, 500.0, "N·m")?,
+        },
     };
     Ok(FaultConfig {
         kind,

@@ -465,6 +465,17 @@ fn a_good_sim_section_validates_to_typed_values() {
     );
     // A file without [sim] has none.
     assert!(check(GOOD).unwrap().sim.is_none());
+    // The swing push of the recovery scenario, and its window for the metrics.
+    let push = SIM.replace(
+        "kind = \"torque-disturbance\"\nstart_s = 2.0\nduration_s = 0.1\njoint = \"ankle\"\nvalue = 5.0",
+        "kind = \"swing-knee-push\"\nstart_s = 6.0\nduration_s = 3.0\nvalue = 43.6",
+    );
+    let sim = check(&format!("{GOOD}{push}")).unwrap().sim.unwrap();
+    assert_eq!(
+        sim.faults[1].kind,
+        FaultKind::SwingKneePush { torque: 43.6 }
+    );
+    assert_eq!(sim.recovery_window_s(), Some((6.0, 9.0)));
 }
 
 #[test]
@@ -599,6 +610,14 @@ fn bad_sim_fields_name_file_line_field_and_what_is_allowed() {
             "kind = \"torque-disturbance\"",
             "sim.fault.value",
             "needs `value`",
+        ),
+        (
+            "swing push beyond any torque",
+            "kind = \"torque-disturbance\"\nstart_s = 2.0\nduration_s = 0.1\njoint = \"ankle\"\nvalue = 5.0",
+            "kind = \"swing-knee-push\"\nstart_s = 2.0\nduration_s = 0.1\nvalue = 900.0",
+            "value = 900.0",
+            "sim.fault.value",
+            "-500..=500 N·m",
         ),
         (
             "offset out of range",

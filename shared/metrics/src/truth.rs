@@ -35,6 +35,9 @@ pub struct WalkSettings {
     pub torque_limit: [f64; N_JOINTS],
     /// Cycle period (s), for durations and the chatter figure's frequencies.
     pub period_s: f64,
+    /// The window of a `swing-knee-push` fault (s of simulated time, [start, end)): the stance
+    /// after the first true toe-off in it is watched for the recovery.
+    pub recovery_window_s: Option<(f64, f64)>,
 }
 
 impl Default for WalkSettings {
@@ -44,6 +47,7 @@ impl Default for WalkSettings {
             cadence_spm: None,
             torque_limit: [80.0, 120.0],
             period_s: 1e-3,
+            recovery_window_s: None,
         }
     }
 }
@@ -86,6 +90,46 @@ pub struct TruthWalk {
     /// In true stance, cycles the QP ran: its external force J_cᵀλ + F against the truth's
     /// J_cᵀλ_true + J_fᵀF_f (the study's Fig. 7.3b), per model DoF.
     pub stance_external_force: ForceFit,
+    /// The stance that started off the trajectory (with a `swing-knee-push` fault).
+    pub recovery: Option<Recovery>,
+}
+
+/// How the knee came back to its reference in the stance that started off it.
+#[derive(Debug, Clone, Copy, Default, Serialize, PartialEq)]
+pub struct Recovery {
+    /// The heel strike that ended the pushed swing (s of simulated time).
+    pub heel_strike_s: f64,
+    /// |true knee − desired| at that heel strike (the first stance cycle; rad).
+    pub initial_error: f64,
+    /// Largest |true knee − desired| in that stance (rad).
+    pub peak_error: f64,
+    /// From the heel strike to the first cycle with the error inside [`RECOVERY_BAND_RAD`]
+    /// (s); `None` when it never came inside in that stance.
+    pub first_inside_s: Option<f64>,
+    /// From the heel strike to the first cycle from which the error stays below
+    /// [`RECOVERY_BAND_RAD`] to the end of the stance (s); `None` when it was still outside
+    /// at the stance's end (or the run ended first).
+    pub settle_s: Option<f64>,
+    /// The stance's length (s; to the end of the run when it ended in stance).
+    pub stance_s: f64,
+}
+
+/// The error band of the recovery figure: 1° (rad).
+pub const RECOVERY_BAND_RAD: f64 = 1.0 * core::f64::consts::PI / 180.0;
+
+/// The stance being watched for the recovery.
+#[derive(Debug, Clone, Copy)]
+struct RecoveryWatch {
+    heel_strike_seq: u64,
+    /// First watched seq (the heel strike's).
+    start_seq: u64,
+    /// First seq of the swing after it, once seen.
+    end_seq: Option<u64>,
+    initial: Option<f64>,
+    peak: f64,
+    last_above: Option<u64>,
+    first_inside: Option<u64>,
+    last_seq: Option<u64>,
 }
 
 /// The parts of a truth sample the pairing keeps.
@@ -138,6 +182,10 @@ pub struct TruthMetrics {
     fused_vel: [Moments; N_JOINTS],
     fused_pitch: Moments,
     fused_pitch_max: f64,
+    recovery: Option<RecoveryWatch>,
+    /// A toe-off inside the recovery window was seen: the next heel strike is watched.
+    recovery_armed: bool,
+    last_truth_seq: Option<u64>,
 }
 
 fn slot(seq: u64) -> usize {
@@ -171,6 +219,9 @@ impl TruthMetrics {
             fused_vel: Default::default(),
             fused_pitch: Moments::default(),
             fused_pitch_max: 0.0,
+            recovery: None,
+            recovery_armed: false,
+            last_truth_seq: None,
         }
     }
 
@@ -189,12 +240,41 @@ impl TruthMetrics {
         let seq = t.header.seq;
         self.first_counted.get_or_insert(t.header.stamp_ns);
         self.last_counted = Some(t.header.stamp_ns);
+        self.last_truth_seq = Some(seq);
         self.cycles += 1;
         let domain = Domain::from_raw(t.domain);
         if domain == Some(Domain::Stance) {
             self.stance_cycles += 1;
             if self.last_domain == Some(Domain::Swing) {
                 self.heel_strikes += 1;
+                if self.recovery_armed && self.recovery.is_none() {
+                    self.recovery = Some(RecoveryWatch {
+                        heel_strike_seq: seq,
+                        start_seq: seq,
+                        end_seq: None,
+                        initial: None,
+                        peak: 0.0,
+                        last_above: None,
+                        first_inside: None,
+                        last_seq: None,
+                    });
+                }
+            }
+        }
+        if domain == Some(Domain::Swing) && self.last_domain == Some(Domain::Stance) {
+            // A toe-off: the swing-knee-push fault pushes from the first one in its window.
+            let t = t.header.stamp_ns as f64 * 1e-9;
+            if self
+                .settings
+                .recovery_window_s
+                .is_some_and(|(a, b)| t >= a && t < b)
+            {
+                self.recovery_armed = true;
+            }
+            if let Some(w) = self.recovery.as_mut()
+                && w.end_seq.is_none()
+            {
+                w.end_seq = Some(seq);
             }
         }
         if matches!(domain, Some(Domain::Stance | Domain::Swing)) {
@@ -301,6 +381,25 @@ impl TruthMetrics {
         for ((acc, q), want) in self.track[i].iter_mut().zip(t.joints).zip(d.desired) {
             acc.push(q - want);
         }
+        if i == 0
+            && let Some(w) = self.recovery.as_mut()
+            && t.seq >= w.start_seq
+            && w.end_seq.is_none_or(|e| t.seq < e)
+        {
+            let e = (t.joints[0] - d.desired[0]).abs();
+            if e.is_finite() {
+                if w.initial.is_none() {
+                    w.initial = Some(e);
+                }
+                w.peak = w.peak.max(e);
+                if e >= RECOVERY_BAND_RAD {
+                    w.last_above = w.last_above.max(Some(t.seq));
+                } else {
+                    w.first_inside = Some(w.first_inside.map_or(t.seq, |f| f.min(t.seq)));
+                }
+                w.last_seq = w.last_seq.max(Some(t.seq));
+            }
+        }
         // NaN when no QP solution was used (PD, fallback, the first cycles of stance).
         if i == 0 && d.external.iter().all(|v| v.is_finite()) {
             for (fit, (e, truth)) in self
@@ -310,6 +409,23 @@ impl TruthMetrics {
             {
                 fit.push(*e, truth);
             }
+        }
+    }
+
+    fn recovery_of(&self, w: &RecoveryWatch) -> Recovery {
+        let p = self.settings.period_s;
+        let end = w.end_seq.or(self.last_truth_seq.map(|s| s + 1));
+        // Settled when the last watched cycle is inside the band; from the cycle after the
+        // last one outside it (the first watched one when none was).
+        let settled = w.last_seq.is_some() && w.last_above != w.last_seq && w.end_seq.is_some();
+        Recovery {
+            heel_strike_s: w.heel_strike_seq as f64 * p,
+            initial_error: w.initial.unwrap_or(f64::NAN),
+            peak_error: w.peak,
+            first_inside_s: w.first_inside.map(|f| (f - w.start_seq) as f64 * p),
+            settle_s: settled
+                .then(|| (w.last_above.map_or(w.start_seq, |a| a + 1) - w.start_seq) as f64 * p),
+            stance_s: end.map_or(f64::NAN, |e| e.saturating_sub(w.start_seq) as f64 * p),
         }
     }
 
@@ -350,6 +466,7 @@ impl TruthMetrics {
                 self.fused_pitch_max
             },
             fused_pitch_rms: self.fused_pitch.rms(),
+            recovery: self.recovery.map(|w| self.recovery_of(&w)),
             stance_external_force: ForceFit {
                 samples: self.external[0].n,
                 rmse: core::array::from_fn(|i| self.external[i].rmse()),
@@ -450,6 +567,74 @@ mod tests {
             (rms[1] - (2.0 * 400.0 / 5.0f64).sqrt()).abs() < 1e-9,
             "{rms:?}"
         );
+    }
+
+    /// A walk of stance 0–4, swing 5–9 (toe-off at 5 ms), stance 10–29, swing 30–39 with
+    /// the recovery window `window`; the true knee − desired is `error(seq)`.
+    fn recovery_walk(window: (f64, f64), error: impl Fn(u64) -> f64) -> Option<Recovery> {
+        let settings = WalkSettings {
+            recovery_window_s: Some(window),
+            ..WalkSettings::default()
+        };
+        let mut m = TruthMetrics::new(settings, 0);
+        for k in 0..40u64 {
+            let domain = if (5..10).contains(&k) || k >= 30 {
+                Domain::Swing
+            } else {
+                Domain::Stance
+            };
+            let mut t = truth(k, domain, 0.0, [0.0; 2]);
+            t.q[3] = error(k);
+            let mut d = ControllerDiag::default();
+            d.header.seq = k;
+            d.header.stamp_ns = k * 1_000_000;
+            d.desired = [0.0, 0.0];
+            m.push_truth(&t);
+            m.push_diag(&d);
+        }
+        m.summary().recovery
+    }
+
+    /// The recovery: the stance after the first toe-off in the window, from its heel strike
+    /// to the first cycle from which the knee stays within 1° to the end of that stance.
+    #[test]
+    fn the_recovery_is_timed_from_the_heel_strike_to_staying_inside_one_degree() {
+        // 0.17 rad at the heel strike (10), falling by 0.017 rad per cycle: 18 is 1.95°, 19
+        // is 0.97°, 20 on 0; a 2° blip in the swing after does not count.
+        let falling = |k: u64| match k {
+            10..=20 => 0.017 * (20 - k) as f64,
+            35 => 0.035,
+            _ => 0.0,
+        };
+        let r = recovery_walk((0.005, 1.0), falling).expect("watched");
+        assert!((r.heel_strike_s - 0.010).abs() < 1e-12);
+        assert!((r.initial_error - 0.17).abs() < 1e-12);
+        assert!((r.peak_error - 0.17).abs() < 1e-12);
+        assert!(
+            (r.settle_s.unwrap() - 0.009).abs() < 1e-12,
+            "{:?}",
+            r.settle_s
+        );
+        assert!((r.first_inside_s.unwrap() - 0.009).abs() < 1e-12);
+        assert!((r.stance_s - 0.020).abs() < 1e-12);
+        // Outside 1° again at the last stance cycle: not settled.
+        let late = |k: u64| if k == 29 { 0.02 } else { falling(k) };
+        let r = recovery_walk((0.005, 1.0), late).unwrap();
+        assert_eq!(r.settle_s, None);
+        assert!(
+            (r.first_inside_s.unwrap() - 0.009).abs() < 1e-12,
+            "it did come inside"
+        );
+        // Inside throughout: settled at once.
+        let calm = |_| 0.001;
+        assert_eq!(
+            recovery_walk((0.005, 1.0), calm).unwrap().settle_s,
+            Some(0.0)
+        );
+        // The first toe-off in the window is at 30 ms, with no heel strike after it; none in
+        // [0, 5 ms): nothing watched.
+        assert_eq!(recovery_walk((0.006, 1.0), falling), None);
+        assert_eq!(recovery_walk((0.0, 0.005), falling), None);
     }
 
     /// State and diagnostics pair with the truth of their cycle whichever arrives first.
