@@ -11,7 +11,8 @@ use std::sync::OnceLock;
 
 use stance_tests::{bin, scratch_dir};
 
-/// The two recordings of one `stance compare --record` (pd, id-clf-qp-exact; 3 s each).
+/// The two recordings of one `stance compare --record --recovery 10` (pd, id-clf-qp-exact;
+/// 6 s each, one swing pushed after 3 s).
 fn recordings() -> &'static (PathBuf, PathBuf) {
     static REC: OnceLock<(PathBuf, PathBuf)> = OnceLock::new();
     REC.get_or_init(|| {
@@ -19,7 +20,15 @@ fn recordings() -> &'static (PathBuf, PathBuf) {
         let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml");
         let out = Command::new(bin("stance"))
             .args(["compare", config, "--controllers", "pd,id-clf-qp-exact"])
-            .args(["--duration", "3", "--warmup", "1", "--record"])
+            .args([
+                "--duration",
+                "6",
+                "--warmup",
+                "1",
+                "--recovery",
+                "10",
+                "--record",
+            ])
             .arg(&dir)
             .output()
             .expect("run stance compare");
@@ -248,6 +257,8 @@ fn plot_of_one_recording_draws_every_figure_with_its_curves() {
         "clf",
         "torque",
         "force",
+        "summed-force",
+        "recovery",
         "latency",
     ]
     .iter()
@@ -300,6 +311,7 @@ fn plot_of_compare_recordings_draws_the_controllers_side_by_side() {
         "compare-clf.png",
         "compare-torque.png",
         "compare-latency.png",
+        "compare-recovery.png",
     ] {
         assert!(files.iter().any(|x| x == f), "no {f} among {files:?}");
     }

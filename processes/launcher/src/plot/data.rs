@@ -7,7 +7,9 @@
 
 use std::collections::HashMap;
 
-use stance_msgs::{ControllerDiag, ControllerKind, Domain, Force, Header, N_DOF, N_JOINTS};
+use stance_msgs::{
+    ControllerDiag, ControllerKind, Domain, Force, Header, N_DOF, N_JOINTS, SafeReason, SimTruth,
+};
 
 /// Names of the model DoFs, in `Force::joint_force` order.
 pub const DOF_NAMES: [&str; N_DOF] = ["base x", "base z", "base pitch", "knee", "ankle"];
@@ -183,6 +185,111 @@ pub fn force_points(forces: &[Force], w: Window) -> Vec<ForcePoint> {
             })
         })
         .collect()
+}
+
+/// One cycle in true stance where the controller used a QP solution: the study's Fig. 7.3b
+/// quantity, the QP's J_cᵀλ + F against the truth's J_cᵀλ_true + J_fᵀF_f, per model DoF.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SummedForcePoint {
+    /// Time (s).
+    pub t: f64,
+    /// The QP's (N, N, N·m, N·m, N·m).
+    pub qp: [f64; N_DOF],
+    /// The truth's.
+    pub truth: [f64; N_DOF],
+}
+
+/// The truth samples by seq (the newest of a seq recorded twice).
+fn by_seq(truths: &[SimTruth]) -> HashMap<u64, &SimTruth> {
+    truths.iter().map(|t| (t.header.seq, t)).collect()
+}
+
+/// The cycles inside `w` in true stance whose diagnostics carry the QP's external force.
+pub fn summed_force_points(
+    diags: &[ControllerDiag],
+    truths: &[SimTruth],
+    w: Window,
+) -> Vec<SummedForcePoint> {
+    let truth = by_seq(truths);
+    diags
+        .iter()
+        .filter(|d| {
+            d.safe_reason == SafeReason::None.to_raw()
+                && d.external_force.iter().all(|v| v.is_finite())
+        })
+        .filter_map(|d| {
+            let t = truth.get(&d.header.seq)?;
+            if t.domain != Domain::Stance.to_raw() {
+                return None;
+            }
+            Some(SummedForcePoint {
+                t: w.time(d.header.stamp_ns)?,
+                qp: d.external_force,
+                truth: core::array::from_fn(|i| t.contact_joint[i] + t.interaction_joint[i]),
+            })
+        })
+        .collect()
+}
+
+/// The stance after the pushed swing of a recovery run: the true knee's error against the
+/// controller's desired, from a little before its heel strike to a little after its end.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecoveryTrace {
+    /// The heel strike (s of simulated time).
+    pub heel_strike_s: f64,
+    /// The stance's length (s).
+    pub stance_s: f64,
+    /// (time since the heel strike in s, true knee − desired in rad), in cycle order.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// Drawn before the pushed stance's heel strike and after its end (s).
+pub const RECOVERY_MARGIN_S: f64 = 0.1;
+
+/// The pushed stance of a recovery run whose `swing-knee-push` window is `window_s` (s of
+/// simulated time): the stance after the first true toe-off inside it, as the walking
+/// metrics take it. `None` when the recording does not hold one whole.
+pub fn recovery_trace(
+    diags: &[ControllerDiag],
+    truths: &[SimTruth],
+    (from_s, to_s): (f64, f64),
+) -> Option<RecoveryTrace> {
+    let mut ts: Vec<&SimTruth> = truths.iter().collect();
+    ts.sort_by_key(|t| t.header.seq);
+    let stance = |t: &SimTruth| t.domain == Domain::Stance.to_raw();
+    let swing = |t: &SimTruth| t.domain == Domain::Swing.to_raw();
+    let secs = |t: &SimTruth| t.header.stamp_ns as f64 * 1e-9;
+    let toe_off = ts
+        .windows(2)
+        .position(|p| stance(p[0]) && swing(p[1]) && (from_s..to_s).contains(&secs(p[1])))?
+        + 1;
+    let heel_strike = toe_off
+        + ts[toe_off..]
+            .windows(2)
+            .position(|p| swing(p[0]) && stance(p[1]))?
+        + 1;
+    let end = heel_strike + ts[heel_strike..].iter().position(|t| !stance(t))?;
+    let (t_hs, t_end) = (secs(ts[heel_strike]), secs(ts[end]));
+    let desired: HashMap<u64, f64> = diags
+        .iter()
+        .filter(|d| d.safe_reason == SafeReason::None.to_raw())
+        .map(|d| (d.header.seq, d.desired[0]))
+        .collect();
+    let points = ts
+        .iter()
+        .filter(|t| (t_hs - RECOVERY_MARGIN_S..=t_end + RECOVERY_MARGIN_S).contains(&secs(t)))
+        .map(|t| {
+            let e = desired
+                .get(&t.header.seq)
+                .map_or(f64::NAN, |want| t.q[3] - want);
+            (secs(t) - t_hs, e)
+        })
+        .collect();
+    Some(RecoveryTrace {
+        heel_strike_s: t_hs,
+        stance_s: t_end - t_hs,
+        points,
+    })
 }
 
 /// The model DoFs worth a panel: the knee and ankle always, a base DoF when its estimate or
@@ -364,6 +471,70 @@ mod tests {
             },
         );
         assert_eq!(c.iter().map(|c| c.t).collect::<Vec<_>>(), [0.002, 0.003]);
+    }
+
+    fn truth(k: u64, domain: Domain, knee: f64) -> SimTruth {
+        let mut t = SimTruth::default();
+        t.header.seq = k;
+        t.header.stamp_ns = k * MS;
+        t.domain = domain.to_raw();
+        t.q[3] = knee;
+        t.contact_joint = [1.0, 2.0, 3.0, 4.0, 5.0];
+        t.interaction_joint = [0.5; 5];
+        t
+    }
+
+    /// Fig. 7.3b pairs: true stance only, the QP's solution only (finite), the truth's
+    /// contact plus interaction force beside it.
+    #[test]
+    fn summed_force_pairs_the_qps_solution_with_the_truth_in_true_stance() {
+        let mut ds: Vec<_> = (0..4).map(|k| diag(k, Domain::Stance, 0.5)).collect();
+        for d in &mut ds {
+            d.external_force = [9.0; 5];
+        }
+        ds[1].external_force[2] = f64::NAN; // no QP solution used
+        let ts = [
+            truth(0, Domain::Stance, 0.0),
+            truth(1, Domain::Stance, 0.0),
+            truth(2, Domain::Swing, 0.0),
+            truth(3, Domain::Stance, 0.0),
+        ];
+        let p = summed_force_points(&ds, &ts, ALL);
+        assert_eq!(p.iter().map(|p| p.t).collect::<Vec<_>>(), [0.0, 0.003]);
+        assert_eq!(p[1].qp, [9.0; 5]);
+        assert_eq!(p[1].truth, [1.5, 2.5, 3.5, 4.5, 5.5]);
+    }
+
+    /// The pushed stance: after the first toe-off in the window, from its heel strike; the
+    /// true knee against the desired, from the margin before to the margin after.
+    #[test]
+    fn the_recovery_trace_is_the_stance_after_the_first_toe_off_in_the_window() {
+        use Domain::{Stance, Swing};
+        // stance 0–199, swing 200–399 (toe-off at 0.2 s), stance 400–899, swing from 900.
+        let dom = |k: u64| {
+            if (200..400).contains(&k) || k >= 900 {
+                Swing
+            } else {
+                Stance
+            }
+        };
+        let ts: Vec<_> = (0..1200)
+            .map(|k| truth(k, dom(k), 0.01 * k as f64))
+            .collect();
+        let ds: Vec<_> = (0..1200).map(|k| diag(k, dom(k), 0.0)).collect();
+        let r = recovery_trace(&ds, &ts, (0.1, 0.3)).expect("a pushed stance");
+        assert!((r.heel_strike_s - 0.4).abs() < 1e-12);
+        assert!((r.stance_s - 0.5).abs() < 1e-12);
+        // From 0.1 s before the heel strike to 0.1 s after the stance: seq 300..=1000.
+        assert_eq!(r.points.len(), 701);
+        let (t, e) = r.points[100];
+        assert!(t.abs() < 1e-12);
+        assert!(
+            (e - (0.01 * 400.0 - 0.5)).abs() < 1e-12,
+            "true knee − desired"
+        );
+        // No toe-off in the window: none.
+        assert!(recovery_trace(&ds, &ts, (0.3, 0.8)).is_none());
     }
 
     #[test]

@@ -2,32 +2,36 @@
 //! drawn from recordings of stance-logger.
 //!
 //! Per recording `<stem>.mcap`: `<stem>-joints-vs-time.png`, `<stem>-joints-vs-phase.png`,
-//! `<stem>-clf.png`, `<stem>-torque.png`, `<stem>-force.png` (when the simulator's truth is
-//! recorded) and `<stem>-latency.png` (when the pipeline's topics are recorded). With two
+//! `<stem>-clf.png`, `<stem>-torque.png`, `<stem>-force.png` and `<stem>-summed-force.png`
+//! (when the simulator's truth is recorded), `<stem>-recovery.png` (a run with a
+//! `swing-knee-push` fault) and `<stem>-latency.png` (when the pipeline's topics are
+//! recorded). With two
 //! recordings or more (e.g. the runs of `stance compare --record <dir>`), also the
 //! controllers side by side: `compare-joints-vs-phase.png`, `compare-clf.png`,
-//! `compare-torque.png`, `compare-latency.png`. `figures.json` lists every figure with its
+//! `compare-torque.png`, `compare-latency.png`, and `compare-recovery.png` for recovery runs. `figures.json` lists every figure with its
 //! panels, their plotting areas in pixels and their series' colours.
 //!
 //! Modules: [`data`] takes what is drawn from the decoded samples (pure); [`style`] is the
 //! shared look; [`tracking`], [`clf`], [`force`], [`latency`] draw one recording's figure
-//! families and [`side_by_side`] the comparison.
+//! families, [`study`] the study's own figures (Fig. 7.3b, the recovery) and
+//! [`side_by_side`] the comparison.
 
 pub mod clf;
 pub mod data;
 pub mod force;
 pub mod latency;
 pub mod side_by_side;
+pub mod study;
 pub mod style;
 pub mod tracking;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use stance_msgs::{Command, ControllerDiag, Force, Header, Sample, SensorsRaw, State};
+use stance_msgs::{Command, ControllerDiag, Force, Header, Sample, SensorsRaw, SimTruth, State};
 use stance_record::{Recordable, Recording, Timed};
 
-use data::{Cycle, ForcePoint, Pipeline, Stage, Window};
+use data::{Cycle, ForcePoint, Pipeline, RecoveryTrace, Stage, SummedForcePoint, Window};
 use style::{FigureInfo, Size};
 
 /// Arguments of `stance plot`.
@@ -74,6 +78,11 @@ pub struct Run {
     pub latency: Vec<Stage>,
     /// The torque limits the controller clamped to, knee and ankle (N·m), when recorded.
     pub torque_limit: Option<[f64; 2]>,
+    /// The QP's J_cᵀλ + F against the truth's in true stance (Fig. 7.3b), when the truth is
+    /// recorded.
+    pub summed_force: Vec<SummedForcePoint>,
+    /// The pushed stance of a recovery run (`swing-knee-push`), when there is one.
+    pub recovery: Option<RecoveryTrace>,
 }
 
 impl Run {
@@ -144,6 +153,8 @@ impl Run {
             .iter()
             .map(|d| d.torque_limit)
             .find(|l| l.iter().all(|v| v.is_finite() && *v > 0.0));
+        let truths: Vec<SimTruth> = take(rec, name)?;
+        let recovery = recovery_window(rec).and_then(|w| data::recovery_trace(&diags, &truths, w));
         let forces_h: Vec<Header> = forces.iter().map(|f| f.header).collect();
         let pipeline = Pipeline {
             sensors: &sensors,
@@ -159,10 +170,19 @@ impl Run {
             stance: data::stance_intervals(&cycles),
             force: data::force_points(&forces, w),
             latency: data::latency(pipeline, w),
+            summed_force: data::summed_force_points(&diags, &truths, w),
+            recovery,
             cycles,
             torque_limit,
         })
     }
+}
+
+/// The `swing-knee-push` window the logger wrote into the `run` metadata (s).
+fn recovery_window(rec: &Recording) -> Option<(f64, f64)> {
+    let run = rec.metadata("run")?;
+    let get = |k: &str| run.get(k)?.parse::<f64>().ok();
+    Some((get("recovery_from_s")?, get("recovery_to_s")?))
 }
 
 /// The file name without directory and `.mcap`.
@@ -278,6 +298,17 @@ pub fn draw_all(dir: &Path, runs: &[Run], size: Size) -> anyhow::Result<Vec<Figu
         } else {
             out.push(force::force(dir, r, size)?);
         }
+        if r.summed_force.is_empty() {
+            eprintln!(
+                "stance plot: {}: no QP solution in true stance with the truth recorded: no summed-force figure",
+                r.stem
+            );
+        } else {
+            out.push(study::summed_force(dir, r, size)?);
+        }
+        if r.recovery.is_some() {
+            out.push(study::recovery(dir, r, size)?);
+        }
         if r.latency.is_empty() {
             eprintln!(
                 "stance plot: {}: sensors/raw, state, force or command not recorded: no latency figure",
@@ -289,6 +320,9 @@ pub fn draw_all(dir: &Path, runs: &[Run], size: Size) -> anyhow::Result<Vec<Figu
     }
     if runs.len() > 1 {
         out.extend(side_by_side::all(dir, runs, size)?);
+        if runs.iter().filter(|r| r.recovery.is_some()).count() > 1 {
+            out.push(study::compare_recovery(dir, runs, size)?);
+        }
     }
     Ok(out)
 }
@@ -323,6 +357,8 @@ mod tests {
             force: vec![],
             latency: vec![],
             torque_limit: None,
+            summed_force: vec![],
+            recovery: None,
         };
         let mut rs = vec![run("a", "pd"), run("b", "pd"), run("c", "id-clf-qp")];
         unique_labels(&mut rs);

@@ -205,7 +205,9 @@ pub fn shade_stance(
 /// Draws `segments` (each one polyline) in `color`, `width` px wide, with one legend entry,
 /// and records the series. Each polyline is cut where a value is not finite (an invalid
 /// sample is a gap, not a point at zero) and clipped to the chart's ranges (plotters does
-/// not clip: a spike beyond a robust range would run through the panel's title). A reference drawn 3 px wide under a 1 px measurement stays
+/// not clip: a spike beyond a robust range would run through the panel's title), and points
+/// on the pixel of the point before are dropped (plotters draws a wide line's zero-length
+/// piece as a stroke across the whole figure: τ held at 1 at the end of stance did). A reference drawn 3 px wide under a 1 px measurement stays
 /// visible on both sides of it where the two coincide.
 pub fn line(
     c: &mut Chart<'_, '_>,
@@ -218,6 +220,7 @@ pub fn line(
     let segments: Vec<Vec<(f64, f64)>> = segments
         .iter()
         .flat_map(|seg| clip(seg, &xr, &yr))
+        .flat_map(|seg| without_sharp_turns(c, seg))
         .collect();
     let mut first = true;
     for seg in segments {
@@ -237,12 +240,62 @@ pub fn line(
     Ok(())
 }
 
-/// Dashed grey lines at ±`limit` across the chart (a torque's limits), one legend entry.
+/// `seg` in pieces a wide line draws as it should: points on the pixel of the point before
+/// are dropped, and the line is cut where it turns back by more than a right angle (in
+/// pixels). Plotters joins the pieces of a wide line with a miter, which at a reversal
+/// (noise on a vertical run, τ held at 1 at the end of stance) reaches across the figure.
+fn without_sharp_turns(c: &Chart<'_, '_>, seg: Vec<(f64, f64)>) -> Vec<Vec<(f64, f64)>> {
+    let mut out = Vec::new();
+    let mut cur: Vec<(f64, f64)> = Vec::new();
+    let mut px: Vec<(i32, i32)> = Vec::new();
+    for p in seg {
+        let q = c.backend_coord(&p);
+        if px.last() == Some(&q) {
+            continue;
+        }
+        if let [.., a, b] = px.as_slice() {
+            let (d1, d2) = ((b.0 - a.0, b.1 - a.1), (q.0 - b.0, q.1 - b.1));
+            if i64::from(d1.0) * i64::from(d2.0) + i64::from(d1.1) * i64::from(d2.1) < 0 {
+                // Start afresh at the turning point.
+                let last = cur[cur.len() - 1];
+                out.push(std::mem::replace(&mut cur, vec![last]));
+                px = vec![*b];
+            }
+        }
+        cur.push(p);
+        px.push(q);
+    }
+    out.push(cur);
+    out.retain(|s| s.len() >= 2);
+    out
+}
+
+/// Dashed grey lines at ±`limit` N·m across the chart (a torque's limits), one legend entry.
 pub fn limit_lines(
     c: &mut Chart<'_, '_>,
     p: &mut PanelInfo,
     file: &str,
     limit: f64,
+) -> anyhow::Result<()> {
+    band_lines(
+        c,
+        p,
+        file,
+        limit,
+        &format!("limit ±{limit} N·m"),
+        "torque limit",
+    )
+}
+
+/// Dashed grey lines at ±`limit` across the chart, with `label` in the legend and `series`
+/// in the figure index.
+pub fn band_lines(
+    c: &mut Chart<'_, '_>,
+    p: &mut PanelInfo,
+    file: &str,
+    limit: f64,
+    label: &str,
+    series: &str,
 ) -> anyhow::Result<()> {
     let x = c.x_range();
     let style = GREY.stroke_width(1);
@@ -256,14 +309,13 @@ pub fn limit_lines(
             ))
             .map_err(err(file))?;
         if k == 0 {
-            s.label(format!("limit ±{limit} N·m"))
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], GREY.stroke_width(1))
-                });
+            s.label(label.to_string()).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], GREY.stroke_width(1))
+            });
         }
     }
     p.series.push(SeriesInfo {
-        name: "torque limit".into(),
+        name: series.into(),
         rgb: [GREY.0, GREY.1, GREY.2],
     });
     Ok(())

@@ -126,6 +126,8 @@ mod tests {
             force: vec![],
             latency: vec![],
             torque_limit: None,
+            summed_force: vec![],
+            recovery: None,
         }
     }
 
