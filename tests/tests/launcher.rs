@@ -468,3 +468,48 @@ fn a_second_run_with_a_running_run_id_is_refused_at_once_naming_the_first() {
         .join(format!("{run_id}.lock"));
     assert!(!lock.exists(), "{} left behind", lock.display());
 }
+
+/// A run never overwrites an earlier run's recording: the second run with the same file
+/// exits 1 before starting anything and leaves the file as it was; `--force` overwrites it.
+#[test]
+fn a_run_refuses_to_overwrite_a_recording_unless_forced() {
+    let dir = scratch_dir("no-overwrite");
+    let cfg = dir.join("sim.toml");
+    std::fs::write(&cfg, stance_tests::shipped_sim_toml()).unwrap();
+    let out = dir.join("walk.mcap");
+    let record = format!("record.out={:?}", out.display().to_string());
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "run",
+            cfg.to_str().unwrap(),
+            "--set",
+            "sim.clock=lockstep",
+            "--set",
+            "sim.stop_after_s=1",
+            "--set",
+            &record,
+        ];
+        args.extend_from_slice(extra);
+        finish(stance(&args).spawn().unwrap())
+    };
+    let (code, _, stderr) = run(&[]);
+    assert_eq!(code, 0, "{stderr}");
+    let before = std::fs::read(&out).expect("the first run's recording");
+    let (code, stdout, stderr) = run(&[]);
+    assert_eq!(code, 1, "stdout: {stdout}\nstderr: {stderr}");
+    assert!(
+        stderr.contains(&format!(
+            "{} exists (an earlier run's recording): stance run does not overwrite one",
+            out.display()
+        )) && stderr.contains("--force"),
+        "{stderr}"
+    );
+    assert_eq!(std::fs::read(&out).unwrap(), before, "the file was touched");
+    let (code, _, stderr) = run(&["--force"]);
+    assert_eq!(code, 0, "{stderr}");
+    assert_ne!(
+        std::fs::read(&out).unwrap(),
+        before,
+        "--force wrote a new recording"
+    );
+}

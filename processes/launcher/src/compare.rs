@@ -69,6 +69,10 @@ pub struct CompareArgs {
     /// repeatable, every combination runs; one table row per controller and value.
     #[arg(long = "sweep", value_name = "KEY=V1,V2,…")]
     sweep: Vec<String>,
+    /// With --record: overwrite recordings of an earlier comparison in the directory (without
+    /// it, a comparison refuses to start over them).
+    #[arg(long)]
+    force: bool,
     /// The recovery scenario (the study's §7.4): in every run one swing is pushed so that
     /// the leg lands with the knee about this many degrees off (a `swing-knee-push` fault of
     /// DEG × the swing PD's knee stiffness, from the first true toe-off after half the
@@ -320,7 +324,8 @@ fn compare(args: &CompareArgs) -> anyhow::Result<u8> {
             args.duration
         );
         let run_id = format!("cmp-{}-{}", std::process::id(), i + 1);
-        let run_args = RunArgs::new(config.clone(), Some(run_id), p.set, args.warmup);
+        let run_args =
+            RunArgs::new(config.clone(), Some(run_id), p.set, args.warmup).overwriting(args.force);
         let (code, summary) = run_summarized(&run_args, false)?;
         if term.is_raised() {
             eprintln!(
@@ -437,6 +442,14 @@ fn plan(
                         set.push(format!("record.out={:?}", path.display().to_string()));
                     }
                     None => set.push("record.enabled=false".into()),
+                }
+                if let Some(path) = recording.as_ref().filter(|p| p.exists())
+                    && !args.force
+                {
+                    anyhow::bail!(
+                        "--record: {} exists (an earlier comparison's recording): pass --force to overwrite, or record into another directory",
+                        path.display()
+                    );
                 }
                 let overrides = set
                     .iter()

@@ -45,6 +45,10 @@ pub struct RunArgs {
     /// metrics: start-up transients.
     #[arg(long, default_value_t = 1.0)]
     warmup: f64,
+    /// Overwrite the recording's file if it exists (without it, a run refuses to start over
+    /// an earlier run's recording).
+    #[arg(long)]
+    force: bool,
 }
 
 impl RunArgs {
@@ -57,7 +61,13 @@ impl RunArgs {
             run_id,
             set,
             warmup,
+            force: false,
         }
+    }
+
+    /// The same, allowed to overwrite an existing recording (`--force`).
+    pub fn overwriting(self, force: bool) -> Self {
+        Self { force, ..self }
     }
 }
 
@@ -191,6 +201,14 @@ impl Launcher {
         let order = config.start_order();
         let mut cfgs = config.processes.clone();
         let recording = point_logger_at_its_file(&mut cfgs, &config, run_id.as_str());
+        if let Some(path) = recording.as_ref().filter(|p| p.exists())
+            && !args.force
+        {
+            anyhow::bail!(
+                "{} exists (an earlier run's recording): stance run does not overwrite one; choose another --run-id or record.out, or pass --force to overwrite it",
+                path.display()
+            );
+        }
         let processes = cfgs.into_iter().map(Managed::new).collect();
         Ok(Self {
             config,
