@@ -310,6 +310,7 @@ fn compare(args: &CompareArgs) -> anyhow::Result<u8> {
     // the signal too) and then the comparison, with no table of a part of it.
     let term = stance_rt::install_termination_flag()?;
     let total = plans.len();
+    let started = std::time::Instant::now();
     let mut rows = Vec::new();
     let mut runs = Vec::new();
     for (i, p) in plans.into_iter().enumerate() {
@@ -319,9 +320,10 @@ fn compare(args: &CompareArgs) -> anyhow::Result<u8> {
             format!("{} {} — seed {}", p.kind.name(), p.label, p.seed)
         };
         eprintln!(
-            "stance compare: run {} of {total}: {what}, {} simulated s in lockstep",
+            "stance compare: run {} of {total}: {what}, {} simulated s in lockstep{}",
             i + 1,
-            args.duration
+            args.duration,
+            progress(started.elapsed(), i, total)
         );
         let run_id = format!("cmp-{}-{}", std::process::id(), i + 1);
         let run_args =
@@ -371,6 +373,17 @@ fn compare(args: &CompareArgs) -> anyhow::Result<u8> {
     } else {
         2
     })
+}
+
+/// "; 12 s elapsed, about 30 s left" before run `done + 1` of `total` (the estimate: the
+/// mean time of the runs done so far; nothing before the first).
+fn progress(elapsed: std::time::Duration, done: usize, total: usize) -> String {
+    if done == 0 {
+        return String::new();
+    }
+    let e = elapsed.as_secs_f64();
+    let left = e / done as f64 * (total - done) as f64;
+    format!("; {e:.0} s elapsed, about {left:.0} s left")
 }
 
 /// Every run's overrides, recording and force source, each configuration loaded once to
@@ -819,6 +832,16 @@ mod tests {
         assert_eq!(labels[5], "ess_eps_bar=1 offset_scale=10");
         assert_eq!(c[4][1].2, "force.offset_scale=5");
         assert_eq!(combinations(&[]), vec![Vec::new()]);
+    }
+
+    #[test]
+    fn progress_estimates_the_time_left_from_the_runs_done() {
+        use std::time::Duration;
+        assert_eq!(progress(Duration::from_secs(0), 0, 6), "");
+        assert_eq!(
+            progress(Duration::from_secs(10), 2, 6),
+            "; 10 s elapsed, about 20 s left"
+        );
     }
 
     #[test]
