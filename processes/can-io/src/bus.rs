@@ -38,4 +38,11 @@ pub trait Bus {
 
     /// The back end's clock (ns): CLOCK_MONOTONIC for real back ends.
     fn now_ns(&self) -> u64;
+
+    /// The back end's own time stamp of the frame last sent or received (ns, the clock of
+    /// [`Bus::now_ns`]), when it has one (the virtual bus: the wire header's publish time);
+    /// the frame log uses it so that its lines match other records of the same frame.
+    fn last_frame_ns(&self) -> Option<u64> {
+        None
+    }
 }

@@ -9,9 +9,12 @@
 //! frame is dropped and counted ([`FrameRecorder::dropped`]); can-io adds the count to its
 //! `health.dropped_samples` and prints it at exit.
 //!
-//! Time stamps are the back end's clock (CLOCK_MONOTONIC on real back ends) shifted by a
-//! fixed offset taken when the log is opened ([`wall_clock_offset_ns`]), so the log reads
-//! in wall-clock seconds like candump's while the intervals stay monotonic.
+//! Time stamps are the back end's stamp of each frame ([`Bus::last_frame_ns`]: on the
+//! virtual bus the wire header's publish time, which the logger's `can/<bus>` channel also
+//! records) or its clock (CLOCK_MONOTONIC on real back ends), shifted by the run's time base
+//! (`stance_rt::time_base`, CLOCK_REALTIME − CLOCK_MONOTONIC measured once by the launcher),
+//! so the log reads in wall-clock seconds like candump's, the intervals stay monotonic, and
+//! its lines match the run's MCAP recording to the microsecond.
 
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
@@ -19,7 +22,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::thread::JoinHandle;
-use std::time::{Duration, SystemTime, UNIX_EPOCH};
+use std::time::Duration;
 
 use crossbeam::queue::ArrayQueue;
 use stance_can::CanFrame;
@@ -106,16 +109,6 @@ pub struct FrameLog {
     path: Option<PathBuf>,
 }
 
-/// CLOCK_REALTIME − CLOCK_MONOTONIC now (ns): add it to a monotonic time stamp to get
-/// seconds since the Unix epoch, as candump writes them.
-pub fn wall_clock_offset_ns() -> i64 {
-    let mono = stance_rt::MonotonicClock::now() as i128;
-    let wall = SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as i128);
-    (wall - mono).clamp(i64::MIN as i128, i64::MAX as i128) as i64
-}
-
 /// How long the writer sleeps when the queue is empty. A 1 kHz leg produces a few frames
 /// per millisecond, so with the default queue this is far from a drop.
 const IDLE: Duration = Duration::from_millis(2);
@@ -168,7 +161,9 @@ impl FrameLog {
             std::fs::create_dir_all(dir).map_err(err)?;
         }
         let file = File::create(path).map_err(err)?;
-        let (mut log, rec) = Self::spawn(file, interface, capacity, wall_clock_offset_ns())?;
+        // The run's time base, so that the log lines up with the run's MCAP recording.
+        let (offset, _) = stance_rt::time_base::run_offset_ns();
+        let (mut log, rec) = Self::spawn(file, interface, capacity, offset)?;
         log.path = Some(path.to_path_buf());
         Ok((log, rec))
     }
@@ -299,6 +294,13 @@ impl<B: Bus> LoggingBus<B> {
         &mut self.inner
     }
 
+    /// The back end's stamp of the frame just sent or received, else its clock now.
+    fn frame_time(&self) -> u64 {
+        self.inner
+            .last_frame_ns()
+            .unwrap_or_else(|| self.inner.now_ns())
+    }
+
     /// Frames the log could not take (0 without a log).
     pub fn log_dropped(&self) -> u64 {
         self.recorder.as_ref().map_or(0, FrameRecorder::dropped)
@@ -309,7 +311,7 @@ impl<B: Bus> Bus for LoggingBus<B> {
     fn send(&mut self, frame: &CanFrame) -> Result<(), BusError> {
         let r = self.inner.send(frame);
         if let (Ok(()), Some(rec)) = (&r, &self.recorder) {
-            rec.record(self.inner.now_ns(), frame);
+            rec.record(self.frame_time(), frame);
         }
         r
     }
@@ -317,12 +319,16 @@ impl<B: Bus> Bus for LoggingBus<B> {
     fn recv_until(&mut self, deadline_ns: u64) -> Result<Option<CanFrame>, BusError> {
         let r = self.inner.recv_until(deadline_ns);
         if let (Ok(Some(f)), Some(rec)) = (&r, &self.recorder) {
-            rec.record(self.inner.now_ns(), f);
+            rec.record(self.frame_time(), f);
         }
         r
     }
 
     fn now_ns(&self) -> u64 {
         self.inner.now_ns()
+    }
+
+    fn last_frame_ns(&self) -> Option<u64> {
+        self.inner.last_frame_ns()
     }
 }

@@ -17,6 +17,8 @@ pub struct VirtualBus {
     role: Role,
     instance: u32,
     sent: u64,
+    /// The wire header's publish time of the frame last sent or received (ns).
+    last_frame_ns: Option<u64>,
 }
 
 impl core::fmt::Debug for VirtualBus {
@@ -52,6 +54,7 @@ impl VirtualBus {
             role,
             instance,
             sent: 0,
+            last_frame_ns: None,
         })
     }
 }
@@ -122,6 +125,7 @@ impl Bus for VirtualBus {
             instance: self.instance,
         };
         self.sent += 1;
+        self.last_frame_ns = Some(now);
         self.tx
             .publish(&to_wire(frame, header))
             .map_err(|_| BusError::TxFull)
@@ -140,6 +144,7 @@ impl Bus for VirtualBus {
                 None => return Ok(None),
                 Some(w) => {
                     if let Some(f) = from_wire(&w) {
+                        self.last_frame_ns = Some(w.header.publish_ns);
                         return Ok(Some(f));
                     }
                     // A wire frame that breaks the invariants: hand it on as malformed
@@ -151,5 +156,9 @@ impl Bus for VirtualBus {
 
     fn now_ns(&self) -> u64 {
         MonotonicClock::now()
+    }
+
+    fn last_frame_ns(&self) -> Option<u64> {
+        self.last_frame_ns
     }
 }

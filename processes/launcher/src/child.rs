@@ -58,15 +58,21 @@ pub struct Reaped {
     pub cpu_ns: u64,
 }
 
-/// Starts `cfg`'s binary with the common arguments. Its stderr is forwarded line by line,
-/// prefixed with the process name.
+/// Starts `cfg`'s binary with the common arguments and the run's time base (in
+/// `STANCE_TIME_BASE_NS`). Its stderr is forwarded line by line, prefixed with the process
+/// name.
 pub fn spawn(
     cfg: &ProcessConfig,
     config_path: &std::path::Path,
     run_id: &str,
     overrides: &[String],
+    time_base_ns: i64,
 ) -> std::io::Result<u32> {
     let mut cmd = Command::new(&cfg.binary);
+    cmd.env(
+        stance_rt::time_base::TIME_BASE_ENV,
+        time_base_ns.to_string(),
+    );
     cmd.arg("--config")
         .arg(config_path)
         .arg("--run-id")

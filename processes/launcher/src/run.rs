@@ -133,6 +133,9 @@ struct Launcher {
     observed: crate::observe::Observed,
     /// The MCAP file the set's logger writes, if it has one.
     recording: Option<PathBuf>,
+    /// CLOCK_REALTIME − CLOCK_MONOTONIC (ns), measured once: the run's time base, handed to
+    /// every process (`stance_rt::time_base`).
+    time_base_ns: i64,
     /// Set when the logger left its file unfinished (the launcher repaired it).
     recording_ended_early: Option<crate::recovery::EndedEarly>,
     _ipc: Ipc,
@@ -224,6 +227,7 @@ impl Launcher {
             observer,
             observed: crate::observe::Observed::default(),
             recording,
+            time_base_ns: stance_rt::time_base::measure_unix_offset_ns(),
             recording_ended_early: None,
             _ipc: ipc,
             _lock: lock,
@@ -242,7 +246,11 @@ impl Launcher {
         if let Some(o) = self.observer.take() {
             self.observed = o.finish();
         }
-        self.repair_recording(start_ns);
+        // The recording's times are on the run's time base.
+        self.repair_recording(stance_rt::time_base::to_unix_ns(
+            start_ns,
+            self.time_base_ns,
+        ));
         let (code, reason) = match ending {
             Ending::Asked(r) => (0, r),
             Ending::Critical(r) => (EXIT_CRITICAL, r),
@@ -323,6 +331,7 @@ impl Launcher {
             &self.config_path,
             self.run_id.as_str(),
             &self.overrides,
+            self.time_base_ns,
         )
         .map_err(|e| {
             format!(

@@ -26,7 +26,8 @@
 //! Per topic: sequence gaps seen by the subscriber (samples overwritten in the full buffer,
 //! or never published upstream — the file cannot tell which) plus samples the full queue
 //! refused. `health` has several publishers whose `seq` is their last cycle, so its gaps say
-//! nothing and are not counted there. The totals go into the file (metadata record `drops`,
+//! nothing and are not counted there. A CAN bus `can/<bus>` has a publisher per node, each
+//! numbering its own frames: its gaps are counted per sender (header source and instance). The totals go into the file (metadata record `drops`,
 //! written at the end) and into the logger's `health.dropped_samples`.
 
 pub mod taps;

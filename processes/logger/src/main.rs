@@ -63,6 +63,10 @@ fn run_info(ctx: &ProcessContext) -> RunInfo {
         run,
         config: Some((config_name, ctx.run.text.clone())),
         start_ns: MonotonicClock::now(),
+        time_base: Some({
+            let (offset, source) = stance_rt::time_base::run_offset_ns();
+            (offset, source.name())
+        }),
     }
 }
 

@@ -48,10 +48,24 @@ trait Tap {
     fn like(&self) -> AnySample;
 }
 
+/// How a topic's sequence gaps are counted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Gaps {
+    /// One publisher: the subscriber's own count.
+    Seq,
+    /// Several publishers, each numbering its samples (a CAN bus: every node its frames):
+    /// gaps per (source, instance) of the header.
+    PerSender,
+    /// Several publishers whose `seq` is not a sample count (`health`): not counted.
+    Uncounted,
+}
+
 struct TapOf<T: Recordable> {
     sub: Subscriber<T>,
     counts: TapCounts,
-    count_gaps: bool,
+    gaps: Gaps,
+    /// With [`Gaps::PerSender`]: the newest seq of each (source, instance).
+    senders: Vec<((u32, u32), u64)>,
     /// Wait for room in the writer's queue instead of dropping (lockstep: the cycle owner
     /// waits for the logger's acknowledgements, so the logger may make it wait).
     block: bool,
@@ -62,6 +76,17 @@ impl<T: Recordable + Into<AnySample>> TapOf<T> {
     fn offer(&mut self, index: u16, tx: &Sender<ToWriter>, s: T) {
         self.counts.taken += 1;
         self.newest = Some(s.header().seq);
+        if self.gaps == Gaps::PerSender {
+            let h = s.header();
+            let key = (h.source, h.instance);
+            match self.senders.iter_mut().find(|(k, _)| *k == key) {
+                Some((_, last)) => {
+                    self.counts.seq_gaps += h.seq.saturating_sub(*last + 1);
+                    *last = (*last).max(h.seq);
+                }
+                None => self.senders.push((key, h.seq)),
+            }
+        }
         let msg = ToWriter::Sample(index, s.into());
         let sent = if self.block {
             tx.send(msg).is_ok()
@@ -84,7 +109,7 @@ impl<T: Recordable + Into<AnySample>> Tap for TapOf<T> {
             self.offer(index, tx, s);
             any = true;
         }
-        if self.count_gaps {
+        if self.gaps == Gaps::Seq {
             self.counts.seq_gaps = self.sub.stats().seq_gaps;
         }
         Ok(any)
@@ -144,17 +169,17 @@ impl Taps {
             taps: Vec::new(),
             block,
         };
-        taps.add::<SensorsRaw>(ipc, SensorsRaw::TOPIC, depth, strategy, true)?;
+        taps.add::<SensorsRaw>(ipc, SensorsRaw::TOPIC, depth, strategy, Gaps::Seq)?;
         // Only the first one waits: the others need no listener.
         let poll = WaitStrategy::Spin;
-        taps.add::<State>(ipc, State::TOPIC, depth, poll, true)?;
-        taps.add::<Force>(ipc, Force::TOPIC, depth, poll, true)?;
-        taps.add::<Command>(ipc, Command::TOPIC, depth, poll, true)?;
-        taps.add::<ControllerDiag>(ipc, topic::DIAG_CONTROLLER, depth, poll, true)?;
-        taps.add::<SimTruth>(ipc, SimTruth::TOPIC, depth, poll, true)?;
-        taps.add::<Health>(ipc, Health::TOPIC, depth, poll, false)?;
+        taps.add::<State>(ipc, State::TOPIC, depth, poll, Gaps::Seq)?;
+        taps.add::<Force>(ipc, Force::TOPIC, depth, poll, Gaps::Seq)?;
+        taps.add::<Command>(ipc, Command::TOPIC, depth, poll, Gaps::Seq)?;
+        taps.add::<ControllerDiag>(ipc, topic::DIAG_CONTROLLER, depth, poll, Gaps::Seq)?;
+        taps.add::<SimTruth>(ipc, SimTruth::TOPIC, depth, poll, Gaps::Seq)?;
+        taps.add::<Health>(ipc, Health::TOPIC, depth, poll, Gaps::Uncounted)?;
         for bus in buses {
-            taps.add::<CanFrame>(ipc, &can_topic(bus), depth, poll, true)?;
+            taps.add::<CanFrame>(ipc, &can_topic(bus), depth, poll, Gaps::PerSender)?;
         }
         Ok(taps)
     }
@@ -165,14 +190,15 @@ impl Taps {
         topic: &str,
         depth: usize,
         strategy: WaitStrategy,
-        count_gaps: bool,
+        gaps: Gaps,
     ) -> Result<(), IpcError> {
         let sub = ipc.subscriber_on::<T>(topic, depth, strategy)?;
         self.topics.push(topic.to_owned());
         self.taps.push(Box::new(TapOf {
             sub,
             counts: TapCounts::default(),
-            count_gaps,
+            gaps,
+            senders: Vec::new(),
             block: self.block,
             newest: None,
         }));

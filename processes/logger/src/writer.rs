@@ -24,6 +24,9 @@ pub struct RunInfo {
     pub config: Option<(String, String)>,
     /// Time stamp of the attachment (CLOCK_MONOTONIC ns).
     pub start_ns: u64,
+    /// The run's time base (CLOCK_REALTIME − CLOCK_MONOTONIC, ns) and where it came from
+    /// (`run`: the launcher's; `own`): the file's log and publish times are on the Unix epoch.
+    pub time_base: Option<(i64, &'static str)>,
 }
 
 /// What the writer did.
@@ -66,13 +69,19 @@ impl FileWriter {
         }
         let file = File::create(path).with_context(|| format!("creating {}", path.display()))?;
         let mut writer = RecordWriter::new(BufWriter::new(file), WriterOptions::default())?;
+        if let Some((offset, source)) = info.time_base {
+            writer.set_time_base(offset, source)?;
+        }
         for (topic, like) in declared {
             writer.add_channel_like(topic, like)?;
         }
         writer.metadata("versions", info.versions.clone())?;
         writer.metadata("run", info.run.clone())?;
         if let Some((name, text)) = &info.config {
-            writer.attach(name, "application/toml", info.start_ns, text.as_bytes())?;
+            let at = info.time_base.map_or(info.start_ns, |(offset, _)| {
+                stance_rt::time_base::to_unix_ns(info.start_ns, offset)
+            });
+            writer.attach(name, "application/toml", at, text.as_bytes())?;
         }
         // Channels, metadata and configuration reach the disk at once.
         writer.close_chunk()?;

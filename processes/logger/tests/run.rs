@@ -133,6 +133,27 @@ fn a_lockstep_run_is_recorded_without_a_gap() {
     }
     assert!(raw.windows(2).all(|w| w[0].log_time <= w[1].log_time));
 
+    // One time base: log and publish times are the monotonic stamps plus the run's offset
+    // (the launcher's, stored in the file), so the first message is a date within a minute
+    // of now, and the samples keep their monotonic stamps.
+    let base = rec.metadata("time_base").expect("time_base metadata");
+    assert_eq!(base["source"], "run", "the launcher's offset: {base:?}");
+    let offset: i64 = base["unix_minus_monotonic_ns"].parse().unwrap();
+    for m in &raw {
+        let h = &m.sample.header;
+        assert_eq!(m.log_time as i128, h.publish_ns as i128 + offset as i128);
+        assert_eq!(m.publish_time as i128, h.origin_ns as i128 + offset as i128);
+    }
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as u64;
+    let first = raw[0].log_time;
+    assert!(
+        now.abs_diff(first) < 60_000_000_000,
+        "first message at {first} ns, now {now} ns since 1970"
+    );
+
     // Health: the plant's heartbeats in cycle order, the last one counting every cycle.
     let health = rec.samples::<Health>().unwrap();
     let plant: Vec<&Health> = health

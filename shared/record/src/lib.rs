@@ -47,7 +47,7 @@ pub use reader::{AttachmentEntry, ChannelInfo, Entry, RawMessage, RecordReader, 
 pub use recover::{RECOVERY_RECORD, RecoverError, Recovery, is_finished, recover};
 pub use schema::{SchemaError, schema_of};
 pub use topics::{AnySample, Recordable, can_topic};
-pub use writer::{Codec, RecordWriter, WriterOptions};
+pub use writer::{Codec, RecordWriter, TIME_BASE_RECORD, WriterOptions};
 
 /// MCAP message encoding of every channel.
 pub const MESSAGE_ENCODING: &str = "json";

@@ -300,9 +300,10 @@ impl<R: Read> Iterator for RecordReader<R> {
 /// A sample with the times it was logged under.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Timed<T> {
-    /// Log time (`header.publish_ns`, ns).
+    /// Log time (`header.publish_ns`, ns; plus the file's `time_base` offset when it has one:
+    /// Unix epoch ns).
     pub log_time: u64,
-    /// Publish time (`header.origin_ns`, ns).
+    /// Publish time (`header.origin_ns`, ns; on the same base).
     pub publish_time: u64,
     /// The sample.
     pub sample: T,

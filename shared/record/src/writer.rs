@@ -62,7 +62,13 @@ pub struct RecordWriter<W: Write + Seek> {
     schemas: HashMap<&'static str, u16>,
     channels: HashMap<String, Channel>,
     buf: Vec<u8>,
+    /// Added to the monotonic header stamps for the MCAP log and publish times (ns; 0 keeps
+    /// them on CLOCK_MONOTONIC). See [`RecordWriter::set_time_base`].
+    time_base_ns: i64,
 }
+
+/// Name of the metadata record that gives a file's time base.
+pub const TIME_BASE_RECORD: &str = "time_base";
 
 struct Channel {
     id: u16,
@@ -87,7 +93,33 @@ impl<W: Write + Seek> RecordWriter<W> {
             schemas: HashMap::new(),
             channels: HashMap::new(),
             buf: Vec::with_capacity(4096),
+            time_base_ns: 0,
         })
+    }
+
+    /// Puts the MCAP log and publish times on the Unix epoch: every header stamp (CLOCK_MONOTONIC
+    /// ns) plus `offset_ns` (CLOCK_REALTIME − CLOCK_MONOTONIC of the run), so that viewers show
+    /// dates and two files of one run line up. Writes the [`TIME_BASE_RECORD`] metadata record
+    /// (`unix_minus_monotonic_ns`, and `source` as given). Call before the first channel; the
+    /// samples themselves keep their monotonic stamps.
+    pub fn set_time_base(&mut self, offset_ns: i64, source: &str) -> Result<(), WriteError> {
+        self.time_base_ns = offset_ns;
+        self.metadata(
+            TIME_BASE_RECORD,
+            BTreeMap::from([
+                ("unix_minus_monotonic_ns".to_owned(), offset_ns.to_string()),
+                ("source".to_owned(), source.to_owned()),
+                (
+                    "mapping".to_owned(),
+                    "log_time = header.publish_ns + offset, publish_time = header.origin_ns + offset"
+                        .to_owned(),
+                ),
+            ]),
+        )
+    }
+
+    fn on_time_base(&self, stamp_ns: u64) -> u64 {
+        (stamp_ns as i128 + self.time_base_ns as i128).clamp(0, u64::MAX as i128) as u64
     }
 
     /// Declares the channel of `topic` carrying `T` (done by the first write otherwise), so
@@ -122,10 +154,15 @@ impl<W: Write + Seek> RecordWriter<W> {
                     id
                 }
             };
+            let clock = if self.time_base_ns == 0 {
+                "CLOCK_MONOTONIC"
+            } else {
+                "Unix epoch: CLOCK_MONOTONIC + the time_base record's offset"
+            };
             let metadata = BTreeMap::from([
                 ("log_time".to_owned(), "header.publish_ns".to_owned()),
                 ("publish_time".to_owned(), "header.origin_ns".to_owned()),
-                ("clock".to_owned(), "CLOCK_MONOTONIC".to_owned()),
+                ("clock".to_owned(), clock.to_owned()),
             ]);
             let id = self
                 .mcap
@@ -156,7 +193,7 @@ impl<W: Write + Seek> RecordWriter<W> {
 
     /// Writes one sample on `topic` (`T::TOPIC`, or `can/<bus>` for frames). Log time is the
     /// header's `publish_ns`, publish time its `origin_ns` (the cycle's stamp), both
-    /// CLOCK_MONOTONIC ns; the MCAP sequence counts the channel's messages from 0 (the
+    /// CLOCK_MONOTONIC ns plus the time base ([`RecordWriter::set_time_base`]); the MCAP sequence counts the channel's messages from 0 (the
     /// cycle number is `header.seq` inside the message).
     pub fn write<T: Recordable>(&mut self, topic: &str, sample: &T) -> Result<(), WriteError> {
         let mut buf = core::mem::take(&mut self.buf);
@@ -164,12 +201,16 @@ impl<W: Write + Seek> RecordWriter<W> {
         let encoded = codec::encode(sample, &mut buf).map_err(WriteError::Encode);
         let result = encoded.and_then(|()| {
             let h = sample.header();
+            let (log_time, publish_time) = (
+                self.on_time_base(h.publish_ns),
+                self.on_time_base(h.origin_ns),
+            );
             let ch = self.channel::<T>(topic)?;
             let header = MessageHeader {
                 channel_id: ch.id,
                 sequence: ch.next_sequence,
-                log_time: h.publish_ns,
-                publish_time: h.origin_ns,
+                log_time,
+                publish_time,
             };
             ch.next_sequence = ch.next_sequence.wrapping_add(1);
             ch.count += 1;

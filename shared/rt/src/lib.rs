@@ -16,6 +16,7 @@ mod readable;
 mod settings;
 mod signals;
 mod stats;
+pub mod time_base;
 
 pub use clock::{Clock, ManualClock, MonotonicClock};
 pub use gate::{CommandGate, GateDecision};
