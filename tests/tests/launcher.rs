@@ -513,3 +513,59 @@ fn a_run_refuses_to_overwrite_a_recording_unless_forced() {
         "--force wrote a new recording"
     );
 }
+
+/// `stance top <run-id> --once` prints one row per process of a running set from its
+/// heartbeats; a run nobody is running is an error naming it (exit 1).
+#[test]
+fn top_shows_every_process_of_a_running_set_and_refuses_an_absent_run() {
+    let run_id = format!("top{}", std::process::id());
+    let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml");
+    let run = stance(&["run", config, "--run-id", &run_id, "--duration", "30"])
+        .args(["--set", "record.enabled=false"])
+        .spawn()
+        .unwrap();
+    let run_pid = run.id();
+    let deadline = std::time::Instant::now() + Duration::from_secs(25);
+    let table = loop {
+        let out = Command::new(bin("stance"))
+            .args(["top", &run_id, "--once", "--interval", "0.5"])
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+        let rows = ["sim-plant", "fusion", "force-est", "controller"];
+        if out.status.success() && rows.iter().all(|r| stdout.contains(&format!("  {r} "))) {
+            break stdout;
+        }
+        assert!(
+            std::time::Instant::now() < deadline,
+            "top never showed the set: {}\n{stdout}\n{}",
+            out.status,
+            String::from_utf8_lossy(&out.stderr)
+        );
+        std::thread::sleep(Duration::from_millis(200));
+    };
+    // SAFETY: kill has no memory-safety preconditions.
+    unsafe { libc::kill(run_pid as i32, libc::SIGTERM) };
+    let (code, _, stderr) = finish(run);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(
+        table.contains(&format!("stance top — run {run_id} (4 processes)")),
+        "{table}"
+    );
+    for line in table.lines().filter(|l| l.contains("running")) {
+        let cycles: u64 = line.split_whitespace().nth(3).unwrap().parse().unwrap();
+        assert!(cycles > 0, "{line}");
+    }
+    let out = Command::new(bin("stance"))
+        .args(["top", &format!("{run_id}gone"), "--once"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains(&format!(
+            "no process of run \"{run_id}gone\" has sent a heartbeat"
+        )),
+        "{stderr}"
+    );
+}

@@ -14,6 +14,7 @@ mod run;
 mod run_lock;
 mod summary;
 mod supervisor;
+mod top;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -53,6 +54,10 @@ enum Commands {
     /// its bound, torques, estimated against true force, latency histograms; several
     /// recordings (e.g. `stance compare --record`) also side by side.
     Plot(plot::PlotArgs),
+    /// A live table of a running set's processes from their heartbeats (state, cycles and
+    /// rate, misses, rejected and dropped samples, safe-mode entries, latency), once a second;
+    /// `--once` prints one table. Exit code 1 when no process of the run sends heartbeats.
+    Top(top::TopArgs),
     /// Model tools.
     #[command(subcommand)]
     Model(ModelCommand),
@@ -87,6 +92,7 @@ fn main() -> ExitCode {
         Commands::Report(args) => report::main(&args),
         Commands::Repair(args) => recovery::main(&args),
         Commands::Plot(args) => plot::main(&args),
+        Commands::Top(args) => top::main(&args),
         Commands::Model(ModelCommand::Eval(args)) => model_eval::main(&args),
         Commands::Can(cmd) => can_tools::main(&cmd),
     }
