@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Every figure of the README's "What the comparison shows today", in one command: the
+# study's controllers on the rigid floor (seeds 1–3, 12 s, lockstep), the ESS sweeps of its
+# ch. 6, the recovery of its §7.4, the other terrains and the hardware settings (N = 10).
+# Deterministic (lockstep): the same code gives the same tables. About 5 minutes here.
+#
+#   scripts/study.sh [OUT_DIR]      tables on stdout, every run's JSON in OUT_DIR (default out/study)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+out="${1:-out/study}"
+mkdir -p "$out"
+cargo build --release --bins
+stance=./target/release/stance
+cfg=config/sim.toml
+common=(--duration 12 --seeds 1,2,3)
+
+run() { # name, then compare arguments
+    local name="$1"; shift
+    echo
+    echo "=== $name: stance compare $cfg $*"
+    "$stance" compare "$cfg" "$@" --json "$out/$name.json" 2>/dev/null
+}
+
+run rigid --controllers pd,id-clf-qp,id-clf-qp-exact,id-clf-qp-estimated,id-clf-qp-sensed,id-clf-qp-ess "${common[@]}"
+run ess-eps --controllers id-clf-qp-ess "${common[@]}" --sweep controller.qp.ess_eps_bar=none,10,3,1,0.3
+run ess-offset --controllers id-clf-qp-ess "${common[@]}" --sweep controller.qp.ess_eps_bar=none,10 --sweep force.offset_scale=1,5,10
+run ess-offset5-seed1 --controllers id-clf-qp-ess --duration 12 --seeds 1 --sweep controller.qp.ess_eps_bar=1,0.3,0.1 --sweep force.offset_scale=5
+run recovery --controllers pd,id-clf-qp,id-clf-qp-exact,id-clf-qp-estimated,id-clf-qp-sensed "${common[@]}" --recovery 10
+for t in rubber grass sand; do
+    run "$t" --controllers pd,id-clf-qp,id-clf-qp-exact,id-clf-qp-estimated "${common[@]}" --set sim.terrain=$t
+    run "$t-recovery" --controllers pd,id-clf-qp-estimated "${common[@]}" --recovery 10 --set sim.terrain=$t
+    run "$t-ess" --controllers id-clf-qp-ess "${common[@]}" --sweep controller.qp.ess_eps_bar=none,10,3,1 --set sim.terrain=$t
+done
+run hardware --controllers pd,id-clf-qp,id-clf-qp-exact,id-clf-qp-estimated "${common[@]}" --set force.window=10
+run hardware-recovery --controllers pd,id-clf-qp-estimated "${common[@]}" --recovery 10 --set force.window=10
+echo
+echo "study: every run's JSON in $out"
