@@ -186,9 +186,16 @@ fn indexed_truth(file: &[u8]) -> Vec<(u64, u64)> {
 fn a_logger_killed_in_a_real_time_walk_leaves_a_file_every_reader_opens() {
     let dir = scratch_dir("logger-kill-rt");
     let ran = run(&dir, "rt", true, false);
-    let killed_at = ran.killed_at_ns.unwrap();
     let path = dir.join("rt.mcap");
     let bytes = std::fs::read(&path).unwrap();
+    // The file's times are on the run's time base (Unix epoch): the kill's monotonic time
+    // moves onto it with the offset the file stores.
+    let rec = stance_record::Recording::read(std::io::Cursor::new(&bytes)).unwrap();
+    let offset: i64 =
+        rec.metadata("time_base").expect("time_base record")["unix_minus_monotonic_ns"]
+            .parse()
+            .unwrap();
+    let killed_at = (ran.killed_at_ns.unwrap() as i128 + offset as i128) as u64;
     let truth = indexed_truth(&bytes);
     assert!(!truth.is_empty());
     // Every cycle from the first recorded one up to one second before the kill.
