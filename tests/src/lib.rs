@@ -140,15 +140,21 @@ pub fn pid_of(binary: &str, run_id: &str) -> Option<i32> {
 /// The shipped `config/sim.toml` with its model and gait paths made absolute, so that an
 /// edited copy can be written to a scratch directory and still load.
 pub fn shipped_sim_toml() -> String {
+    shipped_config("sim.toml")
+}
+
+/// The shipped `config/<name>` with the files it names relative to itself (model, gait data,
+/// DBC) made absolute, so that an edited copy can be written to a scratch directory.
+pub fn shipped_config(name: &str) -> String {
     let config_dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../config");
-    std::fs::read_to_string(format!("{config_dir}/sim.toml"))
-        .expect("config/sim.toml")
-        .replace(
-            "\"model/prosthesis.urdf\"",
-            &format!("\"{config_dir}/model/prosthesis.urdf\""),
-        )
-        .replace(
-            "\"gait/winter_gait_angles.csv\"",
-            &format!("\"{config_dir}/gait/winter_gait_angles.csv\""),
-        )
+    let mut text = std::fs::read_to_string(format!("{config_dir}/{name}"))
+        .unwrap_or_else(|e| panic!("config/{name}: {e}"));
+    for file in [
+        "model/prosthesis.urdf",
+        "gait/winter_gait_angles.csv",
+        "can/sensors.dbc",
+    ] {
+        text = text.replace(&format!("\"{file}\""), &format!("\"{config_dir}/{file}\""));
+    }
+    text
 }

@@ -9,17 +9,9 @@ use stance_tests::{bin, scratch_dir};
 #[test]
 fn report_of_a_recorded_lockstep_walk_equals_the_live_summary() {
     let dir = scratch_dir("report");
-    let config_dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../config");
     // The shipped simulation plus a logger, with the plant's files made absolute so the copy
     // can live in the scratch directory.
-    let text = std::fs::read_to_string(format!("{config_dir}/sim.toml"))
-        .unwrap()
-        .replace("\"model/prosthesis.urdf\"", &format!("\"{config_dir}/model/prosthesis.urdf\""))
-        .replace(
-            "\"gait/winter_gait_angles.csv\"",
-            &format!("\"{config_dir}/gait/winter_gait_angles.csv\""),
-        )
-        .replace(
+    let text = stance_tests::shipped_sim_toml().replace(
             "# Start order: the estimators and the controller first, the cycle owner last.",
             &format!(
                 "[[process]]\nname = \"logger\"\nrole = \"logger\"\nbinary = \"stance-logger\"\nargs = [\"--out\", \"{}\"]\nwait = \"event\"\n",

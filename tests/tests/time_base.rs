@@ -13,21 +13,7 @@ use stance_tests::{bin, scratch_dir};
 /// The shipped sim-can.toml with absolute paths, no `[record]` logger, and a logger of its
 /// own that records the bus.
 fn config(dir: &std::path::Path, mcap: &std::path::Path) -> std::path::PathBuf {
-    let config_dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../config");
-    let text = std::fs::read_to_string(format!("{config_dir}/sim-can.toml"))
-        .unwrap()
-        .replace(
-            "\"model/prosthesis.urdf\"",
-            &format!("\"{config_dir}/model/prosthesis.urdf\""),
-        )
-        .replace(
-            "\"gait/winter_gait_angles.csv\"",
-            &format!("\"{config_dir}/gait/winter_gait_angles.csv\""),
-        )
-        .replace(
-            "\"can/sensors.dbc\"",
-            &format!("\"{config_dir}/can/sensors.dbc\""),
-        );
+    let text = stance_tests::shipped_config("sim-can.toml");
     // The logger first, as `[record]` puts it, so that it hears the bus from the start.
     let logger = format!(
         "[[process]]\nname = \"bus-logger\"\nrole = \"logger\"\nbinary = \"stance-logger\"\nargs = [\"--out\", {:?}, \"--can-bus\", \"leg0\"]\n\n[[process]]",
