@@ -522,6 +522,7 @@ fn top_shows_every_process_of_a_running_set_and_refuses_an_absent_run() {
     let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml");
     let run = stance(&["run", config, "--run-id", &run_id, "--duration", "30"])
         .args(["--set", "record.enabled=false"])
+        .args(["--set", "bridge.foxglove=off"])
         .spawn()
         .unwrap();
     let run_pid = run.id();
@@ -568,4 +569,64 @@ fn top_shows_every_process_of_a_running_set_and_refuses_an_absent_run() {
         )),
         "{stderr}"
     );
+}
+
+#[test]
+fn echo_prints_a_running_sets_samples_as_json_lines_and_refuses_what_is_not_there() {
+    let run_id = format!("echo{}", std::process::id());
+    let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml");
+    let run = stance(&["run", config, "--run-id", &run_id, "--duration", "30"])
+        .args(["--set", "record.enabled=false"])
+        .args(["--set", "bridge.foxglove=off"])
+        .spawn()
+        .unwrap();
+    let run_pid = run.id();
+    let echo = |args: &[&str]| {
+        let out = Command::new(bin("stance"))
+            .arg("echo")
+            .args(args)
+            .output()
+            .unwrap();
+        (
+            out.status.code().unwrap_or(-1),
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    // The set needs a moment to come up: a silent topic is an error, so retry.
+    let deadline = std::time::Instant::now() + Duration::from_secs(25);
+    let (stdout, stderr) = loop {
+        let (code, stdout, stderr) = echo(&[
+            "state", "--run-id", &run_id, "--count", "20", "--every", "2",
+        ]);
+        if code == 0 {
+            break (stdout, stderr);
+        }
+        assert!(std::time::Instant::now() < deadline, "{code}: {stderr}");
+        std::thread::sleep(Duration::from_millis(200));
+    };
+    let lines: Vec<&str> = stdout.lines().collect();
+    assert_eq!(lines.len(), 20, "{stdout}");
+    let seqs: Vec<u64> = lines
+        .iter()
+        .map(|l| {
+            let s: stance_msgs::State = stance_record::decode(l.as_bytes()).unwrap();
+            s.header.seq
+        })
+        .collect();
+    // One in two, in order (a gap is allowed only where the echo lost samples).
+    assert!(seqs.windows(2).all(|w| w[1] > w[0]), "{seqs:?}");
+    assert!(stderr.contains("20 samples printed of"), "{stderr}");
+
+    let (code, _, stderr) = echo(&["stat", "--run-id", &run_id]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("unknown topic \"stat\""), "{stderr}");
+    let (code, _, stderr) = echo(&["state", "--run-id", &format!("{run_id}gone")]);
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("the run is not running"), "{stderr}");
+
+    // SAFETY: kill has no memory-safety preconditions.
+    unsafe { libc::kill(run_pid as i32, libc::SIGTERM) };
+    let (code, _, stderr) = finish(run);
+    assert_eq!(code, 0, "{stderr}");
 }

@@ -4,6 +4,7 @@
 mod can_tools;
 mod child;
 mod compare;
+mod echo;
 mod force_source;
 mod model_eval;
 mod observe;
@@ -58,6 +59,10 @@ enum Commands {
     /// rate, misses, rejected and dropped samples, safe-mode entries, latency), once a second;
     /// `--once` prints one table. Exit code 1 when no process of the run sends heartbeats.
     Top(top::TopArgs),
+    /// Print a running set's samples of one topic live, one JSON line each (the recording's
+    /// JSON); `--every K` prints one in K, `--count N` stops after N. Exit code 1 when the
+    /// run is not there or the topic stays silent.
+    Echo(echo::EchoArgs),
     /// Model tools.
     #[command(subcommand)]
     Model(ModelCommand),
@@ -93,6 +98,7 @@ fn main() -> ExitCode {
         Commands::Repair(args) => recovery::main(&args),
         Commands::Plot(args) => plot::main(&args),
         Commands::Top(args) => top::main(&args),
+        Commands::Echo(args) => echo::main(&args),
         Commands::Model(ModelCommand::Eval(args)) => model_eval::main(&args),
         Commands::Can(cmd) => can_tools::main(&cmd),
     }

@@ -50,6 +50,28 @@ impl RunLock {
         )
     }
 
+    /// The run ids whose lock a live launcher holds now, sorted (a file nobody holds is a
+    /// killed run's leftover and is not listed).
+    pub fn running() -> Vec<String> {
+        let Ok(entries) = std::fs::read_dir(Self::dir()) else {
+            return Vec::new();
+        };
+        let mut ids: Vec<String> = entries
+            .filter_map(|e| e.ok())
+            .filter_map(|e| {
+                let name = e.file_name().into_string().ok()?;
+                let id = name.strip_suffix(".lock")?.to_owned();
+                let file = File::open(e.path()).ok()?;
+                // SAFETY: flock on a descriptor this closure owns; no memory is passed.
+                let free =
+                    unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_SH | libc::LOCK_NB) } == 0;
+                (!free).then_some(id)
+            })
+            .collect();
+        ids.sort();
+        ids
+    }
+
     fn try_once(run_id: &str, path: &Path) -> anyhow::Result<File> {
         let mut file = OpenOptions::new()
             .read(true)

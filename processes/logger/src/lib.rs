@@ -3,10 +3,11 @@
 //! Two threads:
 //!
 //! - the **reader** (the process's main thread) holds one deep subscriber (512 samples) per
-//!   topic, waits event-driven on `sensors/raw` — the cycle owner's topic, one notification
-//!   per cycle — with a bounded time-out (so topics that keep publishing after the cycle stops,
-//!   `health`, are still drained), then drains every subscriber and hands the samples to the
-//!   writer through a bounded crossbeam channel without ever blocking ([`taps`]);
+//!   topic (`stance-tap`), waits event-driven on `sensors/raw` — the cycle owner's topic, one
+//!   notification per cycle — with a bounded time-out (so topics that keep publishing after
+//!   the cycle stops, `health`, are still drained), then drains every subscriber and hands the
+//!   samples to the writer through a bounded crossbeam channel without ever blocking
+//!   ([`queue`]);
 //! - the **writer** encodes them as JSON and writes the file through `stance-record`: small
 //!   zstd chunks, one closed at least every second, so a logger killed with SIGKILL leaves a
 //!   file readable up to its last closed chunk ([`writer`]).
@@ -30,7 +31,7 @@
 //! numbering its own frames: its gaps are counted per sender (header source and instance). The totals go into the file (metadata record `drops`,
 //! written at the end) and into the logger's `health.dropped_samples`.
 
-pub mod taps;
+pub mod queue;
 pub mod writer;
 
 use std::path::{Path, PathBuf};

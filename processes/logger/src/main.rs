@@ -6,12 +6,13 @@ use std::time::Duration;
 
 use anyhow::Context;
 use clap::Parser;
-use stance_logger::taps::{Taps, ToWriter};
+use stance_logger::queue::{Queue, ToWriter};
 use stance_logger::writer::{FileWriter, RunInfo};
 use stance_logger::{Args, CHUNK_PERIOD_NS, DEPTH, DRAIN_EVERY_NS, QUEUE, output_path};
 use stance_msgs::{HealthDetail, Role};
 use stance_process::ProcessContext;
 use stance_rt::MonotonicClock;
+use stance_tap::Taps;
 
 fn main() -> ExitCode {
     match run(&Args::parse()) {
@@ -79,13 +80,7 @@ fn run(args: &Args) -> anyhow::Result<()> {
         .sim
         .as_ref()
         .is_some_and(|s| s.clock == stance_config::SimClock::Lockstep);
-    let mut taps = Taps::subscribe(
-        &ctx.ipc,
-        DEPTH,
-        ctx.wait_strategy(),
-        &args.can_buses,
-        lockstep,
-    )?;
+    let mut taps = Taps::subscribe(&ctx.ipc, DEPTH, ctx.wait_strategy(), &args.can_buses)?;
     // In lockstep the cycle owner waits for this logger's acknowledgements (complete
     // recordings); in real time they are sent and nobody waits.
     let mut acks = stance_process::AckPublisher::new(&ctx.ipc, Role::Logger)?;
@@ -109,12 +104,16 @@ fn run(args: &Args) -> anyhow::Result<()> {
     );
     ctx.running(HealthDetail::None);
 
+    let mut queue = Queue {
+        tx: &tx,
+        block: lockstep,
+    };
     let mut failure = None;
     while !ctx.term.is_raised() {
         if writer.is_finished() {
             break;
         }
-        if let Err(e) = taps.wait_and_drain(&tx, DRAIN_EVERY_NS) {
+        if let Err(e) = taps.wait_and_drain(&mut queue, DRAIN_EVERY_NS) {
             failure = Some(e);
             break;
         }
@@ -130,7 +129,7 @@ fn run(args: &Args) -> anyhow::Result<()> {
         ctx.health.beat_if_due(MonotonicClock::now());
     }
     // What the publishers sent before the end is still in the buffers.
-    let _ = taps.drain(&tx);
+    let _ = taps.drain(&mut queue);
     ctx.stopping();
     let counts = taps.counts();
     let drops: Vec<(String, u64)> = counts

@@ -11,7 +11,7 @@ use anyhow::Context;
 use crossbeam::channel::{Receiver, RecvTimeoutError};
 use stance_record::{AnySample, RecordWriter, WriterOptions};
 
-use crate::taps::ToWriter;
+use crate::queue::ToWriter;
 
 /// What goes into the file besides the samples.
 #[derive(Debug, Clone, Default)]

@@ -13,6 +13,7 @@
 //! Later subsystems add their own top-level sections: a raw struct in a module of its own,
 //! a field in [`raw::RawFile`], and a validated form in [`RunConfig`].
 
+pub mod bridge;
 pub mod can;
 mod can_checks;
 mod can_watchdog;
@@ -30,6 +31,7 @@ mod run;
 pub mod sim;
 mod source;
 
+pub use bridge::BridgeConfig;
 pub use can::{
     CanBackend, CanConfig, CanJoint, CanLogConfig, CanSafeMode, CanSensors, CanSignal,
     DriveProtocol, DriveTimeoutReaction, DriveWatchdog, ReplyChecks,

@@ -40,6 +40,8 @@ pub struct RawFile {
     pub can: Option<crate::can::RawCan>,
     /// `[record]`.
     pub record: Option<crate::record::RawRecord>,
+    /// `[bridge]`: the live view.
+    pub bridge: Option<crate::bridge::RawBridge>,
 }
 
 /// `[run]`.

@@ -90,6 +90,9 @@ pub struct RunConfig {
     pub can: Option<crate::CanConfig>,
     /// `[record]`, when the file has one (its logger is then in `processes`, first).
     pub record: Option<crate::RecordConfig>,
+    /// `[bridge]`, when the file has one (with `foxglove` set, its bridge is in `processes`,
+    /// after the logger).
+    pub bridge: Option<crate::BridgeConfig>,
 }
 
 /// Reads and validates the file at `path`.
@@ -169,6 +172,23 @@ pub fn load_str(
         }
         processes.insert(0, crate::record::logger_process(&src, r, &rt, binaries)?);
     }
+    let bridge = crate::bridge::validate_bridge(&src, raw.bridge.as_ref())?;
+    if let Some(b) = bridge.as_ref().filter(|b| b.foxglove.is_some())
+        && !processes.iter().any(|p| p.role == Role::Bridge)
+    {
+        if processes
+            .iter()
+            .any(|p| p.name == crate::bridge::BRIDGE_NAME)
+        {
+            return Err(src.error(
+                "bridge",
+                "[bridge] adds a process named \"bridge\", but another process has that name: rename it, or list the bridge yourself",
+            ));
+        }
+        // After the logger (which is first when [record] added it), before the loop.
+        let at = usize::from(processes.first().is_some_and(|p| p.role == Role::Logger));
+        processes.insert(at, crate::bridge::bridge_process(&src, b, &rt, binaries)?);
+    }
     let mut controller = validate_controller(&src, &raw.controller)?;
     if controller.law.kind == stance_msgs::ControllerKind::IdClfQpExact && sim.is_none() {
         return Err(src.error(
@@ -247,6 +267,7 @@ pub fn load_str(
         force,
         can,
         record,
+        bridge,
     })
 }
 

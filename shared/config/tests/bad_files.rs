@@ -10,7 +10,7 @@ use stance_msgs::Role;
 fn bin_dir() -> (PathBuf, BinarySearch) {
     let dir = std::env::temp_dir().join(format!("stance-config-test-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    for name in ["proc-a", "proc-b", "stance-logger"] {
+    for name in ["proc-a", "proc-b", "stance-logger", "stance-bridge"] {
         let p = dir.join(name);
         std::fs::write(&p, "#!/bin/sh\n").unwrap();
         use std::os::unix::fs::PermissionsExt;
@@ -1557,4 +1557,59 @@ fn bad_record_fields_name_the_field_and_what_is_allowed() {
     let err = check(&format!("{clash}\n[record]\n")).unwrap_err();
     assert_eq!(err.field, "record");
     assert!(err.message.contains("named \"logger\""), "{err}");
+}
+
+#[test]
+fn a_bridge_section_starts_the_live_view_after_the_logger_without_real_time_priority() {
+    let c = check(&format!(
+        "{GOOD}\n[record]\n\n[bridge]\nfoxglove = \"127.0.0.1:8765\"\n"
+    ))
+    .unwrap();
+    assert_eq!(
+        c.bridge.as_ref().unwrap().foxglove,
+        Some("127.0.0.1:8765".parse().unwrap())
+    );
+    let roles: Vec<Role> = c.processes.iter().map(|p| p.role).collect();
+    assert_eq!(&roles[..2], &[Role::Logger, Role::Bridge], "{roles:?}");
+    let bridge = &c.processes[1];
+    assert!(bridge.binary.ends_with("stance-bridge"));
+    // A live view that stops must not stop the leg, nor compete with the loop.
+    assert_eq!((bridge.priority, bridge.critical), (None, false));
+    assert_eq!(bridge.restart, RestartPolicy::Never);
+    // Without a logger it comes first; "off" and no section add nothing.
+    let c = check(&format!("{GOOD}\n[bridge]\nfoxglove = \"0.0.0.0:9000\"\n")).unwrap();
+    assert_eq!(c.processes[0].role, Role::Bridge);
+    let off = check(&format!("{GOOD}\n[bridge]\nfoxglove = \"off\"\n")).unwrap();
+    assert!(!off.has_role(Role::Bridge));
+    assert_eq!(off.bridge.unwrap().foxglove, None);
+    assert!(!check(GOOD).unwrap().has_role(Role::Bridge));
+}
+
+#[test]
+fn bad_bridge_fields_name_the_field_and_what_is_allowed() {
+    let cases = [
+        (
+            "foxglove = \"localhost\"",
+            "bridge.foxglove",
+            "an IP address and port",
+        ),
+        (
+            "foxglove = \"127.0.0.1:99999\"",
+            "bridge.foxglove",
+            "\"off\"",
+        ),
+        ("foxglove = 8765", "foxglove", "string"),
+        ("cpu = 5000", "bridge.cpu", "0..=1023"),
+        ("zenoh = \"peer\"", "zenoh", "unknown field"),
+    ];
+    for (line, field, fragment) in cases {
+        let err = check(&format!("{GOOD}\n[bridge]\n{line}\n")).unwrap_err();
+        assert!(
+            err.field.contains(field) || err.message.contains(field),
+            "{line}: {err}"
+        );
+        assert!(err.message.contains(fragment), "{line}: {err}");
+        assert_eq!(err.file, Path::new("cfg/run.toml"));
+        assert!(err.line.is_some(), "{line}: no line in {err}");
+    }
 }

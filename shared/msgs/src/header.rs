@@ -73,6 +73,9 @@ wire_enum! {
         BenchCycle = 8 => "bench-cycle",
         /// Bench / test relay: one topic in, the next one out.
         BenchRelay = 9 => "bench-relay",
+        /// The live view: serves the run's topics to Foxglove over a WebSocket, off the
+        /// real-time path.
+        Bridge = 10 => "bridge",
     }
 }
 

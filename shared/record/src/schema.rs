@@ -12,6 +12,11 @@ use serde::Serialize;
 use serde::ser::{self, Impossible};
 use serde_json::{Map, Value, json};
 
+/// The schema record's text of `T`: its [`schema_of`] as compact JSON.
+pub(crate) fn schema_text<T: crate::Recordable>() -> Result<Vec<u8>, crate::WriteError> {
+    serde_json::to_vec(&schema_of::<T>(T::SCHEMA_NAME)?).map_err(crate::WriteError::Encode)
+}
+
 /// The JSON Schema of `T`, as a JSON value.
 pub fn schema_of<T: Serialize + Default>(title: &str) -> Result<Value, SchemaError> {
     let mut schema = T::default().serialize(Describe)?;

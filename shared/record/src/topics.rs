@@ -89,6 +89,20 @@ impl AnySample {
         with_sample!(self, s => name(s))
     }
 
+    /// The JSON Schema of the inner type, as the file's schema record holds it (for a live
+    /// view that serves the same schemas as the recordings).
+    pub fn schema_json(&self) -> Result<Vec<u8>, crate::WriteError> {
+        fn text<T: Recordable>(_: &T) -> Result<Vec<u8>, crate::WriteError> {
+            crate::schema::schema_text::<T>()
+        }
+        with_sample!(self, s => text(s))
+    }
+
+    /// Appends the JSON message encoding of the inner sample to `out` (as in the file).
+    pub fn encode_json(&self, out: &mut Vec<u8>) -> Result<(), serde_json::Error> {
+        with_sample!(self, s => crate::codec::encode(s, out))
+    }
+
     /// Decodes a JSON message of the type whose schema is `schema_name`.
     pub fn decode(schema_name: &str, data: &[u8]) -> Result<Self, crate::DecodeError> {
         use crate::codec::decode;

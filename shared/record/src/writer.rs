@@ -145,8 +145,7 @@ impl<W: Write + Seek> RecordWriter<W> {
             let schema_id = match self.schemas.get(T::SCHEMA_NAME) {
                 Some(&id) => id,
                 None => {
-                    let text = serde_json::to_vec(&schema::schema_of::<T>(T::SCHEMA_NAME)?)
-                        .map_err(WriteError::Encode)?;
+                    let text = schema::schema_text::<T>()?;
                     let id = self
                         .mcap
                         .add_schema(T::SCHEMA_NAME, SCHEMA_ENCODING, &text)?;

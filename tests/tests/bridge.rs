@@ -1,0 +1,271 @@
+//! The live view: a simulated set with `stance-bridge` on a free port, and WebSocket clients
+//! written here from the Foxglove WebSocket protocol's published description
+//! (<https://github.com/foxglove/ws-protocol/blob/main/docs/spec.md>: subprotocol
+//! `foxglove.sdk.v1`, `serverInfo` and `advertise` text messages, `subscribe`, binary
+//! message data = opcode 0x01, subscription id u32 LE, log time u64 LE, payload), not from
+//! the `foxglove` crate the bridge uses.
+//!
+//! One client subscribes to every channel and reads; a second subscribes to every channel
+//! and never reads (a stalled viewer). Checked against the run's own MCAP recording: every
+//! topic is advertised with the recording's schema name, encodings and schema text; every
+//! live message decodes, arrives in order, and is byte for byte a message of the recording
+//! with the same log time; the first log time is within a minute of the wall clock.
+
+use std::collections::{BTreeMap, HashMap, HashSet};
+use std::net::TcpStream;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use stance_record::{AnySample, Recording};
+use stance_tests::{bin, scratch_dir};
+use tungstenite::client::IntoClientRequest;
+use tungstenite::stream::MaybeTlsStream;
+use tungstenite::{Message, WebSocket};
+
+type Ws = WebSocket<MaybeTlsStream<TcpStream>>;
+
+/// The topics every simulated set publishes (stance-msgs).
+const TOPICS: [&str; 7] = [
+    "sensors/raw",
+    "state",
+    "force",
+    "command",
+    "diag/controller",
+    "sim/truth",
+    "health",
+];
+
+/// A port nobody listens on now.
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// Connects with the Foxglove subprotocol, retrying while the bridge starts.
+fn connect(port: u16, run: &mut Child) -> Ws {
+    let deadline = Instant::now() + Duration::from_secs(30);
+    loop {
+        let mut req = format!("ws://127.0.0.1:{port}")
+            .into_client_request()
+            .unwrap();
+        req.headers_mut()
+            .insert("Sec-WebSocket-Protocol", "foxglove.sdk.v1".parse().unwrap());
+        match tungstenite::connect(req) {
+            Ok((ws, resp)) => {
+                let proto = resp.headers().get("Sec-WebSocket-Protocol").cloned();
+                assert_eq!(
+                    proto.as_ref().and_then(|p| p.to_str().ok()),
+                    Some("foxglove.sdk.v1")
+                );
+                if let MaybeTlsStream::Plain(s) = ws.get_ref() {
+                    s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+                }
+                return ws;
+            }
+            Err(e) => {
+                assert!(
+                    run.try_wait().unwrap().is_none(),
+                    "the run ended before its bridge accepted a connection ({e})"
+                );
+                assert!(Instant::now() < deadline, "no bridge on port {port}: {e}");
+                std::thread::sleep(Duration::from_millis(100));
+            }
+        }
+    }
+}
+
+/// An advertised channel.
+#[derive(Debug, Clone)]
+struct Advertised {
+    id: u64,
+    encoding: String,
+    schema_name: String,
+    schema: String,
+    schema_encoding: String,
+}
+
+/// Reads text messages until every topic of [`TOPICS`] is advertised.
+fn advertised(ws: &mut Ws) -> BTreeMap<String, Advertised> {
+    let mut channels = BTreeMap::new();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while !TOPICS.iter().all(|t| channels.contains_key(*t)) {
+        assert!(Instant::now() < deadline, "advertised only {channels:?}");
+        let Message::Text(text) = ws.read().unwrap() else {
+            continue;
+        };
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        if v["op"] != "advertise" {
+            continue;
+        }
+        for c in v["channels"].as_array().unwrap() {
+            let s = |k: &str| c[k].as_str().unwrap_or_default().to_owned();
+            channels.insert(
+                s("topic"),
+                Advertised {
+                    id: c["id"].as_u64().unwrap(),
+                    encoding: s("encoding"),
+                    schema_name: s("schemaName"),
+                    schema: s("schema"),
+                    schema_encoding: s("schemaEncoding"),
+                },
+            );
+        }
+    }
+    channels
+}
+
+/// Subscribes to every channel, subscription id = index + 1; returns id → topic.
+fn subscribe_all(ws: &mut Ws, channels: &BTreeMap<String, Advertised>) -> HashMap<u32, String> {
+    let subs: Vec<serde_json::Value> = channels
+        .values()
+        .enumerate()
+        .map(|(i, c)| serde_json::json!({"id": i + 1, "channelId": c.id}))
+        .collect();
+    ws.send(Message::Text(
+        serde_json::json!({"op": "subscribe", "subscriptions": subs})
+            .to_string()
+            .into(),
+    ))
+    .unwrap();
+    channels
+        .keys()
+        .enumerate()
+        .map(|(i, t)| (i as u32 + 1, t.clone()))
+        .collect()
+}
+
+/// One live message.
+#[derive(Debug, Clone)]
+struct Live {
+    log_time: u64,
+    payload: Vec<u8>,
+    sample: AnySample,
+}
+
+#[test]
+fn a_websocket_client_gets_every_topic_with_the_recordings_schemas_and_messages() {
+    let dir = scratch_dir("bridge");
+    let mcap = dir.join("live.mcap");
+    let port = free_port();
+    let mut run = Command::new(bin("stance"))
+        .args([
+            "run",
+            concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml"),
+        ])
+        .args(["--duration", "10"])
+        .args(["--set", &format!("bridge.foxglove=\"127.0.0.1:{port}\"")])
+        .args([
+            "--set",
+            &format!("record.out={:?}", mcap.display().to_string()),
+        ])
+        .args(["--run-id", &format!("bridge{}", std::process::id())])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut ws = connect(port, &mut run);
+    let channels = advertised(&mut ws);
+    let by_sub = subscribe_all(&mut ws, &channels);
+    // A viewer that subscribes and never reads.
+    let mut stalled = connect(port, &mut run);
+    let stalled_channels = advertised(&mut stalled);
+    let _ = subscribe_all(&mut stalled, &stalled_channels);
+
+    let mut live: BTreeMap<String, Vec<Live>> = BTreeMap::new();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while TOPICS
+        .iter()
+        .any(|t| live.get(*t).map_or(0, |v| v.len()) < 500)
+    {
+        assert!(
+            Instant::now() < deadline,
+            "in 20 s: {:?}",
+            live.iter().map(|(t, v)| (t, v.len())).collect::<Vec<_>>()
+        );
+        let Message::Binary(data) = ws.read().unwrap() else {
+            continue;
+        };
+        assert_eq!(data[0], 0x01, "binary opcode");
+        let sub = u32::from_le_bytes(data[1..5].try_into().unwrap());
+        let log_time = u64::from_le_bytes(data[5..13].try_into().unwrap());
+        let topic = by_sub[&sub].clone();
+        let payload = data[13..].to_vec();
+        let sample = AnySample::decode(&channels[&topic].schema_name, &payload)
+            .unwrap_or_else(|e| panic!("{topic}: {e}"));
+        live.entry(topic).or_default().push(Live {
+            log_time,
+            payload,
+            sample,
+        });
+    }
+    drop(ws);
+    drop(stalled);
+    let out = run.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{}\n{stderr}", out.status);
+    assert!(
+        stderr.contains("samples taken,") && stderr.contains("served to viewers"),
+        "the bridge's last line is missing:\n{stderr}"
+    );
+
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as u64;
+    let rec =
+        Recording::read(std::io::BufReader::new(std::fs::File::open(&mcap).unwrap())).unwrap();
+    for topic in TOPICS {
+        let adv = &channels[topic];
+        let ch = &rec.channels[topic];
+        assert_eq!(adv.encoding, ch.message_encoding, "{topic}");
+        assert_eq!(adv.schema_name, ch.schema_name, "{topic}");
+        assert_eq!(adv.schema_encoding, ch.schema_encoding, "{topic}");
+        assert_eq!(
+            adv.schema.as_bytes(),
+            &ch.schema[..],
+            "{topic}: schema text"
+        );
+
+        let msgs = &live[topic];
+        let first = msgs[0].log_time;
+        assert!(
+            now.abs_diff(first) < 60_000_000_000,
+            "{topic}: first log time {first}, now {now}"
+        );
+        // In order: per publisher (health has one per process, whose seq is its last cycle
+        // and may repeat), publish times strictly increasing; on the cycle's topics the
+        // cycle number too.
+        let mut last: HashMap<(u32, u32), (u64, u64)> = HashMap::new();
+        for m in msgs {
+            let h = m.sample.header();
+            if let Some((seq, t)) = last.insert((h.source, h.instance), (h.seq, h.publish_ns)) {
+                assert!(
+                    h.publish_ns > t,
+                    "{topic}: published at {} after {t}",
+                    h.publish_ns
+                );
+                if topic != "health" {
+                    assert!(h.seq > seq, "{topic}: seq {} after {seq}", h.seq);
+                }
+            }
+        }
+        // Byte for byte in the recording, at the same log time.
+        let recorded: HashSet<(u64, &[u8])> = rec.messages[topic]
+            .iter()
+            .map(|m| (m.log_time, &m.data[..]))
+            .collect();
+        let missing = msgs
+            .iter()
+            .filter(|m| !recorded.contains(&(m.log_time, &m.payload[..])))
+            .count();
+        assert_eq!(
+            missing,
+            0,
+            "{topic}: {missing} of {} live messages are not in the recording",
+            msgs.len()
+        );
+    }
+}
