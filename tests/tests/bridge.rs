@@ -269,3 +269,81 @@ fn a_websocket_client_gets_every_topic_with_the_recordings_schemas_and_messages(
         );
     }
 }
+
+/// The schema text of `topic`'s type, as the bridge advertises it.
+fn schema_of_topic(topic: &str) -> serde_json::Value {
+    use stance_msgs::{Command, ControllerDiag, Force, Health, SensorsRaw, SimTruth, State};
+    let like: AnySample = match topic {
+        "sensors/raw" => SensorsRaw::default().into(),
+        "state" => State::default().into(),
+        "force" => Force::default().into(),
+        "command" => Command::default().into(),
+        "diag/controller" => ControllerDiag::default().into(),
+        "sim/truth" => SimTruth::default().into(),
+        "health" => Health::default().into(),
+        other => panic!("the layout names topic {other:?}, which stance does not publish"),
+    };
+    serde_json::from_slice(&like.schema_json().unwrap()).unwrap()
+}
+
+/// Follows `field.sub[3].x` through a JSON Schema; panics naming what is missing.
+fn resolve(schema: &serde_json::Value, path: &str, whole: &str) {
+    let mut at = schema;
+    for part in path.split('.') {
+        let (name, index) = match part.split_once('[') {
+            Some((n, i)) => (n, Some(i.trim_end_matches(']').parse::<u64>().unwrap())),
+            None => (part, None),
+        };
+        at = at["properties"]
+            .get(name)
+            .unwrap_or_else(|| panic!("{whole}: no field {name:?}"));
+        if let Some(i) = index {
+            let len = at["maxItems"]
+                .as_u64()
+                .unwrap_or_else(|| panic!("{whole}: {name} is not an array"));
+            assert!(i < len, "{whole}: index {i} past {name}'s {len} items");
+            at = &at["items"];
+        }
+    }
+    assert!(
+        at.get("properties").is_none(),
+        "{whole}: names a structure, not a number"
+    );
+}
+
+#[test]
+fn every_path_of_the_shipped_foxglove_layout_names_a_published_field() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../config/foxglove-layout.json"
+    ))
+    .unwrap();
+    let layout: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let panels = layout["configById"].as_object().unwrap();
+    let mut n = 0;
+    for (id, panel) in panels {
+        for p in panel["paths"].as_array().unwrap_or(&Vec::new()) {
+            let path = p["value"].as_str().unwrap();
+            // topic, then an optional `{field==value}` filter, then `.field…`.
+            let split = path.find(['.', '{']).unwrap();
+            let (topic, mut rest) = path.split_at(split);
+            let schema = schema_of_topic(topic);
+            if let Some(filter) = rest.strip_prefix('{') {
+                let (cond, after) = filter.split_once('}').unwrap();
+                let (field, value) = cond.split_once("==").unwrap();
+                value
+                    .parse::<u64>()
+                    .unwrap_or_else(|_| panic!("{path}: filter value"));
+                resolve(&schema, field, path);
+                rest = after;
+            }
+            resolve(&schema, rest.strip_prefix('.').unwrap(), path);
+            n += 1;
+        }
+        assert!(
+            layout["layout"].to_string().contains(&format!("\"{id}\"")),
+            "panel {id} is not placed in the layout"
+        );
+    }
+    assert!(n >= 15, "{n} paths");
+}

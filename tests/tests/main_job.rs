@@ -29,10 +29,12 @@ fn the_shipped_simulation_walks_in_real_time() {
     assert!(stdout.contains("walking:"), "no walking section:\n{stdout}");
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
-    // Five processes (the logger [record] adds, first), none restarted, all ended cleanly.
+    // Six processes (the logger [record] adds, first, then the live view [bridge] adds),
+    // none restarted, all ended cleanly.
     let procs = s["processes"].as_array().unwrap();
-    assert_eq!(procs.len(), 5);
+    assert_eq!(procs.len(), 6);
     assert_eq!(procs[0]["role"], "logger");
+    assert_eq!(procs[1]["role"], "bridge");
     for p in procs {
         assert_eq!(p["restarts"], 0, "{}", p["name"]);
     }

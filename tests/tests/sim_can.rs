@@ -16,6 +16,16 @@ use stance_ipc::{Ipc, RunId, WaitStrategy};
 use stance_msgs::{Command, Health, ProcessState, Role, SimTruth};
 use stance_tests::{bin, scratch_dir};
 
+/// The summary's entry of the process named `name`.
+fn process_named<'a>(summary: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
+    summary["processes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["name"] == name)
+        .unwrap_or_else(|| panic!("no process {name:?} in {summary}"))
+}
+
 fn config_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../config")
 }
@@ -154,6 +164,7 @@ fn the_full_set_over_the_virtual_bus_walks_like_the_direct_simulation() {
             names,
             [
                 "logger",
+                "bridge",
                 "fusion",
                 "force-est",
                 "controller",
@@ -165,7 +176,7 @@ fn the_full_set_over_the_virtual_bus_walks_like_the_direct_simulation() {
         // and every drive's reply (can-io's dropped samples are missing replies).
         assert_eq!(can["cycles"], 6000, "{can}");
         assert_eq!(can["deadline_misses"], 0, "{can}");
-        let can_io = &can["processes"][5];
+        let can_io = process_named(&can, "can-io");
         assert_eq!(can_io["dropped_samples"], 0, "{can_io}");
         // can-io leaves safe mode once (the re-arm at start) and never enters it again.
         assert_eq!(can["safe_entries"].as_u64().unwrap(), 0, "{can}");
@@ -232,9 +243,10 @@ fn cia402_drives_over_the_virtual_bus_walk_too() {
     assert_eq!(can["cycles"], 4000, "{can}");
     assert_eq!(can["deadline_misses"], 0, "{can}");
     assert_eq!(
-        can["processes"][5]["dropped_samples"], 0,
+        process_named(&can, "can-io")["dropped_samples"],
+        0,
         "{}",
-        can["processes"][5]
+        process_named(&can, "can-io")
     );
     assert_eq!(can["safe_entries"].as_u64().unwrap(), 0, "{can}");
     assert!(

@@ -67,8 +67,9 @@ pub fn allocations_in(f: impl FnOnce()) -> u64 {
 }
 
 /// A shipped run configuration's text made loadable without the built binaries: every
-/// `binary = …` line points at `stand_in` (e.g. `/bin/true`), and `[record]`'s
-/// `enabled = true` becomes false (the logger it adds is looked up by name).
+/// `binary = …` line points at `stand_in` (e.g. `/bin/true`), `[record]`'s
+/// `enabled = true` becomes false and `[bridge]`'s `foxglove = …` becomes "off" (the logger
+/// and the bridge they add are looked up by name).
 pub fn with_stand_in_binaries(text: &str, stand_in: &str) -> String {
     text.lines()
         .map(|l| {
@@ -76,6 +77,8 @@ pub fn with_stand_in_binaries(text: &str, stand_in: &str) -> String {
                 format!("binary = {stand_in:?}")
             } else if l.starts_with("enabled = true") {
                 "enabled = false".to_string()
+            } else if l.starts_with("foxglove = ") {
+                "foxglove = \"off\"".to_string()
             } else {
                 l.to_string()
             }
