@@ -347,3 +347,90 @@ fn every_path_of_the_shipped_foxglove_layout_names_a_published_field() {
     }
     assert!(n >= 15, "{n} paths");
 }
+
+#[test]
+fn a_zenoh_subscriber_in_another_process_gets_the_topics_it_asked_for_in_order() {
+    let port = free_port();
+    let run_id = format!("zenoh{}", std::process::id());
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let run = Command::new(bin("stance"))
+        .args([
+            "run",
+            concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml"),
+        ])
+        .args(["--duration", "30", "--run-id", &run_id])
+        .args([
+            "--set",
+            "record.enabled=false",
+            "--set",
+            "bridge.foxglove=off",
+        ])
+        .args([
+            "--set",
+            &format!(
+                "bridge.zenoh={{ listen = \"{endpoint}\", topics = [\"state\", \"command\"] }}"
+            ),
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let run_pid = run.id();
+    let echo = |topic: &str, count: &str| {
+        let out = Command::new(bin("stance"))
+            .args(["echo", topic, "--zenoh", "--connect", &endpoint])
+            .args(["--run-id", &run_id, "--count", count])
+            .output()
+            .unwrap();
+        (
+            out.status.code().unwrap_or(-1),
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    // The bridge comes up with the set: retry until the subscriber gets its samples.
+    let deadline = Instant::now() + Duration::from_secs(25);
+    let (stdout, stderr) = loop {
+        let (code, stdout, stderr) = echo("state", "300");
+        if code == 0 {
+            break (stdout, stderr);
+        }
+        assert!(Instant::now() < deadline, "{code}: {stderr}");
+        std::thread::sleep(Duration::from_millis(300));
+    };
+    let seqs: Vec<u64> = stdout
+        .lines()
+        .map(|l| {
+            let s: stance_msgs::State = stance_record::decode(l.as_bytes()).unwrap();
+            s.header.seq
+        })
+        .collect();
+    assert_eq!(seqs.len(), 300, "{stderr}");
+    assert!(
+        seqs.windows(2).all(|w| w[1] > w[0]),
+        "out of order: {seqs:?}"
+    );
+    // What the subscriber says it lost is what is missing between the numbers it printed.
+    let gaps: u64 = seqs.windows(2).map(|w| w[1] - w[0] - 1).sum();
+    assert!(
+        stderr.contains(&format!(
+            "300 samples printed of 300 received on stance/{run_id}/state, {gaps} lost"
+        )),
+        "{stderr}"
+    );
+    // A topic the bridge was not asked to publish never arrives.
+    let (code, _, stderr) = echo("force", "1");
+    assert_eq!(code, 1, "{stderr}");
+    assert!(stderr.contains("no sample on stance/"), "{stderr}");
+
+    // SAFETY: kill has no memory-safety preconditions.
+    unsafe { libc::kill(run_pid as i32, libc::SIGTERM) };
+    let out = run.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{}\n{stderr}", out.status);
+    let line = stderr
+        .lines()
+        .find(|l| l.contains("published on Zenoh"))
+        .unwrap_or_else(|| panic!("no bridge summary line:\n{stderr}"));
+    assert!(!line.contains(" 0 published on Zenoh"), "{line}");
+}

@@ -72,15 +72,38 @@ impl Channels {
     }
 }
 
-/// The taps' sink: the forwarder's bounded queue, never waited on.
-#[derive(Debug)]
-pub struct Queue<'a>(pub &'a Sender<(u16, AnySample)>);
+/// The queue from the reader to a forwarder: (topic number, sample).
+pub type ToForwarder = Sender<(u16, AnySample)>;
 
-impl Sink for Queue<'_> {
+/// The taps' sink: the forwarders' bounded queues, never waited on. A sample goes to the
+/// Foxglove forwarder, and to the Zenoh forwarder if its topic is selected; it counts as
+/// dropped if a queue that should take it is full.
+#[derive(Debug)]
+pub struct Fanout<'a> {
+    /// The Foxglove forwarder's queue.
+    pub foxglove: Option<&'a ToForwarder>,
+    /// The Zenoh forwarder's queue, and which topics it takes.
+    pub zenoh: Option<(&'a ToForwarder, &'a [bool])>,
+}
+
+fn offer_to(tx: &ToForwarder, topic: u16, sample: AnySample) -> bool {
+    match tx.try_send((topic, sample)) {
+        Ok(()) => true,
+        Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => false,
+    }
+}
+
+impl Sink for Fanout<'_> {
     fn offer(&mut self, topic: u16, sample: AnySample) -> bool {
-        match self.0.try_send((topic, sample)) {
-            Ok(()) => true,
-            Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => false,
+        let mut taken = true;
+        if let Some(tx) = self.foxglove {
+            taken &= offer_to(tx, topic, sample);
         }
+        if let Some((tx, selected)) = self.zenoh
+            && selected.get(usize::from(topic)).copied().unwrap_or(false)
+        {
+            taken &= offer_to(tx, topic, sample);
+        }
+        taken
     }
 }

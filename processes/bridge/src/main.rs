@@ -1,11 +1,13 @@
-//! `stance-bridge`: the Foxglove live view process (see the library's documentation).
+//! `stance-bridge`: the live view and telemetry process (see the library's documentation).
 
 use std::process::ExitCode;
 use std::time::Duration;
 
 use anyhow::Context;
 use clap::Parser;
-use stance_bridge::forward::{Channels, Queue};
+use crossbeam::channel::bounded;
+use stance_bridge::forward::{Channels, Fanout};
+use stance_bridge::zenoh_out::{ZenohOut, in_config};
 use stance_bridge::{Args, DEPTH, DRAIN_EVERY_NS, QUEUE, SERVER_NAME};
 use stance_ipc::WaitStrategy;
 use stance_msgs::{HealthDetail, Role};
@@ -23,55 +25,116 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(args: &Args) -> anyhow::Result<()> {
-    let mut ctx = ProcessContext::start(&args.common, Role::Bridge)?;
-    let config = ctx.run.path.display().to_string();
-    let addr = ctx
-        .run
-        .bridge
-        .as_ref()
-        .and_then(|b| b.foxglove)
-        .with_context(|| format!("{config}: [bridge] foxglove is not set: nothing to serve"))?;
-    let buses: Vec<String> = ctx.run.can.iter().map(|c| c.bus.clone()).collect();
-    // Polled on a timer: no listener, no wake-up per cycle.
-    let mut taps = Taps::subscribe(&ctx.ipc, DEPTH, WaitStrategy::Spin, &buses)?;
-    let channels = Channels::declare(&taps.declared())?;
-    let server = foxglove::WebSocketServer::new()
+/// The Foxglove server, or `None` with a warning when it cannot listen (a live view that
+/// cannot start must not stop the run).
+fn foxglove_server(
+    addr: std::net::SocketAddr,
+    topics: usize,
+    config: &str,
+) -> Option<foxglove::WebSocketServerHandle> {
+    match foxglove::WebSocketServer::new()
         .name(SERVER_NAME)
         .bind(addr.ip().to_string(), addr.port())
-        .start_blocking();
-    let server = match server {
+        .start_blocking()
+    {
         Ok(s) => {
             tracing::info!(
-                "bridge: serving {} topics on ws://{addr} (Foxglove: Open connection → Foxglove WebSocket)",
-                taps.topics().len()
+                "bridge: serving {topics} topics on ws://{addr} (Foxglove: Open connection → Foxglove WebSocket)"
             );
             Some(s)
         }
         Err(e) => {
-            // A live view that cannot start must not stop the run.
             tracing::warn!(
                 "bridge: cannot serve on {addr} ({e}); bridge.foxglove in {config}: another run may hold the port, pick another with --set bridge.foxglove=127.0.0.1:<port> or turn it off with --set bridge.foxglove=off; the run goes on without a live view"
             );
             None
         }
-    };
-    let (tx, rx) = crossbeam::channel::bounded(QUEUE);
+    }
+}
+
+fn run(args: &Args) -> anyhow::Result<()> {
+    let mut ctx = ProcessContext::start(&args.common, Role::Bridge)?;
+    let config = ctx.run.path.display().to_string();
+    let bridge = ctx
+        .run
+        .bridge
+        .clone()
+        .filter(|b| b.is_on())
+        .with_context(|| {
+            format!("{config}: [bridge] sets neither foxglove nor zenoh: nothing to do")
+        })?;
+    let buses: Vec<String> = ctx.run.can.iter().map(|c| c.bus.clone()).collect();
+    // Polled on a timer: no listener, no wake-up per cycle.
+    let mut taps = Taps::subscribe(&ctx.ipc, DEPTH, WaitStrategy::Spin, &buses)?;
+    let declared = taps.declared();
     let (time_base_ns, _) = stance_rt::time_base::run_offset_ns();
-    let forwarder = std::thread::Builder::new()
-        .name("foxglove-forward".into())
-        .spawn(move || channels.forward(&rx, time_base_ns))
-        .context("starting the forwarder thread")?;
+
+    let server = bridge
+        .foxglove
+        .and_then(|addr| foxglove_server(addr, declared.len(), &config));
+    let (fox_tx, fox_rx) = bounded(QUEUE);
+    let fox_forwarder = match &server {
+        Some(_) => {
+            let channels = Channels::declare(&declared)?;
+            Some(
+                std::thread::Builder::new()
+                    .name("foxglove-forward".into())
+                    .spawn(move || channels.forward(&fox_rx, time_base_ns))
+                    .context("starting the Foxglove forwarder thread")?,
+            )
+        }
+        None => None,
+    };
+
+    let zenoh = match &bridge.zenoh {
+        Some(z) => match in_config(
+            ZenohOut::open(z, ctx.ipc.run().as_str(), &declared),
+            &config,
+        ) {
+            Ok(out) => {
+                tracing::info!(
+                    "bridge: publishing {} on Zenoh as stance/{}/<topic> ({}, listening on {:?}, connecting to {:?})",
+                    z.topics.join(", "),
+                    ctx.ipc.run(),
+                    z.mode.name(),
+                    z.listen,
+                    z.connect
+                );
+                Some(out)
+            }
+            Err(e) => {
+                // Telemetry that cannot start must not stop the run.
+                tracing::warn!(
+                    "bridge: {e:#}; another run may hold the endpoint: pick another listen; the run goes on without Zenoh"
+                );
+                None
+            }
+        },
+        None => None,
+    };
+    let selected = zenoh.as_ref().map(ZenohOut::selected).unwrap_or_default();
+    let (zenoh_tx, zenoh_rx) = bounded(QUEUE);
+    let zenoh_forwarder = match zenoh {
+        Some(out) => Some(
+            std::thread::Builder::new()
+                .name("zenoh-forward".into())
+                .spawn(move || out.forward(&zenoh_rx))
+                .context("starting the Zenoh forwarder thread")?,
+        ),
+        None => None,
+    };
     ctx.apply_rt()?;
     ctx.running(HealthDetail::None);
 
-    let mut queue = Queue(&tx);
+    let mut sink = Fanout {
+        foxglove: fox_forwarder.as_ref().map(|_| &fox_tx),
+        zenoh: zenoh_forwarder.as_ref().map(|_| (&zenoh_tx, &selected[..])),
+    };
+    let serving = sink.foxglove.is_some() || sink.zenoh.is_some();
     let mut failure = None;
     while !ctx.term.is_raised() {
         std::thread::sleep(Duration::from_nanos(DRAIN_EVERY_NS));
-        if server.is_some()
-            && let Err(e) = taps.drain(&mut queue)
-        {
+        if serving && let Err(e) = taps.drain(&mut sink) {
             failure = Some(e);
             break;
         }
@@ -83,22 +146,29 @@ fn run(args: &Args) -> anyhow::Result<()> {
         ctx.health.beat_if_due(MonotonicClock::now());
     }
     ctx.stopping();
-    drop(tx);
-    let served = forwarder.join().unwrap_or(0);
+    drop(fox_tx);
+    drop(zenoh_tx);
+    let served = fox_forwarder.map_or(0, |f| f.join().unwrap_or(0));
+    let (published, failed) = zenoh_forwarder.map_or((0, 0), |f| f.join().unwrap_or((0, 0)));
     if let Some(s) = server {
         s.stop().wait_blocking();
     }
     let (taken, dropped) = taps.totals();
-    ctx.health.health_mut().dropped_samples = dropped;
+    ctx.health.health_mut().dropped_samples = dropped + failed;
     ctx.health.publish(MonotonicClock::now());
+    let per_topic: Vec<String> = taps
+        .counts()
+        .iter()
+        .filter(|(_, c)| c.dropped() > 0)
+        .map(|(t, c)| format!("{t}: {}", c.dropped()))
+        .collect();
+    let per_topic = if per_topic.is_empty() {
+        String::new()
+    } else {
+        format!(" ({})", per_topic.join(", "))
+    };
     tracing::info!(
-        "bridge: {taken} samples taken, {served} served to viewers, {dropped} dropped ({})",
-        taps.counts()
-            .iter()
-            .filter(|(_, c)| c.dropped() > 0)
-            .map(|(t, c)| format!("{t}: {}", c.dropped()))
-            .collect::<Vec<_>>()
-            .join(", ")
+        "bridge: {taken} samples taken, {served} served to viewers, {published} published on Zenoh ({failed} failed), {dropped} dropped{per_topic}"
     );
     if let Some(e) = failure {
         anyhow::bail!("receiving: {e}");

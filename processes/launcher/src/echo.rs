@@ -3,6 +3,10 @@
 //! MCAP tools read both alike. Read-only: it joins the run's shared memory as one more
 //! subscriber and never publishes; a reader that cannot keep up loses samples, which are
 //! counted (sequence gaps) and reported when it stops.
+//!
+//! With `--zenoh` it reads the same samples from another machine: it connects to a bridge's
+//! Zenoh endpoint (`[bridge] zenoh`) and subscribes to `stance/<run-id>/<topic>` (any run
+//! without `--run-id`); gaps are counted from the samples' own header numbers.
 
 use std::io::Write;
 use std::process::ExitCode;
@@ -19,20 +23,26 @@ use crate::run_lock::RunLock;
 pub struct EchoArgs {
     /// The topic: sensors/raw, state, force, command, diag/controller, sim/truth, health, or
     /// can/<bus>.
-    topic: String,
+    pub(crate) topic: String,
     /// The run (as `stance run` prints it); default: the one run that is running.
     #[arg(long)]
-    run_id: Option<String>,
+    pub(crate) run_id: Option<String>,
     /// Stop after this many samples.
     #[arg(long)]
-    count: Option<u64>,
+    pub(crate) count: Option<u64>,
     /// Print one sample in this many (1 kHz is more than a terminal shows).
     #[arg(long, default_value_t = 1)]
-    every: u64,
+    pub(crate) every: u64,
+    /// Read from a bridge's Zenoh session instead of this machine's shared memory.
+    #[arg(long)]
+    pub(crate) zenoh: bool,
+    /// With --zenoh: the bridge's endpoint (its `[bridge] zenoh` listen).
+    #[arg(long, default_value = stance_config::bridge::DEFAULT_ZENOH_LISTEN)]
+    pub(crate) connect: String,
 }
 
 /// How long to wait for the first sample before saying the topic is silent (s).
-const FIND_S: f64 = 3.0;
+pub(crate) const FIND_S: f64 = 3.0;
 
 /// Longest single wait for the next sample (ns): the termination check's period.
 const WAIT_NS: u64 = 50_000_000;
@@ -68,6 +78,9 @@ fn pick_run(asked: Option<&str>, running: &[String]) -> anyhow::Result<String> {
 fn echo(args: &EchoArgs) -> anyhow::Result<()> {
     if args.every == 0 {
         anyhow::bail!("--every 0: must be 1 or more");
+    }
+    if args.zenoh {
+        return crate::echo_zenoh::echo(args);
     }
     let run = pick_run(args.run_id.as_deref(), &RunLock::running())?;
     let run_id = RunId::new(&run)?;

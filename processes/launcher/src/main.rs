@@ -5,6 +5,7 @@ mod can_tools;
 mod child;
 mod compare;
 mod echo;
+mod echo_zenoh;
 mod force_source;
 mod model_eval;
 mod observe;
@@ -60,8 +61,9 @@ enum Commands {
     /// `--once` prints one table. Exit code 1 when no process of the run sends heartbeats.
     Top(top::TopArgs),
     /// Print a running set's samples of one topic live, one JSON line each (the recording's
-    /// JSON); `--every K` prints one in K, `--count N` stops after N. Exit code 1 when the
-    /// run is not there or the topic stays silent.
+    /// JSON); `--every K` prints one in K, `--count N` stops after N; `--zenoh` reads them
+    /// from a bridge's Zenoh session (another machine). Exit code 1 when the run is not there
+    /// or the topic stays silent.
     Echo(echo::EchoArgs),
     /// Model tools.
     #[command(subcommand)]

@@ -31,7 +31,7 @@ mod run;
 pub mod sim;
 mod source;
 
-pub use bridge::BridgeConfig;
+pub use bridge::{BridgeConfig, ZenohConfig, ZenohMode};
 pub use can::{
     CanBackend, CanConfig, CanJoint, CanLogConfig, CanSafeMode, CanSensors, CanSignal,
     DriveProtocol, DriveTimeoutReaction, DriveWatchdog, ReplyChecks,

@@ -90,8 +90,8 @@ pub struct RunConfig {
     pub can: Option<crate::CanConfig>,
     /// `[record]`, when the file has one (its logger is then in `processes`, first).
     pub record: Option<crate::RecordConfig>,
-    /// `[bridge]`, when the file has one (with `foxglove` set, its bridge is in `processes`,
-    /// after the logger).
+    /// `[bridge]`, when the file has one (with `foxglove` or `zenoh` set, its bridge is in
+    /// `processes`, after the logger).
     pub bridge: Option<crate::BridgeConfig>,
 }
 
@@ -173,7 +173,7 @@ pub fn load_str(
         processes.insert(0, crate::record::logger_process(&src, r, &rt, binaries)?);
     }
     let bridge = crate::bridge::validate_bridge(&src, raw.bridge.as_ref())?;
-    if let Some(b) = bridge.as_ref().filter(|b| b.foxglove.is_some())
+    if let Some(b) = bridge.as_ref().filter(|b| b.is_on())
         && !processes.iter().any(|p| p.role == Role::Bridge)
     {
         if processes

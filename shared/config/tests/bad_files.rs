@@ -1600,7 +1600,64 @@ fn bad_bridge_fields_name_the_field_and_what_is_allowed() {
         ),
         ("foxglove = 8765", "foxglove", "string"),
         ("cpu = 5000", "bridge.cpu", "0..=1023"),
-        ("zenoh = \"peer\"", "zenoh", "unknown field"),
+        ("viewer = 1", "viewer", "unknown field"),
+    ];
+    for (line, field, fragment) in cases {
+        let err = check(&format!("{GOOD}\n[bridge]\n{line}\n")).unwrap_err();
+        assert!(
+            err.field.contains(field) || err.message.contains(field),
+            "{line}: {err}"
+        );
+        assert!(err.message.contains(fragment), "{line}: {err}");
+        assert_eq!(err.file, Path::new("cfg/run.toml"));
+        assert!(err.line.is_some(), "{line}: no line in {err}");
+    }
+}
+
+#[test]
+fn a_zenoh_bridge_publishes_the_chosen_topics_and_bad_fields_are_named() {
+    let c = check(&format!(
+        "{GOOD}\n[bridge]\nzenoh = {{ listen = \"tcp/0.0.0.0:7447\", topics = [\"state\", \"can/leg0\"] }}\n"
+    ))
+    .unwrap();
+    assert!(c.has_role(Role::Bridge), "zenoh alone starts the bridge");
+    let z = c.bridge.unwrap().zenoh.unwrap();
+    assert_eq!(z.mode, stance_config::ZenohMode::Peer);
+    assert_eq!(z.listen, ["tcp/0.0.0.0:7447"]);
+    assert_eq!(z.topics, ["state", "can/leg0"]);
+    // Defaults: a peer on loopback publishing every topic.
+    let c = check(&format!("{GOOD}\n[bridge]\nzenoh = {{}}\n")).unwrap();
+    let z = c.bridge.unwrap().zenoh.unwrap();
+    assert_eq!(z.listen, ["tcp/127.0.0.1:7447"]);
+    assert_eq!(z.topics.len(), 7);
+
+    let cases = [
+        (
+            "zenoh = { mode = \"router\" }",
+            "bridge.zenoh.mode",
+            "\"peer\" or \"client\"",
+        ),
+        (
+            "zenoh = { listen = \"udp/1.2.3.4:7\" }",
+            "bridge.zenoh.listen",
+            "tcp/<ip>:<port>",
+        ),
+        (
+            "zenoh = { connect = [\"tcp/host:7447\"] }",
+            "bridge.zenoh.connect",
+            "tcp/<ip>:<port>",
+        ),
+        (
+            "zenoh = { mode = \"client\" }",
+            "bridge.zenoh.connect",
+            "needs the router",
+        ),
+        (
+            "zenoh = { topics = [\"stat\"] }",
+            "bridge.zenoh.topics",
+            "can/<bus>",
+        ),
+        ("zenoh = { topic = [\"state\"] }", "topic", "unknown field"),
     ];
     for (line, field, fragment) in cases {
         let err = check(&format!("{GOOD}\n[bridge]\n{line}\n")).unwrap_err();
