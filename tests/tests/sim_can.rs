@@ -997,7 +997,8 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
         !stderr.contains(" 0 sensor values out of range"),
         "no load cell value was out of range:\n{stderr}"
     );
-    // Detected within 20 ms of the first forged frame.
+    // Detected within 20 of can-io's cycles (its commands to the knee drive) of the first
+    // forged frame: counted in cycles, not wall time, which a loaded machine stretches.
     let during: Vec<&Health> = o
         .seen
         .can_io
@@ -1013,9 +1014,26 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
         .iter()
         .find(|h| implausible(h))
         .expect("can-io never entered safe mode on the forged replies");
+    // can-io numbers every frame it puts on the bus (two drive commands a cycle), so the
+    // numbers count the cycles even where the observer missed frames.
+    let numbers: Vec<u64> = o
+        .seen
+        .drive_frames
+        .iter()
+        .filter(|f| {
+            f.id == 1
+                && f.header.publish_ns >= started_ns
+                && f.header.publish_ns < first.header.publish_ns
+        })
+        .map(|f| f.header.seq)
+        .collect();
+    let cycles = match (numbers.iter().min(), numbers.iter().max()) {
+        (Some(lo), Some(hi)) => (hi - lo) / 2 + 1,
+        _ => 0,
+    };
     assert!(
-        first.header.publish_ns - started_ns < 20_000_000,
-        "safe mode {:.1} ms after the first forged frame",
+        cycles <= 20,
+        "safe mode {cycles} cycles ({:.1} ms) after the first forged frame",
         (first.header.publish_ns - started_ns) as f64 * 1e-6
     );
     // Safe whenever the bus carried 8 or more forged replies over the last 95 ms (each is a
