@@ -26,7 +26,7 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use crate::source::Source;
-use crate::{BinarySearch, ConfigError, ProcessConfig, RestartPolicy, RtDefaults, Wait};
+use crate::{BinarySearch, ConfigError, ProcessConfig, RtDefaults};
 
 /// Name of the bridge process the launcher adds.
 pub const BRIDGE_NAME: &str = "bridge";
@@ -141,17 +141,7 @@ pub(crate) fn validate_bridge(
         })?),
         None => None,
     };
-    let cpu = match &raw.cpu {
-        Some(c) if (0..=1023).contains(c.get_ref()) => Some(*c.get_ref() as usize),
-        Some(c) => {
-            return Err(src.error_at(
-                c.span(),
-                "bridge.cpu",
-                format!("{} is not allowed: a CPU number 0..=1023", c.get_ref()),
-            ));
-        }
-        None => None,
-    };
+    let cpu = crate::record::cpu_field(src, raw.cpu.as_ref(), "bridge.cpu")?;
     let zenoh = raw
         .zenoh
         .as_ref()
@@ -267,21 +257,11 @@ pub(crate) fn bridge_process(
             format!("the live view: {m}; or set bridge.foxglove = \"off\""),
         )
     })?;
-    Ok(ProcessConfig {
-        name: BRIDGE_NAME.into(),
-        role: stance_msgs::Role::Bridge,
-        owns_cycle: false,
+    Ok(crate::record::off_loop_process(
+        BRIDGE_NAME,
+        stance_msgs::Role::Bridge,
         binary,
-        args: Vec::new(),
-        priority: None,
-        cpu: bridge.cpu,
-        wait: Wait::Event,
-        restart: RestartPolicy::Never,
-        max_restarts: 0,
-        critical: false,
-        after: Vec::new(),
-        lock_memory: rt.lock_memory,
-        dma_latency: false,
-        rt_required: false,
-    })
+        bridge.cpu,
+        rt,
+    ))
 }

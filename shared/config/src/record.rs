@@ -79,17 +79,7 @@ pub(crate) fn validate_record(
         }
         None => DEFAULT_OUT.to_string(),
     };
-    let cpu = match &raw.cpu {
-        Some(c) if (0..=1023).contains(c.get_ref()) => Some(*c.get_ref() as usize),
-        Some(c) => {
-            return Err(src.error_at(
-                c.span(),
-                "record.cpu",
-                format!("{} is not allowed: a CPU number 0..=1023", c.get_ref()),
-            ));
-        }
-        None => None,
-    };
+    let cpu = cpu_field(src, raw.cpu.as_ref(), "record.cpu")?;
     Ok(Some(RecordConfig {
         enabled: raw.enabled.unwrap_or(true),
         out,
@@ -111,14 +101,32 @@ pub(crate) fn logger_process(
             format!("the logger: {m}; or set record.enabled = false"),
         )
     })?;
-    Ok(ProcessConfig {
-        name: LOGGER_NAME.into(),
-        role: stance_msgs::Role::Logger,
+    Ok(off_loop_process(
+        LOGGER_NAME,
+        stance_msgs::Role::Logger,
+        binary,
+        record.cpu,
+        rt,
+    ))
+}
+
+/// A process the launcher adds off the real-time path (the logger, the bridge): no
+/// real-time priority, not critical, never restarted, event waiting.
+pub(crate) fn off_loop_process(
+    name: &str,
+    role: stance_msgs::Role,
+    binary: std::path::PathBuf,
+    cpu: Option<usize>,
+    rt: &RtDefaults,
+) -> ProcessConfig {
+    ProcessConfig {
+        name: name.into(),
+        role,
         owns_cycle: false,
         binary,
         args: Vec::new(),
         priority: None,
-        cpu: record.cpu,
+        cpu,
         wait: Wait::Event,
         restart: RestartPolicy::Never,
         max_restarts: 0,
@@ -127,5 +135,22 @@ pub(crate) fn logger_process(
         lock_memory: rt.lock_memory,
         dma_latency: false,
         rt_required: false,
-    })
+    }
+}
+
+/// An optional CPU number field (`field` names it in the error): 0..=1023.
+pub(crate) fn cpu_field(
+    src: &Source<'_>,
+    raw: Option<&Spanned<i64>>,
+    field: &str,
+) -> Result<Option<usize>, ConfigError> {
+    match raw {
+        Some(c) if (0..=1023).contains(c.get_ref()) => Ok(Some(*c.get_ref() as usize)),
+        Some(c) => Err(src.error_at(
+            c.span(),
+            field,
+            format!("{} is not allowed: a CPU number 0..=1023", c.get_ref()),
+        )),
+        None => Ok(None),
+    }
 }
