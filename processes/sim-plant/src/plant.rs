@@ -77,6 +77,9 @@ pub struct Plant {
     in_contact: bool,
     /// The human's generalized force averaged over the last cycle's sub-steps.
     interaction_mean: Coords<N>,
+    /// The last reading's cycle, the socket's world velocity then (m/s) and the IMU
+    /// acceleration it reported (m/s²): the accelerometer reads the mean over its cycle.
+    last_sense: Option<(u64, Vector2<f64>, Vector2<f64>)>,
 }
 
 impl Plant {
@@ -142,6 +145,7 @@ impl Plant {
             environment: Coords::<N>::zeros(),
             in_contact: false,
             interaction_mean: Coords::<N>::zeros(),
+            last_sense: None,
         };
         // Forces at the initial state, so the first readings are consistent.
         let kin = plant
@@ -300,14 +304,29 @@ impl Plant {
         let jdqd = kin
             .frame_jdot_qdot(self.frames.socket)
             .map_err(|_| StepError::Model)?;
-        let a = js * self.qdd + jdqd;
+        // The accelerometer reads the mean acceleration over the cycle that ended at t_k,
+        // (v(t_k) − v(t_k−1)) / T in the world, turned into the thigh at t_k below: a MEMS
+        // IMU's decimation filter averages its kHz samples into one output. The sub-step
+        // value at t_k would alias the contact's sub-millisecond impacts (on the rigid floor
+        // a stride's mean of it was 2.2 m/s² off gravity).
+        let v = js * self.qd;
+        let v = Vector2::new(v.x, v.y);
+        let a = match self.last_sense {
+            Some((k, _, a)) if k == self.k => a,
+            Some((k, v_prev, _)) if k + 1 == self.k => (v - v_prev) / self.period_s(),
+            _ => {
+                let a = js * self.qdd + jdqd;
+                Vector2::new(a.x, a.y)
+            }
+        };
+        self.last_sense = Some((self.k, v, a));
         let input = SensorInput {
             pitch: self.q[2],
             pitch_rate: self.qd[2],
             joint_pos: [self.q[3], self.q[4]],
             joint_vel: [self.qd[3], self.qd[4]],
             joint_torque: self.motor,
-            imu_accel_world: Vector2::new(a.x, a.y),
+            imu_accel_world: a,
             gravity: self.model.gravity(),
             socket_force_world: Vector2::new(self.interaction.wrench.x, self.interaction.wrench.y),
             socket_moment: self.interaction.wrench.z,

@@ -28,7 +28,7 @@ pub struct SensorInput {
     pub joint_vel: [f64; 2],
     /// Torque at the joints (N·m).
     pub joint_torque: [f64; 2],
-    /// Acceleration of the IMU point, world x and z (m/s²).
+    /// Acceleration of the IMU point, world x and z (m/s²): the mean over the cycle ending now.
     pub imu_accel_world: Vector2<f64>,
     /// Gravity, world x and z (m/s²).
     pub gravity: Vector2<f64>,

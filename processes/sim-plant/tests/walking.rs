@@ -7,6 +7,7 @@ mod common;
 use common::*;
 use stance_config::TerrainKind;
 use stance_msgs::{Domain, SimTruth};
+use stance_sim_plant::Plant;
 
 /// Quiet standing with locked joints: at rest the ground carries the leg's weight plus the
 /// human's load, so the vertical ground reaction equals (m_leg + share · m_body) g (static
@@ -269,4 +270,58 @@ fn a_swing_knee_push_acts_from_toe_off_to_heel_strike_and_lands_the_knee_flexed(
         0.0,
         "a second toe-off"
     );
+}
+
+/// The accelerometer reads the mean acceleration over its cycle: summed over a walk with heel
+/// strikes on the rigid floor, the specific force rotated into the world (true pitch) minus
+/// gravity, times the period, equals the IMU point's change of velocity, computed from the
+/// truth with the model's socket Jacobian. A sample of the acceleration at t_k would miss
+/// this by the impacts it aliases.
+#[test]
+fn the_accelerometer_reads_the_mean_acceleration_of_its_cycle() {
+    let cfg = walking();
+    let mut p = plant(&cfg);
+    let pd = PdHarness::new();
+    let socket = p.model().frame("socket").unwrap();
+    let velocity = |p: &Plant| {
+        let (q, qd) = p.state();
+        let j = p
+            .model()
+            .kinematics(&q, &qd)
+            .unwrap()
+            .frame_jacobian(socket)
+            .unwrap();
+        let v = j * qd;
+        [v.x, v.y]
+    };
+    let dt = PERIOD_NS as f64 * 1e-9;
+    p.sense().unwrap();
+    let start = velocity(&p);
+    let mut sum = [0.0f64; 2];
+    let mut heel_strikes = 0;
+    let mut was_stance = true;
+    for _ in 0..3000 {
+        let t = p.step(pd.torque(&p)).unwrap();
+        let stance = t.domain == stance_msgs::Domain::Stance.to_raw();
+        heel_strikes += usize::from(stance && !was_stance);
+        was_stance = stance;
+        let r = p.sense().unwrap();
+        let th = p.state().0[2];
+        let [fx, _, fz] = r.imu.linear_acceleration;
+        // Body → world for the thigh turned by θ about −y (sensors.rs).
+        let (s, c) = th.sin_cos();
+        sum[0] += (fx * c - fz * s) * dt;
+        sum[1] += (fx * s + fz * c - 9.81) * dt;
+    }
+    // The readings of cycles 1..=3000 cover t_0 … t_3000.
+    let end = velocity(&p);
+    assert!(heel_strikes >= 2, "{heel_strikes} heel strikes in 3 s");
+    for i in 0..2 {
+        let dv = end[i] - start[i];
+        assert!(
+            (sum[i] - dv).abs() < 1e-6,
+            "axis {i}: Σ a·T = {:.6} m/s, Δv = {dv:.6} m/s",
+            sum[i]
+        );
+    }
 }
