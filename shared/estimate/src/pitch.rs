@@ -24,6 +24,13 @@
 //!   the thigh's in swing tilt the specific force away from gravity, and the gyro, with the
 //!   bias the flat phases estimate, carries the pitch through rockers and swing.
 //!
+//! **Anchoring.** A pitch taken from the accelerometer (the first reading, or the corrections
+//! long after the last flat foot) is off by whatever the thigh's acceleration was. The first
+//! flat foot after it sets the pitch to θ_ik at once, without touching the bias: run through
+//! the integral gain, that one acquisition error E would move the bias by ≈ ik_ki·E/ik_kp (a
+//! 0.05 rad start gave 5 mrad/s, 10 s to unlearn, drifting the swing by 2–3 mrad). From then
+//! on the flat phases correct through the gains.
+//!
 //! Without a correction the filter integrates the gyro. The device quaternion is not used:
 //! the planar filter keeps the bias estimate and the gains under this crate's control.
 
@@ -38,6 +45,8 @@ pub struct PitchFilter {
     last_rate: Option<f64>,
     /// Time since the last flat-foot correction (s), `None` before the first.
     since_flat: Option<f64>,
+    /// The pitch rests on a flat-foot fix (not on the accelerometer, or nothing yet).
+    anchored: bool,
 }
 
 /// One IMU reading as the filter sees it; `None` for a reading whose bit is clear.
@@ -78,6 +87,15 @@ impl PitchFilter {
     pub fn reset_pitch(&mut self) {
         self.pitch = None;
         self.last_rate = None;
+        self.anchored = false;
+    }
+
+    /// Moves the pitch by `change` (rad), the bias and the anchoring untouched: the sole's tilt
+    /// estimate changed by it at a heel strike ([`crate::level`]).
+    pub fn shift(&mut self, change: f64) {
+        if let Some(p) = self.pitch.as_mut() {
+            *p = wrap(*p + change);
+        }
     }
 
     /// Advances by `dt` (s, ≥ 0). `None` until initialised or while the gyro is invalid.
@@ -115,10 +133,13 @@ impl PitchFilter {
             (None, Some(t)) if accel_ok => Some((t, cfg.kp, cfg.ki)),
             _ => None,
         };
-        let theta = match (self.pitch, correction) {
-            (None, None) => return None,
-            (None, Some((p, _, _))) => p,
-            (Some(th), c) => {
+        // The first flat foot after an accelerometer pitch anchors it (module header).
+        let anchor = flat.filter(|_| !self.anchored);
+        let theta = match (self.pitch, anchor, correction) {
+            (None, _, None) => return None,
+            (None, _, Some((p, _, _))) => p,
+            (Some(_), Some(p), _) => p,
+            (Some(th), None, c) => {
                 // Predict with the gyro, then correct the prediction: a measurement of t_k is
                 // compared with the estimate of t_k, not of t_k−1 (that would lag the pitch by
                 // the rate × one step, ~2 mrad at 2 rad/s).
@@ -130,6 +151,10 @@ impl PitchFilter {
             }
         };
         self.pitch = Some(theta);
+        self.anchored = match correction {
+            Some(_) => flat.is_some(),
+            None => self.anchored,
+        };
         Some(PitchEstimate {
             pitch: theta,
             rate: omega - self.bias,

@@ -273,3 +273,38 @@ fn flat_foot_needs_stance_a_still_foot_and_time() {
     assert!(d.step(&cfg, true, None, Some(joints), t + 2.0).is_none());
     assert!(d.step(&cfg, true, Some(still), None, t + 3.0).is_none());
 }
+
+/// The first flat foot after a pitch taken from a spoiled accelerometer anchors the pitch
+/// and leaves the bias alone: run through the integral gain, the acquisition error (here
+/// 0.15 rad) would teach the filter a bias of ≈ ik_ki·0.15/ik_kp that takes tens of seconds
+/// to unlearn and drifts every swing.
+#[test]
+fn the_first_flat_foot_anchors_the_pitch_without_teaching_a_bias() {
+    let cfg = PitchConfig::default();
+    let mut f = PitchFilter::default();
+    let dt = 1e-3;
+    let mut worst = 0.0f64;
+    let mut bias_worst = 0.0f64;
+    // No gyro bias at all; the accelerometer is 0.15 rad off (the hip accelerating).
+    for k in 0..6_000 {
+        let t = k as f64 * dt;
+        let (th, _) = truth(t);
+        let mut input = imu(t, 0.0);
+        input.accel_xz = Some((G * (th + 0.15).sin(), G * (th + 0.15).cos()));
+        input.flat_foot = ((t % 1.2) > 0.2 && (t % 1.2) < 0.6).then_some(th);
+        let e = f.step(&cfg, input, dt).unwrap();
+        // From the second stride on, where the gains alone would have settled the pitch too.
+        if t > 1.2 {
+            worst = worst.max((e.pitch - th).abs());
+            bias_worst = bias_worst.max(e.bias.abs());
+        }
+    }
+    assert!(
+        worst < 1e-3,
+        "pitch error from the second stride: {worst} rad"
+    );
+    assert!(
+        bias_worst < 1e-4,
+        "bias learnt from the acquisition: {bias_worst} rad/s"
+    );
+}
