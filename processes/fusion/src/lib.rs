@@ -66,6 +66,11 @@ impl FusionStage {
         add(self.carried, self.fusion.counters())
     }
 
+    /// The sole's tilt estimate (rad, toe up) and the strides used and refused for it.
+    pub fn sole_tilt(&self) -> (f64, (u64, u64)) {
+        self.fusion.sole_tilt()
+    }
+
     /// Samples whose state lacks a bit a model-based controller needs
     /// ([`state_valid::FOR_CONTROL`]): the stage's "rejected inputs".
     pub fn unusable(&self) -> u64 {

@@ -76,5 +76,9 @@ fn run(args: &Args) -> anyhow::Result<()> {
         c.invalid_pitch,
         c.invalid_contact
     );
+    let (tilt, (used, refused)) = stage.sole_tilt();
+    tracing::info!(
+        "fusion: the sole stands at {tilt:+.4} rad (toe up) when flat, from {used} strides ({refused} not steady or not usable)"
+    );
     Ok(())
 }

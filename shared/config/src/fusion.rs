@@ -18,8 +18,8 @@
 //! [fusion.pitch]
 //! kp = 2.0                       # accelerometer correction (only long after a flat foot)
 //! ki = 0.5
-//! ik_kp = 50.0                    # flat-foot kinematics correction, 1/s
-//! ik_ki = 100.0                   # 1/s²
+//! ik_kp = 10.0                    # flat-foot kinematics correction, 1/s
+//! ik_ki = 1.0                     # 1/s²
 //! flat_rate = 0.3                 # rad/s: the foot turns slower than this when flat
 //! flat_min_s = 0.01               # s
 //! accel_after_s = 2.0             # s without a flat foot before the accelerometer corrects
@@ -28,6 +28,10 @@
 //! max_bias = 0.2
 //! max_rate = 35.0
 //! max_accel = 160.0
+//! level_gain = 0.5                # sole tilt from gravity over a stride: share per stride (0: off)
+//! level_max = 0.1                 # rad
+//! level_max_step = 0.1            # rad: a stride's mean error above this is not used
+//! level_stride_s = [0.4, 3.0]     # s: stride lengths used
 //! [fusion.domain]
 //! stance_on = 60.0                # N
 //! swing_off = 30.0                # N
@@ -130,6 +134,14 @@ pub struct RawPitch {
     pub max_rate: Real,
     /// m/s².
     pub max_accel: Real,
+    /// Share of a stride's mean pitch error per stride.
+    pub level_gain: Real,
+    /// rad.
+    pub level_max: Real,
+    /// rad.
+    pub level_max_step: Real,
+    /// [shortest, longest], s.
+    pub level_stride_s: Option<Spanned<Vec<f64>>>,
 }
 
 /// `[fusion.domain]`.
@@ -253,23 +265,24 @@ impl Written {
     }
 }
 
+/// A `[min, max]` field (`field` in the file, `key` in the estimate crate's complaints).
 fn pair(
     src: &Source<'_>,
     w: &mut Written,
     v: &Option<Spanned<Vec<f64>>>,
-    field: &str,
+    (field, key, unit): (&str, &'static str, &str),
     default: (f64, f64),
 ) -> Result<(f64, f64), ConfigError> {
     let Some(v) = v else { return Ok(default) };
     match v.get_ref().as_slice() {
         [lo, hi] => {
-            w.0.push(("joints.position_range", v.span()));
+            w.0.push((key, v.span()));
             Ok((*lo, *hi))
         }
         other => Err(src.error_at(
             v.span(),
             field,
-            format!("{other:?} is not allowed: expected 2 numbers [min, max] in rad"),
+            format!("{other:?} is not allowed: expected 2 numbers [min, max] in {unit}"),
         )),
     }
 }
@@ -294,14 +307,14 @@ pub(crate) fn validate_fusion(
                 src,
                 &mut w,
                 &j.knee_range,
-                "fusion.joints.knee_range",
+                ("fusion.joints.knee_range", "joints.position_range", "rad"),
                 d.joints.position_range[0],
             )?,
             pair(
                 src,
                 &mut w,
                 &j.ankle_range,
-                "fusion.joints.ankle_range",
+                ("fusion.joints.ankle_range", "joints.position_range", "rad"),
                 d.joints.position_range[1],
             )?,
         ],
@@ -340,6 +353,16 @@ pub(crate) fn validate_fusion(
         max_bias: w.real(&p.max_bias, "pitch.max_bias", dp.max_bias),
         max_rate: w.real(&p.max_rate, "pitch.max_rate", dp.max_rate),
         max_accel: w.real(&p.max_accel, "pitch.max_accel", dp.max_accel),
+        level_gain: w.real(&p.level_gain, "pitch.level_gain", dp.level_gain),
+        level_max: w.real(&p.level_max, "pitch.level_max", dp.level_max),
+        level_max_step: w.real(&p.level_max_step, "pitch.level_max_step", dp.level_max_step),
+        level_stride_s: pair(
+            src,
+            &mut w,
+            &p.level_stride_s,
+            ("fusion.pitch.level_stride_s", "pitch.level_stride_s", "s"),
+            dp.level_stride_s,
+        )?,
     };
     let dm = &raw.domain;
     let domain = DomainConfig {

@@ -75,6 +75,8 @@ pub struct BaseEstimator {
     swing_speed: f64,
     /// The anchor belongs to the current stance.
     in_stance: bool,
+    /// Place the anchor afresh at the next stance step ([`BaseEstimator::reanchor`]).
+    reanchor: bool,
 }
 
 /// A frame's position relative to the hip and its velocity for the rates of (pitch, knee,
@@ -103,7 +105,15 @@ impl BaseEstimator {
             position: Vector2::zeros(),
             swing_speed: 0.0,
             in_stance: false,
+            reanchor: false,
         }
+    }
+
+    /// Places the pivot afresh at the next stance step, under the hip estimate as at heel
+    /// strike: after the pitch was moved (the sole's tilt estimate changed), so that the
+    /// base neither jumps nor slides. The foot is flat then.
+    pub fn reanchor(&mut self) {
+        self.reanchor = true;
     }
 
     /// The heel's place on the ground in the current or last stance (m).
@@ -129,11 +139,12 @@ impl BaseEstimator {
         match domain {
             Domain::Stance => {
                 let (heel, heel_v) = point_from_hip(model, self.sole.heel, angles, rates)?;
-                if !self.in_stance || self.anchor.is_none() {
+                if !self.in_stance || self.anchor.is_none() || self.reanchor {
                     // Heel strike: the heel lands under the current hip estimate.
                     let hx = self.position.x + heel.x;
                     self.anchor = Some(Vector2::new(hx, cfg.ground_height));
                     self.in_stance = true;
+                    self.reanchor = false;
                 }
                 let a = self.anchor?;
                 let (pivot, r, rd) = if foot_angle >= 0.0 {

@@ -165,6 +165,15 @@ pub struct PitchConfig {
     pub max_rate: f64,
     /// Largest accepted ‖accel‖ (m/s²).
     pub max_accel: f64,
+    /// The sole's tilt estimate from gravity over a stride ([`crate::level`]): the share of
+    /// a stride's mean pitch error taken into the tilt per stride (0 = off, ≤ 1).
+    pub level_gain: f64,
+    /// Bound on |tilt| (rad).
+    pub level_max: f64,
+    /// A stride whose mean pitch error is larger than this (rad) is not used.
+    pub level_max_step: f64,
+    /// Stride lengths used (s): (shortest, longest).
+    pub level_stride_s: (f64, f64),
 }
 
 impl Default for PitchConfig {
@@ -177,6 +186,9 @@ impl Default for PitchConfig {
     /// not quite level on soft ground — tilted by its sinkage — does not pass for gyro bias
     /// and drift the swing that follows), flat below 0.3 rad/s for 10 ms (heel and toe
     /// rockers turn the foot at 2–5 rad/s), the accelerometer after 2 s without a flat foot.
+    /// Sole tilt: half of each stride's mean error (settles in ~5 strides, averages the
+    /// stride-to-stride noise of ~1 mrad), within ±0.1 rad (5.7°: soft ground and a gentle
+    /// slope), strides of 0.4–3 s whose mean error is under 0.1 rad.
     fn default() -> Self {
         Self {
             kp: 2.0,
@@ -191,6 +203,10 @@ impl Default for PitchConfig {
             max_bias: 0.2,
             max_rate: 35.0,
             max_accel: 160.0,
+            level_gain: 0.5,
+            level_max: 0.1,
+            level_max_step: 0.1,
+            level_stride_s: (0.4, 3.0),
         }
     }
 }
@@ -401,6 +417,37 @@ impl FusionConfig {
             p.max_accel,
             |v| v > p.gravity,
             "an acceleration in m/s² above `pitch.gravity`",
+        )?;
+        check(
+            "pitch.level_gain",
+            p.level_gain,
+            |v| (0.0..=1.0).contains(&v),
+            "a share in [0, 1] (0: no sole-tilt estimate)",
+        )?;
+        check(
+            "pitch.level_max",
+            p.level_max,
+            |v| (0.0..=0.5).contains(&v),
+            "an angle in [0, 0.5] rad",
+        )?;
+        check(
+            "pitch.level_max_step",
+            p.level_max_step,
+            pos,
+            "a positive angle in rad",
+        )?;
+        let (lo, hi) = p.level_stride_s;
+        check(
+            "pitch.level_stride_s",
+            lo,
+            pos,
+            "(shortest, longest) in s, 0 < shortest < longest",
+        )?;
+        check(
+            "pitch.level_stride_s",
+            hi - lo,
+            pos,
+            "(shortest, longest) in s, 0 < shortest < longest",
         )?;
         let d = &self.domain;
         check(

@@ -17,6 +17,7 @@ use crate::config::{ConfigError, FusionConfig};
 use crate::domain::DomainDetector;
 use crate::flat::{FlatFoot, FootAngle};
 use crate::joints::JointFilter;
+use crate::level::SoleLevel;
 use crate::pitch::{ImuInput, PitchFilter};
 use crate::sensed::load_cell_to_world;
 use crate::wrench::{TerrainCue, ground_reaction, insole_total};
@@ -72,6 +73,11 @@ pub struct Fusion {
     joints: JointFilter,
     pitch: PitchFilter,
     flat: FlatFoot,
+    level: SoleLevel,
+    /// A flat-foot fix since the last heel strike (a stance may hold several).
+    flat_this_stance: bool,
+    /// The last published base velocity x, z (m/s).
+    last_base_velocity: Option<[f64; 2]>,
     domain: DomainDetector,
     base: BaseEstimator,
     terrain: TerrainCue,
@@ -101,6 +107,9 @@ impl Fusion {
             joints: JointFilter::default(),
             pitch: PitchFilter::default(),
             flat: FlatFoot::new(foot_angle),
+            level: SoleLevel::default(),
+            flat_this_stance: false,
+            last_base_velocity: None,
             domain: DomainDetector::default(),
             base: BaseEstimator::new(sole),
             terrain: TerrainCue::default(),
@@ -152,6 +161,7 @@ impl Fusion {
             self.counters.gaps += 1;
             self.joints.reset();
             self.pitch.reset_pitch();
+            self.level.interrupt();
             dt = 0.0;
         }
         let first = self.last_t.is_none() || dt == 0.0;
@@ -213,30 +223,55 @@ impl Fusion {
             .map(|g| -g - self.pitch.bias());
         let joint_state =
             (s.valid & state_valid::JOINTS != 0).then(|| ([s.q[3], s.q[4]], [s.qd[3], s.qd[4]]));
-        let flat_foot = self.flat.step(
+        let level_foot = self.flat.step(
             &cfg.pitch,
             d.domain == Domain::Stance,
             pitch_rate,
             joint_state,
             t,
         );
+        // A stride for the sole's tilt runs from the first flat foot of one stance to the
+        // first of the next (level.rs). There the tilt takes the stride's correction, the
+        // pitch moves by the same and the base's pivot is placed afresh under the hip, so
+        // that nothing jumps or slides; the base velocity is the kinematics' of the last
+        // cycle, the foot already still.
+        if d.switched && d.domain == Domain::Stance {
+            self.flat_this_stance = false;
+        }
+        if level_foot.is_some() && !self.flat_this_stance {
+            self.flat_this_stance = true;
+            let change = self
+                .level
+                .stride_boundary(&cfg.pitch, self.last_base_velocity);
+            if change != 0.0 {
+                self.pitch.shift(change);
+                self.base.reanchor();
+            }
+        }
+        // The sole stands at the tilt when flat.
+        let flat_foot = level_foot.map(|p| p + self.level.tilt());
         if flat_foot.is_some() {
             self.counters.flat_foot += 1;
         }
+        let accel_xz = (bits & sensor_valid::IMU_ACCEL != 0)
+            .then_some((imu.linear_acceleration[0], imu.linear_acceleration[2]));
         let input = ImuInput {
             gyro_y,
-            accel_xz: (bits & sensor_valid::IMU_ACCEL != 0)
-                .then_some((imu.linear_acceleration[0], imu.linear_acceleration[2])),
+            accel_xz,
             flat_foot,
         };
-        match self.pitch.step(&cfg.pitch, input, dt) {
+        let pitch = self.pitch.step(&cfg.pitch, input, dt);
+        match pitch {
             Some(p) => {
                 s.q[2] = p.pitch;
                 s.qd[2] = p.rate;
+                s.ground_angle = self.level.tilt();
                 s.valid |= state_valid::PITCH;
             }
             None => self.counters.invalid_pitch += 1,
         }
+        self.level
+            .accumulate(&cfg.pitch, pitch.map(|p| p.pitch), accel_xz, dt);
 
         // Base position, phase: need joints and pitch.
         let kin_ok = s.valid & (state_valid::JOINTS | state_valid::PITCH)
@@ -245,7 +280,9 @@ impl Fusion {
             let pose = LegPose {
                 angles: [s.q[2], s.q[3], s.q[4]],
                 rates: [s.qd[2], s.qd[3], s.qd[4]],
-                foot_angle: s.q[2] + self.flat.foot().relative([s.q[3], s.q[4]]),
+                // To the ground under the foot, which stands at the sole's tilt when flat.
+                foot_angle: s.q[2] + self.flat.foot().relative([s.q[3], s.q[4]])
+                    - self.level.tilt(),
             };
             if let Some(b) = self.base.step(model, &cfg.base, d.domain, pose, dt) {
                 s.q[0] = b.position.x;
@@ -254,12 +291,18 @@ impl Fusion {
                 s.qd[1] = b.velocity.y;
                 s.valid |= state_valid::BASE_POSITION;
             }
+            // Stance: the hip's progress over the foot in the frame of the ground under it,
+            // as the controller measures it (stance_control::law).
+            let mut q_phase = s.q;
             let phase = match d.domain {
-                Domain::Stance => Some(&cfg.stance_phase),
+                Domain::Stance => {
+                    q_phase[2] -= self.level.tilt();
+                    Some(&cfg.stance_phase)
+                }
                 Domain::Swing => Some(&cfg.swing_phase),
                 Domain::Unknown => None,
             };
-            if let Some(Ok(p)) = phase.map(|v| v.evaluate(s.q.as_slice(), s.qd.as_slice())) {
+            if let Some(Ok(p)) = phase.map(|v| v.evaluate(q_phase.as_slice(), s.qd.as_slice())) {
                 s.tau = p.tau;
                 s.tau_dot = p.tau_dot;
                 s.valid |= state_valid::PHASE;
@@ -293,7 +336,14 @@ impl Fusion {
             s.valid |= state_valid::TERRAIN;
         }
         scrub(&mut s);
+        self.last_base_velocity =
+            (s.valid & state_valid::BASE_POSITION != 0).then_some([s.qd[0], s.qd[1]]);
         s
+    }
+
+    /// The sole's tilt estimate ψ̂ (rad, toe up) and the strides used and refused for it.
+    pub fn sole_tilt(&self) -> (f64, (u64, u64)) {
+        (self.level.tilt(), self.level.strides())
     }
 }
 
@@ -309,7 +359,7 @@ fn scrub(s: &mut State) {
         ),
         (
             state_valid::PITCH,
-            s.q[2].is_finite() && s.qd[2].is_finite(),
+            s.q[2].is_finite() && s.qd[2].is_finite() && s.ground_angle.is_finite(),
         ),
         (state_valid::JOINTS, finite(&s.q[3..]) && finite(&s.qd[3..])),
         (
@@ -335,6 +385,7 @@ fn scrub(s: &mut State) {
     if !keep(state_valid::PITCH) {
         s.q[2] = 0.0;
         s.qd[2] = 0.0;
+        s.ground_angle = 0.0;
     }
     if !keep(state_valid::JOINTS) {
         s.q[3..].fill(0.0);

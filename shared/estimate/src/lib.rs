@@ -5,7 +5,8 @@
 //!
 //! * [`fusion`]: one `sensors/raw` sample and its time → the model's [`stance_msgs::State`]:
 //!   filtered joint angles and rates ([`joints`]), thigh pitch from the IMU with gyro-bias
-//!   estimation ([`pitch`]), stance / swing with hysteresis ([`domain`]), base x, z by
+//!   estimation ([`pitch`]) corrected by flat-foot kinematics on a sole whose tilt gravity
+//!   over a stride gives ([`flat`], [`level`]), stance / swing with hysteresis ([`domain`]), base x, z by
 //!   stance-foot kinematics ([`base`]), the phase variable τ (from `stance-gait`), ground
 //!   reaction, socket wrench and a terrain cue ([`wrench`]). Invalid, non-finite, out of
 //!   range or stale inputs clear validity bits and are published as zeros, never as numbers.
@@ -23,6 +24,7 @@ pub mod domain;
 pub mod flat;
 pub mod fusion;
 pub mod joints;
+pub mod level;
 pub mod pitch;
 pub mod residual;
 pub mod sensed;

@@ -107,7 +107,7 @@ fn assert_clean(s: &State) {
             .chain(&s.qd)
             .chain(&s.ground_reaction)
             .chain(&s.socket_wrench)
-            .chain([&s.tau, &s.tau_dot])
+            .chain([&s.tau, &s.tau_dot, &s.ground_angle])
             .copied()
             .collect();
     assert!(all.iter().all(|v| v.is_finite()), "{s:?}");
@@ -120,7 +120,7 @@ fn assert_clean(s: &State) {
         state_valid::BASE_POSITION,
         &[s.q[0], s.q[1], s.qd[0], s.qd[1]],
     );
-    zero_unless(state_valid::PITCH, &[s.q[2], s.qd[2]]);
+    zero_unless(state_valid::PITCH, &[s.q[2], s.qd[2], s.ground_angle]);
     zero_unless(state_valid::JOINTS, &[s.q[3], s.q[4], s.qd[3], s.qd[4]]);
     zero_unless(state_valid::PHASE, &[s.tau, s.tau_dot]);
     zero_unless(state_valid::GROUND_REACTION, &s.ground_reaction);

@@ -56,6 +56,11 @@ pub struct State {
     pub ground_reaction: [f64; 3],
     /// Socket wrench on the prosthesis in the world frame: Fx (N), Fz (N), My (N·m).
     pub socket_wrench: [f64; 3],
+    /// The sole's angle to the world when the foot lies flat (rad, toe up positive): 0 on a
+    /// rigid level floor; soft ground under load or a slope tilt it. Valid with the pitch
+    /// (fusion's estimate from gravity over a stride). Absent from older recordings: 0.
+    #[serde(default)]
+    pub ground_angle: f64,
     /// Raw [`Domain`].
     pub domain: u32,
     /// Terrain cue: raw terrain preset id (0 = unknown), from the insole.
