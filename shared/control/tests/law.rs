@@ -159,3 +159,51 @@ fn the_cycle_allocates_nothing_but_clarabels_one_allocation_per_solve() {
         "QP cycle allocations beyond Clarabel's one per solve"
     );
 }
+
+/// The stance phase is measured in the frame of the ground under the foot: a leg pitched
+/// p on ground standing at ψ (soft ground under a loaded heel) is as far through its stance
+/// as a leg pitched p − ψ on level ground — the same τ and the same desired joint angles
+/// (the reference's, independently evaluated at the level-ground state) — while in swing
+/// the ground angle plays no part.
+#[test]
+fn the_stance_phase_is_measured_against_the_ground_under_the_foot() {
+    let (model, mut law) = law(ControllerKind::Pd);
+    let psi = 0.02;
+    let mut tilted = stance_state(1);
+    tilted.q[2] += psi;
+    tilted.ground_angle = psi;
+    let level = stance_state(2);
+    let (_, d_tilted) = law.step(&model, &tilted, None);
+    let (_, d_level) = law.step(&model, &level, None);
+    let (reference, _) = build_from_gait_csv(GAIT, &BuildOptions::default()).unwrap();
+    let mut want = [stance_gait::DesiredOutput::default(); 2];
+    let phase = reference
+        .stance
+        .evaluate(&level.q, &level.qd, &mut want)
+        .unwrap();
+    for d in [&d_tilted, &d_level] {
+        assert!(
+            (d.tau - phase.tau).abs() < 1e-12,
+            "τ {} vs {}",
+            d.tau,
+            phase.tau
+        );
+        assert!((d.desired[0] - want[0].y).abs() < 1e-12);
+        assert!((d.desired[1] - want[1].y).abs() < 1e-12);
+    }
+    // Without the ground angle the tilted leg is further on.
+    let mut world = tilted;
+    world.ground_angle = 0.0;
+    world.header.seq = 3;
+    assert!(law.step(&model, &world, None).1.tau != phase.tau);
+    // Swing: the thigh's angle to the vertical, whatever the ground did.
+    let mut swing = tilted;
+    swing.domain = Domain::Swing.to_raw();
+    swing.header.seq = 4;
+    let mut swing_level = swing;
+    swing_level.ground_angle = 0.0;
+    swing_level.header.seq = 5;
+    let a = law.step(&model, &swing, None).1;
+    let b = law.step(&model, &swing_level, None).1;
+    assert_eq!((a.tau, a.desired), (b.tau, b.desired));
+}
