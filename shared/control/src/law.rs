@@ -49,6 +49,10 @@ pub struct JointPd {
     pub kd: [f64; N_OUT],
 }
 
+/// The largest |`State::ground_angle`| (rad) the law accepts: fusion's own bound on the
+/// sole's tilt (`[fusion.pitch] level_max`) can be at most this.
+pub const MAX_GROUND_ANGLE: f64 = 0.5;
+
 /// The control law's parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LawConfig {
@@ -289,6 +293,11 @@ impl ControlLaw {
         let needed = state_valid::JOINTS | state_valid::PHASE | state_valid::DOMAIN;
         if state.valid & needed != needed {
             diag.missing_state = needed & !state.valid;
+            return self.safe(cmd, diag, SafeReason::StateInvalid);
+        }
+        // The ground's angle moves the stance phase: one that fusion could not have published
+        // (non-finite, beyond its ±0.5 rad bound) is a broken or forged state.
+        if !(state.ground_angle.is_finite() && state.ground_angle.abs() <= MAX_GROUND_ANGLE) {
             return self.safe(cmd, diag, SafeReason::StateInvalid);
         }
         let domain = match state.domain() {

@@ -99,7 +99,17 @@ fn non_finite_or_invalid_states_give_the_safe_command() {
             law.step(&model, &unknown, None).0.mode(),
             Some(CommandMode::Damping)
         );
-        assert_eq!(law.counters().rejected_states, 3);
+        // A ground angle fusion cannot publish (its tilt is bounded by ±0.5 rad).
+        for ground in [f64::NAN, f64::INFINITY, 0.6, -3.0] {
+            let mut forged = stance_state(4);
+            forged.ground_angle = ground;
+            assert_eq!(
+                law.step(&model, &forged, None).0.mode(),
+                Some(CommandMode::Damping),
+                "{kind} ground angle {ground}"
+            );
+        }
+        assert_eq!(law.counters().rejected_states, 7);
     }
 }
 

@@ -433,8 +433,8 @@ impl FusionConfig {
         check(
             "pitch.level_max_step",
             p.level_max_step,
-            pos,
-            "a positive angle in rad",
+            |v| v > 0.0 && v <= 0.5,
+            "an angle in (0, 0.5] rad",
         )?;
         let (lo, hi) = p.level_stride_s;
         check(

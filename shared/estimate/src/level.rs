@@ -8,7 +8,7 @@
 //! mean acceleration is ~0 and the mean specific force, turned into the world with the
 //! estimated pitch θ̂ = θ + δ, is gravity turned by the stride's mean error δ̄:
 //!
-//!   f̄_w = (1/T) Σ R(θ̂) f dt = R(−δ̄)·(0, g) + Δv/T,   δ̄ = −atan2(f̄_x − Δv_x/T, f̄_z − Δv_z/T)
+//!   f̄_w = (1/T) Σ R(θ̂) f dt = R(δ̄)·(0, g) + Δv/T,   δ̄ = −atan2(f̄_x − Δv_x/T, f̄_z − Δv_z/T)
 //!
 //! with R(θ̂) f = (f_x cos θ̂ − f_z sin θ̂, f_x sin θ̂ + f_z cos θ̂) (the thigh turned by θ about −y)
 //! and Δv the change of the hip's velocity between the stride's two ends (the base estimate:
@@ -22,8 +22,10 @@
 //! 12.7 mm at the first stride of a PD walk.) A stride
 //! counts only if every accelerometer reading and pitch in it was valid, its length is
 //! within `level_stride_s` and within [`STEADY_STRIDE_CHANGE`] of the last one's, both ends
-//! have a base velocity, and
-//! |δ̄| ≤ `level_max_step`.
+//! have a base velocity, the mean specific force (less Δv/T) is gravity's magnitude within
+//! [`GRAVITY_TOLERANCE`] (a biased or broken accelerometer fails that first), and
+//! |δ̄| ≤ `level_max_step`. Whatever the accelerometer says, the tilt stays within
+//! ±`level_max`.
 //!
 //! It needs an accelerometer that reads the mean over its sample period, as an IMU's
 //! decimation filter gives: instantaneous samples alias the foot's impacts (on the rigid
@@ -34,6 +36,11 @@ use crate::config::PitchConfig;
 /// A stride longer or shorter than the last by more than this fraction is not steady walking
 /// (a start, a stop, a stumble): its mean acceleration is not ~0, and it is not used.
 pub const STEADY_STRIDE_CHANGE: f64 = 0.25;
+
+/// A stride whose mean specific force (less the speed change) is farther than this share
+/// from `gravity` in magnitude is not used: over a whole stride it is gravity itself, so a
+/// larger difference is an accelerometer fault, not a tilt.
+pub const GRAVITY_TOLERANCE: f64 = 0.05;
 
 /// The estimator's state.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -146,6 +153,10 @@ impl SoleLevel {
         }
         let fx = self.sum[0] - (v1[0] - v0[0]);
         let fz = self.sum[1] - (v1[1] - v0[1]);
+        let mean = fx.hypot(fz) / duration;
+        if !mean.is_finite() || (mean - cfg.gravity).abs() > GRAVITY_TOLERANCE * cfg.gravity {
+            return None;
+        }
         let delta = -fx.atan2(fz);
         (delta.is_finite() && delta.abs() <= cfg.level_max_step).then_some(delta)
     }

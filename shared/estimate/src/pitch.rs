@@ -91,7 +91,8 @@ impl PitchFilter {
     }
 
     /// Moves the pitch by `change` (rad), the bias and the anchoring untouched: the sole's tilt
-    /// estimate changed by it at a heel strike ([`crate::level`]).
+    /// estimate changed by it at a stride boundary, the first flat foot of a stance
+    /// ([`crate::level`]).
     pub fn shift(&mut self, change: f64) {
         if let Some(p) = self.pitch.as_mut() {
             *p = wrap(*p + change);

@@ -208,4 +208,12 @@ fn the_correction_is_taken_at_the_boundary() {
     }
     assert_eq!(level.stride_boundary(&cfg, Some([1.0, 0.0])), 0.0);
     assert_eq!(level.strides(), (1, 1));
+    // An accelerometer reading 10 % high (a scale fault) tilted by 0.05 rad: its mean is not
+    // gravity's magnitude, so it moves nothing.
+    let tilted = (-1.1 * G * 0.05f64.sin(), 1.1 * G * 0.05f64.cos());
+    for _ in 0..1150 {
+        level.accumulate(&cfg, Some(0.0), Some(tilted), DT);
+    }
+    assert_eq!(level.stride_boundary(&cfg, Some([1.0, 0.0])), 0.0);
+    assert_eq!(level.strides(), (1, 2));
 }
