@@ -235,7 +235,8 @@ impl Fusion {
         // pitch moves by the same and the base's pivot is placed afresh under the hip, so
         // that nothing jumps or slides; the base velocity is the kinematics' of the last
         // cycle, the foot already still.
-        if d.switched && d.domain == Domain::Stance {
+        let heel_strike = d.switched && d.domain == Domain::Stance;
+        if heel_strike {
             self.flat_this_stance = false;
         }
         if level_foot.is_some() && !self.flat_this_stance {
@@ -330,7 +331,6 @@ impl Fusion {
                 s.valid |= state_valid::GROUND_REACTION;
             }
         }
-        let heel_strike = d.switched && d.domain == Domain::Stance;
         s.terrain = self.terrain.step(&cfg.insole, t, heel_strike, insole);
         if s.terrain != crate::wrench::terrain::UNKNOWN {
             s.valid |= state_valid::TERRAIN;
