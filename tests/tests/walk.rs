@@ -5,8 +5,7 @@
 //!
 //! - true heel strikes within ±1 of what the human's cadence implies (a bounce or a stumble
 //!   adds some, a stall removes some), and as many fused heel strikes (the fused domain
-//!   changes once per heel strike and once per toe-off) — except the toe scuffs of the
-//!   exact-force walk on sand, not met (`SAND_EXACT_TOE_SCUFFS`);
+//!   changes once per heel strike and once per toe-off);
 //! - true stance share 55–65 % (level walking: ~60 %) on the rigid floor, 50–70 % elsewhere
 //!   (soft ground holds the foot longer or lets it go sooner);
 //! - no safe command and no torque at a limit on more than 1 % of cycles;
@@ -24,14 +23,6 @@ use serde_json::Value;
 use stance_tests::{bin, scratch_dir};
 
 const CONTROLLERS: &str = "pd,id-clf-qp-exact,id-clf-qp-estimated";
-/// Not met, measured and reported (README "How it walks"): on sand the exact-force walk
-/// can scuff its toe 2–3 ms after toe-off — a 15–25 N touch while the swing PD, its phase
-/// still saturated at 0 (τ̇ = 0), brakes the knee's 5 rad/s flexion — and the scuff counts as
-/// a true heel strike that the fused domain (80 ms dwell) rightly does not see: 10 true heel
-/// strikes for 8.3 in seed 1 (one scuff), 9 in seeds 2 and 3; 9 fused in all (2026-12-17).
-/// This allows that one scuff, and only there; every other figure of that walk is held to
-/// the common limits.
-const SAND_EXACT_TOE_SCUFFS: f64 = 1.0;
 
 fn compare(dir: &Path, terrain: &str, seeds: &str) -> Value {
     let json = dir.join(format!("{terrain}.json"));
@@ -73,19 +64,14 @@ fn check(name: &str, walk: &Value, terrain: &str) -> Vec<String> {
     let hs = f(&t["heel_strikes"]);
     let expected = f(&t["expected_heel_strikes"]);
     let fused = f(&walk["strides"]);
-    let scuffs = if terrain == "sand" && name.contains("id-clf-qp-exact") {
-        SAND_EXACT_TOE_SCUFFS
-    } else {
-        0.0
-    };
     want(
-        hs - expected <= 1.0 + scuffs && expected - hs <= 1.0,
+        (hs - expected).abs() <= 1.0,
         format!("{hs} true heel strikes, the cadence implies {expected:.2}"),
     );
     // The fused domain changes once per heel strike (and so once per toe-off between them):
     // its heel strikes are the truth's.
     want(
-        (fused - expected).abs() <= 1.0 && hs - fused >= 0.0 && hs - fused <= scuffs,
+        (fused - expected).abs() <= 1.0 && hs == fused,
         format!("{fused} fused heel strikes for {hs} true ones"),
     );
     let share = 100.0 * f(&t["stance_share"]);

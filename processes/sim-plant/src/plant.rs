@@ -19,7 +19,7 @@ use crate::faults::Faults;
 use crate::human::Human;
 use crate::integrator::{accelerations, semi_implicit_euler};
 use crate::sensors::{SensorInput, SensorModel};
-use crate::terrain::Terrain;
+use crate::terrain::{Footprint, Terrain};
 use crate::{N, SetupError, StepError};
 
 /// Joint range stops: stiffness (N·m/rad) and damping (N·m·s/rad) past the URDF limits.
@@ -69,6 +69,8 @@ pub struct Plant {
     qd: Coords<N>,
     qdd: Coords<N>,
     contact: ContactForces,
+    /// The deepest sinkage of heel and toe since they touched down.
+    footprints: [Footprint; 2],
     interaction: Interaction,
     motor: [f64; 2],
     truth: SimTruth,
@@ -136,6 +138,7 @@ impl Plant {
             qd,
             qdd: Coords::<N>::zeros(),
             contact: ContactForces::default(),
+            footprints: [Footprint::default(); 2],
             interaction: Interaction {
                 wrench: Vector3::zeros(),
                 joint: Coords::<N>::zeros(),
@@ -155,6 +158,7 @@ impl Plant {
         let (contact, interaction) = Self::forces(
             &mut plant.human,
             &plant.terrain,
+            &mut plant.footprints,
             &plant.frames,
             (&plant.q, &plant.qd),
             &kin,
@@ -258,13 +262,14 @@ impl Plant {
     fn forces(
         human: &mut Human,
         terrain: &Terrain,
+        footprints: &mut [Footprint; 2],
         frames: &Frames,
         state: (&Coords<N>, &Coords<N>),
         kin: &Kinematics<'_, N>,
         t: f64,
     ) -> Result<(ContactForces, Interaction), StepError> {
         let (q, qd) = state;
-        let contact = contact_forces(kin, qd, &frames.contacts, terrain)?;
+        let contact = contact_forces(kin, qd, &frames.contacts, terrain, footprints)?;
         let base = [q[0], q[1], q[2]];
         let base_v = [qd[0], qd[1], qd[2]];
         let f = human.force(t, &base, &base_v, &contact);
@@ -359,6 +364,7 @@ impl Plant {
             let (contact, interaction) = Self::forces(
                 &mut self.human,
                 &self.terrain,
+                &mut self.footprints,
                 &self.frames,
                 (&self.q, &self.qd),
                 &kin,

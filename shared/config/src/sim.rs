@@ -77,6 +77,8 @@ pub struct RawTerrain {
     pub friction: Option<Spanned<f64>>,
     /// Regularisation velocity of friction (m/s).
     pub friction_velocity: Option<Spanned<f64>>,
+    /// Share of the sinkage given back on unloading, (0, 1].
+    pub recovery: Option<Spanned<f64>>,
 }
 
 /// `[sim.human]`.
@@ -250,6 +252,11 @@ pub struct TerrainParams {
     pub friction: f64,
     /// v_ε (m/s).
     pub friction_velocity: f64,
+    /// r ∈ (0, 1]: the share of its sinkage the ground gives back when a point rises (1:
+    /// elastic; sand keeps most of its footprint). Below its deepest sinkage δ_max the
+    /// ground pushes k δ_maxⁿ ((δ − h) / (δ_max − h))ⁿ from the footprint's bottom
+    /// h = (1 − r) δ_max.
+    pub recovery: f64,
 }
 
 impl TerrainParams {
@@ -268,6 +275,7 @@ impl TerrainParams {
                 dissipation: 1.5,
                 friction: 0.9,
                 friction_velocity: 0.03,
+                recovery: 1.0,
             },
             TerrainKind::Rubber => Self {
                 stiffness: 2.0e6,
@@ -275,6 +283,7 @@ impl TerrainParams {
                 dissipation: 2.0,
                 friction: 1.0,
                 friction_velocity: 0.03,
+                recovery: 1.0,
             },
             TerrainKind::Grass => Self {
                 stiffness: 1.0e6,
@@ -282,6 +291,7 @@ impl TerrainParams {
                 dissipation: 2.0,
                 friction: 0.6,
                 friction_velocity: 0.03,
+                recovery: 1.0,
             },
             TerrainKind::Sand => Self {
                 stiffness: 3.3e5,
@@ -289,6 +299,7 @@ impl TerrainParams {
                 dissipation: 2.5,
                 friction: 0.5,
                 friction_velocity: 0.03,
+                recovery: 0.25,
             },
         }
     }
@@ -759,6 +770,14 @@ pub(crate) fn validate_sim(src: &Source<'_>, raw: &RawSim) -> Result<SimConfig, 
             (1.0e-4, 1.0),
             "m/s",
             p.friction_velocity,
+        )?;
+        p.recovery = opt_real(
+            src,
+            &r.recovery,
+            &f("recovery"),
+            (0.05, 1.0),
+            "(share of the sinkage)",
+            p.recovery,
         )?;
     }
     let human = validate_human(src, &raw.human)?;

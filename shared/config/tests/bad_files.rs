@@ -396,6 +396,7 @@ substeps = 10
 [sim.terrains.sand]
 stiffness = 2.0e5
 dissipation = 3.0
+recovery = 0.4
 
 [sim.human]
 mode = "stand"
@@ -440,6 +441,7 @@ fn a_good_sim_section_validates_to_typed_values() {
     let sand = sim.terrain_params();
     assert_eq!(sand.stiffness, 2.0e5);
     assert_eq!(sand.dissipation, 3.0);
+    assert_eq!(sand.recovery, 0.4);
     // Fields not written keep the preset's values.
     assert_eq!(
         sand.exponent,
@@ -530,6 +532,14 @@ fn bad_sim_fields_name_file_line_field_and_what_is_allowed() {
             "stiffness = -5.0",
             "sim.terrains.sand.stiffness",
             "allowed",
+        ),
+        (
+            "terrain recovery",
+            "recovery = 0.4",
+            "recovery = 1.5",
+            "recovery = 1.5",
+            "sim.terrains.sand.recovery",
+            "0.05..=1",
         ),
         (
             "human mode",
