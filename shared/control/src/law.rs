@@ -311,15 +311,13 @@ impl ControlLaw {
             GaitDomain::Swing => [0.0, self.cfg.swing_ankle_offset],
             GaitDomain::Stance => [0.0; N_OUT],
         };
-        // The stance phase is the hip's progress over the foot in the frame of the ground
-        // under it (the pitch less the ground's angle, `State::ground_angle`): the progress
-        // the gait has made, whatever the ground's tilt. On soft ground the loaded heel sinks
-        // and tilts that frame ~0.01–0.02 rad; measured in the world, τ then lags the human's
-        // stride by ~3 %, and the exact-force walk on sand made 12 heel strikes for 8.3 with
-        // 1.35 % of its cycles at a torque limit (2026-12-17).
+        // The stance phase in the frame of the ground under the foot. On soft ground the
+        // loaded heel sinks and tilts that frame ~0.01–0.02 rad; measured in the world, τ
+        // then lags the human's stride by ~3 %, and the exact-force walk on sand made 12 heel
+        // strikes for 8.3 with 1.35 % of its cycles at a torque limit (2026-12-17).
         let mut q_phase = q;
         if domain == GaitDomain::Stance {
-            q_phase[2] -= state.ground_angle;
+            stance_gait::pitch_over_ground(q_phase.as_mut_slice(), state.ground_angle);
         }
         let Ok(out) = evaluate_outputs(self.reference.domain(domain), &q_phase, &qd, &offset)
         else {

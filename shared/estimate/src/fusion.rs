@@ -292,12 +292,10 @@ impl Fusion {
                 s.qd[1] = b.velocity.y;
                 s.valid |= state_valid::BASE_POSITION;
             }
-            // Stance: the hip's progress over the foot in the frame of the ground under it,
-            // as the controller measures it (stance_control::law).
             let mut q_phase = s.q;
             let phase = match d.domain {
                 Domain::Stance => {
-                    q_phase[2] -= self.level.tilt();
+                    stance_gait::pitch_over_ground(&mut q_phase, self.level.tilt());
                     Some(&cfg.stance_phase)
                 }
                 Domain::Swing => Some(&cfg.swing_phase),

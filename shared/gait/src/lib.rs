@@ -35,5 +35,5 @@ pub use fit::{Endpoint, Fit, fit_bezier};
 pub use normative::{
     BuildOptions, FOOT_FLAT_PERCENT, FitReport, OutputFit, build_from_gait_csv, foot_flat_offset,
 };
-pub use phase::{Phase, PhaseError, PhaseKind, PhaseVariable, Saturation};
+pub use phase::{Phase, PhaseError, PhaseKind, PhaseVariable, Saturation, pitch_over_ground};
 pub use reference::{DesiredOutput, Domain, DomainReference, EvalError, GaitReference, Joint};

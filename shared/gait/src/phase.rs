@@ -38,6 +38,17 @@ pub const KNEE: usize = 3;
 /// Index of the ankle in q.
 pub const ANKLE: usize = 4;
 
+/// Turns q's thigh pitch (`q[PITCH]`, from the vertical) into the frame of the ground under
+/// the foot, tilted by `ground_angle` (rad, toe up positive; `State::ground_angle`): the stance
+/// phase is the hip's progress over the foot in that frame, the progress the gait has made
+/// whatever the ground's tilt. Fusion (its published τ) and the controller both measure it
+/// so. A q shorter than [`PHASE_COORDS`] is left as it is (its evaluation refuses it).
+pub fn pitch_over_ground(q: &mut [f64], ground_angle: f64) {
+    if let Some(p) = q.get_mut(PITCH) {
+        *p -= ground_angle;
+    }
+}
+
 /// Smallest |θ⁻ − θ⁺| accepted as a normalisation (unit of θ: m or rad).
 pub const MIN_SPAN: f64 = 1e-6;
 
