@@ -1,11 +1,86 @@
 #!/usr/bin/env bash
-# Runs the latency benches of the README in one go and writes tables (out/*.txt) and JSON
-# (out/*.json): the two-process ipc round trip (raw iceoryx2, stance spin/event/hybrid, Unix
-# datagram socket) and the 1 kHz pipeline per wait strategy. Run as root for SCHED_FIFO,
-# mlockall and /dev/cpu_dma_latency (without root they are warned about and skipped).
+# Every latency figure of the README's "Latest figures", in one go, each table under the
+# command that made it, headed by the machine and the date:
+#
+#   ipc round trip (raw iceoryx2 spin/event, stance spin/event/hybrid, Unix datagram socket);
+#   the 1 kHz pipeline of stand-in relays, per wait strategy;
+#   the main job (`stance run config/sim.toml`), per wait strategy, and with the live view off;
+#   the main job over the emulated CAN bus (`config/sim-can.toml`);
+#   the controller's steps (tuned QP beside Clarabel's defaults);
+#   the main job with the logger off and on;
+#   a timed wait: the iceoryx2 listener's against ppoll.
+#
+#   scripts/bench.sh [OUT_DIR]      (default out/bench; all.txt holds everything)
+#
+# Environment: SAMPLES (ipc round trips, 100000), DURATION (s per pipeline strategy and per
+# main-job run, 10), MAIN_WAITS (main-job strategies, "event hybrid": `spin` needs a CPU per
+# spinning process, four here; on fewer it starves the machine, see the pipeline's spin row).
+#
+# Run as root on an idle machine (SCHED_FIFO, mlockall, /dev/cpu_dma_latency; without root
+# they are warned about and skipped), never during a build: compare rows of one run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-mkdir -p out
+out="${1:-out/bench}"
+samples="${SAMPLES:-100000}"
+duration="${DURATION:-10}"
+main_waits="${MAIN_WAITS:-event hybrid}"
+mkdir -p "$out"
 cargo build --release --workspace
-./target/release/stance-ipc-bench --samples "${SAMPLES:-100000}" --json out/ipc.json | tee out/ipc.txt
-./target/release/stance-pipeline-bench --duration "${DURATION:-10}" --json out/pipeline.json | tee out/pipeline.txt
+bin=./target/release
+all="$out/all.txt"
+: > "$all"
+
+section() { # title: a heading in all.txt and on stdout
+    printf '\n=== %s\n' "$1" | tee -a "$all"
+}
+
+{
+    echo "date: $(date -u '+%Y-%m-%d %H:%M') UTC"
+    echo "commit: $(git rev-parse --short HEAD 2>/dev/null || echo unknown)$(git diff --quiet HEAD 2>/dev/null || echo ' + uncommitted changes')"
+    echo "machine: $(nproc) CPUs, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//'), Linux $(uname -r)"
+    echo "virtualisation: $(systemd-detect-virt 2>/dev/null || echo unknown)"
+    echo "RT throttling: sched_rt_runtime_us = $(cat /proc/sys/kernel/sched_rt_runtime_us 2>/dev/null || echo unknown)"
+    echo "user: $(id -un); load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
+} | tee "$out/machine.txt" >> "$all"
+cat "$out/machine.txt"
+
+section "stance-ipc-bench --samples $samples"
+"$bin/stance-ipc-bench" --samples "$samples" --json "$out/ipc.json" | tee "$out/ipc.txt" | tee -a "$all"
+
+section "stance-pipeline-bench --duration $duration"
+"$bin/stance-pipeline-bench" --duration "$duration" --json "$out/pipeline.json" |
+    tee "$out/pipeline.txt" | tee -a "$all"
+
+# The main job per wait strategy: the shipped file with every process's `wait` changed, in
+# config/ so that its relative paths (model, gait) still resolve.
+trap 'rm -f config/.bench-main-*.toml' EXIT
+main_job() { # name, config, then stance run arguments
+    local name="$1" cfg="$2"
+    shift 2
+    section "$name: stance run $cfg --duration $duration $*"
+    "$bin/stance" run "$cfg" --duration "$duration" --run-id "bench-$name" --force \
+        --summary-json "$out/$name.json" "$@" 2>/dev/null | tee "$out/$name.txt" | tee -a "$all"
+}
+for w in $main_waits; do
+    cfg="config/.bench-main-$w.toml"
+    spin=""
+    [ "$w" = hybrid ] && spin='\nspin_us = 50' # the pipeline bench's window
+    sed "s/^wait = \"event\"/wait = \"$w\"$spin/" config/sim.toml > "$cfg"
+    main_job "main-$w" "$cfg"
+done
+main_job main-event-bridge-off config/sim.toml --set bridge.foxglove=off
+main_job sim-can config/sim-can.toml
+
+section "stance-controller-bench --seconds 8 --repeat 3"
+"$bin/stance-controller-bench" --seconds 8 --repeat 3 --json "$out/controller.json" |
+    tee "$out/controller.txt" | tee -a "$all"
+
+section "stance-record-bench --duration 8 --rounds 3"
+"$bin/stance-record-bench" --duration 8 --rounds 3 --json "$out/record.json" |
+    tee "$out/record.txt" | tee -a "$all"
+
+section "stance-wait-bench --timeout-us 100 --waits 2000"
+"$bin/stance-wait-bench" --timeout-us 100 --waits 2000 | tee "$out/wait.txt" | tee -a "$all"
+
+echo
+echo "bench.sh: everything in $all"
