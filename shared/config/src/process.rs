@@ -17,7 +17,21 @@ pub enum Wait {
         /// Spin window (ns).
         spin_ns: u64,
     },
+    /// Sleep until `margin_ns` before the input's learned arrival, spin until `spin_ns` after
+    /// it, then block.
+    Scheduled {
+        /// Wake-up before the learned arrival (ns).
+        margin_ns: u64,
+        /// Spin past the learned arrival (ns).
+        spin_ns: u64,
+    },
 }
+
+/// `scheduled`'s default wake-up margin (µs): above the ~20–50 µs a timer wake-up takes in
+/// the VMs measured (README, "Waiting strategies").
+pub const SCHEDULED_MARGIN_US: u64 = 50;
+/// `scheduled`'s default spin past the learned arrival (µs).
+pub const SCHEDULED_SPIN_US: u64 = 50;
 
 impl Wait {
     /// Whether it busy-polls.

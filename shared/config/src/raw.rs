@@ -112,10 +112,12 @@ pub struct RawProcess {
     pub priority: Option<Spanned<i64>>,
     /// CPU to pin to.
     pub cpu: Option<Spanned<i64>>,
-    /// `event`, `spin` or `hybrid`.
+    /// `event`, `spin`, `hybrid` or `scheduled`.
     pub wait: Option<Spanned<String>>,
-    /// Spin window of `hybrid` (µs).
+    /// Spin window of `hybrid`, or of `scheduled` past the learned arrival (µs).
     pub spin_us: Option<Spanned<i64>>,
+    /// How long before the learned arrival `scheduled` stops sleeping (µs).
+    pub margin_us: Option<Spanned<i64>>,
     /// `never`, `on-failure` or `always`.
     pub restart: Option<Spanned<String>>,
     /// Most restarts before giving up.

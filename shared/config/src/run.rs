@@ -464,13 +464,21 @@ fn validate_process(
             src,
             w,
             &f("wait"),
-            &[("event", 0), ("spin", 1), ("hybrid", 2)],
+            &[("event", 0), ("spin", 1), ("hybrid", 2), ("scheduled", 3)],
         )?,
         None => 0,
     };
+    let spin_us = |s: &Spanned<i64>| int_in(src, s, &f("spin_us"), 1, 10_000, "µs");
+    if let (Some(m), false) = (&raw.margin_us, kind == 3) {
+        return Err(src.error_at(
+            m.span(),
+            f("margin_us"),
+            "margin_us is only allowed with wait = \"scheduled\"",
+        ));
+    }
     let wait = match (kind, &raw.spin_us) {
         (2, Some(s)) => Wait::Hybrid {
-            spin_ns: int_in(src, s, &f("spin_us"), 1, 10_000, "µs")? * 1000,
+            spin_ns: spin_us(s)? * 1000,
         },
         (2, None) => {
             return Err(src.error_at(
@@ -479,11 +487,21 @@ fn validate_process(
                 "wait = \"hybrid\" needs spin_us (1..=10000 µs)",
             ));
         }
+        (3, spin) => Wait::Scheduled {
+            margin_ns: match &raw.margin_us {
+                Some(m) => int_in(src, m, &f("margin_us"), 0, 900, "µs")? * 1000,
+                None => crate::process::SCHEDULED_MARGIN_US * 1000,
+            },
+            spin_ns: match spin {
+                Some(s) => spin_us(s)? * 1000,
+                None => crate::process::SCHEDULED_SPIN_US * 1000,
+            },
+        },
         (_, Some(s)) => {
             return Err(src.error_at(
                 s.span(),
                 f("spin_us"),
-                "spin_us is only allowed with wait = \"hybrid\"",
+                "spin_us is only allowed with wait = \"hybrid\" or \"scheduled\"",
             ));
         }
         (0, None) => Wait::Event,

@@ -78,6 +78,28 @@ fn a_good_file_validates_to_typed_values() {
         .map(|&i| cfg.processes[i].name.as_str())
         .collect();
     assert_eq!(order, ["relay", "owner"]);
+    // `scheduled` with its defaults, and with both windows given.
+    let sched =
+        check(&GOOD.replace("wait = \"hybrid\"\nspin_us = 50", "wait = \"scheduled\"")).unwrap();
+    assert_eq!(
+        sched.process("relay").unwrap().wait,
+        Wait::Scheduled {
+            margin_ns: 50_000,
+            spin_ns: 50_000
+        }
+    );
+    let sched = check(&GOOD.replace(
+        "wait = \"hybrid\"\nspin_us = 50",
+        "wait = \"scheduled\"\nspin_us = 30\nmargin_us = 0",
+    ))
+    .unwrap();
+    assert_eq!(
+        sched.process("relay").unwrap().wait,
+        Wait::Scheduled {
+            margin_ns: 0,
+            spin_ns: 30_000
+        }
+    );
     assert_eq!(cfg.cycle_owner().unwrap().name, "owner");
 }
 
@@ -201,6 +223,21 @@ fn bad_cases() -> Vec<(
             Some(23),
             "process[relay].wait",
             "expected one of \"event\", \"spin\", \"hybrid\"",
+        ),
+        (
+            "margin_us without scheduled",
+            GOOD.replace("spin_us = 50", "spin_us = 50\nmargin_us = 20"),
+            Some(25),
+            "process[relay].margin_us",
+            "only allowed with wait = \"scheduled\"",
+        ),
+        (
+            "scheduled margin out of range",
+            GOOD.replace("wait = \"hybrid\"", "wait = \"scheduled\"")
+                .replace("spin_us = 50", "margin_us = 1000"),
+            Some(24),
+            "process[relay].margin_us",
+            "allowed 0..=900",
         ),
         (
             "after unknown",

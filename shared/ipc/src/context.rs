@@ -129,7 +129,7 @@ impl Ipc {
             None
         };
         Ok(Subscriber::new(
-            subscriber, listener, strategy, samples, events,
+            topic, subscriber, listener, strategy, samples, events,
         ))
     }
 

@@ -6,7 +6,8 @@
 //!   [`Publisher`] notifies the event service after every send so that subscribers can block.
 //! - A [`Subscriber`] waits for the next sample with the [`WaitStrategy`] its process is
 //!   configured with: `event` (block on the event service's listener), `spin` (busy-poll), or
-//!   `hybrid` (spin for a bounded window, then block).
+//!   `hybrid` (spin for a bounded window, then block), or `scheduled` (sleep until shortly
+//!   before the input's learned arrival, spin briefly, then block).
 //! - [`Ipc::open`] removes the resources of dead nodes (a run killed with SIGKILL leaves
 //!   them in `/dev/shm` and `/tmp/iceoryx2`) before anything is opened, so a process started
 //!   after a crash starts cleanly.
@@ -19,6 +20,7 @@ mod errors;
 mod publisher;
 mod qos;
 mod run_id;
+mod schedule;
 mod subscriber;
 mod wait;
 
@@ -27,5 +29,6 @@ pub use errors::{IpcError, PublishError, ReceiveError};
 pub use publisher::Publisher;
 pub use qos::{MAX_BUFFER, MAX_NODES, MAX_PUBLISHERS, MAX_SUBSCRIBERS};
 pub use run_id::{RunId, RunIdError};
+pub use schedule::{ArrivalSchedule, WaitWindow};
 pub use subscriber::{Deadline, ReceiveStats, Subscriber};
 pub use wait::WaitStrategy;

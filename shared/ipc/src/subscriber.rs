@@ -7,6 +7,7 @@ use stance_msgs::Sample;
 use stance_rt::MonotonicClock;
 
 use crate::publisher::{EventService, SampleService};
+use crate::schedule::{ArrivalSchedule, WaitWindow};
 use crate::{ReceiveError, WaitStrategy};
 
 /// When a wait gives up.
@@ -53,14 +54,26 @@ pub struct ReceiveStats {
     pub seq_resets: u64,
     /// Last sequence number seen.
     pub last_seq: Option<u64>,
+    /// `scheduled` waits whose input was published before the wake-up time (it woke the
+    /// wait through the event service, as `event` would).
+    pub early_inputs: u64,
+    /// `scheduled` waits whose input came inside the spin window (taken by polling).
+    pub on_time_inputs: u64,
+    /// `scheduled` waits whose spin window passed without the input: they blocked until it
+    /// came (late) or the deadline (missing).
+    pub fallbacks: u64,
+    /// The learned arrival offset after the cycle's start (`scheduled` only, ns).
+    pub arrival_offset_ns: Option<u64>,
 }
 
 /// Receives samples of `T` from one topic of the run.
 pub struct Subscriber<T: Sample> {
+    topic: String,
     subscriber: RawSubscriber<ipc::Service, T, ()>,
     listener: Option<Listener<ipc::Service>>,
     strategy: WaitStrategy,
     stats: ReceiveStats,
+    schedule: ArrivalSchedule,
     undrained: u32,
     depth: usize,
     _samples: SampleService<T>,
@@ -79,6 +92,7 @@ impl<T: Sample> core::fmt::Debug for Subscriber<T> {
 
 impl<T: Sample> Subscriber<T> {
     pub(crate) fn new(
+        topic: &str,
         subscriber: RawSubscriber<ipc::Service, T, ()>,
         listener: Option<Listener<ipc::Service>>,
         strategy: WaitStrategy,
@@ -87,10 +101,12 @@ impl<T: Sample> Subscriber<T> {
     ) -> Self {
         let depth = subscriber.buffer_size();
         Self {
+            topic: topic.into(),
             subscriber,
             listener,
             strategy,
             stats: ReceiveStats::default(),
+            schedule: ArrivalSchedule::new(),
             undrained: 0,
             depth,
             _samples: samples,
@@ -185,29 +201,46 @@ impl<T: Sample> Subscriber<T> {
         }
         let start = MonotonicClock::now();
         let deadline_ns = deadline.resolve(start);
-        let spin_until = match self.strategy {
-            WaitStrategy::Spin => u64::MAX,
-            WaitStrategy::Event => start,
-            WaitStrategy::Hybrid { spin_ns } => start.saturating_add(spin_ns),
+        // Block until `sleep_until` (woken early by a notification), spin until `spin_until`,
+        // then block until the deadline.
+        let mut window = None;
+        let (sleep_until, spin_until) = match self.strategy {
+            WaitStrategy::Spin => (start, u64::MAX),
+            WaitStrategy::Event => (start, start),
+            WaitStrategy::Hybrid { spin_ns } => (start, start.saturating_add(spin_ns)),
+            WaitStrategy::Scheduled {
+                period_ns,
+                margin_ns,
+                spin_ns,
+            } => {
+                window = self.schedule.window(start, period_ns, margin_ns, spin_ns);
+                window.map_or((start, start), |w| (w.wake_ns, w.spin_end_ns))
+            }
         };
+        let mut spinning = start >= sleep_until && start < spin_until;
         let mut polls = 0u32;
         loop {
             if let Some(s) = take(self)? {
                 self.note_wait_without_blocking();
+                self.note_scheduled(window, &s);
                 return Ok(Some(s));
             }
             // While spinning, read the clock only every few polls: it costs as much as a poll.
             polls = polls.wrapping_add(1);
-            if start < spin_until && !polls.is_multiple_of(CLOCK_EVERY) {
-                core::hint::spin_loop();
+            if spinning && !polls.is_multiple_of(CLOCK_EVERY) {
+                pause(window.is_some());
                 continue;
             }
             let now = MonotonicClock::now();
             if now >= deadline_ns {
+                if window.is_some() {
+                    self.stats.fallbacks += 1;
+                }
                 return Ok(None);
             }
-            if now < spin_until {
-                core::hint::spin_loop();
+            spinning = now >= sleep_until && now < spin_until;
+            if spinning {
+                pause(window.is_some());
                 continue;
             }
             let Some(listener) = &self.listener else {
@@ -220,6 +253,7 @@ impl<T: Sample> Subscriber<T> {
             let _ = listener.try_wait(|_| {});
             self.undrained = 0;
             if let Some(s) = take(self)? {
+                self.note_scheduled(window, &s);
                 return Ok(Some(s));
             }
             let Some(listener) = &self.listener else {
@@ -230,10 +264,29 @@ impl<T: Sample> Subscriber<T> {
             // jiffies (1–10 ms), so a 100 µs deadline overran by milliseconds. ppoll's
             // time-out is an hrtimer (no slack for SCHED_FIFO threads). The notification
             // itself is taken by the `try_wait` above on the next round.
-            let remaining = (deadline_ns != u64::MAX).then(|| deadline_ns - now);
+            let until = if now < sleep_until {
+                sleep_until.min(deadline_ns)
+            } else {
+                deadline_ns
+            };
+            let remaining = (until != u64::MAX).then(|| until - now);
             if poll_readable(listener, remaining).is_err() {
                 return Err(ReceiveError::Wait);
             }
+        }
+    }
+
+    /// Counts how a `scheduled` wait's input came, by its own publication time against the
+    /// window (not by when this process woke, which the scheduler decides).
+    fn note_scheduled(&mut self, window: Option<WaitWindow>, sample: &T) {
+        let Some(w) = window else { return };
+        let published = sample.header().publish_ns;
+        if published < w.wake_ns {
+            self.stats.early_inputs += 1;
+        } else if published < w.spin_end_ns {
+            self.stats.on_time_inputs += 1;
+        } else {
+            self.stats.fallbacks += 1;
         }
     }
 
@@ -260,6 +313,46 @@ impl<T: Sample> Subscriber<T> {
             _ => {}
         }
         self.stats.last_seq = Some(seq);
+        if let WaitStrategy::Scheduled { period_ns, .. } = self.strategy {
+            let h = sample.header();
+            self.schedule.observe(h.origin_ns, h.publish_ns, period_ns);
+            self.stats.arrival_offset_ns = self.schedule.offset_ns();
+        }
+    }
+}
+
+impl<T: Sample> Drop for Subscriber<T> {
+    /// A `scheduled` subscriber reports what it learned and how its waits went, once, when
+    /// the process lets go of it (never in the loop).
+    fn drop(&mut self) {
+        if let WaitStrategy::Scheduled { .. } = self.strategy {
+            let s = &self.stats;
+            tracing::info!(
+                "{} (scheduled wait): arrival {} after the cycle's start; inputs early {}, on time {}, fallbacks {} (late or missing)",
+                self.topic,
+                s.arrival_offset_ns
+                    .map_or("not learned".to_string(), |o| format!(
+                        "{:.1} µs",
+                        o as f64 / 1e3
+                    )),
+                s.early_inputs,
+                s.on_time_inputs,
+                s.fallbacks
+            );
+        }
+    }
+}
+
+/// Between two polls. A `scheduled` spin yields the CPU: the stages' windows overlap (their
+/// inputs are microseconds apart, the timer's wake-up tens of microseconds), and on fewer
+/// CPUs than spinners a SCHED_FIFO spinner that never yields keeps the stage that would
+/// produce its input off the CPU until its window ends (measured: p50 130 µs against event's
+/// 96 µs in the pipeline bench without the yield).
+fn pause(yield_cpu: bool) {
+    if yield_cpu {
+        std::thread::yield_now();
+    } else {
+        core::hint::spin_loop();
     }
 }
 

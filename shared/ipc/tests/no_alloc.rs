@@ -88,6 +88,20 @@ fn hybrid_loop_allocates_only_iceoryx2s_loans() {
 }
 
 #[test]
+fn scheduled_loop_allocates_only_iceoryx2s_loans() {
+    // Cycles back to back: every wait after the first learned samples is scheduled a period
+    // ahead and woken early by its input, and the timed-out wait ends while it sleeps.
+    assert_eq!(
+        loop_allocations(WaitStrategy::Scheduled {
+            period_ns: 1_000_000,
+            margin_ns: 20_000,
+            spin_ns: 20_000,
+        }),
+        CYCLES * PUBLISHES_PER_CYCLE * ICEORYX2_ALLOCS_PER_PUBLISH
+    );
+}
+
+#[test]
 fn receiving_and_timing_out_allocate_nothing() {
     let run = RunId::generate("noalloc-rx");
     let ipc = Ipc::open(&run, "noalloc-rx").unwrap();
@@ -98,6 +112,15 @@ fn receiving_and_timing_out_allocate_nothing() {
         ipc.subscriber::<SensorsRaw>(8, WaitStrategy::Spin).unwrap(),
         ipc.subscriber::<SensorsRaw>(8, WaitStrategy::Hybrid { spin_ns: 3_000 })
             .unwrap(),
+        ipc.subscriber::<SensorsRaw>(
+            8,
+            WaitStrategy::Scheduled {
+                period_ns: 1_000_000,
+                margin_ns: 20_000,
+                spin_ns: 20_000,
+            },
+        )
+        .unwrap(),
     ];
     let raw = SensorsRaw::default();
     for _ in 0..50 {

@@ -25,12 +25,17 @@ pub struct ProcessContext {
     rt: Option<RtGuard>,
 }
 
-/// The transport's wait strategy for a configured wait.
-pub fn wait_strategy(wait: Wait) -> WaitStrategy {
+/// The transport's wait strategy for a configured wait, in a loop of `period_ns`.
+pub fn wait_strategy(wait: Wait, period_ns: u64) -> WaitStrategy {
     match wait {
         Wait::Event => WaitStrategy::Event,
         Wait::Spin => WaitStrategy::Spin,
         Wait::Hybrid { spin_ns } => WaitStrategy::Hybrid { spin_ns },
+        Wait::Scheduled { margin_ns, spin_ns } => WaitStrategy::Scheduled {
+            period_ns,
+            margin_ns,
+            spin_ns,
+        },
     }
 }
 
@@ -80,7 +85,7 @@ impl ProcessContext {
 
     /// The configured wait strategy.
     pub fn wait_strategy(&self) -> WaitStrategy {
-        wait_strategy(self.me.wait)
+        wait_strategy(self.me.wait, self.run.loop_.period_ns)
     }
 
     /// Applies the configured real-time settings (priority, CPU, mlockall, DMA latency).

@@ -1,0 +1,266 @@
+//! The `scheduled` wait against a publisher thread with a scripted cycle: it learns where in
+//! the cycle the input comes and takes it by spinning, and it falls back without losing a
+//! sample when the input is late, missing, or comes from a publisher that restarted at
+//! another phase with its sequence from 0.
+//!
+//! The assertions are about samples and counters, never about how long a wait took: the
+//! cycle is long (4 ms, input 300 µs into it, the deadline 3.5 ms) so that a publisher thread
+//! woken milliseconds late on a loaded machine still makes its deadline, and the checks that
+//! depend on the 200 µs margin and 400 µs spin window allow for the inputs that noise moves
+//! out of it.
+
+use std::thread;
+use std::time::Duration;
+
+use stance_ipc::{Deadline, Ipc, RunId, Subscriber, WaitStrategy};
+use stance_msgs::{Header, Role, SensorsRaw};
+use stance_rt::MonotonicClock;
+
+const PERIOD_NS: u64 = 4_000_000;
+const ON_TIME_NS: u64 = 300_000;
+const MARGIN_NS: u64 = 200_000;
+const SPIN_NS: u64 = 400_000;
+/// Past the spin window (300 + 400 µs) but before the deadline.
+const LATE_NS: u64 = 1_500_000;
+/// The subscriber's deadline within a cycle.
+const DEADLINE_NS: u64 = 3_500_000;
+
+const STRATEGY: WaitStrategy = WaitStrategy::Scheduled {
+    period_ns: PERIOD_NS,
+    margin_ns: MARGIN_NS,
+    spin_ns: SPIN_NS,
+};
+
+/// One cycle of the publisher's script.
+#[derive(Clone, Copy)]
+enum Step {
+    /// Publish cycle `seq` this long after its start.
+    At { seq: u64, delay_ns: u64 },
+    /// Publish nothing this cycle.
+    Skip,
+    /// Drop the publisher and open a new one, shifted by `phase_ns`; publish nothing.
+    Restart { phase_ns: u64 },
+}
+
+fn sleep_until(t_ns: u64) {
+    let now = MonotonicClock::now();
+    if t_ns > now {
+        thread::sleep(Duration::from_nanos(t_ns - now));
+    }
+}
+
+/// Runs `script` from `t0_ns` on its own thread (its own node, as another process would).
+fn publisher(run: &RunId, t0_ns: u64, script: Vec<Step>) -> thread::JoinHandle<()> {
+    let run = run.clone();
+    thread::spawn(move || {
+        let ipc = Ipc::open(&run, "publisher").unwrap();
+        let mut publisher = Some(ipc.publisher::<SensorsRaw>().unwrap());
+        let mut phase = 0;
+        for (k, step) in script.into_iter().enumerate() {
+            let origin = t0_ns + phase + k as u64 * PERIOD_NS;
+            match step {
+                Step::At { seq, delay_ns } => {
+                    sleep_until(origin + delay_ns);
+                    let mut raw = SensorsRaw {
+                        header: Header::new(seq, origin, Role::BenchCycle),
+                        ..SensorsRaw::default()
+                    };
+                    raw.header.publish_ns = MonotonicClock::now();
+                    publisher.as_mut().unwrap().publish(&raw).unwrap();
+                }
+                Step::Skip => sleep_until(origin + PERIOD_NS / 2),
+                Step::Restart { phase_ns } => {
+                    drop(publisher.take());
+                    phase += phase_ns;
+                    sleep_until(origin + PERIOD_NS / 2);
+                    publisher = Some(ipc.publisher::<SensorsRaw>().unwrap());
+                }
+            }
+        }
+        drop(publisher);
+    })
+}
+
+/// Cycles before anything is looked at: enough for the schedule to learn.
+const WARM_UP: u64 = 40;
+
+fn on_time(from: u64, to: u64) -> impl Iterator<Item = Step> {
+    (from..to).map(|seq| Step::At {
+        seq,
+        delay_ns: ON_TIME_NS,
+    })
+}
+
+/// Receives for `cycles` cycles of the script from `t0_ns` (+ `phase_ns` from cycle
+/// `phase_from` on): what each cycle's wait returned.
+fn receive(
+    sub: &mut Subscriber<SensorsRaw>,
+    t0_ns: u64,
+    cycles: u64,
+    phase: (u64, u64),
+) -> Vec<Option<SensorsRaw>> {
+    (0..cycles)
+        .map(|k| {
+            let shift = if k >= phase.0 { phase.1 } else { 0 };
+            let deadline = t0_ns + shift + k * PERIOD_NS + DEADLINE_NS;
+            sub.wait_latest(Deadline::At(deadline)).unwrap()
+        })
+        .collect()
+}
+
+fn setup(label: &str) -> (RunId, Ipc, Subscriber<SensorsRaw>, u64) {
+    let run = RunId::generate(label);
+    let ipc = Ipc::open(&run, "subscriber").unwrap();
+    let sub = ipc.subscriber::<SensorsRaw>(1, STRATEGY).unwrap();
+    let t0 = MonotonicClock::now() + 50_000_000;
+    (run, ipc, sub, t0)
+}
+
+fn seqs(got: &[Option<SensorsRaw>]) -> Vec<Option<u64>> {
+    got.iter().map(|s| s.map(|s| s.header.seq)).collect()
+}
+
+#[test]
+fn on_time_inputs_are_learned_and_taken_by_spinning() {
+    let (run, _ipc, mut sub, t0) = setup("sched-on-time");
+    let n = WARM_UP + 100;
+    let p = publisher(&run, t0, on_time(0, n).collect());
+    // Before t0 the first wait blocks like `event` (nothing learned).
+    let got = receive(&mut sub, t0, n, (n, 0));
+    p.join().unwrap();
+    assert_eq!(seqs(&got), (0..n).map(Some).collect::<Vec<_>>());
+    let s = *sub.stats();
+    assert_eq!(s.seq_gaps, 0);
+    let offset = s.arrival_offset_ns.expect("an offset is learned");
+    assert!(
+        (ON_TIME_NS..PERIOD_NS).contains(&offset),
+        "learned offset {offset} ns, published {ON_TIME_NS} ns into the cycle"
+    );
+    let scheduled = s.early_inputs + s.on_time_inputs + s.fallbacks;
+    // Every wait after the first learned samples is scheduled (none found its input at once:
+    // the publisher is a period away).
+    assert!(
+        scheduled >= n - WARM_UP,
+        "{scheduled} scheduled waits: {s:?}"
+    );
+    assert!(
+        s.on_time_inputs * 2 > scheduled,
+        "most inputs come inside the window: {s:?}"
+    );
+}
+
+#[test]
+fn a_late_input_falls_back_to_the_event_wait_and_is_taken() {
+    let (run, _ipc, mut sub, t0) = setup("sched-late");
+    let mut script: Vec<Step> = on_time(0, WARM_UP).collect();
+    script.push(Step::At {
+        seq: WARM_UP,
+        delay_ns: LATE_NS,
+    });
+    script.extend(on_time(WARM_UP + 1, WARM_UP + 20));
+    let n = script.len() as u64;
+    let p = publisher(&run, t0, script);
+    let first = receive(&mut sub, t0, WARM_UP, (n, 0));
+    let before = *sub.stats();
+    let late = sub
+        .wait_latest(Deadline::At(t0 + WARM_UP * PERIOD_NS + DEADLINE_NS))
+        .unwrap();
+    let after = *sub.stats();
+    let rest: Vec<_> = (WARM_UP + 1..n)
+        .map(|k| {
+            sub.wait_latest(Deadline::At(t0 + k * PERIOD_NS + DEADLINE_NS))
+                .unwrap()
+        })
+        .collect();
+    p.join().unwrap();
+    assert_eq!(seqs(&first), (0..WARM_UP).map(Some).collect::<Vec<_>>());
+    assert_eq!(
+        late.map(|s| s.header.seq),
+        Some(WARM_UP),
+        "the late input is taken"
+    );
+    assert_eq!(
+        after.fallbacks,
+        before.fallbacks + 1,
+        "{before:?} → {after:?}"
+    );
+    assert_eq!(after.on_time_inputs, before.on_time_inputs);
+    assert_eq!(seqs(&rest), (WARM_UP + 1..n).map(Some).collect::<Vec<_>>());
+    assert_eq!(sub.stats().seq_gaps, 0);
+}
+
+#[test]
+fn a_missing_input_times_out_at_the_deadline_and_the_next_is_taken() {
+    let (run, _ipc, mut sub, t0) = setup("sched-missing");
+    let mut script: Vec<Step> = on_time(0, WARM_UP).collect();
+    script.push(Step::Skip);
+    script.extend(on_time(WARM_UP + 1, WARM_UP + 20));
+    let n = script.len() as u64;
+    let p = publisher(&run, t0, script);
+    let got = receive(&mut sub, t0, WARM_UP, (n, 0));
+    let before = *sub.stats();
+    let missing = sub
+        .wait_latest(Deadline::At(t0 + WARM_UP * PERIOD_NS + DEADLINE_NS))
+        .unwrap();
+    let after = *sub.stats();
+    let rest = receive_from(&mut sub, t0, WARM_UP + 1, n, 0);
+    p.join().unwrap();
+    assert_eq!(seqs(&got), (0..WARM_UP).map(Some).collect::<Vec<_>>());
+    assert!(missing.is_none(), "nothing was published for the cycle");
+    assert_eq!(
+        after.fallbacks,
+        before.fallbacks + 1,
+        "{before:?} → {after:?}"
+    );
+    assert_eq!(seqs(&rest), (WARM_UP + 1..n).map(Some).collect::<Vec<_>>());
+    // The one skipped sequence number, nothing else.
+    assert_eq!(sub.stats().seq_gaps, 1);
+}
+
+fn receive_from(
+    sub: &mut Subscriber<SensorsRaw>,
+    t0_ns: u64,
+    from: u64,
+    to: u64,
+    shift_ns: u64,
+) -> Vec<Option<SensorsRaw>> {
+    (from..to)
+        .map(|k| {
+            sub.wait_latest(Deadline::At(t0_ns + shift_ns + k * PERIOD_NS + DEADLINE_NS))
+                .unwrap()
+        })
+        .collect()
+}
+
+#[test]
+fn a_restarted_publisher_is_followed_at_its_new_phase() {
+    let (run, _ipc, mut sub, t0) = setup("sched-restart");
+    const SHIFT_NS: u64 = 700_000;
+    let mut script: Vec<Step> = on_time(0, WARM_UP).collect();
+    script.push(Step::Restart { phase_ns: SHIFT_NS });
+    // The new incarnation counts from 0 again.
+    script.extend(on_time(0, 60));
+    let n = script.len() as u64;
+    let p = publisher(&run, t0, script);
+    let got = receive(&mut sub, t0, WARM_UP, (n, 0));
+    // The restart cycle: nothing (its deadline is before the new incarnation's first input).
+    let gap = sub
+        .wait_latest(Deadline::At(t0 + WARM_UP * PERIOD_NS + DEADLINE_NS))
+        .unwrap();
+    let before = *sub.stats();
+    let rest = receive_from(&mut sub, t0, WARM_UP + 1, n, SHIFT_NS);
+    p.join().unwrap();
+    let after = *sub.stats();
+    assert_eq!(seqs(&got), (0..WARM_UP).map(Some).collect::<Vec<_>>());
+    assert!(gap.is_none());
+    assert_eq!(seqs(&rest), (0..60).map(Some).collect::<Vec<_>>());
+    assert_eq!(after.seq_resets, 1);
+    // After the first input of the new phase the windows follow it again.
+    let scheduled = (after.early_inputs + after.on_time_inputs + after.fallbacks)
+        - (before.early_inputs + before.on_time_inputs + before.fallbacks);
+    let on_time = after.on_time_inputs - before.on_time_inputs;
+    assert!(
+        on_time * 2 > scheduled && scheduled >= 50,
+        "after the restart: {on_time} on time of {scheduled} scheduled waits ({after:?})"
+    );
+}
