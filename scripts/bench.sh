@@ -8,13 +8,16 @@
 #   the main job over the emulated CAN bus (`config/sim-can.toml`);
 #   the controller's steps (tuned QP beside Clarabel's defaults);
 #   the main job with the logger off and on;
-#   a timed wait: the iceoryx2 listener's against ppoll.
+#   a timed wait: the iceoryx2 listener's against ppoll;
+#   the physical limit (Σ stage compute + 4 × the raw spin hop) and end-to-end / limit for
+#   the pipeline and main-job runs above.
 #
 #   scripts/bench.sh [OUT_DIR]      (default out/bench; all.txt holds everything)
 #
 # Environment: SAMPLES (ipc round trips, 100000), DURATION (s per pipeline strategy and per
-# main-job run, 10), MAIN_WAITS (main-job strategies, "event hybrid": `spin` needs a CPU per
-# spinning process, four here; on fewer it starves the machine, see the pipeline's spin row).
+# main-job run, 10), MAIN_WAITS (main-job strategies, "event hybrid scheduled": `spin` needs
+# a CPU per spinning process, four here; on fewer it starves the machine, see the pipeline's
+# spin row).
 #
 # Run as root on an idle machine (SCHED_FIFO, mlockall, /dev/cpu_dma_latency; without root
 # they are warned about and skipped), never during a build: compare rows of one run.
@@ -23,7 +26,7 @@ cd "$(dirname "$0")/.."
 out="${1:-out/bench}"
 samples="${SAMPLES:-100000}"
 duration="${DURATION:-10}"
-main_waits="${MAIN_WAITS:-event hybrid}"
+main_waits="${MAIN_WAITS:-event hybrid scheduled}"
 mkdir -p "$out"
 cargo build --release --workspace
 bin=./target/release
@@ -65,10 +68,10 @@ for w in $main_waits; do
     cfg="config/.bench-main-$w.toml"
     spin=""
     [ "$w" = hybrid ] && spin='\nspin_us = 50' # the pipeline bench's window
-    sed "s/^wait = \"event\"/wait = \"$w\"$spin/" config/sim.toml > "$cfg"
+    sed "s/^wait = \"[a-z]*\"/wait = \"$w\"$spin/" config/sim.toml > "$cfg"
     main_job "main-$w" "$cfg"
 done
-main_job main-event-bridge-off config/sim.toml --set bridge.foxglove=off
+main_job main-bridge-off config/sim.toml --set bridge.foxglove=off
 main_job sim-can config/sim-can.toml
 
 section "stance-controller-bench --seconds 8 --repeat 3"
@@ -81,6 +84,15 @@ section "stance-record-bench --duration 8 --rounds 3"
 
 section "stance-wait-bench --timeout-us 100 --waits 2000"
 "$bin/stance-wait-bench" --timeout-us 100 --waits 2000 | tee "$out/wait.txt" | tee -a "$all"
+
+# The physical limit (stage compute + 4 raw spin hops) beside each run's end-to-end latency,
+# from the files above: the live-view-off run is the main job's chain alone.
+limit_args=(--ipc "$out/ipc.json" --controller "$out/controller.json" --pipeline "$out/pipeline.json")
+for w in $main_waits; do limit_args+=(--main "$w=$out/main-$w.json"); done
+limit_args+=(--main "shipped, live view off=$out/main-bridge-off.json")
+section "stance-bench-limit (from the files above)"
+"$bin/stance-bench-limit" "${limit_args[@]}" --json "$out/limit.json" |
+    tee "$out/limit.txt" | tee -a "$all"
 
 echo
 echo "bench.sh: everything in $all"

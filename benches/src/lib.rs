@@ -8,7 +8,9 @@
 //! - `stance-ipc-bench`: two-process round-trip latency, raw iceoryx2 beside stance's `ipc` in
 //!   each wait strategy and a Unix datagram socket pair;
 //! - `stance-pipeline-bench`: the cycle owner plus N relays under the launcher, per wait
-//!   strategy.
+//!   strategy;
+//! - `stance-bench-limit`: the loop's physical limit (stage compute + 4 raw spin hops) from
+//!   the other benches' JSON, with each run's end-to-end latency over it.
 //!
 //! Results are printed as a table and written as JSON; no test asserts a timing.
 

@@ -30,6 +30,9 @@ struct Args {
     json: Option<std::path::PathBuf>,
 }
 
+/// The row of the whole cycle's compute (every cycle, swing and stance).
+const CHAIN_ROW: &str = "chain: fusion+residual+ctrl";
+
 fn law_with(settings: QpSettings, model: &stance_model::Model<5>) -> ControlLaw {
     let mut cfg = LawConfig {
         kind: ControllerKind::IdClfQpEstimated,
@@ -76,6 +79,10 @@ fn main() -> anyhow::Result<()> {
     let mut s_tuned = LatencyStats::new();
     let mut s_defaults = LatencyStats::new();
     let mut s_pd = LatencyStats::new();
+    // The whole chain of one cycle, as the loop runs it: fusion + residual + controller
+    // (tuned). Its percentiles, not the sum of the steps' percentiles, are the compute part
+    // of the loop's physical limit (`stance-bench-limit`).
+    let mut s_chain = LatencyStats::new();
     let (mut fail_tuned, mut fail_defaults, mut qp_cycles) = (0u64, 0u64, 0u64);
     for rep in 0..args.repeat {
         let t_offset = rep as f64 * args.seconds;
@@ -85,7 +92,9 @@ fn main() -> anyhow::Result<()> {
             let t0 = MonotonicClock::now();
             let _ =
                 std::hint::black_box(fusion.step(&model, &raw, raw.header.stamp_ns as f64 * 1e-9));
-            s_fusion.record(MonotonicClock::now() - t0);
+            let dt_fusion = MonotonicClock::now() - t0;
+            s_fusion.record(dt_fusion);
+            let mut chain_ns = dt_fusion;
             if let Some(sample) = ResidualSample::from_state(&r.state) {
                 let mut sample = sample;
                 sample.t += t_offset;
@@ -98,7 +107,9 @@ fn main() -> anyhow::Result<()> {
                     .unwrap_or_else(Applied::zero);
                 let t0 = MonotonicClock::now();
                 let _ = std::hint::black_box(residual.step(&model, &sample, &applied));
-                s_residual.record(MonotonicClock::now() - t0);
+                let dt = MonotonicClock::now() - t0;
+                s_residual.record(dt);
+                chain_ns += dt;
             }
             let stance_qp = r.state.domain == Domain::Stance.to_raw()
                 && r.state.domain_cycles >= tuned.config().qp_after_cycles;
@@ -113,6 +124,9 @@ fn main() -> anyhow::Result<()> {
                 let t0 = MonotonicClock::now();
                 let (_, d) = l.step(&model, &r.state, Some(&r.force));
                 let dt = MonotonicClock::now() - t0;
+                if is_tuned {
+                    chain_ns += dt;
+                }
                 if !stance_qp {
                     if is_tuned {
                         s_pd.record(dt);
@@ -132,6 +146,7 @@ fn main() -> anyhow::Result<()> {
                     fail_defaults += u64::from(failed);
                 }
             }
+            s_chain.record(chain_ns);
         }
     }
     let rows = vec![
@@ -140,6 +155,7 @@ fn main() -> anyhow::Result<()> {
         Row::from_stats("controller step, swing PD", &s_pd),
         Row::from_stats("controller step, QP tuned", &s_tuned),
         Row::from_stats("controller step, QP defaults", &s_defaults),
+        Row::from_stats(CHAIN_ROW, &s_chain),
     ];
     print_table(
         &format!(

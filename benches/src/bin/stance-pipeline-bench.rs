@@ -3,10 +3,13 @@
 //! run. Reports end-to-end latency (command taken − t_k) percentiles, deadline misses and CPU
 //! use per strategy, as a table and as JSON.
 //!
-//! Scheduling: `event` and `hybrid` processes run SCHED_FIFO (owner 90, relays 80); `spin`
-//! processes run under the normal scheduler, because N + 1 busy-polling SCHED_FIFO processes
-//! on fewer CPUs would starve each other (no time slicing at equal FIFO priority) and meet RT
-//! throttling.
+//! `scheduled` uses its default margin and spin window (50 µs each) unless `--scheduled-us`
+//! gives them.
+//!
+//! Scheduling: `event`, `hybrid` and `scheduled` processes run SCHED_FIFO (owner 90, relays
+//! 85, 84, 83, … down the chain); `spin` processes run under the normal scheduler, because
+//! N + 1 busy-polling SCHED_FIFO processes on fewer CPUs would starve each other (no time
+//! slicing at equal FIFO priority) and meet RT throttling.
 //!
 //! `cargo run --release -p stance-benches --bin stance-pipeline-bench -- --duration 10 --json out/pipeline.json`
 
@@ -25,11 +28,15 @@ struct Args {
     #[arg(long, default_value_t = 10.0)]
     duration: f64,
     /// Strategies, comma-separated.
-    #[arg(long, default_value = "event,hybrid,spin")]
+    #[arg(long, default_value = "event,hybrid,scheduled,spin")]
     strategies: String,
     /// Spin window of `hybrid` (µs).
     #[arg(long, default_value_t = 50)]
     spin_us: u64,
+    /// `scheduled`: wake-up margin before the learned arrival and spin past it (µs; the
+    /// configuration's defaults when not given).
+    #[arg(long, num_args = 2, value_names = ["MARGIN_US", "SPIN_US"])]
+    scheduled_us: Option<Vec<u64>>,
     /// Write results as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
@@ -59,10 +66,14 @@ fn main() -> ExitCode {
     }
 }
 
-fn config_text(strategy: &str, relays: usize, spin_us: u64, bin: &Path) -> String {
-    let wait = match strategy {
-        "hybrid" => format!("wait = \"hybrid\"\nspin_us = {spin_us}"),
-        s => format!("wait = \"{s}\""),
+fn config_text(args: &Args, strategy: &str, bin: &Path) -> String {
+    let (relays, spin_us) = (args.relays, args.spin_us);
+    let wait = match (strategy, args.scheduled_us.as_deref()) {
+        ("hybrid", _) => format!("wait = \"hybrid\"\nspin_us = {spin_us}"),
+        ("scheduled", Some([m, s])) => {
+            format!("wait = \"scheduled\"\nmargin_us = {m}\nspin_us = {s}")
+        }
+        (s, _) => format!("wait = \"{s}\""),
     };
     let prio = |p: u8| {
         if strategy == "spin" {
@@ -92,7 +103,10 @@ fn config_text(strategy: &str, relays: usize, spin_us: u64, bin: &Path) -> Strin
             bin.join("stance-bench-relay").display(),
             topic(i),
             topic(i + 1),
-            prio(80),
+            // Descending along the chain, as in the shipped configs (fusion 85, force-est 84,
+            // controller 83): a stage whose input is ready preempts a later one still
+            // waiting, so overlapping `scheduled` spins hand the CPU down the chain.
+            prio(85u8.saturating_sub(i as u8).max(1)),
             wait
         ));
     }
@@ -123,11 +137,11 @@ fn run(args: &Args) -> anyhow::Result<()> {
     let mut rows = Vec::new();
     for strategy in args.strategies.split(',').map(str::trim) {
         anyhow::ensure!(
-            matches!(strategy, "event" | "spin" | "hybrid"),
+            matches!(strategy, "event" | "spin" | "hybrid" | "scheduled"),
             "unknown strategy {strategy:?}"
         );
         let cfg = dir.join(format!("{strategy}.toml"));
-        std::fs::write(&cfg, config_text(strategy, args.relays, args.spin_us, &bin))?;
+        std::fs::write(&cfg, config_text(args, strategy, &bin))?;
         let json = dir.join(format!("{strategy}.json"));
         eprintln!(
             "pipeline bench: {strategy}, {} relays, {} s",
