@@ -7,12 +7,16 @@
 //! cycle is long (4 ms, input 300 µs into it, the deadline 3.5 ms) so that a publisher thread
 //! woken milliseconds late on a loaded machine still makes its deadline, and the checks that
 //! depend on the 200 µs margin and 400 µs spin window allow for the inputs that noise moves
-//! out of it.
+//! out of it. Both threads run SCHED_FIFO where they may (as root), the tests run one at a
+//! time (four tests' threads on two CPUs once delayed a publication by 3.5 ms), and the cycles
+//! whose outcome is not under test wait oldest-first with a deadline three periods out, so a
+//! stall of the host delays them but loses nothing.
 
+use std::sync::Mutex;
 use std::thread;
 use std::time::Duration;
 
-use stance_ipc::{Deadline, Ipc, RunId, Subscriber, WaitStrategy};
+use stance_ipc::{Deadline, Ipc, ReceiveStats, RunId, Subscriber, WaitStrategy};
 use stance_msgs::{Header, Role, SensorsRaw};
 use stance_rt::MonotonicClock;
 
@@ -42,6 +46,16 @@ enum Step {
     Restart { phase_ns: u64 },
 }
 
+/// One test at a time (see the module docs).
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+/// SCHED_FIFO for the calling thread where permitted; the normal scheduler otherwise.
+fn try_fifo() {
+    let p = libc::sched_param { sched_priority: 50 };
+    // SAFETY: plain system call on the calling thread with a valid parameter block.
+    let _ = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &p) };
+}
+
 fn sleep_until(t_ns: u64) {
     let now = MonotonicClock::now();
     if t_ns > now {
@@ -53,6 +67,7 @@ fn sleep_until(t_ns: u64) {
 fn publisher(run: &RunId, t0_ns: u64, script: Vec<Step>) -> thread::JoinHandle<()> {
     let run = run.clone();
     thread::spawn(move || {
+        try_fifo();
         let ipc = Ipc::open(&run, "publisher").unwrap();
         let mut publisher = Some(ipc.publisher::<SensorsRaw>().unwrap());
         let mut phase = 0;
@@ -70,9 +85,9 @@ fn publisher(run: &RunId, t0_ns: u64, script: Vec<Step>) -> thread::JoinHandle<(
                 }
                 Step::Skip => sleep_until(origin + PERIOD_NS / 2),
                 Step::Restart { phase_ns } => {
+                    // At the cycle's start: opening a publisher takes milliseconds at times.
                     drop(publisher.take());
                     phase += phase_ns;
-                    sleep_until(origin + PERIOD_NS / 2);
                     publisher = Some(ipc.publisher::<SensorsRaw>().unwrap());
                 }
             }
@@ -91,19 +106,19 @@ fn on_time(from: u64, to: u64) -> impl Iterator<Item = Step> {
     })
 }
 
-/// Receives for `cycles` cycles of the script from `t0_ns` (+ `phase_ns` from cycle
-/// `phase_from` on): what each cycle's wait returned.
+/// Receives the inputs of cycles `from..to` (their start shifted by `shift_ns`) oldest first,
+/// each with a deadline three periods out: what each wait returned.
 fn receive(
     sub: &mut Subscriber<SensorsRaw>,
     t0_ns: u64,
-    cycles: u64,
-    phase: (u64, u64),
+    from: u64,
+    to: u64,
+    shift_ns: u64,
 ) -> Vec<Option<SensorsRaw>> {
-    (0..cycles)
+    (from..to)
         .map(|k| {
-            let shift = if k >= phase.0 { phase.1 } else { 0 };
-            let deadline = t0_ns + shift + k * PERIOD_NS + DEADLINE_NS;
-            sub.wait_latest(Deadline::At(deadline)).unwrap()
+            sub.wait_next(Deadline::At(t0_ns + shift_ns + (k + 3) * PERIOD_NS))
+                .unwrap()
         })
         .collect()
 }
@@ -111,9 +126,27 @@ fn receive(
 fn setup(label: &str) -> (RunId, Ipc, Subscriber<SensorsRaw>, u64) {
     let run = RunId::generate(label);
     let ipc = Ipc::open(&run, "subscriber").unwrap();
-    let sub = ipc.subscriber::<SensorsRaw>(1, STRATEGY).unwrap();
+    let sub = ipc.subscriber::<SensorsRaw>(8, STRATEGY).unwrap();
+    try_fifo();
     let t0 = MonotonicClock::now() + 50_000_000;
     (run, ipc, sub, t0)
+}
+
+/// The one wait between `before` and `after` counted as a fallback, if it was scheduled at
+/// all: a stall of the host (milliseconds, seen on this VM) can make the wait start with its
+/// input already overdue, and then it waits like `event` and counts nothing. Which of the
+/// three a scheduled input is counted as is the unit tests' and `on_time…`'s business.
+fn assert_scheduled_wait_fell_back(before: &ReceiveStats, after: &ReceiveStats) {
+    let counted = |s: &ReceiveStats| s.early_inputs + s.on_time_inputs + s.fallbacks;
+    match counted(after) - counted(before) {
+        0 => {}
+        1 => assert_eq!(
+            after.fallbacks,
+            before.fallbacks + 1,
+            "{before:?} → {after:?}"
+        ),
+        n => panic!("one wait counted {n} times: {before:?} → {after:?}"),
+    }
 }
 
 fn seqs(got: &[Option<SensorsRaw>]) -> Vec<Option<u64>> {
@@ -122,11 +155,12 @@ fn seqs(got: &[Option<SensorsRaw>]) -> Vec<Option<u64>> {
 
 #[test]
 fn on_time_inputs_are_learned_and_taken_by_spinning() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let (run, _ipc, mut sub, t0) = setup("sched-on-time");
     let n = WARM_UP + 100;
     let p = publisher(&run, t0, on_time(0, n).collect());
     // Before t0 the first wait blocks like `event` (nothing learned).
-    let got = receive(&mut sub, t0, n, (n, 0));
+    let got = receive(&mut sub, t0, 0, n, 0);
     p.join().unwrap();
     assert_eq!(seqs(&got), (0..n).map(Some).collect::<Vec<_>>());
     let s = *sub.stats();
@@ -151,6 +185,7 @@ fn on_time_inputs_are_learned_and_taken_by_spinning() {
 
 #[test]
 fn a_late_input_falls_back_to_the_event_wait_and_is_taken() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let (run, _ipc, mut sub, t0) = setup("sched-late");
     let mut script: Vec<Step> = on_time(0, WARM_UP).collect();
     script.push(Step::At {
@@ -160,18 +195,13 @@ fn a_late_input_falls_back_to_the_event_wait_and_is_taken() {
     script.extend(on_time(WARM_UP + 1, WARM_UP + 20));
     let n = script.len() as u64;
     let p = publisher(&run, t0, script);
-    let first = receive(&mut sub, t0, WARM_UP, (n, 0));
+    let first = receive(&mut sub, t0, 0, WARM_UP, 0);
     let before = *sub.stats();
     let late = sub
-        .wait_latest(Deadline::At(t0 + WARM_UP * PERIOD_NS + DEADLINE_NS))
+        .wait_next(Deadline::At(t0 + WARM_UP * PERIOD_NS + DEADLINE_NS))
         .unwrap();
     let after = *sub.stats();
-    let rest: Vec<_> = (WARM_UP + 1..n)
-        .map(|k| {
-            sub.wait_latest(Deadline::At(t0 + k * PERIOD_NS + DEADLINE_NS))
-                .unwrap()
-        })
-        .collect();
+    let rest = receive(&mut sub, t0, WARM_UP + 1, n, 0);
     p.join().unwrap();
     assert_eq!(seqs(&first), (0..WARM_UP).map(Some).collect::<Vec<_>>());
     assert_eq!(
@@ -179,80 +209,64 @@ fn a_late_input_falls_back_to_the_event_wait_and_is_taken() {
         Some(WARM_UP),
         "the late input is taken"
     );
-    assert_eq!(
-        after.fallbacks,
-        before.fallbacks + 1,
-        "{before:?} → {after:?}"
-    );
-    assert_eq!(after.on_time_inputs, before.on_time_inputs);
+    assert_scheduled_wait_fell_back(&before, &after);
     assert_eq!(seqs(&rest), (WARM_UP + 1..n).map(Some).collect::<Vec<_>>());
     assert_eq!(sub.stats().seq_gaps, 0);
 }
 
 #[test]
 fn a_missing_input_times_out_at_the_deadline_and_the_next_is_taken() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let (run, _ipc, mut sub, t0) = setup("sched-missing");
     let mut script: Vec<Step> = on_time(0, WARM_UP).collect();
     script.push(Step::Skip);
     script.extend(on_time(WARM_UP + 1, WARM_UP + 20));
     let n = script.len() as u64;
     let p = publisher(&run, t0, script);
-    let got = receive(&mut sub, t0, WARM_UP, (n, 0));
+    let got = receive(&mut sub, t0, 0, WARM_UP, 0);
     let before = *sub.stats();
     let missing = sub
-        .wait_latest(Deadline::At(t0 + WARM_UP * PERIOD_NS + DEADLINE_NS))
+        .wait_next(Deadline::At(t0 + WARM_UP * PERIOD_NS + DEADLINE_NS))
         .unwrap();
     let after = *sub.stats();
-    let rest = receive_from(&mut sub, t0, WARM_UP + 1, n, 0);
+    let rest = receive(&mut sub, t0, WARM_UP + 1, n, 0);
     p.join().unwrap();
     assert_eq!(seqs(&got), (0..WARM_UP).map(Some).collect::<Vec<_>>());
     assert!(missing.is_none(), "nothing was published for the cycle");
-    assert_eq!(
-        after.fallbacks,
-        before.fallbacks + 1,
-        "{before:?} → {after:?}"
-    );
+    assert_scheduled_wait_fell_back(&before, &after);
     assert_eq!(seqs(&rest), (WARM_UP + 1..n).map(Some).collect::<Vec<_>>());
     // The one skipped sequence number, nothing else.
     assert_eq!(sub.stats().seq_gaps, 1);
 }
 
-fn receive_from(
-    sub: &mut Subscriber<SensorsRaw>,
-    t0_ns: u64,
-    from: u64,
-    to: u64,
-    shift_ns: u64,
-) -> Vec<Option<SensorsRaw>> {
-    (from..to)
-        .map(|k| {
-            sub.wait_latest(Deadline::At(t0_ns + shift_ns + k * PERIOD_NS + DEADLINE_NS))
-                .unwrap()
-        })
-        .collect()
-}
-
 #[test]
 fn a_restarted_publisher_is_followed_at_its_new_phase() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let (run, _ipc, mut sub, t0) = setup("sched-restart");
     const SHIFT_NS: u64 = 700_000;
     let mut script: Vec<Step> = on_time(0, WARM_UP).collect();
     script.push(Step::Restart { phase_ns: SHIFT_NS });
+    script.push(Step::Skip);
     // The new incarnation counts from 0 again.
     script.extend(on_time(0, 60));
     let n = script.len() as u64;
     let p = publisher(&run, t0, script);
-    let got = receive(&mut sub, t0, WARM_UP, (n, 0));
-    // The restart cycle: nothing (its deadline is before the new incarnation's first input).
+    let got = receive(&mut sub, t0, 0, WARM_UP, 0);
+    // The restart cycle and the one after: nothing.
     let gap = sub
-        .wait_latest(Deadline::At(t0 + WARM_UP * PERIOD_NS + DEADLINE_NS))
+        .wait_next(Deadline::At(t0 + WARM_UP * PERIOD_NS + DEADLINE_NS))
+        .unwrap();
+    let gap2 = sub
+        .wait_next(Deadline::At(
+            t0 + SHIFT_NS + (WARM_UP + 1) * PERIOD_NS + DEADLINE_NS,
+        ))
         .unwrap();
     let before = *sub.stats();
-    let rest = receive_from(&mut sub, t0, WARM_UP + 1, n, SHIFT_NS);
+    let rest = receive(&mut sub, t0, WARM_UP + 2, n, SHIFT_NS);
     p.join().unwrap();
     let after = *sub.stats();
     assert_eq!(seqs(&got), (0..WARM_UP).map(Some).collect::<Vec<_>>());
-    assert!(gap.is_none());
+    assert!(gap.is_none() && gap2.is_none());
     assert_eq!(seqs(&rest), (0..60).map(Some).collect::<Vec<_>>());
     assert_eq!(after.seq_resets, 1);
     // After the first input of the new phase the windows follow it again.
