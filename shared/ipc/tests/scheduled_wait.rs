@@ -9,8 +9,8 @@
 //! depend on the 200 µs margin and 400 µs spin window allow for the inputs that noise moves
 //! out of it. Both threads run SCHED_FIFO where they may (as root), the tests run one at a
 //! time (four tests' threads on two CPUs once delayed a publication by 3.5 ms), and the cycles
-//! whose outcome is not under test wait oldest-first with a deadline three periods out, so a
-//! stall of the host delays them but loses nothing.
+//! whose outcome is not under test wait oldest-first with a deadline a second out, so a stall
+//! of the host delays them but loses nothing.
 
 use std::sync::Mutex;
 use std::thread;
@@ -26,6 +26,9 @@ const MARGIN_NS: u64 = 200_000;
 const SPIN_NS: u64 = 400_000;
 /// Past the spin window (300 + 400 µs) but before the deadline.
 const LATE_NS: u64 = 1_500_000;
+/// The deadline of the waits whose outcome is not under test: host stalls of 10 ms and more
+/// were seen under load.
+const FAR_NS: u64 = 1_000_000_000;
 /// The subscriber's deadline within a cycle.
 const DEADLINE_NS: u64 = 3_500_000;
 
@@ -107,7 +110,7 @@ fn on_time(from: u64, to: u64) -> impl Iterator<Item = Step> {
 }
 
 /// Receives the inputs of cycles `from..to` (their start shifted by `shift_ns`) oldest first,
-/// each with a deadline three periods out: what each wait returned.
+/// each with a deadline a second after its cycle's start: what each wait returned.
 fn receive(
     sub: &mut Subscriber<SensorsRaw>,
     t0_ns: u64,
@@ -117,7 +120,7 @@ fn receive(
 ) -> Vec<Option<SensorsRaw>> {
     (from..to)
         .map(|k| {
-            sub.wait_next(Deadline::At(t0_ns + shift_ns + (k + 3) * PERIOD_NS))
+            sub.wait_next(Deadline::At(t0_ns + shift_ns + k * PERIOD_NS + FAR_NS))
                 .unwrap()
         })
         .collect()
