@@ -122,13 +122,7 @@ fn run(args: &Args) -> anyhow::Result<()> {
     let (log, rec) = FrameLog::open_configured(&can, ctx.ipc.run().as_str())?.unzip();
     let done = match can.backend {
         CanBackend::Virtual => {
-            let bus = VirtualBus::open(
-                &ctx.ipc,
-                &can.bus,
-                Role::CanIo,
-                0,
-                ctx.wait_strategy().for_unclocked_input(),
-            )?;
+            let bus = VirtualBus::open(&ctx.ipc, &can.bus, Role::CanIo, 0, ctx.wait_strategy())?;
             run_with(
                 &mut ctx,
                 LoggingBus::new(bus, rec),

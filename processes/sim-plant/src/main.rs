@@ -270,11 +270,7 @@ fn run_emulated(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> 
     };
     let mut emu = Emulator::new(&can, &emulation, dbc.as_deref(), sim.seed)
         .context("emulating the [can] devices")?;
-    let mut port = CanPort::open(
-        &ctx.ipc,
-        &can.bus,
-        ctx.wait_strategy().for_unclocked_input(),
-    )?;
+    let mut port = CanPort::open(&ctx.ipc, &can.bus, ctx.wait_strategy())?;
     let mut truth_pub = ctx.ipc.publisher::<SimTruth>()?;
     // can-io's cycle numbers, only to number the truth like the direct simulation does (the
     // truth of cycle k is the step that applied cycle k's commands): can-io publishes

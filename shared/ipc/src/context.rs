@@ -98,7 +98,8 @@ impl Ipc {
         self.subscriber_on(T::TOPIC, depth, strategy)
     }
 
-    /// A subscriber of `T` on `topic`.
+    /// A subscriber of `T` on `topic`. A type without a cycle origin (`T::CYCLE_ORIGIN`
+    /// false: CAN frames) waits like `event` where `scheduled` is asked for.
     pub fn subscriber_on<T: Sample>(
         &self,
         topic: &str,
@@ -108,6 +109,11 @@ impl Ipc {
         if depth == 0 || depth > MAX_BUFFER {
             return Err(IpcError::Depth(depth));
         }
+        let strategy = if T::CYCLE_ORIGIN {
+            strategy
+        } else {
+            strategy.for_unclocked_input()
+        };
         let service_name = self.run.service_name(topic);
         let (samples, events) = self.open_services::<T>(&service_name)?;
         let port_err = |port, e: &dyn core::fmt::Debug| IpcError::port(port, &service_name, e);

@@ -43,9 +43,9 @@ impl WaitStrategy {
         !matches!(self, WaitStrategy::Spin)
     }
 
-    /// The strategy for an input without a cycle origin (CAN frames: their headers carry no
-    /// `origin_ns`, so there is no arrival to learn): `scheduled` waits like `event`, the
-    /// others are unchanged.
+    /// The strategy for an input without a cycle origin ([`stance_msgs::Sample::CYCLE_ORIGIN`]
+    /// false: CAN frames), so there is no arrival to learn: `scheduled` waits like `event`,
+    /// the others are unchanged. Applied by [`crate::Ipc::subscriber_on`].
     pub const fn for_unclocked_input(self) -> Self {
         match self {
             WaitStrategy::Scheduled { .. } => WaitStrategy::Event,

@@ -81,6 +81,10 @@ pub mod topic {
 pub trait Sample: Copy + Default + core::fmt::Debug + ZeroCopySend + 'static {
     /// The topic this type is published on (for `can/<bus>` the prefix).
     const TOPIC: &'static str;
+    /// Whether `header.origin_ns` is the start of the cycle the sample belongs to. CAN frames
+    /// carry their send time there instead, so a `scheduled` wait has no arrival within the
+    /// cycle to learn from them and waits like `event`.
+    const CYCLE_ORIGIN: bool = true;
     /// The common header.
     fn header(&self) -> &Header;
     /// The common header, mutable.
@@ -89,8 +93,12 @@ pub trait Sample: Copy + Default + core::fmt::Debug + ZeroCopySend + 'static {
 
 macro_rules! impl_sample {
     ($ty:ty, $topic:expr) => {
+        impl_sample!($ty, $topic, true);
+    };
+    ($ty:ty, $topic:expr, $cycle_origin:expr) => {
         impl $crate::Sample for $ty {
             const TOPIC: &'static str = $topic;
+            const CYCLE_ORIGIN: bool = $cycle_origin;
             fn header(&self) -> &$crate::Header {
                 &self.header
             }
@@ -108,7 +116,7 @@ impl_sample!(Command, topic::COMMAND);
 impl_sample!(ControllerDiag, topic::DIAG_CONTROLLER);
 impl_sample!(SimTruth, topic::SIM_TRUTH);
 impl_sample!(Health, topic::HEALTH);
-impl_sample!(CanFrame, topic::CAN_PREFIX);
+impl_sample!(CanFrame, topic::CAN_PREFIX, false);
 impl_sample!(Ack, topic::ACK);
 
 /// Declares a `u32`-backed wire enumeration with a checked conversion from the raw value and
