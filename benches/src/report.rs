@@ -3,6 +3,10 @@
 use serde::Serialize;
 use stance_rt::LatencyStats;
 
+/// The name of `stance-controller-bench`'s row of one whole cycle's compute (fusion +
+/// residual + controller, every cycle), which `stance-bench-limit` reads back.
+pub const CHAIN_ROW: &str = "chain: fusion+residual+ctrl";
+
 /// Percentiles of one measured series (µs).
 #[derive(Debug, Clone, Serialize)]
 pub struct Row {

@@ -22,6 +22,7 @@ use anyhow::Context;
 use clap::Parser;
 use serde::Serialize;
 use serde_json::Value;
+use stance_benches::report::CHAIN_ROW;
 
 #[derive(Debug, Parser)]
 struct Args {
@@ -44,9 +45,6 @@ struct Args {
     #[arg(long)]
     json: Option<PathBuf>,
 }
-
-/// The chain row of `stance-controller-bench`.
-const CHAIN_ROW: &str = "chain: fusion+residual+ctrl";
 
 #[derive(Debug, Clone, Copy, Serialize, PartialEq)]
 struct Pair {

@@ -6,7 +6,7 @@
 //! `cargo run --release -p stance-benches --bin stance-controller-bench -- --seconds 8`
 
 use clap::Parser;
-use stance_benches::report::{Row, print_table};
+use stance_benches::report::{CHAIN_ROW, Row, print_table};
 use stance_control::law::{ControlLaw, LawConfig};
 use stance_estimate::{
     Applied, Fusion, FusionConfig, ResidualConfig, ResidualEstimator, ResidualSample,
@@ -29,9 +29,6 @@ struct Args {
     #[arg(long)]
     json: Option<std::path::PathBuf>,
 }
-
-/// The row of the whole cycle's compute (every cycle, swing and stance).
-const CHAIN_ROW: &str = "chain: fusion+residual+ctrl";
 
 fn law_with(settings: QpSettings, model: &stance_model::Model<5>) -> ControlLaw {
     let mut cfg = LawConfig {

@@ -62,8 +62,6 @@ pub struct ReceiveStats {
     /// `scheduled` waits whose spin window passed without the input: they blocked until it
     /// came (late) or the deadline (missing).
     pub fallbacks: u64,
-    /// The learned arrival offset after the cycle's start (`scheduled` only, ns).
-    pub arrival_offset_ns: Option<u64>,
 }
 
 /// Receives samples of `T` from one topic of the run.
@@ -122,6 +120,12 @@ impl<T: Sample> Subscriber<T> {
     /// Counters.
     pub const fn stats(&self) -> &ReceiveStats {
         &self.stats
+    }
+
+    /// The learned arrival offset of the input after the cycle's start (`scheduled` only,
+    /// once enough inputs were seen; ns).
+    pub const fn arrival_offset_ns(&self) -> Option<u64> {
+        self.schedule.offset_ns()
     }
 
     /// Publishers connected to the topic now (every process of the run that opened one,
@@ -316,7 +320,6 @@ impl<T: Sample> Subscriber<T> {
         if let WaitStrategy::Scheduled { period_ns, .. } = self.strategy {
             let h = sample.header();
             self.schedule.observe(h.origin_ns, h.publish_ns, period_ns);
-            self.stats.arrival_offset_ns = self.schedule.offset_ns();
         }
     }
 }
@@ -330,7 +333,7 @@ impl<T: Sample> Drop for Subscriber<T> {
             tracing::info!(
                 "{} (scheduled wait): arrival {} after the cycle's start; inputs early {}, on time {}, fallbacks {} (late or missing)",
                 self.topic,
-                s.arrival_offset_ns
+                self.arrival_offset_ns()
                     .map_or("not learned".to_string(), |o| format!(
                         "{:.1} µs",
                         o as f64 / 1e3

@@ -17,7 +17,7 @@ use std::thread;
 use std::time::Duration;
 
 use stance_ipc::{Deadline, Ipc, ReceiveStats, RunId, Subscriber, WaitStrategy};
-use stance_msgs::{Header, Role, SensorsRaw};
+use stance_msgs::{CanFrame, Header, Role, SensorsRaw};
 use stance_rt::MonotonicClock;
 
 const PERIOD_NS: u64 = 4_000_000;
@@ -171,7 +171,7 @@ fn on_time_inputs_are_learned_and_taken_by_spinning() {
     assert_eq!(seqs(&got), (0..n).map(Some).collect::<Vec<_>>());
     let s = *sub.stats();
     assert_eq!(s.seq_gaps, 0);
-    let offset = s.arrival_offset_ns.expect("an offset is learned");
+    let offset = sub.arrival_offset_ns().expect("an offset is learned");
     assert!(
         (ON_TIME_NS..PERIOD_NS).contains(&offset),
         "learned offset {offset} ns, published {ON_TIME_NS} ns into the cycle"
@@ -288,4 +288,16 @@ fn a_restarted_publisher_is_followed_at_its_new_phase() {
         on_time * 2 > scheduled && scheduled >= 20,
         "after the restart: {on_time} on time of {scheduled} scheduled waits ({after:?})"
     );
+}
+
+#[test]
+fn samples_without_a_cycle_origin_wait_like_event() {
+    let run = RunId::generate("sched-can");
+    let ipc = Ipc::open(&run, "subscriber").unwrap();
+    let frames = ipc
+        .subscriber_on::<CanFrame>("can/bus0", 8, STRATEGY)
+        .unwrap();
+    assert_eq!(frames.strategy(), WaitStrategy::Event);
+    let raw = ipc.subscriber::<SensorsRaw>(1, STRATEGY).unwrap();
+    assert_eq!(raw.strategy(), STRATEGY);
 }
