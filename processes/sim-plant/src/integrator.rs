@@ -7,8 +7,8 @@
 //! dF/dδ = n F / δ is ≈ 1.7·10⁶ N/m under 600 N (δ ≈ 0.5 mm), on an effective mass of
 //! ≥ 0.15 kg (the foot rotating about the ankle), ω ≈ 3.4·10³ rad/s; with the default 10
 //! sub-steps per 1 ms cycle (h = 100 µs) ω h ≈ 0.34. The friction's viscous slope
-//! μ F_n / v_ε ≈ 1.8·10⁴ N·s/m on the ≥ 1.5 kg horizontal effective mass at the sole gives
-//! c h / m ≈ 1.2 < 2. Convergence is checked in `tests/walking.rs` (10 vs 40 sub-steps agree
+//! μ F_n / v_ε ≈ 1.8·10⁴ N·s/m is stiffer than this scheme allows on the toe once the heel is
+//! up, so it is made implicit (`contact::implicit_friction`). Convergence is checked in `tests/walking.rs` (10 vs 40 sub-steps agree
 //! within 1 cm / 10 mrad over two strides); raise `sim.substeps` for stiffer terrains. The
 //! joint PD of a controller runs at the cycle rate, not the sub-step rate: its damping must
 //! satisfy d T / I < 1 for the light foot (I ≈ 0.0065 kg·m²). RK4 would cost four model
@@ -18,12 +18,32 @@ use stance_model::{Coords, Kinematics};
 
 use crate::{N, StepError};
 
-/// q̈ from the kinematics at (q, q̇) and the generalized force τ.
-pub fn accelerations(kin: &Kinematics<'_, N>, tau: &Coords<N>) -> Result<Coords<N>, StepError> {
-    let d = kin.mass_matrix();
-    let h = kin.nonlinear_effects().map_err(|_| StepError::Model)?;
-    let chol = d.cholesky().ok_or(StepError::SingularMassMatrix)?;
-    Ok(chol.solve(&(tau - h)))
+/// D(q) factored and H(q, q̇), at one state.
+pub struct Dynamics {
+    chol: nalgebra::Cholesky<f64, nalgebra::Const<N>>,
+    nonlinear: Coords<N>,
+}
+
+impl Dynamics {
+    /// The dynamics at the kinematics' (q, q̇).
+    pub fn at(kin: &Kinematics<'_, N>) -> Result<Self, StepError> {
+        let nonlinear = kin.nonlinear_effects().map_err(|_| StepError::Model)?;
+        let chol = kin
+            .mass_matrix()
+            .cholesky()
+            .ok_or(StepError::SingularMassMatrix)?;
+        Ok(Self { chol, nonlinear })
+    }
+
+    /// q̈ under the generalized force τ.
+    pub fn accelerations(&self, tau: &Coords<N>) -> Coords<N> {
+        self.chol.solve(&(tau - self.nonlinear))
+    }
+
+    /// D⁻¹ x.
+    pub fn solve(&self, x: &Coords<N>) -> Coords<N> {
+        self.chol.solve(x)
+    }
 }
 
 /// One semi-implicit Euler step of length `h` (s).

@@ -14,10 +14,10 @@ use stance_gait::{BuildOptions, GaitReference};
 use stance_model::{Coords, FrameId, Kinematics, Model};
 use stance_msgs::{Domain, Header, Role, SensorsRaw, SimTruth};
 
-use crate::contact::{ContactForces, contact_forces};
+use crate::contact::{ContactForces, contact_forces, implicit_friction};
 use crate::faults::Faults;
 use crate::human::Human;
-use crate::integrator::{accelerations, semi_implicit_euler};
+use crate::integrator::{Dynamics, semi_implicit_euler};
 use crate::sensors::{SensorInput, SensorModel};
 use crate::terrain::{Footprint, Terrain};
 use crate::{N, SetupError, StepError};
@@ -79,6 +79,9 @@ pub struct Plant {
     in_contact: bool,
     /// The human's generalized force averaged over the last cycle's sub-steps.
     interaction_mean: Coords<N>,
+    /// Ground contact's generalized force (J_cᵀλ of heel and toe) averaged over the sub-steps
+    /// of the last stepped cycle.
+    contact_mean: Coords<N>,
     /// The last reading's cycle, the socket's world velocity then (m/s) and the IMU
     /// acceleration it reported (m/s²): the accelerometer reads the mean over its cycle.
     last_sense: Option<(u64, Vector2<f64>, Vector2<f64>)>,
@@ -148,6 +151,7 @@ impl Plant {
             environment: Coords::<N>::zeros(),
             in_contact: false,
             interaction_mean: Coords::<N>::zeros(),
+            contact_mean: Coords::<N>::zeros(),
             last_sense: None,
         };
         // Forces at the initial state, so the first readings are consistent.
@@ -244,6 +248,13 @@ impl Plant {
     /// `sim/truth` samples it at t_k. Read-only, for checking estimators against the truth.
     pub fn interaction_generalized_mean(&self) -> Coords<N> {
         self.interaction_mean
+    }
+
+    /// The ground contact's generalized force (J_cᵀλ of heel and toe) averaged over the last
+    /// stepped cycle's sub-steps, where `sim/truth` samples it at t_k. Read-only, for checking
+    /// the truth and estimators.
+    pub fn contact_generalized_mean(&self) -> Coords<N> {
+        self.contact_mean
     }
 
     /// Per joint (knee, ankle): whether its emulated drive is off the bus now (a
@@ -355,13 +366,14 @@ impl Plant {
         let h = self.period_s() / f64::from(self.substeps);
         let mut environment = Coords::<N>::zeros();
         let mut interaction_sum = Coords::<N>::zeros();
+        let mut contact_sum = Coords::<N>::zeros();
         for i in 0..self.substeps {
             let t = t0 + f64::from(i) * h;
             let kin = self
                 .model
                 .kinematics(&self.q, &self.qd)
                 .map_err(|_| StepError::Model)?;
-            let (contact, interaction) = Self::forces(
+            let (mut contact, interaction) = Self::forces(
                 &mut self.human,
                 &self.terrain,
                 &mut self.footprints,
@@ -382,9 +394,12 @@ impl Plant {
                 };
                 tau[3 + j] += motor[j] + disturbance[j] + stop - JOINT_VISCOUS * vj;
             }
-            let qdd = accelerations(&kin, &tau)?;
+            let dynamics = Dynamics::at(&kin)?;
+            let mut qdd = dynamics.accelerations(&tau);
+            tau += implicit_friction(&mut contact, |x| dynamics.solve(x), &mut qdd, h);
             environment += tau - interaction.joint;
             interaction_sum += interaction.joint;
+            contact_sum += contact.generalized;
             for j in 0..2 {
                 environment[3 + j] -= motor[j];
             }
@@ -409,6 +424,7 @@ impl Plant {
         }
         self.environment = environment / f64::from(self.substeps);
         self.interaction_mean = interaction_sum / f64::from(self.substeps);
+        self.contact_mean = contact_sum / f64::from(self.substeps);
         self.motor = motor;
         self.k += 1;
         Ok(&self.truth)

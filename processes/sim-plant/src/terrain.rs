@@ -56,6 +56,19 @@ impl Terrain {
         -p.friction * normal * (v / p.friction_velocity).tanh()
     }
 
+    /// The friction's viscous slope −∂f/∂v (N·s/m, ≥ 0) at normal force `normal` and sliding
+    /// velocity `v`: μ F_n sech²(v / v_ε) / v_ε.
+    pub fn friction_slope(&self, normal: f64, v: f64) -> f64 {
+        let p = &self.params;
+        let c = (v / p.friction_velocity).cosh();
+        p.friction * normal / (p.friction_velocity * c * c)
+    }
+
+    /// The Coulomb bound μ F_n (N) of the friction at normal force `normal`.
+    pub fn friction_limit(&self, normal: f64) -> f64 {
+        self.params.friction * normal
+    }
+
     /// Static penetration (m) under a steady normal load (N): δ = (F / k)^(1/n).
     pub fn static_depth(&self, load: f64) -> f64 {
         let p = &self.params;

@@ -325,3 +325,47 @@ fn the_accelerometer_reads_the_mean_acceleration_of_its_cycle() {
         );
     }
 }
+
+/// The ground's force sampled at t_k (what `sim/truth` carries) is the force of the cycle: it
+/// agrees with the cycle's sub-step mean in stance (away from the first cycles after a
+/// touchdown, where the stiff contact rises by hundreds of N within one cycle). A friction
+/// that alternates between its ±μF_n bounds from one sub-step to the next (an explicit viscous
+/// slope too stiff for the light foot) makes the sample tens of times the mean.
+#[test]
+fn the_sampled_ground_force_is_the_cycles_force_in_stance() {
+    for terrain in [TerrainKind::Rigid, TerrainKind::Sand] {
+        let mut cfg = walking();
+        cfg.terrain = terrain;
+        let mut p = plant(&cfg);
+        let pd = PdHarness::new();
+        let (mut sq, mut n, mut worst) = ([0.0f64; 3], 0usize, [0.0f64; 3]);
+        let mut stance_cycles = 0;
+        for _ in 0..8000 {
+            p.sense().unwrap();
+            let tau = pd.torque(&p);
+            let t = *p.step(tau).unwrap();
+            if t.domain != Domain::Stance.to_raw() {
+                stance_cycles = 0;
+                continue;
+            }
+            stance_cycles += 1;
+            if stance_cycles <= 20 {
+                continue;
+            }
+            let mean = p.contact_generalized_mean();
+            for (i, r) in [0usize, 1, 2].into_iter().enumerate() {
+                let e = t.contact_joint[r] - mean[r];
+                sq[i] += e * e;
+                worst[i] = worst[i].max(e.abs());
+            }
+            n += 1;
+        }
+        let rms = sq.map(|s| (s / n as f64).sqrt());
+        eprintln!("{terrain:?}: {n} cycles, sampled − mean RMS {rms:?}, worst {worst:?}");
+        assert!(n > 1000, "{terrain:?}: {n} stance cycles");
+        assert!(
+            rms[0] < 10.0 && rms[1] < 20.0 && rms[2] < 10.0,
+            "{terrain:?}: ground force at t_k − cycle mean RMS (x N, z N, pitch N·m) {rms:?}"
+        );
+    }
+}
