@@ -8,6 +8,7 @@ use stance_config::HumanConfig;
 use stance_gait::{DesiredOutput, Phase};
 use stance_model::{Coords, Model};
 use stance_sim_plant::contact::ContactForces;
+use stance_sim_plant::human::walk::PIVOT_BLEND_M;
 use stance_sim_plant::human::{WalkHuman, WalkPhase};
 
 fn human() -> (WalkHuman, Model<5>, stance_gait::GaitReference) {
@@ -56,21 +57,39 @@ fn the_stance_target_is_the_reference_posture_on_the_stance_foot() {
             tau.tau_raw
         );
         // The anchor at x = 0: the lower contact point is on the ground, the heel at 0 when
-        // the foot rolls over it (or is flat), the toe a sole ahead when it rolls over that.
+        // the foot rolls over it, the toe a sole ahead when it rolls over that; a foot near
+        // flat (heel and toe within PIVOT_BLEND_M) rests on both: the ground between them.
         let (ph, pt) = (
             model.frame_pose(&q, heel).unwrap(),
             model.frame_pose(&q, toe).unwrap(),
         );
-        assert!(
-            ph.z.min(pt.z).abs() < 1e-9,
-            "σ {sigma}: heel {} toe {}",
-            ph.z,
-            pt.z
-        );
-        if ph.z <= pt.z {
-            assert!(ph.x.abs() < 1e-9, "σ {sigma}: heel at {}", ph.x);
+        if (ph.z - pt.z).abs() >= PIVOT_BLEND_M {
+            assert!(
+                ph.z.min(pt.z).abs() < 1e-9,
+                "σ {sigma}: heel {} toe {}",
+                ph.z,
+                pt.z
+            );
+            if ph.z <= pt.z {
+                assert!(ph.x.abs() < 1e-9, "σ {sigma}: heel at {}", ph.x);
+            } else {
+                assert!((pt.x - sole).abs() < 1e-9, "σ {sigma}: toe at {}", pt.x);
+            }
         } else {
-            assert!((pt.x - sole).abs() < 1e-9, "σ {sigma}: toe at {}", pt.x);
+            assert!(
+                ph.z.min(pt.z) <= 1e-9 && ph.z.max(pt.z) >= -1e-9,
+                "σ {sigma}: heel {} toe {} do not straddle the ground",
+                ph.z,
+                pt.z
+            );
+            // The anchor between the heel's place and the toe's a sole behind it.
+            let (a, b) = (ph.x, pt.x - sole);
+            assert!(
+                a.min(b) <= 1e-9 && a.max(b) >= -1e-9,
+                "σ {sigma}: heel at {}, toe at {} (sole {sole})",
+                ph.x,
+                pt.x
+            );
         }
         // The hip only moves forward over the foot.
         assert!(x > last_x, "σ {sigma}");
@@ -83,6 +102,32 @@ fn the_stance_target_is_the_reference_posture_on_the_stance_foot() {
     };
     assert!(model.frame_pose(&q(0.0), heel).unwrap().angle > 0.2);
     assert!(model.frame_pose(&q(1.0), heel).unwrap().angle < -0.5);
+}
+
+/// The hip's target height has no kink where the reference's foot angle changes sign (the
+/// pivot moving between heel and toe): its slope over σ changes gradually. With a hard switch
+/// between the pivots its slope jumped by 0.08 m per unit σ from one 1/400 of stance to the
+/// next (0.13 m/s at the walking rate, 130 N through the human's z damping).
+#[test]
+fn the_hip_height_target_has_no_kink_at_the_pivot_switch() {
+    let (h, _, _) = human();
+    let n = 400;
+    let z = |i: usize| h.stance_posture(i as f64 / n as f64)[1];
+    let slope = |i: usize| (z(i + 1) - z(i)) * n as f64;
+    let mut worst = (0.0f64, 0.0);
+    // Away from heel strike and toe-off, where the reference itself bends fastest.
+    for i in n / 20..n - n / 20 {
+        let jump = (slope(i + 1) - slope(i)).abs();
+        if jump > worst.0 {
+            worst = (jump, i as f64 / n as f64);
+        }
+    }
+    assert!(
+        worst.0 < 0.04,
+        "the hip height's slope jumps by {:.4} m at σ {:.4}",
+        worst.0,
+        worst.1
+    );
 }
 
 /// The human's stance phase is where the hip is over the foot: a leg held still does not get

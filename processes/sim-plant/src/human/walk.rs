@@ -7,7 +7,8 @@
 //! hip-over-ankle distance is the phase variable's θ(σ) = θ⁺ + σ (θ⁻ − θ⁺), so the phase the
 //! controller measures on the target posture is σ itself; the foot angle follows,
 //! φ = p − knee + ankle, and forward kinematics from the foot's pivot on the ground (the heel
-//! while φ > 0, the toe while φ < 0; the same pose when flat) gives the hip. σ is read off
+//! while φ > 0, the toe while φ < 0; near flat, heel and toe within 10 mm of each other, a
+//! smooth blend of the two, the foot resting on both) gives the hip. σ is read off
 //! the leg's state, not a clock: it is where the hip is, horizontally, over the stance foot
 //! (the inverse of the target's hip x). The human pushes forward with damping toward its
 //! push speed, D_x (v_p − ẋ), and pulls z and pitch toward the target at σ with the
@@ -204,6 +205,20 @@ fn pitch_for(kind: PhaseKind, theta: f64, knee: f64) -> Result<f64, HumanSetupEr
     }
 }
 
+/// Heel and toe heights (m) this close count as a flat foot resting on both.
+pub const PIVOT_BLEND_M: f64 = 0.010;
+
+/// How much of the stance target's pivot is the toe (0: the heel, 1: the toe) when the heel
+/// is `heel_above_toe` (m) higher than the toe: the lower point, blended smoothly (C¹) over
+/// ±[`PIVOT_BLEND_M`]. The reference's foot angle wobbles within ±0.03 rad around flat
+/// through mid-stance (σ ≈ 0.2–0.65) and crosses zero three times; with a hard switch each
+/// crossing stepped the hip's target height rate by 0.1–0.2 m/s, which the human's z damping
+/// turned into 100–230 N steps of its force on the leg.
+fn toe_share(heel_above_toe: f64) -> f64 {
+    let b = ((heel_above_toe / PIVOT_BLEND_M + 1.0) / 2.0).clamp(0.0, 1.0);
+    b * b * (3.0 - 2.0 * b)
+}
+
 impl WalkHuman {
     /// Builds the human's gait from the prosthesis reference, the model's foot and the gait
     /// data's swing hip shape.
@@ -232,13 +247,13 @@ impl WalkHuman {
             let q = Coords::<N>::from([0.0, 0.0, p, knee, ankle]);
             let (h, t) = (pose(&q, heel)?, pose(&q, toe)?);
             // The lower of heel and toe is the pivot; the toe sits `sole` ahead of the
-            // anchor (the heel's place with the foot flat).
-            let (px, pz, ahead) = if h.z <= t.z {
-                (h.x, h.z, 0.0)
-            } else {
-                (t.x, t.z, sole)
-            };
-            rows.push([ahead - px, -pz, p, knee, ankle]);
+            // anchor (the heel's place with the foot flat). Near flat the foot rests on both
+            // (`toe_share`): a hard switch put a kink in the hip's height at every sign change
+            // of the foot angle.
+            let w = toe_share(h.z - t.z);
+            let x = (1.0 - w) * -h.x + w * (sole - t.x);
+            let pz = (1.0 - w) * h.z + w * t.z;
+            rows.push([x, -pz, p, knee, ankle]);
         }
         let col = |c: usize| {
             Table::sample(SAMPLES, |u| {
