@@ -596,10 +596,13 @@ fn print_recovery(rows: &[CompareRow]) {
         "  off: |true knee − desired| at the heel strike after the pushed swing; first <1°: time from that heel strike until"
     );
     println!(
-        "  the error first came within 1°; stays <1°: seeds whose knee then stayed within 1° to the end of that stance, from:"
+        "  the error first came within 1°; stays <1°: seeds whose knee then stayed within 1° to the end of that stance (the"
     );
     println!(
-        "  the time from the heel strike on which it did (over those seeds; — when none did)."
+        "  true toe-off, or the controller's switch to swing if that came first: from it the desired is the swing reference's),"
+    );
+    println!(
+        "  from: the time from the heel strike on which it did (over those seeds; — when none did)."
     );
 }
 

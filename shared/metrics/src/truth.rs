@@ -108,7 +108,10 @@ pub struct Recovery {
     pub first_inside_s: Option<f64>,
     /// From the heel strike to the first cycle from which the error stays below
     /// [`RECOVERY_BAND_RAD`] to the end of the stance (s); `None` when it was still outside
-    /// at the stance's end (or the run ended first).
+    /// at the stance's end (or the run ended first). The stance ends for this at the true
+    /// toe-off or when the controller leaves stance, whichever is first: from its switch to
+    /// swing the desired is the swing reference's, and what the knee does against it in the
+    /// last cycles of true stance is not the stance law's recovery.
     pub settle_s: Option<f64>,
     /// The stance's length (s; to the end of the run when it ended in stance).
     pub stance_s: f64,
@@ -130,6 +133,21 @@ struct RecoveryWatch {
     last_above: Option<u64>,
     first_inside: Option<u64>,
     last_seq: Option<u64>,
+    /// First watched cycle the controller ran in stance.
+    controller_stance: Option<u64>,
+    /// First watched cycle after that one the controller ran outside stance.
+    controller_left: Option<u64>,
+}
+
+/// Notes the controller's domain in watched cycle `seq` and says whether the controller has
+/// left stance by then (a cycle the recovery no longer counts).
+fn controller_left_stance(w: &mut RecoveryWatch, seq: u64, stance: bool) -> bool {
+    if stance {
+        w.controller_stance = Some(w.controller_stance.map_or(seq, |s| s.min(seq)));
+    } else if w.controller_stance.is_some_and(|s| seq > s) {
+        w.controller_left = Some(w.controller_left.map_or(seq, |l| l.min(seq)));
+    }
+    w.controller_left.is_some_and(|l| seq >= l)
 }
 
 /// The parts of a truth sample the pairing keeps.
@@ -150,6 +168,8 @@ struct DiagLite {
     seq: u64,
     desired: [f64; N_JOINTS],
     external: [f64; N_DOF],
+    /// The controller ran its stance law (its fused domain was stance).
+    stance: bool,
 }
 
 /// The accumulator.
@@ -257,6 +277,8 @@ impl TruthMetrics {
                         last_above: None,
                         first_inside: None,
                         last_seq: None,
+                        controller_stance: None,
+                        controller_left: None,
                     });
                 }
             }
@@ -354,6 +376,7 @@ impl TruthMetrics {
             seq,
             desired: d.desired,
             external: d.external_force,
+            stance: d.domain == Domain::Stance.to_raw(),
         };
         self.diags[slot(seq)] = Some(lite);
         if let Some(t) = self.truths[slot(seq)].filter(|t| t.seq == seq) {
@@ -385,6 +408,7 @@ impl TruthMetrics {
             && let Some(w) = self.recovery.as_mut()
             && t.seq >= w.start_seq
             && w.end_seq.is_none_or(|e| t.seq < e)
+            && !controller_left_stance(w, t.seq, d.stance)
         {
             let e = (t.joints[0] - d.desired[0]).abs();
             if e.is_finite() {
@@ -572,6 +596,16 @@ mod tests {
     /// A walk of stance 0–4, swing 5–9 (toe-off at 5 ms), stance 10–29, swing 30–39 with
     /// the recovery window `window`; the true knee − desired is `error(seq)`.
     fn recovery_walk(window: (f64, f64), error: impl Fn(u64) -> f64) -> Option<Recovery> {
+        recovery_walk_with(window, error, |_| None)
+    }
+
+    /// [`recovery_walk`] with the controller's domain of cycle k given (`None`: unknown, as
+    /// a diagnostic without one).
+    fn recovery_walk_with(
+        window: (f64, f64),
+        error: impl Fn(u64) -> f64,
+        controller: impl Fn(u64) -> Option<Domain>,
+    ) -> Option<Recovery> {
         let settings = WalkSettings {
             recovery_window_s: Some(window),
             ..WalkSettings::default()
@@ -589,6 +623,7 @@ mod tests {
             d.header.seq = k;
             d.header.stamp_ns = k * 1_000_000;
             d.desired = [0.0, 0.0];
+            d.domain = controller(k).map_or(0, Domain::to_raw);
             m.push_truth(&t);
             m.push_diag(&d);
         }
@@ -631,6 +666,26 @@ mod tests {
             recovery_walk((0.005, 1.0), calm).unwrap().settle_s,
             Some(0.0)
         );
+        // The controller in stance from 12 and in swing from 28, two cycles before the true
+        // toe-off: a blip against the swing desired in those two cycles does not count, one
+        // before them does.
+        let controller = |k: u64| {
+            Some(if (12..28).contains(&k) {
+                Domain::Stance
+            } else {
+                Domain::Swing
+            })
+        };
+        let swing_blip = |k: u64| if k == 28 { 0.03 } else { falling(k) };
+        let r = recovery_walk_with((0.005, 1.0), swing_blip, controller).unwrap();
+        assert!((r.settle_s.unwrap() - 0.009).abs() < 1e-12, "{r:?}");
+        assert!(
+            (r.stance_s - 0.020).abs() < 1e-12,
+            "the stance is the true one"
+        );
+        let stance_blip = |k: u64| if k == 27 { 0.03 } else { falling(k) };
+        let r = recovery_walk_with((0.005, 1.0), stance_blip, controller).unwrap();
+        assert_eq!(r.settle_s, None);
         // The first toe-off in the window is at 30 ms, with no heel strike after it; none in
         // [0, 5 ms): nothing watched.
         assert_eq!(recovery_walk((0.006, 1.0), falling), None);
