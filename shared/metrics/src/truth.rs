@@ -94,7 +94,10 @@ pub struct TruthWalk {
     pub recovery: Option<Recovery>,
 }
 
-/// How the knee came back to its reference in the stance that started off it.
+/// How the knee came back to its reference in the stance that started off it. Its cycles run
+/// from the true heel strike to the true toe-off or to the controller's switch to swing,
+/// whichever is first: from the switch the desired is the swing reference's, and what the knee
+/// does against it in the last cycles of true stance is not the stance law's recovery.
 #[derive(Debug, Clone, Copy, Default, Serialize, PartialEq)]
 pub struct Recovery {
     /// The heel strike that ended the pushed swing (s of simulated time).
@@ -108,10 +111,7 @@ pub struct Recovery {
     pub first_inside_s: Option<f64>,
     /// From the heel strike to the first cycle from which the error stays below
     /// [`RECOVERY_BAND_RAD`] to the end of the stance (s); `None` when it was still outside
-    /// at the stance's end (or the run ended first). The stance ends for this at the true
-    /// toe-off or when the controller leaves stance, whichever is first: from its switch to
-    /// swing the desired is the swing reference's, and what the knee does against it in the
-    /// last cycles of true stance is not the stance law's recovery.
+    /// at the stance's end (or the run ended first).
     pub settle_s: Option<f64>,
     /// The stance's length (s; to the end of the run when it ended in stance).
     pub stance_s: f64,
@@ -121,34 +121,20 @@ pub struct Recovery {
 pub const RECOVERY_BAND_RAD: f64 = 1.0 * core::f64::consts::PI / 180.0;
 
 /// The stance being watched for the recovery.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 struct RecoveryWatch {
     heel_strike_seq: u64,
     /// First watched seq (the heel strike's).
     start_seq: u64,
     /// First seq of the swing after it, once seen.
     end_seq: Option<u64>,
-    initial: Option<f64>,
-    peak: f64,
-    last_above: Option<u64>,
-    first_inside: Option<u64>,
-    last_seq: Option<u64>,
-    /// First watched cycle the controller ran in stance.
-    controller_stance: Option<u64>,
-    /// First watched cycle after that one the controller ran outside stance.
-    controller_left: Option<u64>,
+    /// (seq, |true knee − desired| in rad, the controller's domain) of each watched cycle, in
+    /// the order they paired (not always seq order: kept and sorted at the end).
+    cycles: Vec<(u64, f64, Option<Domain>)>,
 }
 
-/// Notes the controller's domain in watched cycle `seq` and says whether the controller has
-/// left stance by then (a cycle the recovery no longer counts).
-fn controller_left_stance(w: &mut RecoveryWatch, seq: u64, stance: bool) -> bool {
-    if stance {
-        w.controller_stance = Some(w.controller_stance.map_or(seq, |s| s.min(seq)));
-    } else if w.controller_stance.is_some_and(|s| seq > s) {
-        w.controller_left = Some(w.controller_left.map_or(seq, |l| l.min(seq)));
-    }
-    w.controller_left.is_some_and(|l| seq >= l)
-}
+/// At most this many watched cycles are kept (60 s at 1 kHz; a stance is under 1 s).
+const RECOVERY_MAX_CYCLES: usize = 60_000;
 
 /// The parts of a truth sample the pairing keeps.
 #[derive(Debug, Clone, Copy)]
@@ -168,8 +154,8 @@ struct DiagLite {
     seq: u64,
     desired: [f64; N_JOINTS],
     external: [f64; N_DOF],
-    /// The controller ran its stance law (its fused domain was stance).
-    stance: bool,
+    /// The controller's domain (its fused one).
+    domain: Option<Domain>,
 }
 
 /// The accumulator.
@@ -272,13 +258,7 @@ impl TruthMetrics {
                         heel_strike_seq: seq,
                         start_seq: seq,
                         end_seq: None,
-                        initial: None,
-                        peak: 0.0,
-                        last_above: None,
-                        first_inside: None,
-                        last_seq: None,
-                        controller_stance: None,
-                        controller_left: None,
+                        cycles: Vec::new(),
                     });
                 }
             }
@@ -376,7 +356,7 @@ impl TruthMetrics {
             seq,
             desired: d.desired,
             external: d.external_force,
-            stance: d.domain == Domain::Stance.to_raw(),
+            domain: Domain::from_raw(d.domain),
         };
         self.diags[slot(seq)] = Some(lite);
         if let Some(t) = self.truths[slot(seq)].filter(|t| t.seq == seq) {
@@ -408,20 +388,11 @@ impl TruthMetrics {
             && let Some(w) = self.recovery.as_mut()
             && t.seq >= w.start_seq
             && w.end_seq.is_none_or(|e| t.seq < e)
-            && !controller_left_stance(w, t.seq, d.stance)
+            && w.cycles.len() < RECOVERY_MAX_CYCLES
         {
             let e = (t.joints[0] - d.desired[0]).abs();
             if e.is_finite() {
-                if w.initial.is_none() {
-                    w.initial = Some(e);
-                }
-                w.peak = w.peak.max(e);
-                if e >= RECOVERY_BAND_RAD {
-                    w.last_above = w.last_above.max(Some(t.seq));
-                } else {
-                    w.first_inside = Some(w.first_inside.map_or(t.seq, |f| f.min(t.seq)));
-                }
-                w.last_seq = w.last_seq.max(Some(t.seq));
+                w.cycles.push((t.seq, e, d.domain));
             }
         }
         // NaN when no QP solution was used (PD, fallback, the first cycles of stance).
@@ -439,16 +410,35 @@ impl TruthMetrics {
     fn recovery_of(&self, w: &RecoveryWatch) -> Recovery {
         let p = self.settings.period_s;
         let end = w.end_seq.or(self.last_truth_seq.map(|s| s + 1));
-        // Settled when the last watched cycle is inside the band; from the cycle after the
+        let mut cycles = w.cycles.clone();
+        cycles.sort_by_key(|c| c.0);
+        cycles.dedup_by_key(|c| c.0);
+        // The controller's switch to swing after its first stance cycle ends the count.
+        let stance_from = cycles
+            .iter()
+            .find(|c| c.2 == Some(Domain::Stance))
+            .map(|c| c.0);
+        let left = stance_from.and_then(|s| {
+            cycles
+                .iter()
+                .find(|c| c.0 > s && c.2 == Some(Domain::Swing))
+                .map(|c| c.0)
+        });
+        cycles.retain(|c| left.is_none_or(|l| c.0 < l));
+        let outside = |c: &&(u64, f64, Option<Domain>)| c.1 >= RECOVERY_BAND_RAD;
+        let last_above = cycles.iter().rev().find(outside).map(|c| c.0);
+        let first_inside = cycles.iter().find(|c| !outside(c)).map(|c| c.0);
+        let last_seq = cycles.last().map(|c| c.0);
+        // Settled when the last counted cycle is inside the band; from the cycle after the
         // last one outside it (the first watched one when none was).
-        let settled = w.last_seq.is_some() && w.last_above != w.last_seq && w.end_seq.is_some();
+        let settled = last_seq.is_some() && last_above != last_seq && w.end_seq.is_some();
         Recovery {
             heel_strike_s: w.heel_strike_seq as f64 * p,
-            initial_error: w.initial.unwrap_or(f64::NAN),
-            peak_error: w.peak,
-            first_inside_s: w.first_inside.map(|f| (f - w.start_seq) as f64 * p),
+            initial_error: cycles.first().map_or(f64::NAN, |c| c.1),
+            peak_error: cycles.iter().fold(0.0, |m, c| m.max(c.1)),
+            first_inside_s: first_inside.map(|f| (f - w.start_seq) as f64 * p),
             settle_s: settled
-                .then(|| (w.last_above.map_or(w.start_seq, |a| a + 1) - w.start_seq) as f64 * p),
+                .then(|| (last_above.map_or(w.start_seq, |a| a + 1) - w.start_seq) as f64 * p),
             stance_s: end.map_or(f64::NAN, |e| e.saturating_sub(w.start_seq) as f64 * p),
         }
     }
@@ -490,7 +480,7 @@ impl TruthMetrics {
                 self.fused_pitch_max
             },
             fused_pitch_rms: self.fused_pitch.rms(),
-            recovery: self.recovery.map(|w| self.recovery_of(&w)),
+            recovery: self.recovery.as_ref().map(|w| self.recovery_of(w)),
             stance_external_force: ForceFit {
                 samples: self.external[0].n,
                 rmse: core::array::from_fn(|i| self.external[i].rmse()),
@@ -606,11 +596,23 @@ mod tests {
         error: impl Fn(u64) -> f64,
         controller: impl Fn(u64) -> Option<Domain>,
     ) -> Option<Recovery> {
+        recovery_walk_ordered(window, error, controller, false)
+    }
+
+    /// [`recovery_walk_with`], the diagnostics pushed after every truth sample, newest first
+    /// when `reversed` (each pairs with its truth as it arrives).
+    fn recovery_walk_ordered(
+        window: (f64, f64),
+        error: impl Fn(u64) -> f64,
+        controller: impl Fn(u64) -> Option<Domain>,
+        reversed: bool,
+    ) -> Option<Recovery> {
         let settings = WalkSettings {
             recovery_window_s: Some(window),
             ..WalkSettings::default()
         };
         let mut m = TruthMetrics::new(settings, 0);
+        let mut diags = Vec::new();
         for k in 0..40u64 {
             let domain = if (5..10).contains(&k) || k >= 30 {
                 Domain::Swing
@@ -625,7 +627,14 @@ mod tests {
             d.desired = [0.0, 0.0];
             d.domain = controller(k).map_or(0, Domain::to_raw);
             m.push_truth(&t);
-            m.push_diag(&d);
+            if reversed {
+                diags.push(d);
+            } else {
+                m.push_diag(&d);
+            }
+        }
+        for d in diags.iter().rev() {
+            m.push_diag(d);
         }
         m.summary().recovery
     }
@@ -686,6 +695,19 @@ mod tests {
         let stance_blip = |k: u64| if k == 27 { 0.03 } else { falling(k) };
         let r = recovery_walk_with((0.005, 1.0), stance_blip, controller).unwrap();
         assert_eq!(r.settle_s, None);
+        // The same, the diagnostics pairing newest first.
+        let r = recovery_walk_ordered((0.005, 1.0), swing_blip, controller, true).unwrap();
+        assert!((r.settle_s.unwrap() - 0.009).abs() < 1e-12, "{r:?}");
+        assert!((r.initial_error - 0.17).abs() < 1e-12, "{r:?}");
+        let r = recovery_walk_ordered((0.005, 1.0), stance_blip, controller, true).unwrap();
+        assert_eq!(r.settle_s, None);
+        // An unknown domain after stance does not end the count.
+        let unknown_late = |k: u64| if k >= 28 { None } else { controller(k) };
+        let r = recovery_walk_with((0.005, 1.0), swing_blip, unknown_late).unwrap();
+        assert!(
+            (r.settle_s.unwrap() - 0.019).abs() < 1e-12,
+            "the blip at 28 counts: settled from 29, {r:?}"
+        );
         // The first toe-off in the window is at 30 ms, with no heel strike after it; none in
         // [0, 5 ms): nothing watched.
         assert_eq!(recovery_walk((0.006, 1.0), falling), None);
