@@ -11,7 +11,7 @@
 //! heel strike).
 //!
 //! Friction is implicit in the sub-step ([`implicit_friction`]): its viscous slope
-//! μ F_n / v_ε (1.6·10⁴ N·s/m under 600 N on the rigid floor) on the toe's horizontal effective
+//! μ F_n / v_ε (1.8·10⁴ N·s/m under 600 N on the rigid floor) on the toe's horizontal effective
 //! mass once the heel is up (well under 1.6 kg: the foot turns about the ankle) gives
 //! c h / m > 2 at h = 100 µs, where an explicit friction alternates between ±μ F_n from one
 //! sub-step to the next: the cycle's mean force stays right, but its value at t_k — the

@@ -76,9 +76,17 @@ fn the_stance_target_is_the_reference_posture_on_the_stance_foot() {
                 assert!((pt.x - sole).abs() < 1e-9, "σ {sigma}: toe at {}", pt.x);
             }
         } else {
+            // Between them, and the lower one never deeper than a tenth of the blend width
+            // (a smoothstep blend of heights at most PIVOT_BLEND_M apart).
             assert!(
                 ph.z.min(pt.z) <= 1e-9 && ph.z.max(pt.z) >= -1e-9,
                 "σ {sigma}: heel {} toe {} do not straddle the ground",
+                ph.z,
+                pt.z
+            );
+            assert!(
+                ph.z.min(pt.z) > -0.1 * PIVOT_BLEND_M,
+                "σ {sigma}: heel {} toe {}: the lower point is sunk",
                 ph.z,
                 pt.z
             );
@@ -106,7 +114,7 @@ fn the_stance_target_is_the_reference_posture_on_the_stance_foot() {
 
 /// The hip's target height has no kink where the reference's foot angle changes sign (the
 /// pivot moving between heel and toe): its slope over σ changes gradually. With a hard switch
-/// between the pivots its slope jumped by 0.08 m per unit σ from one 1/400 of stance to the
+/// between the pivots its slope jumped by 0.075 m per unit σ from one 1/400 of stance to the
 /// next (0.13 m/s at the walking rate, 130 N through the human's z damping).
 #[test]
 fn the_hip_height_target_has_no_kink_at_the_pivot_switch() {

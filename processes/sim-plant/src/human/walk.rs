@@ -247,9 +247,9 @@ impl WalkHuman {
             let q = Coords::<N>::from([0.0, 0.0, p, knee, ankle]);
             let (h, t) = (pose(&q, heel)?, pose(&q, toe)?);
             // The lower of heel and toe is the pivot; the toe sits `sole` ahead of the
-            // anchor (the heel's place with the foot flat). Near flat the foot rests on both
-            // (`toe_share`): a hard switch put a kink in the hip's height at every sign change
-            // of the foot angle.
+            // anchor (the heel's place with the foot flat). Near flat the pivot is a smooth
+            // blend of the two (`toe_share`): a hard switch put a kink in the hip's height at
+            // every sign change of the foot angle.
             let w = toe_share(h.z - t.z);
             let x = (1.0 - w) * -h.x + w * (sole - t.x);
             let pz = (1.0 - w) * h.z + w * t.z;
