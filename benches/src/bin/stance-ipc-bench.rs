@@ -3,7 +3,13 @@
 //! - `raw-spin`, `raw-event`: iceoryx2 used directly (publisher, subscriber, and for
 //!   `raw-event` a notifier/listener pair), the baseline;
 //! - `stance-spin`, `stance-event`, `stance-hybrid`: the same through `stance-ipc`;
-//! - `uds`: a Unix datagram socket pair.
+//! - `uds`: a Unix datagram socket pair;
+//! - `spin-pair`: raw spin and stance spin interleaved in blocks of 1 000 round trips between
+//!   the same two processes (rows `raw-spin (interleaved)`, `stance-spin (interleaved)`).
+//!   The two vCPUs of a VM land on the host's cores differently from one process pair to the
+//!   next (here the spin round trip is either ~1.1 or ~2.3 µs for both kinds), so the ratio of
+//!   two separate modes can be off by 2× in either direction; interleaved, both kinds see the
+//!   same placement.
 //!
 //! The parent ("ping", CPU 0) sends sample i and waits for its echo from the child ("pong",
 //! CPU 1), re-executed from this binary. Ratios stance/raw compare the median round trip of
@@ -33,7 +39,11 @@ const MODES: &[&str] = &[
     "stance-event",
     "stance-hybrid",
     "uds",
+    "spin-pair",
 ];
+
+/// Round trips per block of `spin-pair` (raw, then stance, then raw, …).
+const PAIR_BLOCK: u64 = 1_000;
 
 #[derive(Debug, Parser)]
 struct Args {
@@ -43,7 +53,7 @@ struct Args {
     /// Modes to run, comma-separated.
     #[arg(
         long,
-        default_value = "raw-spin,raw-event,stance-spin,stance-event,stance-hybrid,uds"
+        default_value = "raw-spin,raw-event,stance-spin,stance-event,stance-hybrid,uds,spin-pair"
     )]
     modes: String,
     /// Spin window of `stance-hybrid` (µs).
@@ -141,7 +151,11 @@ fn ping_all(args: &Args) -> anyhow::Result<()> {
             ])
             .spawn()?;
         pin(0, mode, args);
-        let stats = ping(mode, &id, args)?;
+        let stats = if *mode == "spin-pair" {
+            ping_pair(&id, args)?
+        } else {
+            vec![(mode.to_string(), ping(mode, &id, args)?)]
+        };
         child.wait()?;
         // Restore the normal scheduler between modes.
         // SAFETY: plain syscall on the calling process.
@@ -149,9 +163,11 @@ fn ping_all(args: &Args) -> anyhow::Result<()> {
             let p = libc::sched_param { sched_priority: 0 };
             libc::sched_setscheduler(0, libc::SCHED_OTHER, &p);
         }
-        let row = Row::from_stats(mode, &stats);
-        eprintln!("{mode}: p50 {:.2} µs", row.p50_us);
-        rows.push(row);
+        for (name, stats) in &stats {
+            let row = Row::from_stats(name, stats);
+            eprintln!("{name}: p50 {:.2} µs", row.p50_us);
+            rows.push(row);
+        }
     }
     let p50 = |n: &str| rows.iter().find(|r| r.name == n).map(|r| r.p50_us);
     let mut ratios = Vec::new();
@@ -159,6 +175,7 @@ fn ping_all(args: &Args) -> anyhow::Result<()> {
         ("stance-spin", "raw-spin"),
         ("stance-event", "raw-event"),
         ("stance-hybrid", "raw-spin"),
+        ("stance-spin (interleaved)", "raw-spin (interleaved)"),
     ] {
         if let (Some(s), Some(r)) = (p50(stance), p50(raw)) {
             ratios.push((format!("{stance} / {raw}"), s / r));
@@ -301,6 +318,100 @@ fn ping(mode: &str, id: &str, args: &Args) -> anyhow::Result<LatencyStats> {
     Ok(stats)
 }
 
+/// Which kind round trip `seq` of `spin-pair` uses: raw in even blocks, stance in odd ones.
+fn pair_is_raw(seq: u64) -> bool {
+    (seq / PAIR_BLOCK).is_multiple_of(2)
+}
+
+/// The ping side of `spin-pair`: both channels open between the same two processes, round
+/// trip i over raw iceoryx2 or stance by its block.
+fn ping_pair(id: &str, args: &Args) -> anyhow::Result<Vec<(String, LatencyStats)>> {
+    let total = WARMUP + args.samples * 2;
+    let mut raw = RawPair::open(&format!("{id}raw"), "ping", "pong", false)?;
+    raw.handshake()?;
+    let ipc = Ipc::open(&RunId::new(id)?, "ping")?;
+    let mut out = ipc.publisher_on::<BenchSample>("bench/ping")?;
+    let mut inp = ipc.subscriber_on::<BenchSample>("bench/pong", 1, WaitStrategy::Spin)?;
+    loop {
+        out.publish(&sample(u64::MAX)).map_err(anyhow::Error::msg)?;
+        let echo = inp
+            .wait_latest(Deadline::In(20_000_000))
+            .map_err(anyhow::Error::msg)?;
+        if echo.is_some_and(|s| s.header.seq == u64::MAX) {
+            break;
+        }
+    }
+    let (mut raw_stats, mut stance_stats) = (LatencyStats::new(), LatencyStats::new());
+    for i in 0..total {
+        let t0 = MonotonicClock::now();
+        let echoed = if pair_is_raw(i) {
+            raw.send_and_wait(i)?
+        } else {
+            out.publish(&sample(i)).map_err(anyhow::Error::msg)?;
+            inp.wait_until(Deadline::In(1_000_000_000), |s| s.header.seq == i)
+                .map_err(anyhow::Error::msg)?
+                .is_some()
+        };
+        let dt = MonotonicClock::now() - t0;
+        anyhow::ensure!(echoed, "spin-pair: no echo for round trip {i}");
+        if i >= WARMUP {
+            if pair_is_raw(i) {
+                raw_stats.record(dt);
+            } else {
+                stance_stats.record(dt);
+            }
+        }
+    }
+    Ok(vec![
+        ("raw-spin (interleaved)".into(), raw_stats),
+        ("stance-spin (interleaved)".into(), stance_stats),
+    ])
+}
+
+/// The pong side of `spin-pair`: answers both handshakes, then echoes round trip `next` on
+/// the channel its block uses (a repeated handshake sample is echoed and skipped).
+fn pong_pair(args: &Args) -> anyhow::Result<()> {
+    let id = &args.id;
+    let last = WARMUP + args.samples * 2 - 1;
+    let raw = RawPair::open(&format!("{id}raw"), "pong", "ping", false)?;
+    while raw.wait_any()? != u64::MAX {}
+    raw.send(u64::MAX)?;
+    let ipc = Ipc::open(&RunId::new(id)?, "pong")?;
+    let mut inp = ipc.subscriber_on::<BenchSample>("bench/ping", 1, WaitStrategy::Spin)?;
+    let mut out = ipc.publisher_on::<BenchSample>("bench/pong")?;
+    loop {
+        let s = inp
+            .wait_latest(Deadline::In(10_000_000_000))
+            .map_err(anyhow::Error::msg)?;
+        anyhow::ensure!(s.is_some(), "pong: no stance handshake for 10 s");
+        if let Some(s) = s.filter(|s| s.header.seq == u64::MAX) {
+            out.publish(&s).map_err(anyhow::Error::msg)?;
+            break;
+        }
+    }
+    let mut next = 0u64;
+    while next <= last {
+        let seq = if pair_is_raw(next) {
+            let seq = raw.wait_any()?;
+            raw.send(seq)?;
+            seq
+        } else {
+            let Some(s) = inp
+                .wait_latest(Deadline::In(10_000_000_000))
+                .map_err(anyhow::Error::msg)?
+            else {
+                anyhow::bail!("pong: nothing received for 10 s");
+            };
+            out.publish(&s).map_err(anyhow::Error::msg)?;
+            s.header.seq
+        };
+        if seq != u64::MAX {
+            next = seq + 1;
+        }
+    }
+    Ok(())
+}
+
 /// The pong side: echo everything until the last round trip.
 fn pong(mode: &str, args: &Args) -> anyhow::Result<()> {
     pin(1, mode, args);
@@ -349,6 +460,7 @@ fn pong(mode: &str, args: &Args) -> anyhow::Result<()> {
             }
             let _ = std::fs::remove_file(&me);
         }
+        "spin-pair" => pong_pair(args)?,
         m => anyhow::bail!("unknown mode {m}"),
     }
     Ok(())
