@@ -28,7 +28,7 @@ use iceoryx2::prelude::*;
 use serde::Serialize;
 use stance_benches::payload::BenchSample;
 use stance_benches::report::{Row, print_table};
-use stance_ipc::{Deadline, Ipc, RunId, WaitStrategy};
+use stance_ipc::{Deadline, Ipc, Publisher, RunId, Subscriber, WaitStrategy};
 use stance_msgs::Header;
 use stance_rt::{LatencyStats, MonotonicClock, RtSettings};
 
@@ -265,16 +265,7 @@ fn ping(mode: &str, id: &str, args: &Args) -> anyhow::Result<LatencyStats> {
             let ipc = Ipc::open(&RunId::new(id)?, "ping")?;
             let mut out = ipc.publisher_on::<BenchSample>("bench/ping")?;
             let mut inp = ipc.subscriber_on::<BenchSample>("bench/pong", 1, strategy)?;
-            // Handshake: resend until the child answers.
-            loop {
-                out.publish(&sample(u64::MAX)).map_err(anyhow::Error::msg)?;
-                let echo = inp
-                    .wait_latest(Deadline::In(20_000_000))
-                    .map_err(anyhow::Error::msg)?;
-                if echo.is_some_and(|s| s.header.seq == u64::MAX) {
-                    break;
-                }
-            }
+            stance_handshake(&mut out, &mut inp)?;
             for i in 0..total {
                 rt(i, &mut |i| {
                     out.publish(&sample(i)).map_err(anyhow::Error::msg)?;
@@ -318,6 +309,22 @@ fn ping(mode: &str, id: &str, args: &Args) -> anyhow::Result<LatencyStats> {
     Ok(stats)
 }
 
+/// The ping side's stance handshake: resend the handshake sample until the child echoes it.
+fn stance_handshake(
+    out: &mut Publisher<BenchSample>,
+    inp: &mut Subscriber<BenchSample>,
+) -> anyhow::Result<()> {
+    loop {
+        out.publish(&sample(u64::MAX)).map_err(anyhow::Error::msg)?;
+        let echo = inp
+            .wait_latest(Deadline::In(20_000_000))
+            .map_err(anyhow::Error::msg)?;
+        if echo.is_some_and(|s| s.header.seq == u64::MAX) {
+            return Ok(());
+        }
+    }
+}
+
 /// Which kind round trip `seq` of `spin-pair` uses: raw in even blocks, stance in odd ones.
 fn pair_is_raw(seq: u64) -> bool {
     (seq / PAIR_BLOCK).is_multiple_of(2)
@@ -332,15 +339,7 @@ fn ping_pair(id: &str, args: &Args) -> anyhow::Result<Vec<(String, LatencyStats)
     let ipc = Ipc::open(&RunId::new(id)?, "ping")?;
     let mut out = ipc.publisher_on::<BenchSample>("bench/ping")?;
     let mut inp = ipc.subscriber_on::<BenchSample>("bench/pong", 1, WaitStrategy::Spin)?;
-    loop {
-        out.publish(&sample(u64::MAX)).map_err(anyhow::Error::msg)?;
-        let echo = inp
-            .wait_latest(Deadline::In(20_000_000))
-            .map_err(anyhow::Error::msg)?;
-        if echo.is_some_and(|s| s.header.seq == u64::MAX) {
-            break;
-        }
-    }
+    stance_handshake(&mut out, &mut inp)?;
     let (mut raw_stats, mut stance_stats) = (LatencyStats::new(), LatencyStats::new());
     for i in 0..total {
         let t0 = MonotonicClock::now();
