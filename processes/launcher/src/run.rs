@@ -379,6 +379,10 @@ impl Launcher {
                     continue;
                 };
                 if let Some(r) = child::try_reap(pid) {
+                    // Its last heartbeats may still be queued (a slow launcher, a lockstep
+                    // owner that ran ahead): take them while its pid still names it, or the
+                    // summary would count the cycles of an older heartbeat.
+                    self.drain_health();
                     if let Some(ending) = self.on_exit(i, r) {
                         return ending;
                     }
