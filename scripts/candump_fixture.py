@@ -5,14 +5,14 @@ Uses python-can (``pip install python-can``; written against 4.6) as the referen
 implementation of the can-utils log format:
 
 (a) reads ``stance_written.candump`` (recorded by can-io's cycle and frame-log writer, see
-    processes/can-io/tests/frame_log.rs) with ``can.CanutilsLogReader`` and dumps every
+    processes/can-io/tests/it/frame_log.rs) with ``can.CanutilsLogReader`` and dumps every
     message to ``stance_written.python-can.json``;
 (b) writes ``python_written.candump`` with ``can.CanutilsLogWriter`` from the known frame
     list below, dumps that list to ``python_written.frames.json`` (the truth a replay must
     reproduce) and python-can's own reading of the file to
     ``python_written.python-can.json``.
 
-The Rust tests (processes/can-io/tests/candump_fixture.rs, tests/tests/can_tools.rs) check
+The Rust tests (processes/can-io/tests/it/candump_fixture.rs, tests/tests/it/can_tools.rs) check
 stance's parser and ``stance can replay`` against these files.
 
     python3 scripts/candump_fixture.py            # writes into tests/fixtures/candump/

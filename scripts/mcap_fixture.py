@@ -5,7 +5,7 @@ Reads the file with the `mcap` PyPI package (pip install mcap zstandard lz4), va
 message against its channel's JSON Schema with the `jsonschema` package, and writes a JSON
 summary: channels, schema names and encodings, message counts, first/last log times, a few
 decoded field values, metadata and attachment names. `stance-record`'s test
-`tests/fixture.rs` compares its own reader's view of the same file with this summary.
+`tests/it/fixture.rs` compares its own reader's view of the same file with this summary.
 
     python3 scripts/mcap_fixture.py shared/record/tests/fixtures/small.mcap \
         shared/record/tests/fixtures/small.summary.json

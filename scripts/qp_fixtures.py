@@ -2,7 +2,7 @@
 """Reference solutions of the recorded ID-CLF-QP instances, from solvers independent of Clarabel.
 
 Reads shared/control/tests/fixtures/qp_instances.json (written by
-`cargo test -p stance-tests --test qp_record -- --ignored`) and, per instance of
+`cargo test -p stance-tests --test it qp_record:: -- --ignored`) and, per instance of
 
     min ½xᵀPx + qᵀx   s.t.  A_eq x = b_eq,  A_ineq x ≤ b_ineq,  lower ≤ x ≤ upper (null: none)
 
@@ -30,7 +30,7 @@ solutions; plus the versions used.
 Regenerate (from the repository root):
 
     pip install cvxpy          # brings OSQP, HiGHS (highspy), SCS, Clarabel, numpy, scipy
-    cargo test -p stance-tests --test qp_record -- --ignored     # the instances (optional)
+    cargo test -p stance-tests --test it qp_record:: -- --ignored     # the instances (optional)
     python3 scripts/qp_fixtures.py
 
 Versions used for the committed file: Python 3.11.7, cvxpy 1.9.4, osqp 1.1.3,

@@ -12,14 +12,20 @@ set -uo pipefail
 cd "$(dirname "$0")/.."
 n=${1:-20}
 cargo build --workspace --bins
-cargo test -p stance-tests --no-run --test sim_can --test faults --test logger_kill
+cargo test -p stance-tests --no-run --test it
 mkdir -p target/safety-tests
+# The filters select by module path in the one test binary; a filter that matched nothing
+# would pass silently, so every run must show this many passed tests: sim_can 5, faults 1,
+# logger_kill 2.
+expected=8
 for i in $(seq 1 "$n"); do
   log=target/safety-tests/run-$i.log
   start=$(date +%s)
-  if cargo test -p stance-tests --test sim_can -- killing forged drive_that_stops panic >"$log" 2>&1 \
-    && cargo test -p stance-tests --test faults -- real_process >>"$log" 2>&1 \
-    && cargo test -p stance-tests --test logger_kill >>"$log" 2>&1; then
+  if cargo test -p stance-tests --test it -- sim_can::killing sim_can::forged \
+    sim_can::a_drive_that_stops sim_can::a_panic >"$log" 2>&1 \
+    && cargo test -p stance-tests --test it -- faults::each_fault_kind_with_the_real_process_set >>"$log" 2>&1 \
+    && cargo test -p stance-tests --test it -- logger_kill:: >>"$log" 2>&1 \
+    && [ "$(grep -c '^test .* \.\.\. ok$' "$log")" -eq "$expected" ]; then
     echo "run $i/$n: passed ($(( $(date +%s) - start )) s)"
   else
     echo "run $i/$n: FAILED ($(( $(date +%s) - start )) s), see $log"

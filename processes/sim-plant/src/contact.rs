@@ -15,7 +15,7 @@
 //! mass once the heel is up (well under 1.6 kg: the foot turns about the ankle) gives
 //! c h / m > 2 at h = 100 µs, where an explicit friction alternates between ±μ F_n from one
 //! sub-step to the next: the cycle's mean force stays right, but its value at t_k — the
-//! truth's — was off by up to 470 N (`tests/walking.rs`).
+//! truth's — was off by up to 470 N (`tests/it/walking.rs`).
 
 use nalgebra::{Matrix2, RowSVector, Vector2, Vector3};
 use stance_model::{Coords, FrameId, Kinematics};

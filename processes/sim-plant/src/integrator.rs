@@ -9,7 +9,7 @@
 //! sub-steps per 1 ms cycle (h = 100 µs) ω h ≈ 0.34. The friction's viscous slope
 //! μ F_n / v_ε ≈ 1.8·10⁴ N·s/m is stiffer than this scheme allows on the toe once the heel is
 //! up, so it is made implicit (`contact::implicit_friction`). Convergence is checked in
-//! `tests/walking.rs` (10 vs 40 sub-steps agree within 1 cm / 10 mrad over two strides);
+//! `tests/it/walking.rs` (10 vs 40 sub-steps agree within 1 cm / 10 mrad over two strides);
 //! raise `sim.substeps` for stiffer terrains. The joint PD of a controller runs at the cycle
 //! rate, not the sub-step rate: its damping must satisfy d T / I < 1 for the light foot
 //! (I ≈ 0.0065 kg·m²). RK4 would cost four model evaluations per sub-step for accuracy the

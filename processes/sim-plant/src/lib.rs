@@ -20,7 +20,7 @@
 //!   (`sim.devices = "can"`), with can-io owning the cycle.
 //!
 //! Units are SI (m, rad, N, N·m, s). Per-cycle calls allocate nothing (checked by
-//! `tests/no_alloc.rs`) and return a `Copy` [`StepError`] instead of panicking.
+//! `tests/it/no_alloc.rs`) and return a `Copy` [`StepError`] instead of panicking.
 
 // Index loops over the two joints and the eight cells read better than zipped iterators.
 #![allow(clippy::needless_range_loop)]

@@ -340,7 +340,7 @@ impl IdClfQp {
     }
 
     /// Writes this cycle's data, solves, and returns the solution. Allocation-free apart from
-    /// what Clarabel does inside a solve (measured: see `shared/qp/tests/no_alloc.rs`).
+    /// what Clarabel does inside a solve (measured: see `shared/qp/tests/it/no_alloc.rs`).
     pub fn solve(&mut self, input: IdClfInput<'_>) -> Result<IdClfSolution, IdClfError> {
         let w = write_data(&self.config, &self.clf, self.qp.problem_mut(), &input)?;
         let qp = self.qp.solve().map_err(IdClfError::Solve)?;

@@ -13,7 +13,7 @@
 //!   after a crash starts cleanly.
 //!
 //! Publishing, receiving and waiting are allocation-free after the ports are created
-//! (`tests/no_alloc.rs` proves it) and report failures as `Copy` error values.
+//! (`tests/it/no_alloc.rs` proves it) and report failures as `Copy` error values.
 
 mod context;
 mod errors;

@@ -5,7 +5,7 @@
 
 #![allow(missing_docs)]
 
-#[path = "../tests/common/mod.rs"]
+#[path = "../tests/it/common/mod.rs"]
 mod common;
 
 use common::{Rng, id_clf_qp_structure, write_id_clf_qp_data};

@@ -56,7 +56,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     Ok(())
 }
 
-/// The note the fixture's repair adds to its `recovery` record (`tests/recover.rs` uses the
+/// The note the fixture's repair adds to its `recovery` record (`tests/it/recover.rs` uses the
 /// same).
 fn fixture_note() -> BTreeMap<String, String> {
     BTreeMap::from([(

@@ -1,11 +1,11 @@
 //! Records ID-CLF-QP instances from the one-thread closed loop, for the independent-solver
-//! test of `stance-control` (`shared/control/tests/independent_solver.rs`).
+//! test of `stance-control` (`shared/control/tests/it/independent_solver.rs`).
 //!
 //! Not a test of anything by itself (hence `#[ignore]`): it regenerates the committed
 //! fixture `shared/control/tests/fixtures/qp_instances.json`. Regenerate with
 //!
 //! ```text
-//! cargo test -p stance-tests --test qp_record -- --ignored
+//! cargo test -p stance-tests --test it qp_record:: -- --ignored
 //! python3 scripts/qp_fixtures.py        # the reference solutions (needs cvxpy)
 //! ```
 //!
@@ -73,7 +73,7 @@ fn record(kind: ControllerKind, source: ForceSource, out: &mut Vec<Value>) {
                     max_iter: TUNED_MAX_ITER,
                     time_limit_s: f64::INFINITY,
                 },
-                // The committed fixture's rate form (shared/control/tests/independent_solver.rs
+                // The committed fixture's rate form (shared/control/tests/it/independent_solver.rs
                 // rebuilds its instances with it); change both together.
                 rate_bound: stance_control::RateBound::LambdaMaxPEps,
                 ess_eps_bar: (kind == ControllerKind::IdClfQpEss).then_some(1.0),
@@ -176,9 +176,9 @@ fn record_qp_instances() {
         &mut instances,
     );
     let doc = json!({
-        "about": "ID-CLF-QP instances recorded from the one-thread closed loop (tests/tests/qp_record.rs); \
+        "about": "ID-CLF-QP instances recorded from the one-thread closed loop (tests/tests/it/qp_record.rs); \
                   problem: min ½xᵀPx + qᵀx s.t. A_eq x = b_eq, A_ineq x ≤ b_ineq, lower ≤ x ≤ upper (null: none)",
-        "regenerate": "cargo test -p stance-tests --test qp_record -- --ignored",
+        "regenerate": "cargo test -p stance-tests --test it qp_record:: -- --ignored",
         "variables": ["qdd_x", "qdd_z", "qdd_pitch", "qdd_knee", "qdd_ankle",
                       "u_knee", "u_ankle", "lambda_x", "lambda_z", "lambda_m", "zeta"],
         "every_qp_cycle": EVERY,

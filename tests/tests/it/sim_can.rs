@@ -1065,7 +1065,7 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
     // Every frame can-io sent the drives between two safe health samples from the first safe
     // entry on: damping of the true velocity at most, and never more than safe_torque_max
     // (10 N·m). The damping velocity is the rate of believed positions, which one believed
-    // bad reading moves by at most 5.25 rad/s (processes/can-io/tests/plausibility.rs).
+    // bad reading moves by at most 5.25 rad/s (processes/can-io/tests/it/plausibility.rs).
     let gear = 2.0;
     let d: [f64; 2] = [2.0, 1.0];
     let safe_torque_max = 10.0;

@@ -4,7 +4,7 @@
 //! the mapping, one SYNC per cycle; statusword fault / quick stop → safe mode, named;
 //! heartbeats accepted, EMCY counted and reported.
 
-mod common;
+use crate::common;
 
 use common::canopen::{CanOpenBus, Node};
 use stance_can::CanFrame;

@@ -2,7 +2,7 @@
 //! worked out by hand from the joint mapping and PROTOCOLS.md scaling (one count of
 //! tolerance), not captured from the code.
 
-mod common;
+use crate::common;
 
 use common::{FakeBus, FakeDrive, REPLY_ID};
 use stance_can::CanFrame;

@@ -7,7 +7,7 @@
 //! Regenerate the fixture with `STANCE_REGEN_FIXTURES=1 cargo test -p stance-can-io --test
 //! frame_log`, then run `scripts/candump_fixture.py` for python-can's JSON.
 
-mod common;
+use crate::common;
 
 use std::io::Write;
 use std::sync::{Arc, Condvar, Mutex};

@@ -1,7 +1,7 @@
 //! The cycle (sense + act, with DBC sensors, faults, rejections and safe mode) allocates
 //! nothing after construction.
 
-mod common;
+use crate::common;
 
 use common::{FakeBus, FakeDrive, REPLY_ID};
 use stance_can::CanFrame;
@@ -12,12 +12,9 @@ use stance_can_io::safety::{JointLimits, SafeMode, SafetyAuthority, SafetyConfig
 use stance_can_io::sensors::{SensorField, SensorMapping, SensorSet};
 use stance_msgs::{Command, CommandMode, Header, Role};
 
-#[global_allocator]
-static GLOBAL: stance_testkit::CountingAllocator = stance_testkit::CountingAllocator;
-
 #[test]
 fn a_cycle_allocates_nothing_after_construction() {
-    let dbc = include_str!("../../../config/can/sensors.dbc");
+    let dbc = include_str!("../../../../config/can/sensors.dbc");
     let mapping = [
         ("LoadCell_Force", "Fx", "load_cell.fx"),
         ("ThighImu_Gyro", "GyroX", "imu.gx"),

@@ -58,7 +58,7 @@ fn config_to_parts() {
     )
     .unwrap();
     let can = cfg.can.unwrap();
-    let dbc = include_str!("../../../config/can/sensors.dbc");
+    let dbc = include_str!("../../../../config/can/sensors.dbc");
     let p = stance_can_io::setup::build(&can, &cfg.loop_, Some(dbc)).unwrap();
     let mit = p.drives.map(|d| *d.as_mit().unwrap());
     assert_eq!(mit[0].codec.motor_id(), 1);
@@ -144,13 +144,13 @@ fn config_names_are_the_cycle_names() {
 #[test]
 fn the_cia402_hardware_example_builds_two_cia402_drives() {
     let text = stance_testkit::with_stand_in_binaries(
-        include_str!("../../../config/hardware-cia402.toml"),
+        include_str!("../../../../config/hardware-cia402.toml"),
         "/bin/true",
     );
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/hardware-cia402.toml");
     let cfg =
         load_str(&path, &text, &BinarySearch { dirs: vec![] }).unwrap_or_else(|e| panic!("{e}"));
-    let dbc = include_str!("../../../config/can/sensors.dbc");
+    let dbc = include_str!("../../../../config/can/sensors.dbc");
     let p = stance_can_io::setup::build(cfg.can.as_ref().unwrap(), &cfg.loop_, Some(dbc)).unwrap();
     let [k, a] = p.drives.map(|d| *d.as_cia402().expect("CiA 402"));
     assert_eq!((k.node.get(), a.node.get()), (1, 2));

@@ -8,9 +8,6 @@ use stance_can_io::joint::JointMap;
 use stance_can_io::transitions::{Transition, TransitionReporter};
 use stance_msgs::{HealthDetail, ProcessState};
 
-#[global_allocator]
-static GLOBAL: stance_testkit::CountingAllocator = stance_testkit::CountingAllocator;
-
 fn reporter() -> (
     TransitionReporter,
     stance_can_io::transitions::TransitionSender,

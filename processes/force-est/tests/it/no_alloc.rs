@@ -1,14 +1,11 @@
 //! `ForceStage` per cycle (commands and truths in, step) allocates nothing, in every mode
 //! and on corrupted input (counting global allocator on this thread).
 
-mod common;
+use crate::common;
 
 use common::*;
 use stance_msgs::ForceSource;
 use stance_testkit::allocations_in;
-
-#[global_allocator]
-static GLOBAL: stance_testkit::CountingAllocator = stance_testkit::CountingAllocator;
 
 #[test]
 fn a_force_step_allocates_nothing() {

@@ -10,8 +10,7 @@
 //! over the cycle sees — `sim/truth`'s `interaction_joint` samples it at t_k, and the human's
 //! force changes by tens of N within a cycle at heel strike.
 
-#[path = "../../sim-plant/tests/common/mod.rs"]
-mod plant_common;
+use crate::plant_common;
 
 use plant_common::{PdHarness, plant, walking};
 use stance_config::ForceConfig;

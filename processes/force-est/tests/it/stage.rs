@@ -2,7 +2,7 @@
 //! and `valid = 0` with a count (never a guessed or non-finite number) on missing, stale or
 //! corrupted input.
 
-mod common;
+use crate::common;
 
 use common::*;
 use stance_msgs::{ForceSource, Role, state_valid};

@@ -1,8 +1,7 @@
 //! Non-finite or stale raw samples give a state with cleared bits and zeros, never a
 //! non-finite number, and are counted; the header is carried through.
 
-#[path = "../../sim-plant/tests/common/mod.rs"]
-mod plant_common;
+use crate::plant_common;
 
 use stance_config::FusionSettings;
 use stance_fusion::{FusionStage, is_usable};

@@ -1,17 +1,13 @@
 //! `FusionStage::step` allocates nothing (counting global allocator on this thread), on good
 //! and on corrupted input.
 
-#[path = "../../sim-plant/tests/common/mod.rs"]
-mod plant_common;
+use crate::plant_common;
 
 use stance_config::FusionSettings;
 use stance_fusion::FusionStage;
 use stance_gait::{BuildOptions, build_from_gait_csv};
 use stance_model::Model;
 use stance_testkit::allocations_in;
-
-#[global_allocator]
-static GLOBAL: stance_testkit::CountingAllocator = stance_testkit::CountingAllocator;
 
 #[test]
 fn a_fusion_step_allocates_nothing() {

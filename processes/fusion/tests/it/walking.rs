@@ -2,8 +2,7 @@
 //! PD harness with the shipped configuration's sensor noise, bias and delay, and the fused
 //! base (x, z, pitch) is compared with `sim/truth` of the same cycle.
 
-#[path = "../../sim-plant/tests/common/mod.rs"]
-mod plant_common;
+use crate::plant_common;
 
 use std::path::Path;
 

@@ -17,7 +17,7 @@ use stance_config::{BinarySearch, RunConfig};
 use stance_msgs::{Command, CommandMode, Header, Role, SensorsRaw, sensor_valid};
 use stance_sim_plant::emulation::Emulator;
 
-const DBC: &str = include_str!("../../../config/can/sensors.dbc");
+const DBC: &str = include_str!("../../../../config/can/sensors.dbc");
 const CPR: f64 = 16384.0;
 const KNEE_MIT: &str = "[can.knee]\nprotocol = \"mit\"\nnode_id = 1\nmodel = \"AK10-9\"";
 const ANKLE_MIT: &str = "[can.ankle]\nprotocol = \"mit\"\nnode_id = 2\nmodel = \"AK10-9\"";
@@ -25,7 +25,7 @@ const ANKLE_MIT: &str = "[can.ankle]\nprotocol = \"mit\"\nnode_id = 2\nmodel = \
 /// sim-can.toml with the chosen joints as CiA 402 drives (16384 increments per rev).
 fn config(knee_cia: bool, ankle_cia: bool) -> RunConfig {
     let mut text = stance_testkit::with_stand_in_binaries(
-        include_str!("../../../config/sim-can.toml"),
+        include_str!("../../../../config/sim-can.toml"),
         "/bin/true",
     );
     assert!(text.contains(KNEE_MIT) && text.contains(ANKLE_MIT));

@@ -18,13 +18,13 @@ use stance_sim_plant::Plant;
 use stance_sim_plant::emulation::Emulator;
 use stance_sim_plant::emulation::sensor_frames::SensorFrames;
 
-const DBC: &str = include_str!("../../../config/can/sensors.dbc");
+const DBC: &str = include_str!("../../../../config/can/sensors.dbc");
 
 /// The shipped sim-can configuration (its binaries pointed at /bin/true so it validates
 /// without a build).
 fn config() -> RunConfig {
     let text = stance_testkit::with_stand_in_binaries(
-        include_str!("../../../config/sim-can.toml"),
+        include_str!("../../../../config/sim-can.toml"),
         "/bin/true",
     );
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/sim-can.toml");
@@ -331,8 +331,8 @@ fn can_io_runs_unchanged_against_the_emulated_devices() {
     let sim = cfg.sim.as_ref().unwrap();
     let can = cfg.can.as_ref().unwrap();
     let mut plant = Plant::from_texts(
-        include_str!("../../../config/model/prosthesis.urdf"),
-        include_str!("../../../config/gait/winter_gait_angles.csv"),
+        include_str!("../../../../config/model/prosthesis.urdf"),
+        include_str!("../../../../config/gait/winter_gait_angles.csv"),
         sim,
         cfg.loop_.period_ns,
     )

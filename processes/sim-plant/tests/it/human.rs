@@ -1,7 +1,7 @@
 //! The walking human against the prosthesis reference and the model it is built from: one
 //! gait by construction, and a stride phase that follows the leg's state, not a clock.
 
-mod common;
+use crate::common;
 
 use common::*;
 use stance_config::HumanConfig;

@@ -3,9 +3,6 @@
 use stance_config::{FaultConfig, FaultKind, SensorGroup, SimConfig};
 use stance_sim_plant::Plant;
 
-#[global_allocator]
-static GLOBAL: stance_testkit::CountingAllocator = stance_testkit::CountingAllocator;
-
 #[test]
 fn a_cycle_allocates_nothing_after_warm_up() {
     let mut cfg = SimConfig::default();
@@ -24,8 +21,8 @@ fn a_cycle_allocates_nothing_after_warm_up() {
         },
     ];
     let mut p = Plant::from_texts(
-        include_str!("../../../config/model/prosthesis.urdf"),
-        include_str!("../../../config/gait/winter_gait_angles.csv"),
+        include_str!("../../../../config/model/prosthesis.urdf"),
+        include_str!("../../../../config/gait/winter_gait_angles.csv"),
         &cfg,
         1_000_000,
     )
@@ -99,7 +96,7 @@ fn the_emulated_devices_allocate_nothing_per_cycle() {
     let mut e = Emulator::new(
         &can,
         &EmulationConfig::default(),
-        Some(include_str!("../../../config/can/sensors.dbc")),
+        Some(include_str!("../../../../config/can/sensors.dbc")),
         1,
     )
     .unwrap();

@@ -2,7 +2,7 @@
 //! toward the gait references walks at least 10 strides at the walking human's speed and
 //! hip height without falling, deterministically.
 
-mod common;
+use crate::common;
 
 use common::*;
 use stance_config::TerrainKind;

@@ -6,7 +6,7 @@ use proptest::prelude::*;
 use stance_can::dbc::{Binding, DbcSetupError, MessageRef, SensorCodec};
 use stance_can::{CanFrame, CodecError};
 
-const SENSORS: &str = include_str!("../../../config/can/sensors.dbc");
+const SENSORS: &str = include_str!("../../../../config/can/sensors.dbc");
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum F {

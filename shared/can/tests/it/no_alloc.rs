@@ -11,9 +11,6 @@ use stance_can::cia402::{TorqueScale, decode_statusword, next_controlword};
 use stance_can::dbc::{Binding, SensorCodec};
 use stance_can::mit::{AkModel, MitCodec, MitCommand, MitRanges, SpecialCommand};
 
-#[global_allocator]
-static GLOBAL: stance_testkit::CountingAllocator = stance_testkit::CountingAllocator;
-
 use stance_testkit::allocations_in;
 
 #[test]
@@ -25,7 +22,7 @@ fn counter_sees_allocations() {
     assert!(n >= 1);
 }
 
-const DBC: &str = include_str!("../../../config/can/sensors.dbc");
+const DBC: &str = include_str!("../../../../config/can/sensors.dbc");
 
 #[test]
 fn per_frame_paths_do_not_allocate() {

@@ -10,7 +10,7 @@ use stance_can::dbc::{Binding, SensorCodec};
 use stance_can::mit::{AkModel, MitCodec, MitRanges};
 use stance_can::{CanFrame, FD_LENGTHS};
 
-const SENSORS: &str = include_str!("../../../config/can/sensors.dbc");
+const SENSORS: &str = include_str!("../../../../config/can/sensors.dbc");
 
 fn sensors() -> &'static SensorCodec<u8> {
     static CODEC: std::sync::OnceLock<SensorCodec<u8>> = std::sync::OnceLock::new();

@@ -27,7 +27,7 @@
 //! relaxed RES-CLF condition, and a large ESS term (small ε̄, the margin recomputed from the
 //! constrained dynamics) tightens the row: V̇ − ζ drops to the new bound.
 
-mod common;
+use crate::common;
 
 use nalgebra::{SMatrix, SVector, Vector2};
 use serde_json::Value;

@@ -1,6 +1,6 @@
 //! The ID-CLF-QP's solutions against an independent solver, on QP instances recorded from
 //! the closed loop (`fixtures/qp_instances.json`, 50 instances of id-clf-qp-exact and 50 of
-//! id-clf-qp-ess spread over stance; recorder: `tests/tests/qp_record.rs` of stance-tests).
+//! id-clf-qp-ess spread over stance; recorder: `tests/tests/it/qp_record.rs` of stance-tests).
 //!
 //! The reference (`fixtures/qp_reference.json`, `scripts/qp_fixtures.py`) is the KKT point
 //! on the active set found by OSQP (ADMM + polish) and cross-checked by HiGHS (active set),
@@ -21,7 +21,7 @@
 // Dense matrix and index-matched arrays read best with explicit indices here.
 #![allow(clippy::needless_range_loop)]
 
-mod common;
+use crate::common;
 
 use common::{load, mat, num, opt_vec, setup, vec};
 use serde_json::Value;

@@ -8,11 +8,8 @@ use stance_msgs::{
 };
 use stance_testkit::allocations_in;
 
-#[global_allocator]
-static GLOBAL: stance_testkit::CountingAllocator = stance_testkit::CountingAllocator;
-
-const URDF: &str = include_str!("../../../config/model/prosthesis.urdf");
-const GAIT: &str = include_str!("../../../config/gait/winter_gait_angles.csv");
+const URDF: &str = include_str!("../../../../config/model/prosthesis.urdf");
+const GAIT: &str = include_str!("../../../../config/gait/winter_gait_angles.csv");
 
 fn law(kind: ControllerKind) -> (Model<5>, ControlLaw) {
     let model = Model::<5>::from_urdf_str(URDF).unwrap();
@@ -162,7 +159,7 @@ fn the_cycle_allocates_nothing_but_clarabels_one_allocation_per_solve() {
             assert_eq!(d.fallback, 0, "cycle {k}: {d:?}");
         }
     });
-    // shared/qp/tests/no_alloc.rs pins Clarabel 0.11 at exactly one allocation per solve
+    // shared/qp/tests/it/no_alloc.rs pins Clarabel 0.11 at exactly one allocation per solve
     // (its timers); the law adds none.
     assert_eq!(
         n, 100,

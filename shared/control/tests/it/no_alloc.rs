@@ -4,9 +4,6 @@
 use nalgebra::{Matrix4, SMatrix, Vector2};
 use stance_control::{OutputPd, RateBound, ResClf2, ess_term};
 
-#[global_allocator]
-static GLOBAL: stance_testkit::CountingAllocator = stance_testkit::CountingAllocator;
-
 use stance_testkit::allocations_in;
 
 #[test]

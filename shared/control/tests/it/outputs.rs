@@ -5,7 +5,7 @@ use nalgebra::SVector;
 use stance_control::outputs::evaluate_outputs;
 use stance_gait::{BuildOptions, build_from_gait_csv};
 
-const GAIT: &str = include_str!("../../../config/gait/winter_gait_angles.csv");
+const GAIT: &str = include_str!("../../../../config/gait/winter_gait_angles.csv");
 
 type V5 = SVector<f64, 5>;
 

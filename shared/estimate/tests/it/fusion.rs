@@ -1,6 +1,6 @@
 //! The fusion step: IK base against forward kinematics, corrupted inputs, a walk.
 
-mod common;
+use crate::common;
 
 use common::*;
 use proptest::prelude::*;
@@ -229,7 +229,7 @@ fn a_walk_advances_x_and_fills_the_state() {
     let m = model();
     // The synthetic joints jump between stance and swing (knee 0.1 ↔ 0.6 rad at zero
     // velocity), which the encoder-velocity agreement check rightly refuses: off here (it
-    // is tested in tests/joints.rs and against the walk in tests/tests/faults.rs).
+    // is tested in tests/joints.rs and against the walk in tests/tests/it/faults.rs).
     let mut cfg = config();
     cfg.joints.agreement_window_s = 0.0;
     let mut f = Fusion::new(&m, cfg).unwrap();

@@ -1,15 +1,12 @@
 //! The per-cycle calls allocate nothing (counting global allocator on this thread).
 
-mod common;
+use crate::common;
 
 use common::*;
 use stance_estimate::{
     Applied, Fusion, ResidualConfig, ResidualEstimator, ResidualSample, sensed_force,
 };
 use stance_model::Coords;
-
-#[global_allocator]
-static GLOBAL: stance_testkit::CountingAllocator = stance_testkit::CountingAllocator;
 
 use stance_testkit::allocations_in;
 

@@ -213,7 +213,7 @@ fn the_accelerometer_corrects_long_after_the_last_flat_foot() {
 }
 
 fn model() -> stance_model::Model<5> {
-    stance_model::Model::from_urdf_str(include_str!("../../../config/model/prosthesis.urdf"))
+    stance_model::Model::from_urdf_str(include_str!("../../../../config/model/prosthesis.urdf"))
         .unwrap()
 }
 

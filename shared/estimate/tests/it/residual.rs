@@ -9,7 +9,7 @@ use stance_model::{Coords, Model};
 type V = Coords<5>;
 
 fn model() -> Model<5> {
-    Model::from_urdf_str(include_str!("../../../config/model/prosthesis.urdf")).unwrap()
+    Model::from_urdf_str(include_str!("../../../../config/model/prosthesis.urdf")).unwrap()
 }
 
 /// A known, time-varying interaction force: weight support on z plus sinusoids (N, N·m),
@@ -198,7 +198,7 @@ fn equals_the_d_inverse_reference() {
 /// tolerance, so the test reads the source).
 #[test]
 fn residual_source_never_factorises_d() {
-    let src = include_str!("../src/residual.rs");
+    let src = include_str!("../../src/residual.rs");
     let code: String = src
         .lines()
         .filter(|l| !l.trim_start().starts_with("//"))

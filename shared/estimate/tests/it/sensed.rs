@@ -5,7 +5,7 @@ use stance_estimate::{load_cell_to_world, sensed_force};
 use stance_model::{Coords, Model};
 
 fn model() -> Model<5> {
-    Model::from_urdf_str(include_str!("../../../config/model/prosthesis.urdf")).unwrap()
+    Model::from_urdf_str(include_str!("../../../../config/model/prosthesis.urdf")).unwrap()
 }
 
 /// The socket frame is 0.24 m below the hip on the thigh (URDF `socket_mount`), so at

@@ -5,8 +5,8 @@ use stance_gait::file::{LoadError, load_gait_reference, to_toml_string};
 use stance_gait::reference::ReferenceError;
 use stance_gait::{BuildOptions, DesiredOutput, Domain, build_from_gait_csv};
 
-const CSV: &str = include_str!("../../../config/gait/winter_gait_angles.csv");
-const TOML: &str = include_str!("../../../config/gait/winter_bezier.toml");
+const CSV: &str = include_str!("../../../../config/gait/winter_gait_angles.csv");
+const TOML: &str = include_str!("../../../../config/gait/winter_bezier.toml");
 
 #[test]
 fn committed_file_matches_a_fresh_fit_of_the_data() {

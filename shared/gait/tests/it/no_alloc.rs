@@ -2,14 +2,11 @@
 
 use stance_gait::{BuildOptions, DesiredOutput, build_from_gait_csv};
 
-#[global_allocator]
-static GLOBAL: stance_testkit::CountingAllocator = stance_testkit::CountingAllocator;
-
 use stance_testkit::allocations_in;
 
 #[test]
 fn evaluation_allocates_nothing() {
-    let csv = include_str!("../../../config/gait/winter_gait_angles.csv");
+    let csv = include_str!("../../../../config/gait/winter_gait_angles.csv");
     let (r, _) = build_from_gait_csv(csv, &BuildOptions::default()).unwrap();
     let mut out = [DesiredOutput::default(); 2];
     // The counter works: set-up allocates.

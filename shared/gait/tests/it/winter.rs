@@ -11,7 +11,7 @@ use stance_gait::{
     build_from_gait_csv,
 };
 
-const CSV: &str = include_str!("../../../config/gait/winter_gait_angles.csv");
+const CSV: &str = include_str!("../../../../config/gait/winter_gait_angles.csv");
 const LT: f64 = 0.4165;
 const LS: f64 = 0.4182;
 

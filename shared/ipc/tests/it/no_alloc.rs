@@ -12,9 +12,6 @@ use stance_ipc::{Ipc, RunId, WaitStrategy};
 use stance_msgs::{Command, Header, Role, SensorsRaw};
 use stance_rt::MonotonicClock;
 
-#[global_allocator]
-static GLOBAL: stance_testkit::CountingAllocator = stance_testkit::CountingAllocator;
-
 use stance_testkit::allocations_in;
 
 /// Allocations iceoryx2 makes per publication (see the module docs).

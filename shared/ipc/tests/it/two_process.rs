@@ -20,7 +20,12 @@ const CAN_TOPIC: &str = "can/bus0";
 
 fn spawn_child(part: &str, run: &RunId, extra: &str) -> Child {
     Command::new(std::env::current_exe().unwrap())
-        .args(["--exact", "child_entry", "--nocapture", "--test-threads=1"])
+        .args([
+            "--exact",
+            "two_process::child_entry",
+            "--nocapture",
+            "--test-threads=1",
+        ])
         .env(CHILD_VAR, format!("{part}:{}:{extra}", run.as_str()))
         .spawn()
         .expect("re-executing the test binary")

@@ -1,6 +1,6 @@
 //! Broken URDF files give the error that names what is wrong.
 
-mod common;
+use crate::common;
 
 use stance_model::{Model, ModelError};
 

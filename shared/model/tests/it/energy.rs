@@ -5,7 +5,7 @@
 //! bias accelerations gives 2–20 %). Gyroscopic errors that do no work (v ×* I v is
 //! power-free) cannot show here: the Christoffel and Pinocchio tests catch those.
 
-mod common;
+use crate::common;
 
 use nalgebra::Vector2;
 use stance_model::{Coords, Model};

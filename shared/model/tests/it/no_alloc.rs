@@ -1,14 +1,11 @@
 //! The per-cycle calls allocate nothing after the model is loaded: a counting global
 //! allocator counts allocations made on this thread while the measured section runs.
 
-mod common;
+use crate::common;
 
 use std::hint::black_box;
 
 use stance_model::{Coords, EvalError, TermFrames};
-
-#[global_allocator]
-static GLOBAL: stance_testkit::CountingAllocator = stance_testkit::CountingAllocator;
 
 use stance_testkit::allocations_in;
 

@@ -5,7 +5,7 @@
 //! absolute floor of 1e-12 (in the entry's SI unit) for entries that are zero up to
 //! rounding (e.g. D[0][1] = 0, Jacobian columns of joints beyond the frame).
 
-mod common;
+use crate::common;
 
 use serde_json::Value;
 use stance_model::{Coords, Model};
@@ -101,7 +101,7 @@ fn check_fixture<const N: usize>(model: &Model<N>, json: &str, frames: &[&str]) 
 fn prosthesis_matches_pinocchio() {
     check_fixture(
         &common::prosthesis(),
-        include_str!("fixtures/pinocchio_prosthesis.json"),
+        include_str!("../fixtures/pinocchio_prosthesis.json"),
         &["heel", "toe", "socket"],
     );
 }
@@ -110,7 +110,7 @@ fn prosthesis_matches_pinocchio() {
 fn generic_chain_matches_pinocchio() {
     check_fixture(
         &common::generic(),
-        include_str!("fixtures/pinocchio_generic.json"),
+        include_str!("../fixtures/pinocchio_generic.json"),
         &["tip", "side", "mid"],
     );
 }

@@ -3,7 +3,7 @@
 //! forward kinematics, of D(q) and of the potential energy, and the polarization identity
 //! on RNEA.
 
-mod common;
+use crate::common;
 
 use nalgebra::{SMatrix, Vector3};
 use proptest::prelude::*;

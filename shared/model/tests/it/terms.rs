@@ -2,7 +2,7 @@
 //! shape the CLI prints, the model's names and masses match the URDF, and bad per-cycle
 //! input gives an error value, never NaN.
 
-mod common;
+use crate::common;
 
 use nalgebra::Vector2;
 use stance_model::{Coords, EvalError, TermFrames};

@@ -2,7 +2,7 @@
 //! a box-constrained separable QP (clamp), an inequality active or inactive (projection),
 //! and an infeasible set.
 
-mod common;
+use crate::common;
 
 use common::{BOTH, tol};
 use nalgebra::{DMatrix, DVector};

@@ -9,13 +9,10 @@
 //! (`src/timers/timers.rs`, `SubTimersMap::start_subtimer`). It cannot be switched off
 //! from the settings. The test pins that number so any further allocation fails it.
 
-mod common;
+use crate::common;
 
 use common::{Rng, id_clf_qp_structure, write_id_clf_qp_data};
 use stance_qp::{DenseQp, QpProblem, QpSettings};
-
-#[global_allocator]
-static GLOBAL: stance_testkit::CountingAllocator = stance_testkit::CountingAllocator;
 
 use stance_testkit::allocations_in;
 

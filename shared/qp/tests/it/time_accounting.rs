@@ -5,7 +5,7 @@
 //! iteration 0. This is checked without any timing threshold: the reported time of a
 //! solve must lie inside the wall-clock window of that `solve()` call.
 
-mod common;
+use crate::common;
 
 use common::{Rng, id_clf_qp_structure, write_id_clf_qp_data};
 use stance_qp::{DenseQp, QpProblem, QpSettings};

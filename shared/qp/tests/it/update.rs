@@ -12,7 +12,7 @@
 //! the tuned set solved all 300. So the tuned set must always solve here; for the defaults
 //! the comparison is made whenever both solves are usable.
 
-mod common;
+use crate::common;
 
 use common::{Rng, TUNED_NO_TIME_LIMIT, id_clf_qp_structure, write_id_clf_qp_data};
 use proptest::prelude::*;

@@ -18,7 +18,7 @@ use stance_record::{
     Codec, RECOVERY_RECORD, RecordWriter, Recording, WriterOptions, is_finished, recover,
 };
 
-mod common;
+use crate::common;
 use common::Shared;
 
 fn fixture(name: &str) -> Vec<u8> {

@@ -8,7 +8,7 @@ use std::io::Cursor;
 use stance_msgs::{CanFrame, Command, Header, Health, Role, SensorsRaw, topic};
 use stance_record::{AnySample, Codec, RecordWriter, Recording, WriterOptions, can_topic};
 
-mod common;
+use crate::common;
 use common::Shared;
 
 fn sensors(k: u64) -> SensorsRaw {

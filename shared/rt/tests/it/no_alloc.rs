@@ -1,8 +1,5 @@
 //! The periodic loop and the statistics allocate nothing after construction.
 
-#[global_allocator]
-static GLOBAL: stance_testkit::CountingAllocator = stance_testkit::CountingAllocator;
-
 use stance_testkit::allocations_in;
 
 #[test]

@@ -9,7 +9,7 @@ use stance_msgs::{
     Command, CommandMode, Domain, ForceSource, Header, N_DOF, Role, SimTruth, State, state_valid,
 };
 
-pub const URDF: &str = include_str!("../../../../config/model/prosthesis.urdf");
+pub const URDF: &str = include_str!("../../../../../config/model/prosthesis.urdf");
 
 pub fn stage(source: ForceSource, has_controller: bool) -> ForceStage {
     let model = Model::from_urdf_str(URDF).unwrap();

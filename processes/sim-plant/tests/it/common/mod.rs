@@ -7,8 +7,8 @@ use stance_config::{HumanMode, SimConfig, TerrainKind};
 use stance_gait::{BuildOptions, Domain, GaitReference, build_from_gait_csv};
 use stance_sim_plant::Plant;
 
-pub const URDF: &str = include_str!("../../../../config/model/prosthesis.urdf");
-pub const GAIT: &str = include_str!("../../../../config/gait/winter_gait_angles.csv");
+pub const URDF: &str = include_str!("../../../../../config/model/prosthesis.urdf");
+pub const GAIT: &str = include_str!("../../../../../config/gait/winter_gait_angles.csv");
 pub const PERIOD_NS: u64 = 1_000_000;
 /// Extra ankle dorsiflexion in swing (rad).
 pub const SWING_DORSIFLEXION: f64 = 0.3;

@@ -10,13 +10,13 @@ use stance_gait::{BuildOptions, GaitReference, build_from_gait_csv};
 use stance_model::{Model, TermFrames};
 
 /// The shipped leg.
-pub const URDF: &str = include_str!("../../../../config/model/prosthesis.urdf");
+pub const URDF: &str = include_str!("../../../../../config/model/prosthesis.urdf");
 /// The shipped gait data.
-pub const GAIT: &str = include_str!("../../../../config/gait/winter_gait_angles.csv");
-/// The recorded instances (tests/tests/qp_record.rs of stance-tests).
-pub const INSTANCES: &str = include_str!("../fixtures/qp_instances.json");
+pub const GAIT: &str = include_str!("../../../../../config/gait/winter_gait_angles.csv");
+/// The recorded instances (tests/tests/it/qp_record.rs of stance-tests).
+pub const INSTANCES: &str = include_str!("../../fixtures/qp_instances.json");
 /// Their reference solutions (scripts/qp_fixtures.py).
-pub const REFERENCE: &str = include_str!("../fixtures/qp_reference.json");
+pub const REFERENCE: &str = include_str!("../../fixtures/qp_reference.json");
 
 /// Model, frames and the stance/swing reference the controller uses.
 pub fn setup() -> (Model<N_DOF>, TermFrames, GaitReference) {

@@ -12,7 +12,7 @@ pub const L_SHANK: f64 = 0.4182;
 pub const ANKLE_HEIGHT: f64 = 0.0663;
 
 pub fn model() -> Model<5> {
-    Model::from_urdf_str(include_str!("../../../../config/model/prosthesis.urdf")).unwrap()
+    Model::from_urdf_str(include_str!("../../../../../config/model/prosthesis.urdf")).unwrap()
 }
 
 pub fn config() -> FusionConfig {

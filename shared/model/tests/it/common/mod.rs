@@ -4,9 +4,9 @@
 use stance_model::{Coords, Model};
 
 /// The shipped prosthesis.
-pub const PROSTHESIS: &str = include_str!("../../../../config/model/prosthesis.urdf");
+pub const PROSTHESIS: &str = include_str!("../../../../../config/model/prosthesis.urdf");
 /// The feature-rich test chain (N = 6).
-pub const GENERIC: &str = include_str!("../fixtures/generic_chain.urdf");
+pub const GENERIC: &str = include_str!("../../fixtures/generic_chain.urdf");
 
 pub fn prosthesis() -> Model<5> {
     Model::<5>::from_urdf_str(PROSTHESIS).expect("shipped URDF loads")

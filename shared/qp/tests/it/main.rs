@@ -1,0 +1,12 @@
+//! The integration tests of this crate, one module per former test file, linked as one
+//! binary (one link instead of one per file: issue 15).
+
+// The no-allocation tests count per thread, so one counting allocator serves the binary.
+#[global_allocator]
+static GLOBAL: stance_testkit::CountingAllocator = stance_testkit::CountingAllocator;
+
+mod analytic;
+mod common;
+mod no_alloc;
+mod time_accounting;
+mod update;
