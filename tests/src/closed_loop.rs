@@ -13,7 +13,7 @@ use stance_model::{Coords, Model, TermFrames};
 use stance_msgs::{
     Command, CommandMode, ControllerDiag, Force, ForceSource, Header, N_DOF, Role, SimTruth, State,
 };
-use stance_sim_plant::Plant;
+use stance_plant::Plant;
 
 /// The shipped leg.
 pub const URDF: &str = include_str!("../../config/model/prosthesis.urdf");
@@ -206,7 +206,7 @@ impl Chain {
     }
 
     /// Runs one cycle; the plant's error if it fails (diverged, model rejected the state).
-    pub fn try_step(&mut self) -> Result<CycleRecord, stance_sim_plant::StepError> {
+    pub fn try_step(&mut self) -> Result<CycleRecord, stance_plant::StepError> {
         let raw = self.plant.sense()?;
         let mut state = self
             .fusion

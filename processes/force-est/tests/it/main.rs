@@ -7,7 +7,7 @@ static GLOBAL: stance_testkit::CountingAllocator = stance_testkit::CountingAlloc
 
 mod common;
 mod no_alloc;
-#[path = "../../../sim-plant/tests/it/common/mod.rs"]
+#[path = "../../../../shared/plant/tests/it/common/mod.rs"]
 mod plant_common;
 mod residual_truth;
 mod stage;

@@ -7,6 +7,6 @@ static GLOBAL: stance_testkit::CountingAllocator = stance_testkit::CountingAlloc
 
 mod invalid;
 mod no_alloc;
-#[path = "../../../sim-plant/tests/it/common/mod.rs"]
+#[path = "../../../../shared/plant/tests/it/common/mod.rs"]
 mod plant_common;
 mod walking;

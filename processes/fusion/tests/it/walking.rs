@@ -12,7 +12,7 @@ use stance_fusion::FusionStage;
 use stance_gait::{BuildOptions, build_from_gait_csv};
 use stance_model::Model;
 use stance_msgs::{Domain, state_valid};
-use stance_sim_plant::Plant;
+use stance_plant::Plant;
 
 /// `[sim]` of the shipped `config/sim.toml`: realistic sensors (noise, bias, delay).
 fn shipped_sim() -> SimConfig {

@@ -15,7 +15,7 @@ use stance_can_io::safety::{Mode, SafetyAuthority};
 use stance_can_io::setup::Parts;
 use stance_config::{BinarySearch, RunConfig};
 use stance_msgs::{Command, CommandMode, Header, Role, SensorsRaw, sensor_valid};
-use stance_sim_plant::emulation::Emulator;
+use stance_plant::emulation::Emulator;
 
 const DBC: &str = include_str!("../../../../config/can/sensors.dbc");
 const CPR: f64 = 16384.0;

@@ -14,9 +14,9 @@ use stance_can_io::sensors::{SensorField, SensorMapping, SensorSet};
 use stance_can_io::startup::enter_motor_mode;
 use stance_config::{BinarySearch, RunConfig};
 use stance_msgs::{Command, CommandMode, Header, Role, SensorsRaw, sensor_valid};
-use stance_sim_plant::Plant;
-use stance_sim_plant::emulation::Emulator;
-use stance_sim_plant::emulation::sensor_frames::SensorFrames;
+use stance_plant::Plant;
+use stance_plant::emulation::Emulator;
+use stance_plant::emulation::sensor_frames::SensorFrames;
 
 const DBC: &str = include_str!("../../../../config/can/sensors.dbc");
 

@@ -1,16 +1,7 @@
-//! The integration tests of this crate, one module per former test file, linked as one
-//! binary (one link instead of one per file: issue 15).
-
-// The no-allocation tests count per thread, so one counting allocator serves the binary.
-#[global_allocator]
-static GLOBAL: stance_testkit::CountingAllocator = stance_testkit::CountingAllocator;
+//! The integration tests of the sim-plant process: the binary itself, and the emulated
+//! devices read back through can-io's decoders. The plant library's own tests are in
+//! `shared/plant`.
 
 mod cia402_can_io;
-mod cia402_emulation;
-mod common;
 mod emulation;
-mod human;
-mod no_alloc;
 mod process;
-mod sensors_faults;
-mod walking;

@@ -1,7 +1,7 @@
 //! The per-cycle plant step (sense + step) allocates nothing after warm-up.
 
 use stance_config::{FaultConfig, FaultKind, SensorGroup, SimConfig};
-use stance_sim_plant::Plant;
+use stance_plant::Plant;
 
 #[test]
 fn a_cycle_allocates_nothing_after_warm_up() {
@@ -49,7 +49,7 @@ fn the_emulated_devices_allocate_nothing_per_cycle() {
     use stance_config::{CanBackend, CanConfig, CanJoint, CanSafeMode, CanSensors, CanSignal};
     use stance_config::{DriveProtocol, EmulationConfig};
     use stance_msgs::{SensorsRaw, sensor_valid};
-    use stance_sim_plant::emulation::Emulator;
+    use stance_plant::emulation::Emulator;
 
     let joint = |id: u8, model: &str| CanJoint {
         protocol: DriveProtocol::Mit,
@@ -159,7 +159,7 @@ fn the_cia402_emulation_allocates_nothing_per_frame() {
     use stance_config::EmulationConfig;
     use stance_config::{CanBackend, CanConfig, CanJoint, CanSafeMode, DriveProtocol};
     use stance_msgs::SensorsRaw;
-    use stance_sim_plant::emulation::Emulator;
+    use stance_plant::emulation::Emulator;
 
     // Knee MIT, ankle CiA 402 (node 2).
     let knee = CanJoint {

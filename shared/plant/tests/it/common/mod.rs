@@ -5,7 +5,7 @@
 
 use stance_config::{HumanMode, SimConfig, TerrainKind};
 use stance_gait::{BuildOptions, Domain, GaitReference, build_from_gait_csv};
-use stance_sim_plant::Plant;
+use stance_plant::Plant;
 
 pub const URDF: &str = include_str!("../../../../../config/model/prosthesis.urdf");
 pub const GAIT: &str = include_str!("../../../../../config/gait/winter_gait_angles.csv");

@@ -1,10 +1,10 @@
-//! # stance-sim-plant — the simulated human–prosthesis plant
+//! # stance-plant — the simulated human–prosthesis plant
 //!
 //! The leg of the URDF (`shared/model`, q = [x, z, pitch, knee, ankle], floating base at the
 //! hip) on compliant ground, driven at the socket by a human the controller does not know,
 //! read by imperfect sensors. This library is the physics and is pure: no clock, file or
 //! socket; time advances by [`Plant::step`], the noise seed comes in with the configuration.
-//! The binary `stance-sim-plant` wires it to the transport and the clock.
+//! The process `processes/sim-plant` wires it to the transport and the clock.
 //!
 //! - [`terrain`]: Hunt–Crossley normal force and regularised Coulomb friction, four presets;
 //! - [`contact`]: heel and toe contact forces and their generalized force;

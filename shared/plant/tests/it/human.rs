@@ -7,9 +7,9 @@ use common::*;
 use stance_config::HumanConfig;
 use stance_gait::{DesiredOutput, Phase};
 use stance_model::{Coords, Model};
-use stance_sim_plant::contact::ContactForces;
-use stance_sim_plant::human::walk::PIVOT_BLEND_M;
-use stance_sim_plant::human::{WalkHuman, WalkPhase};
+use stance_plant::contact::ContactForces;
+use stance_plant::human::walk::PIVOT_BLEND_M;
+use stance_plant::human::{WalkHuman, WalkPhase};
 
 fn human() -> (WalkHuman, Model<5>, stance_gait::GaitReference) {
     let model = Model::<5>::from_urdf_str(URDF).unwrap();

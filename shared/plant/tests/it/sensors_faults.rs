@@ -10,8 +10,8 @@ use stance_config::{
     FaultConfig, FaultJoint, FaultKind, SensorGroup, SensorNoise, SimConfig, TerrainKind,
 };
 use stance_msgs::{SensorsRaw, sensor_valid};
-use stance_sim_plant::Plant;
-use stance_sim_plant::sensors::{ALL_VALID, group_bits};
+use stance_plant::Plant;
+use stance_plant::sensors::{ALL_VALID, group_bits};
 
 /// Runs standing with locked joints for `n` cycles, returning readings and plant.
 fn stand(cfg: &SimConfig, n: usize) -> (Vec<SensorsRaw>, Plant) {

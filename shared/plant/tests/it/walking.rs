@@ -7,7 +7,7 @@ use crate::common;
 use common::*;
 use stance_config::TerrainKind;
 use stance_msgs::{Domain, SimTruth};
-use stance_sim_plant::Plant;
+use stance_plant::Plant;
 
 /// Quiet standing with locked joints: at rest the ground carries the leg's weight plus the
 /// human's load, so the vertical ground reaction equals (m_leg + share · m_body) g (static
@@ -77,8 +77,8 @@ fn walk(seconds: f64, terrain: TerrainKind) -> Walk {
         truths.push(t);
     }
     let human_speed = match p.human() {
-        stance_sim_plant::human::Human::Walk(w) => w.speed(),
-        stance_sim_plant::human::Human::Clock(c) => c.config().speed_mps,
+        stance_plant::human::Human::Walk(w) => w.speed(),
+        stance_plant::human::Human::Clock(c) => c.config().speed_mps,
     };
     Walk {
         speed: (p.state().0[0] - x0) / seconds,
@@ -245,7 +245,7 @@ fn a_swing_knee_push_acts_from_toe_off_to_heel_strike_and_lands_the_knee_flexed(
         "{parted:?} {landed:?}"
     );
     // Once, from toe-off to heel strike only.
-    let mut faults = stance_sim_plant::faults::Faults::new(&cfg.faults);
+    let mut faults = stance_plant::faults::Faults::new(&cfg.faults);
     let t = |s: f64| (s * 1e9) as u64;
     assert_eq!(faults.swing_knee_push(t(1.0), true), 0.0);
     assert_eq!(

@@ -6,8 +6,8 @@
 //! abort connection option code 0x6007), none out of the box.
 
 use stance_can::CanFrame;
-use stance_sim_plant::emulation::cia402_drive::{Cia402DriveEmu, Cia402Effect};
-use stance_sim_plant::emulation::mit_drive::{DriveMapping, JointReading};
+use stance_plant::emulation::cia402_drive::{Cia402DriveEmu, Cia402Effect};
+use stance_plant::emulation::mit_drive::{DriveMapping, JointReading};
 
 const NODE: u8 = 3;
 const DELAY: u64 = 150_000;
