@@ -12,7 +12,7 @@ implementation of the can-utils log format:
     reproduce) and python-can's own reading of the file to
     ``python_written.python-can.json``.
 
-The Rust tests (processes/can-io/tests/it/candump_fixture.rs, tests/tests/it/can_tools.rs) check
+The Rust tests (shared/canbus/tests/it/candump_fixture.rs, tests/tests/it/can_tools.rs) check
 stance's parser and ``stance can replay`` against these files.
 
     python3 scripts/candump_fixture.py            # writes into tests/fixtures/candump/

@@ -16,18 +16,18 @@ use stance_can::cia402::{DriveState, controlword, decode_statusword};
 use stance_can::mit::{MitCodec, MitCommand, MitFault, MitReply};
 use stance_msgs::{Command, Header, N_JOINTS, Role, SensorsRaw, sensor_valid};
 
-use crate::bus::{Bus, BusError};
 use crate::drive::{Cia402Drive, Drive};
-use crate::joint::JointMap;
 use crate::plausibility::{ReplyChecker, ReplyCounts, ReplyPlausibility, ReplyRejection};
 use crate::safety::{JointFeedback, SafetyAuthority, SafetyInput, SafetyOutput};
 use crate::sensors::SensorSet;
+use stance_can::joint::JointMap;
+use stance_canbus::bus::{Bus, BusError};
 
 /// SocketCAN error class bit of a bus-off error frame (`CAN_ERR_BUSOFF`, linux/can/error.h).
 pub const CAN_ERR_BUSOFF: u32 = 0x40;
 
 /// Joint names, by index, for reports.
-pub const JOINT_NAMES: [&str; N_JOINTS] = ["knee", "ankle"];
+pub use stance_can::joint::JOINT_NAMES;
 
 /// One MIT drive and its joint.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -12,12 +12,12 @@ use stance_can::cia402::{TorqueScale, controlword};
 use stance_can::mit::{MitCommand, SpecialCommand};
 use stance_msgs::N_JOINTS;
 
-use crate::bus::Bus;
 use crate::cycle::{JOINT_NAMES, MitDrive};
 use crate::host_watch::HostWatch;
-use crate::joint::JointMap;
 use crate::startup::{StartupError, enter_motor_mode_one};
 use crate::startup_cia402::{Cia402StartupError, configure, enable, first_cycle_frames};
+use stance_can::joint::JointMap;
+use stance_canbus::bus::Bus;
 
 /// One CiA 402 drive and its joint.
 #[derive(Debug, Clone, Copy, PartialEq)]

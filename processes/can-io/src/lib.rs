@@ -6,22 +6,17 @@
 //! Drives are MIT-mode actuators or CANopen CiA 402 drives in cyclic synchronous torque
 //! ([`drive`]), brought up by [`startup`] and [`startup_cia402`].
 //!
-//! The per-cycle logic is driven through the [`bus::Bus`] trait, so it runs the same over
-//! SocketCAN, over the project's virtual bus, and over a scripted bus in tests.
+//! The per-cycle logic is driven through the `stance_canbus::bus::Bus` trait, so it runs
+//! the same over SocketCAN, over the project's virtual bus (both in `shared/canbus`), and
+//! over a scripted bus in tests.
 
-pub mod bus;
-pub mod candump;
 pub mod cycle;
 pub mod drive;
-pub mod frame_log;
 pub mod host_watch;
-pub mod joint;
 pub mod plausibility;
 pub mod safety;
 pub mod sensors;
 pub mod setup;
-pub mod socketcan_bus;
 pub mod startup;
 pub mod startup_cia402;
 pub mod transitions;
-pub mod virtual_bus;

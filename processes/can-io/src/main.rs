@@ -12,14 +12,14 @@ use std::process::ExitCode;
 
 use anyhow::{Context, bail};
 use clap::Parser;
-use stance_can_io::bus::Bus;
 use stance_can_io::cycle::CanCycle;
 use stance_can_io::drive::{Drive, bring_up};
-use stance_can_io::frame_log::{FrameLog, LoggingBus};
 use stance_can_io::safety::SafetyAuthority;
-use stance_can_io::socketcan_bus::SocketCanBus;
 use stance_can_io::transitions::{Transition, TransitionReporter};
-use stance_can_io::virtual_bus::VirtualBus;
+use stance_canbus::bus::Bus;
+use stance_canbus::frame_log::{FrameLog, LoggingBus};
+use stance_canbus::socketcan_bus::SocketCanBus;
+use stance_canbus::virtual_bus::VirtualBus;
 use stance_config::CanBackend;
 use stance_config::{LoopConfig, SimClock, SimConfig, SimDevices};
 use stance_msgs::{Command, ProcessState, Role, SensorsRaw};

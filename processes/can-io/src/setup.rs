@@ -11,10 +11,10 @@ use stance_can::canopen::NodeId;
 use crate::cycle::{CycleSettings, JOINT_NAMES, MitDrive};
 use crate::drive::{Cia402Drive, Drive};
 use crate::host_watch::HostWatch;
-use crate::joint::JointMap;
 use crate::plausibility::{JointPlausibility, ReplyPlausibility};
 use crate::safety::{JointLimits, SafeMode, SafetyConfig};
 use crate::sensors::{SensorField, SensorMapping, SensorSet};
+use stance_can::joint::JointMap;
 
 /// Why the configuration cannot make a cycle.
 #[derive(Debug, thiserror::Error)]

@@ -5,8 +5,8 @@
 use stance_can::mit::{MitCommand, MitReply, SpecialCommand};
 use stance_msgs::N_JOINTS;
 
-use crate::bus::{Bus, BusError};
 use crate::cycle::{JOINT_NAMES, MitDrive};
+use stance_canbus::bus::{Bus, BusError};
 
 /// Why a drive could not be brought up.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -28,10 +28,10 @@ use stance_can::cia402::{
 use stance_can::{CodecError, canopen::MapEntry};
 use stance_msgs::N_JOINTS;
 
-use crate::bus::{Bus, BusError};
 use crate::drive::{Cia402Drive, Drive};
 use crate::host_watch::HostWatch;
 use stance_can::canopen::watchdog;
+use stance_canbus::bus::{Bus, BusError};
 
 /// CiA 402 in the low 16 bits of the device type 0x1000.
 const PROFILE_402: u32 = 402;

@@ -4,14 +4,15 @@
 
 use anyhow::{Context, bail};
 use stance_config::{SimClock, SimConfig};
-use stance_msgs::{HealthDetail, ProcessState, SensorsRaw, SimTruth};
+use stance_msgs::{HealthDetail, ProcessState, Role, SensorsRaw, SimTruth};
 use stance_plant::Plant;
 use stance_plant::emulation::Emulator;
 use stance_process::ProcessContext;
 use stance_rt::MonotonicClock;
 
 use crate::LOCKSTEP_TIMEOUT_NS;
-use crate::can_port::CanPort;
+use stance_canbus::bus::Bus;
+use stance_canbus::virtual_bus::VirtualBus;
 
 /// Health heartbeat while no step happens (can-io starting or gone), ns.
 const IDLE_HEARTBEAT_NS: u64 = 10_000_000;
@@ -47,7 +48,7 @@ pub fn run(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> anyho
     };
     let mut emu = Emulator::new(&can, &emulation, dbc.as_deref(), sim.seed)
         .context("emulating the [can] devices")?;
-    let mut port = CanPort::open(&ctx.ipc, &can.bus, ctx.wait_strategy())?;
+    let mut port = VirtualBus::open(&ctx.ipc, &can.bus, Role::SimPlant, 0, ctx.wait_strategy())?;
     let mut truth_pub = ctx.ipc.publisher::<SimTruth>()?;
     // can-io's cycle numbers, only to number the truth like the direct simulation does (the
     // truth of cycle k is the step that applied cycle k's commands): can-io publishes
@@ -79,7 +80,7 @@ pub fn run(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> anyho
         // preemption longer than the step time-out, a step must not apply a drive's old
         // command while its new one sits unread in the queue (a drive in safe mode would
         // have applied the dead controller's held torque for one more step).
-        while let Some(f) = port.recv_until(0) {
+        while let Ok(Some(f)) = port.recv_until(0) {
             emu.on_frame(&f, MonotonicClock::now());
         }
         let now = MonotonicClock::now();
@@ -156,7 +157,7 @@ pub fn run(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> anyho
         }
         let idle = last_beat + IDLE_HEARTBEAT_NS;
         let deadline = emu.next_due().map_or(idle, |t| t.min(idle));
-        if let Some(f) = port.recv_until(deadline) {
+        if let Ok(Some(f)) = port.recv_until(deadline) {
             emu.on_frame(&f, MonotonicClock::now());
         }
     }

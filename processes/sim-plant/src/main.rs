@@ -19,7 +19,6 @@ use stance_msgs::Role;
 use stance_plant::Plant;
 use stance_process::{ProcessArgs, ProcessContext};
 
-mod can_port;
 mod direct;
 mod emulated;
 

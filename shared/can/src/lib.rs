@@ -19,6 +19,7 @@ pub mod cia402;
 pub mod dbc;
 mod error;
 mod frame;
+pub mod joint;
 pub mod mit;
 
 pub use error::CodecError;

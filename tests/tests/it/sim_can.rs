@@ -885,7 +885,7 @@ fn inject(
         .unwrap();
     let mut sent = Vec::with_capacity(n as usize);
     for i in 0..n {
-        // The virtual bus's wire form (processes/can-io/src/virtual_bus.rs): classic data
+        // The virtual bus's wire form (shared/canbus/src/virtual_bus.rs): classic data
         // frames only here.
         let f = frames(i);
         let mut w = stance_msgs::CanFrame {

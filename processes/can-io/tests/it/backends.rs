@@ -2,8 +2,8 @@
 //! other's frames, never its own), and SocketCAN on `vcan0` where the kernel has it.
 
 use stance_can::CanFrame;
-use stance_can_io::bus::Bus;
-use stance_can_io::virtual_bus::{VirtualBus, from_wire, to_wire};
+use stance_canbus::bus::Bus;
+use stance_canbus::virtual_bus::{VirtualBus, from_wire, to_wire};
 use stance_ipc::{Ipc, RunId, WaitStrategy};
 use stance_msgs::{Header, Role};
 use stance_rt::MonotonicClock;
@@ -65,7 +65,7 @@ fn socketcan_round_trip_on_vcan0() {
         );
         return;
     }
-    use stance_can_io::socketcan_bus::SocketCanBus;
+    use stance_canbus::socketcan_bus::SocketCanBus;
     let mut a = SocketCanBus::open("vcan0").unwrap();
     let mut b = SocketCanBus::open("vcan0").unwrap();
     let f = CanFrame::new_standard(0x123, &[0xDE, 0xAD, 0xBE, 0xEF]).unwrap();
@@ -78,9 +78,9 @@ fn socketcan_round_trip_on_vcan0() {
 /// iceoryx2 node) answering like an AK drive: start-up, readings and commands arrive.
 #[test]
 fn mit_cycle_runs_over_the_virtual_bus() {
+    use stance_can::joint::JointMap;
     use stance_can::mit::{AkModel, MitCodec, MitRanges, MitReply, MitRequest};
     use stance_can_io::cycle::{CanCycle, CycleSettings, MitDrive};
-    use stance_can_io::joint::JointMap;
     use stance_can_io::safety::{JointLimits, SafeMode, SafetyAuthority, SafetyConfig};
     use stance_can_io::startup::enter_motor_mode;
     use stance_msgs::{Command, CommandMode, sensor_valid};

@@ -10,9 +10,9 @@ use common::canopen::{CanOpenBus, Node};
 use stance_can::CanFrame;
 use stance_can::canopen::NodeId;
 use stance_can::cia402::TorqueScale;
+use stance_can::joint::JointMap;
 use stance_can_io::cycle::{CanCycle, CycleSettings};
 use stance_can_io::drive::{Cia402Drive, Drive, bring_up};
-use stance_can_io::joint::JointMap;
 use stance_can_io::safety::{JointLimits, Mode, SafeMode, SafetyAuthority, SafetyConfig};
 use stance_msgs::{Command, CommandMode, Header, Role};
 

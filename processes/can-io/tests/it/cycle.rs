@@ -6,9 +6,9 @@ use crate::common;
 
 use common::{FakeBus, FakeDrive, REPLY_ID};
 use stance_can::CanFrame;
+use stance_can::joint::JointMap;
 use stance_can::mit::{AkModel, MitCodec, MitFault, MitRanges};
 use stance_can_io::cycle::{CanCycle, CycleSettings, MitDrive};
-use stance_can_io::joint::JointMap;
 use stance_can_io::safety::{Applied, JointLimits, SafeMode, SafetyAuthority, SafetyConfig};
 use stance_can_io::sensors::{SensorField, SensorMapping, SensorSet};
 use stance_can_io::startup::{StartupError, enter_motor_mode};

@@ -14,14 +14,14 @@ use std::sync::{Arc, Condvar, Mutex};
 
 use common::{FakeBus, FakeDrive, REPLY_ID};
 use stance_can::CanFrame;
+use stance_can::joint::JointMap;
 use stance_can::mit::{AkModel, MitCodec, MitRanges};
-use stance_can_io::bus::Bus;
-use stance_can_io::candump::parse_line;
 use stance_can_io::cycle::{CanCycle, CycleSettings, MitDrive};
-use stance_can_io::frame_log::{FrameLog, LoggingBus};
-use stance_can_io::joint::JointMap;
 use stance_can_io::safety::{JointLimits, SafeMode, SafetyAuthority, SafetyConfig};
 use stance_can_io::startup::enter_motor_mode;
+use stance_canbus::bus::Bus;
+use stance_canbus::candump::parse_line;
+use stance_canbus::frame_log::{FrameLog, LoggingBus};
 use stance_msgs::{Command, CommandMode, Header, Role};
 
 /// A `Write` into shared memory, for reading back what the writer thread wrote.

@@ -6,13 +6,13 @@
 static GLOBAL: stance_testkit::CountingAllocator = stance_testkit::CountingAllocator;
 
 mod backends;
-mod candump;
-mod candump_fixture;
 mod cia402;
 mod common;
 mod cycle;
 mod frame_log;
 mod no_alloc;
+mod plant_cia402;
+mod plant_emulation;
 mod plausibility;
 mod safety;
 mod setup;

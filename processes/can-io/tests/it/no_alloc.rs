@@ -5,9 +5,9 @@ use crate::common;
 
 use common::{FakeBus, FakeDrive, REPLY_ID};
 use stance_can::CanFrame;
+use stance_can::joint::JointMap;
 use stance_can::mit::{AkModel, MitCodec, MitRanges};
 use stance_can_io::cycle::{CanCycle, CycleSettings, MitDrive};
-use stance_can_io::joint::JointMap;
 use stance_can_io::safety::{JointLimits, SafeMode, SafetyAuthority, SafetyConfig};
 use stance_can_io::sensors::{SensorField, SensorMapping, SensorSet};
 use stance_msgs::{Command, CommandMode, Header, Role};
@@ -101,7 +101,7 @@ fn a_cycle_allocates_nothing_after_construction() {
 
 #[test]
 fn recording_every_frame_allocates_nothing_in_the_cycle() {
-    use stance_can_io::frame_log::{FrameLog, LoggingBus};
+    use stance_canbus::frame_log::{FrameLog, LoggingBus};
     let drive = |id, model| MitDrive {
         codec: MitCodec::new(id, MitRanges::for_model(model)),
         map: JointMap::IDENTITY,

@@ -108,7 +108,7 @@ fn config_to_parts() {
             .as_ref()
             .map(|c| {
                 let j = &c.joints[1];
-                stance_can_io::joint::JointMap {
+                stance_can::joint::JointMap {
                     gear_ratio: j.gear_ratio,
                     direction: j.direction,
                     zero_offset: j.zero_offset,

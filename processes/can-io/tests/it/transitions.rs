@@ -1,10 +1,10 @@
 //! Safety transitions leave the cycle without allocating, and every one is either logged by
 //! the reporter thread or counted as dropped.
 
+use stance_can::joint::JointMap;
 use stance_can::mit::{AkModel, MitCodec, MitRanges};
 use stance_can_io::cycle::{CycleSettings, DriveStatus, MitDrive};
 use stance_can_io::drive::Drive;
-use stance_can_io::joint::JointMap;
 use stance_can_io::transitions::{Transition, TransitionReporter};
 use stance_msgs::{HealthDetail, ProcessState};
 

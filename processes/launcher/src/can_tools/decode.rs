@@ -9,7 +9,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use stance_can::CanFrame;
 use stance_can::mit::{MitRequest, SpecialCommand};
-use stance_can_io::candump::parse_log;
+use stance_canbus::candump::parse_log;
 
 use super::devices::{Devices, MitDevice};
 
@@ -64,7 +64,7 @@ pub(super) fn main(args: &DecodeArgs) -> anyhow::Result<()> {
                 let t0 = *t0.get_or_insert(l.t_ns);
                 let dt = l.t_ns.saturating_sub(t0) as f64 * 1e-9;
                 let mut spelled = String::new();
-                let _ = stance_can_io::candump::write_line(&mut spelled, l.t_ns, "", &l.frame);
+                let _ = stance_canbus::candump::write_line(&mut spelled, l.t_ns, "", &l.frame);
                 let spelled = spelled.split_whitespace().last().unwrap_or("");
                 let meaning = describe(&devices, &l.frame, &mut counts);
                 let _ = writeln!(

@@ -9,9 +9,9 @@ use anyhow::Context;
 use can_dbc::{Dbc, MultiplexIndicator};
 use stance_can::CanFrame;
 use stance_can::dbc::{Binding, SensorCodec};
+use stance_can::joint::JOINT_NAMES;
+use stance_can::joint::JointMap;
 use stance_can::mit::{MitCodec, MitRanges};
-use stance_can_io::cycle::JOINT_NAMES;
-use stance_can_io::joint::JointMap;
 use stance_config::{BinarySearch, CanConfig, DriveProtocol};
 
 /// One MIT drive.

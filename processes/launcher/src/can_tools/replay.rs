@@ -10,10 +10,10 @@ use std::time::Duration;
 
 use anyhow::{Context, bail};
 use stance_can::CanFrame;
-use stance_can_io::bus::{Bus, BusError};
-use stance_can_io::candump::parse_log;
-use stance_can_io::socketcan_bus::SocketCanBus;
-use stance_can_io::virtual_bus::VirtualBus;
+use stance_canbus::bus::{Bus, BusError};
+use stance_canbus::candump::parse_log;
+use stance_canbus::socketcan_bus::SocketCanBus;
+use stance_canbus::virtual_bus::VirtualBus;
 use stance_ipc::{Ipc, RunId, WaitStrategy};
 use stance_msgs::Role;
 use stance_rt::MonotonicClock;

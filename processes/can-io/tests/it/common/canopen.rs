@@ -5,7 +5,7 @@
 use std::collections::VecDeque;
 
 use stance_can::CanFrame;
-use stance_can_io::bus::{Bus, BusError};
+use stance_canbus::bus::{Bus, BusError};
 
 /// One scripted CiA 402 node's process data.
 #[derive(Debug, Clone, Copy)]

@@ -10,7 +10,7 @@ use std::collections::VecDeque;
 
 use stance_can::CanFrame;
 use stance_can::mit::{AkModel, MitCodec, MitFault, MitRanges, MitReply, MitRequest};
-use stance_can_io::bus::{Bus, BusError};
+use stance_canbus::bus::{Bus, BusError};
 
 pub const REPLY_ID: u32 = 0x000;
 

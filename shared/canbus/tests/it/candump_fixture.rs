@@ -6,7 +6,7 @@
 //! length, data bytes, interface and direction.
 
 use serde_json::Value;
-use stance_can_io::candump::{Direction, LogLine, parse_line};
+use stance_canbus::candump::{Direction, LogLine, parse_line};
 
 fn fixture(name: &str) -> String {
     let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))

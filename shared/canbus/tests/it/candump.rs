@@ -3,7 +3,7 @@
 
 use proptest::prelude::*;
 use stance_can::CanFrame;
-use stance_can_io::candump::{ParseError, parse_line, write_line};
+use stance_canbus::candump::{ParseError, parse_line, write_line};
 
 #[test]
 fn candump_examples_parse_to_their_frames() {

@@ -43,3 +43,6 @@ impl JointMap {
         self.direction * joint / self.gear_ratio
     }
 }
+
+/// The joints' names in the order of every two-joint array (`[can.knee]`, `[can.ankle]`).
+pub const JOINT_NAMES: [&str; 2] = ["knee", "ankle"];

@@ -8,11 +8,11 @@ use std::collections::VecDeque;
 use std::path::Path;
 
 use stance_can::CanFrame;
-use stance_can_io::bus::{Bus, BusError};
 use stance_can_io::cycle::CanCycle;
 use stance_can_io::drive::{BringUpError, bring_up};
 use stance_can_io::safety::{Mode, SafetyAuthority};
 use stance_can_io::setup::Parts;
+use stance_canbus::bus::{Bus, BusError};
 use stance_config::{BinarySearch, RunConfig};
 use stance_msgs::{Command, CommandMode, Header, Role, SensorsRaw, sensor_valid};
 use stance_plant::emulation::Emulator;
