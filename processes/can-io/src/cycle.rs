@@ -13,14 +13,13 @@ use stance_can::canopen::{
     CstTpdo1, CstTpdo2, Emcy, NmtState, decode_heartbeat, heartbeat_frame, sync_frame,
 };
 use stance_can::cia402::{DriveState, controlword, decode_statusword};
-use stance_can::mit::{MitCodec, MitCommand, MitFault, MitReply};
+use stance_can::mit::{MitCommand, MitFault, MitReply};
 use stance_msgs::{Command, Header, N_JOINTS, Role, SensorsRaw, sensor_valid};
 
-use crate::drive::{Cia402Drive, Drive};
+use crate::drive::{Cia402Drive, Drive, MitDrive};
 use crate::plausibility::{ReplyChecker, ReplyCounts, ReplyPlausibility, ReplyRejection};
 use crate::safety::{JointFeedback, SafetyAuthority, SafetyInput, SafetyOutput};
 use crate::sensors::SensorSet;
-use stance_can::joint::JointMap;
 use stance_canbus::bus::{Bus, BusError};
 
 /// SocketCAN error class bit of a bus-off error frame (`CAN_ERR_BUSOFF`, linux/can/error.h).
@@ -28,17 +27,6 @@ pub const CAN_ERR_BUSOFF: u32 = 0x40;
 
 /// Joint names, by index, for reports.
 pub use stance_can::joint::JOINT_NAMES;
-
-/// One MIT drive and its joint.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MitDrive {
-    /// Codec: the motor's CAN id and scaling ranges.
-    pub codec: MitCodec,
-    /// Joint ↔ drive coordinates.
-    pub map: JointMap,
-    /// Temperature at or above which the drive counts as over-temperature (°C).
-    pub max_temperature_c: f64,
-}
 
 /// Settings of the cycle.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -4,7 +4,7 @@
 //! command and the drives sits the [`safety`] authority, the last line of safety.
 //!
 //! Drives are MIT-mode actuators or CANopen CiA 402 drives in cyclic synchronous torque
-//! ([`drive`]), brought up by [`startup`] and [`startup_cia402`].
+//! ([`drive`]), brought up by [`drive::mit`] and [`drive::cia402`].
 //!
 //! The per-cycle logic is driven through the `stance_canbus::bus::Bus` trait, so it runs
 //! the same over SocketCAN, over the project's virtual bus (both in `shared/canbus`), and
@@ -17,6 +17,4 @@ pub mod plausibility;
 pub mod safety;
 pub mod sensors;
 pub mod setup;
-pub mod startup;
-pub mod startup_cia402;
 pub mod transitions;

@@ -8,12 +8,14 @@ use stance_msgs::N_JOINTS;
 
 use stance_can::canopen::NodeId;
 
-use crate::cycle::{CycleSettings, JOINT_NAMES, MitDrive};
+use crate::cycle::CycleSettings;
+use crate::drive::MitDrive;
 use crate::drive::{Cia402Drive, Drive};
 use crate::host_watch::HostWatch;
 use crate::plausibility::{JointPlausibility, ReplyPlausibility};
 use crate::safety::{JointLimits, SafeMode, SafetyConfig};
 use crate::sensors::{SensorField, SensorMapping, SensorSet};
+use stance_can::joint::JOINT_NAMES;
 use stance_can::joint::JointMap;
 
 /// Why the configuration cannot make a cycle.

@@ -3,10 +3,10 @@
 //! (zero torque, said in `health`, when the set has no controller).
 
 use anyhow::bail;
-use stance_config::{SimClock, SimConfig};
+use stance_config::SimConfig;
 use stance_msgs::{Command, CommandMode, HealthDetail, ProcessState, Role, SensorsRaw, SimTruth};
 use stance_plant::Plant;
-use stance_process::{CommandIntake, ProcessContext};
+use stance_process::{CommandIntake, CyclePacing, ProcessContext};
 use stance_rt::{GateDecision, MonotonicClock, PeriodicLoop};
 
 use crate::LOCKSTEP_TIMEOUT_NS;
@@ -35,9 +35,7 @@ pub fn run(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> anyho
     let mut sensors = ctx.ipc.publisher::<SensorsRaw>()?;
     let mut truth_pub = ctx.ipc.publisher::<SimTruth>()?;
     let mut intake = CommandIntake::new(&ctx.ipc, ctx.wait_strategy(), &lp)?;
-    let stop_after = sim
-        .stop_after_s
-        .map(|s| (s * 1e9 / lp.period_ns as f64).ceil() as u64);
+    let pacing = CyclePacing::of(Some(sim), &lp, 0);
     ctx.apply_rt()?;
     let detail = if has_controller {
         HealthDetail::None
@@ -62,14 +60,15 @@ pub fn run(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> anyho
     // Lockstep: run no further ahead of the logger and the launcher's observer than they
     // can take (their acknowledgements on `ack`), so that recordings and summaries are
     // complete. Real time never waits for them.
-    let mut acks = match sim.clock {
-        SimClock::Lockstep => Some(stance_process::AckGate::new(&ctx.ipc)?),
-        SimClock::Realtime => None,
+    let mut acks = if pacing.lockstep {
+        Some(stance_process::AckGate::new(&ctx.ipc)?)
+    } else {
+        None
     };
     let mut readers_given_up = 0u64;
     let mut failure = None;
     while !ctx.term.is_raised() {
-        if stop_after.is_some_and(|n| plant.cycle() >= n) {
+        if pacing.stop_after.is_some_and(|n| plant.cycle() >= n) {
             break;
         }
         let k = plant.cycle();
@@ -78,13 +77,10 @@ pub fn run(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> anyho
         {
             readers_given_up += 1;
         }
-        let t_k = match sim.clock {
-            SimClock::Realtime => {
-                periodic.wait_next();
-                MonotonicClock::now()
-            }
-            SimClock::Lockstep => MonotonicClock::now(),
-        };
+        if !pacing.lockstep {
+            periodic.wait_next();
+        }
+        let t_k = MonotonicClock::now();
         let mut raw = match plant.sense() {
             Ok(r) => r,
             Err(e) => {
@@ -96,11 +92,7 @@ pub fn run(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> anyho
         raw.header.publish_ns = MonotonicClock::now();
         let published = sensors.publish(&raw).is_ok();
         let (torque, detail) = if has_controller {
-            let deadline = match sim.clock {
-                SimClock::Realtime => t_k + lp.deadline_ns,
-                SimClock::Lockstep => t_k + LOCKSTEP_TIMEOUT_NS,
-            };
-            let decision = intake.take(k, t_k, deadline, published);
+            let decision = intake.take(k, t_k, t_k + pacing.command_wait_ns, published);
             let (_, qd) = plant.state();
             let detail = match decision {
                 GateDecision::Apply(_) => HealthDetail::None,

@@ -25,13 +25,7 @@ pub fn run(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> anyho
             ctx.run.path.display()
         );
     };
-    let dbc =
-        match &can.sensors {
-            Some(s) => Some(std::fs::read_to_string(&s.dbc_path).with_context(|| {
-                format!("can.sensors.dbc: cannot read {}", s.dbc_path.display())
-            })?),
-            None => None,
-        };
+    let dbc = stance_process::load_dbc(&can)?;
     let lockstep = sim.clock == SimClock::Lockstep;
     let emulation = if lockstep {
         // can-io waits for every reply instead of a window: reply at once (after the step),

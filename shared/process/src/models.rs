@@ -1,9 +1,9 @@
 //! Loading what a run's configuration points at, at the I/O edge: the model's URDF
-//! (`[model]`) and the gait reference (`[gait]`). Pure crates take text; these read the
+//! (`[model]`), the gait reference (`[gait]`) and the sensors' DBC file (`[can.sensors]`). Pure crates take text; these read the
 //! files and say which file was wrong. Set-up only (they allocate).
 
 use anyhow::{Context, anyhow};
-use stance_config::{GaitSource, RunConfig};
+use stance_config::{CanConfig, GaitSource, RunConfig};
 use stance_gait::{GaitReference, build_from_gait_csv, file::load_gait_reference};
 use stance_model::Model;
 use stance_msgs::N_DOF;
@@ -53,4 +53,16 @@ pub fn load_gait(run: &RunConfig) -> anyhow::Result<GaitReference> {
             )
         }),
     }
+}
+
+/// The text of `[can.sensors]`'s DBC file, `None` when `[can]` has no sensors. The error
+/// names the field and the file. (Parsing is the reader's: can-io's sensor set, the
+/// emulated sensors, `stance can decode`.)
+pub fn load_dbc(can: &CanConfig) -> anyhow::Result<Option<String>> {
+    let Some(s) = &can.sensors else {
+        return Ok(None);
+    };
+    std::fs::read_to_string(&s.dbc_path)
+        .map(Some)
+        .with_context(|| format!("can.sensors.dbc: cannot read {}", s.dbc_path.display()))
 }

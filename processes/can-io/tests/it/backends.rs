@@ -80,9 +80,10 @@ fn socketcan_round_trip_on_vcan0() {
 fn mit_cycle_runs_over_the_virtual_bus() {
     use stance_can::joint::JointMap;
     use stance_can::mit::{AkModel, MitCodec, MitRanges, MitReply, MitRequest};
-    use stance_can_io::cycle::{CanCycle, CycleSettings, MitDrive};
+    use stance_can_io::cycle::{CanCycle, CycleSettings};
+    use stance_can_io::drive::MitDrive;
+    use stance_can_io::drive::enter_motor_mode;
     use stance_can_io::safety::{JointLimits, SafeMode, SafetyAuthority, SafetyConfig};
-    use stance_can_io::startup::enter_motor_mode;
     use stance_msgs::{Command, CommandMode, sensor_valid};
     use std::sync::Arc;
     use std::sync::atomic::{AtomicBool, Ordering};

@@ -8,10 +8,11 @@ use common::{FakeBus, FakeDrive, REPLY_ID};
 use stance_can::CanFrame;
 use stance_can::joint::JointMap;
 use stance_can::mit::{AkModel, MitCodec, MitFault, MitRanges};
-use stance_can_io::cycle::{CanCycle, CycleSettings, MitDrive};
+use stance_can_io::cycle::{CanCycle, CycleSettings};
+use stance_can_io::drive::MitDrive;
+use stance_can_io::drive::{StartupError, enter_motor_mode};
 use stance_can_io::safety::{Applied, JointLimits, SafeMode, SafetyAuthority, SafetyConfig};
 use stance_can_io::sensors::{SensorField, SensorMapping, SensorSet};
-use stance_can_io::startup::{StartupError, enter_motor_mode};
 use stance_msgs::{Command, CommandMode, Header, HealthDetail, ProcessState, Role, sensor_valid};
 
 const R: u32 = 3;

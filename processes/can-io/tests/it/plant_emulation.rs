@@ -8,9 +8,9 @@ use std::path::Path;
 
 use stance_can::CanFrame;
 use stance_can_io::cycle::CanCycle;
+use stance_can_io::drive::enter_motor_mode;
 use stance_can_io::safety::SafetyAuthority;
 use stance_can_io::sensors::{SensorField, SensorMapping, SensorSet};
-use stance_can_io::startup::enter_motor_mode;
 use stance_canbus::bus::{Bus, BusError};
 use stance_config::{BinarySearch, RunConfig};
 use stance_msgs::{Command, CommandMode, Header, Role, SensorsRaw, sensor_valid};

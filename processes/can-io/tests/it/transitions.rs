@@ -3,8 +3,9 @@
 
 use stance_can::joint::JointMap;
 use stance_can::mit::{AkModel, MitCodec, MitRanges};
-use stance_can_io::cycle::{CycleSettings, DriveStatus, MitDrive};
+use stance_can_io::cycle::{CycleSettings, DriveStatus};
 use stance_can_io::drive::Drive;
+use stance_can_io::drive::MitDrive;
 use stance_can_io::transitions::{Transition, TransitionReporter};
 use stance_msgs::{HealthDetail, ProcessState};
 

@@ -162,10 +162,7 @@ impl Devices {
             }
         }
         d.host_node = can.watchdog.host_node_id;
-        if let Some(s) = &can.sensors {
-            let text = std::fs::read_to_string(&s.dbc_path).with_context(|| {
-                format!("can.sensors.dbc: cannot read {}", s.dbc_path.display())
-            })?;
+        if let (Some(s), Some(text)) = (&can.sensors, stance_process::load_dbc(can)?) {
             d.dbc = Some(
                 DbcDevices::from_text(&text, Some(can))
                     .with_context(|| format!("can.sensors.dbc: {}", s.dbc_path.display()))?,

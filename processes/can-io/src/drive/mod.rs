@@ -1,71 +1,28 @@
 //! One joint's drive: MIT mode ([`MitDrive`]) or CANopen CiA 402 in cyclic synchronous
 //! torque ([`Cia402Drive`]), the per-cycle frames of a CiA 402 drive, bringing a mixed set
-//! up ([`bring_up`]) and the frames that put a drive down at shutdown.
+//! up ([`bring_up`]) and the frames that put a drive down at shutdown. Each kind has its
+//! module: [`mit`] (the drive, motor-mode start-up) and [`cia402`] (the drive, SDO
+//! configuration, enable sequence).
 //!
 //! CiA 402 units: position actual 0x6064 in increments, velocity actual 0x606C in
 //! increments/s, `counts_per_rev` increments per revolution of the drive shaft; torques
 //! in per mille of the rated torque 0x6076, which start-up reads from the drive.
 
 use stance_can::CanFrame;
-use stance_can::canopen::{CstRpdo, CstTpdo1, CstTpdo2, NmtCommand, NodeId, nmt_frame, sync_frame};
-use stance_can::cia402::{TorqueScale, controlword};
+use stance_can::canopen::{NmtCommand, nmt_frame, sync_frame};
+use stance_can::cia402::controlword;
 use stance_can::mit::{MitCommand, SpecialCommand};
 use stance_msgs::N_JOINTS;
 
-use crate::cycle::{JOINT_NAMES, MitDrive};
 use crate::host_watch::HostWatch;
-use crate::startup::{StartupError, enter_motor_mode_one};
-use crate::startup_cia402::{Cia402StartupError, configure, enable, first_cycle_frames};
-use stance_can::joint::JointMap;
+use stance_can::joint::{JOINT_NAMES, JointMap};
+
+pub mod cia402;
+pub mod mit;
+
+pub use cia402::{Cia402Drive, Cia402StartupError, configure, enable, first_cycle_frames};
+pub use mit::{MitDrive, StartupError, enter_motor_mode, enter_motor_mode_one};
 use stance_canbus::bus::Bus;
-
-/// One CiA 402 drive and its joint.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Cia402Drive {
-    /// CANopen node id (1–127).
-    pub node: NodeId,
-    /// Joint ↔ drive coordinates (the drive's shaft, radians).
-    pub map: JointMap,
-    /// Position increments per revolution of the drive shaft (> 0).
-    pub counts_per_rev: u32,
-    /// Per mille ↔ N·m at the drive, from the rated torque 0x6076 read at start-up;
-    /// `None` before start-up (the cycle then sends zero torque).
-    pub torque: Option<TorqueScale>,
-}
-
-impl Cia402Drive {
-    /// Drive shaft angle (rad) of increments.
-    pub fn radians(&self, counts: i32) -> f64 {
-        f64::from(counts) * core::f64::consts::TAU / f64::from(self.counts_per_rev.max(1))
-    }
-
-    /// RPDO1 for a joint torque (N·m): controlword `cw` and the target torque in per mille
-    /// of the rated torque, through gear ratio and direction. A torque that cannot be
-    /// scaled (no rated torque yet, not finite) is sent as zero.
-    pub fn rpdo(&self, cw: u16, joint_torque: f64) -> CanFrame {
-        let pm = self
-            .torque
-            .and_then(|s| s.to_per_mille(self.map.motor_torque(joint_torque)).ok())
-            .map_or(0, |(pm, _)| pm);
-        CstRpdo {
-            controlword: cw,
-            target_torque: pm,
-        }
-        .encode(self.node)
-    }
-
-    /// Joint angle (rad) of TPDO1.
-    pub fn joint_position(&self, t: &CstTpdo1) -> f64 {
-        self.map.position(self.radians(t.position))
-    }
-
-    /// Joint velocity (rad/s) and torque (N·m) of TPDO2; the torque is `None` before the
-    /// rated torque is known.
-    pub fn joint_velocity_torque(&self, t: &CstTpdo2) -> (f64, Option<f64>) {
-        let v = self.map.velocity(self.radians(t.velocity));
-        (v, self.torque.map(|s| self.map.torque(s.to_nm(t.torque))))
-    }
-}
 
 /// A joint's drive.
 #[derive(Debug, Clone, Copy, PartialEq)]

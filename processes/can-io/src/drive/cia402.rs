@@ -18,8 +18,8 @@
 use stance_can::CanFrame;
 use stance_can::canopen::sdo::{self, SdoResponse};
 use stance_can::canopen::{
-    CST_RPDO_MAP, NmtCommand, PDO1, PDO2, PdoKind, PdoNum, SdoAbortCode, cob, cst_tpdo_maps,
-    nmt_frame, remap_sequence, sync_frame,
+    CST_RPDO_MAP, CstRpdo, CstTpdo1, CstTpdo2, NmtCommand, NodeId, PDO1, PDO2, PdoKind, PdoNum,
+    SdoAbortCode, cob, cst_tpdo_maps, nmt_frame, remap_sequence, sync_frame,
 };
 use stance_can::cia402::{
     DriveState, ModeOfOperation, TorqueScale, controlword as cw, decode_statusword,
@@ -28,10 +28,59 @@ use stance_can::cia402::{
 use stance_can::{CodecError, canopen::MapEntry};
 use stance_msgs::N_JOINTS;
 
-use crate::drive::{Cia402Drive, Drive};
+use crate::drive::Drive;
 use crate::host_watch::HostWatch;
 use stance_can::canopen::watchdog;
+use stance_can::joint::JointMap;
 use stance_canbus::bus::{Bus, BusError};
+
+/// One CiA 402 drive and its joint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cia402Drive {
+    /// CANopen node id (1–127).
+    pub node: NodeId,
+    /// Joint ↔ drive coordinates (the drive's shaft, radians).
+    pub map: JointMap,
+    /// Position increments per revolution of the drive shaft (> 0).
+    pub counts_per_rev: u32,
+    /// Per mille ↔ N·m at the drive, from the rated torque 0x6076 read at start-up;
+    /// `None` before start-up (the cycle then sends zero torque).
+    pub torque: Option<TorqueScale>,
+}
+
+impl Cia402Drive {
+    /// Drive shaft angle (rad) of increments.
+    pub fn radians(&self, counts: i32) -> f64 {
+        f64::from(counts) * core::f64::consts::TAU / f64::from(self.counts_per_rev.max(1))
+    }
+
+    /// RPDO1 for a joint torque (N·m): controlword `cw` and the target torque in per mille
+    /// of the rated torque, through gear ratio and direction. A torque that cannot be
+    /// scaled (no rated torque yet, not finite) is sent as zero.
+    pub fn rpdo(&self, cw: u16, joint_torque: f64) -> CanFrame {
+        let pm = self
+            .torque
+            .and_then(|s| s.to_per_mille(self.map.motor_torque(joint_torque)).ok())
+            .map_or(0, |(pm, _)| pm);
+        CstRpdo {
+            controlword: cw,
+            target_torque: pm,
+        }
+        .encode(self.node)
+    }
+
+    /// Joint angle (rad) of TPDO1.
+    pub fn joint_position(&self, t: &CstTpdo1) -> f64 {
+        self.map.position(self.radians(t.position))
+    }
+
+    /// Joint velocity (rad/s) and torque (N·m) of TPDO2; the torque is `None` before the
+    /// rated torque is known.
+    pub fn joint_velocity_torque(&self, t: &CstTpdo2) -> (f64, Option<f64>) {
+        let v = self.map.velocity(self.radians(t.velocity));
+        (v, self.torque.map(|s| self.map.torque(s.to_nm(t.torque))))
+    }
+}
 
 /// CiA 402 in the low 16 bits of the device type 0x1000.
 const PROFILE_402: u32 = 402;

@@ -5,8 +5,20 @@
 use stance_can::mit::{MitCommand, MitReply, SpecialCommand};
 use stance_msgs::N_JOINTS;
 
-use crate::cycle::{JOINT_NAMES, MitDrive};
+use stance_can::joint::{JOINT_NAMES, JointMap};
+use stance_can::mit::MitCodec;
 use stance_canbus::bus::{Bus, BusError};
+
+/// One MIT drive and its joint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MitDrive {
+    /// Codec: the motor's CAN id and scaling ranges.
+    pub codec: MitCodec,
+    /// Joint ↔ drive coordinates.
+    pub map: JointMap,
+    /// Temperature at or above which the drive counts as over-temperature (°C).
+    pub max_temperature_c: f64,
+}
 
 /// Why a drive could not be brought up.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
