@@ -69,6 +69,12 @@ impl AkModel {
             .ok_or_else(|| UnknownModel(name.to_string()))
     }
 
+    /// The model's torque half-span at its output shaft (N·m): its MIT torque range is
+    /// ± this.
+    pub fn torque_span(self) -> f64 {
+        self.limits().1
+    }
+
     /// (velocity half-span in rad/s, torque half-span in N·m).
     fn limits(self) -> (f64, f64) {
         match self {

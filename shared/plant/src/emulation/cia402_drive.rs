@@ -44,7 +44,8 @@ use stance_can::canopen::{Emcy, NmtCommand, NmtState, NodeId, SdoAbortCode, cob,
 use stance_can::cia402::drive::DriveModel;
 use stance_can::cia402::{DriveState, controlword as cw, object};
 
-use super::mit_drive::{DriveMapping, JointReading};
+use super::mit_drive::JointReading;
+use stance_can::joint::JointMap;
 
 /// Device type 0x1000: CiA 402 (0x0192) servo drive (0x0002 in the upper half).
 pub const DEVICE_TYPE: u32 = 0x0002_0192;
@@ -136,7 +137,7 @@ enum Out {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Cia402DriveEmu {
     node: NodeId,
-    map: DriveMapping,
+    map: JointMap,
     counts_per_rev: u32,
     rated_mnm: u32,
     deadline_floor_ns: u64,
@@ -187,7 +188,7 @@ impl Cia402DriveEmu {
     /// 0 in real time).
     pub fn new(
         node: NodeId,
-        map: DriveMapping,
+        map: JointMap,
         counts_per_rev: u32,
         rated_torque_mnm: u32,
         deadline_floor_ns: u64,
@@ -243,7 +244,7 @@ impl Cia402DriveEmu {
     }
 
     /// The mapping.
-    pub fn mapping(&self) -> &DriveMapping {
+    pub fn mapping(&self) -> &JointMap {
         &self.map
     }
 
@@ -864,7 +865,7 @@ impl Cia402DriveEmu {
             return 0.0;
         }
         let nm = f64::from(self.target_torque) * f64::from(self.rated_mnm) / 1.0e6;
-        self.map.joint_torque(nm)
+        self.map.torque(nm)
     }
 
     fn tpdo_frame(&self, k: u8, reading: &JointReading) -> Option<CanFrame> {

@@ -10,40 +10,8 @@
 //! Pure and allocation-free: time comes in as an argument (ns).
 
 use stance_can::CanFrame;
+use stance_can::joint::JointMap;
 use stance_can::mit::{MitCodec, MitCommand, MitFault, MitReply, MitRequest, SpecialCommand};
-
-/// The joint ↔ drive mapping of the `[can]` device config (same convention as can-io).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DriveMapping {
-    /// Drive shaft : joint ratio (> 0).
-    pub gear_ratio: f64,
-    /// +1 or −1.
-    pub direction: f64,
-    /// Joint angle at which the drive reads zero (rad).
-    pub zero_offset: f64,
-}
-
-impl DriveMapping {
-    /// Drive position (rad) of a joint angle (rad).
-    pub fn motor_position(&self, q: f64) -> f64 {
-        self.direction * self.gear_ratio * (q - self.zero_offset)
-    }
-
-    /// Drive velocity (rad/s) of a joint velocity (rad/s).
-    pub fn motor_velocity(&self, qd: f64) -> f64 {
-        self.direction * self.gear_ratio * qd
-    }
-
-    /// Drive torque (N·m) of a joint torque (N·m).
-    pub fn motor_torque(&self, tau: f64) -> f64 {
-        self.direction * tau / self.gear_ratio
-    }
-
-    /// Joint torque (N·m) of a drive torque (N·m).
-    pub fn joint_torque(&self, tau_m: f64) -> f64 {
-        self.direction * self.gear_ratio * tau_m
-    }
-}
 
 /// What a frame did to the drive.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -75,7 +43,7 @@ pub struct JointReading {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MitDriveEmu {
     codec: MitCodec,
-    map: DriveMapping,
+    map: JointMap,
     watchdog_ns: u64,
     motor_mode: bool,
     /// Drive position (rad) subtracted from every reading since the last "set zero".
@@ -87,7 +55,7 @@ pub struct MitDriveEmu {
 
 impl MitDriveEmu {
     /// A drive with `codec`'s id and ranges, the joint mapping and its watchdog (ns).
-    pub fn new(codec: MitCodec, map: DriveMapping, watchdog_ns: u64) -> Self {
+    pub fn new(codec: MitCodec, map: JointMap, watchdog_ns: u64) -> Self {
         Self {
             codec,
             map,
@@ -106,7 +74,7 @@ impl MitDriveEmu {
     }
 
     /// The mapping.
-    pub fn mapping(&self) -> &DriveMapping {
+    pub fn mapping(&self) -> &JointMap {
         &self.map
     }
 
@@ -178,7 +146,7 @@ impl MitDriveEmu {
         } else {
             0.0
         };
-        self.map.joint_torque(t)
+        self.map.torque(t)
     }
 
     /// The reply frame for the joint at `reading`, on the host's `reply_id`; `None` when a

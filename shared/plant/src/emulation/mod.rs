@@ -42,8 +42,9 @@ use stance_msgs::{N_JOINTS, SensorsRaw};
 
 use crate::rng::Rng;
 use cia402_drive::{Cia402DriveEmu, Cia402Effect};
-use mit_drive::{DriveMapping, FrameEffect, JointReading, MitDriveEmu};
+use mit_drive::{FrameEffect, JointReading, MitDriveEmu};
 use sensor_frames::{SensorFrames, SensorFramesError};
+use stance_can::joint::JointMap;
 
 /// Joint names, by index, for errors.
 const JOINTS: [&str; N_JOINTS] = ["knee", "ankle"];
@@ -182,7 +183,7 @@ impl Emulator {
     ) -> Result<Self, EmulationSetupError> {
         let mut drives = Vec::with_capacity(N_JOINTS);
         for (c, joint) in can.joints.iter().zip(JOINTS) {
-            let map = DriveMapping {
+            let map = JointMap {
                 gear_ratio: c.gear_ratio,
                 direction: c.direction,
                 zero_offset: c.zero_offset,

@@ -6,8 +6,9 @@
 //! abort connection option code 0x6007), none out of the box.
 
 use stance_can::CanFrame;
+use stance_can::joint::JointMap;
 use stance_plant::emulation::cia402_drive::{Cia402DriveEmu, Cia402Effect};
-use stance_plant::emulation::mit_drive::{DriveMapping, JointReading};
+use stance_plant::emulation::mit_drive::JointReading;
 
 const NODE: u8 = 3;
 const DELAY: u64 = 150_000;
@@ -22,7 +23,7 @@ fn drive_with_floor(floor_ns: u64) -> Cia402DriveEmu {
     // Rated 2.5 N·m, 4096 increments per revolution, reversed, 2:1, offset 0.1 rad.
     Cia402DriveEmu::new(
         stance_can::canopen::NodeId::new(NODE).unwrap(),
-        DriveMapping {
+        JointMap {
             gear_ratio: 2.0,
             direction: -1.0,
             zero_offset: 0.1,
