@@ -44,6 +44,7 @@
 //!                              # default_sensor_range
 //! ```
 
+use stance_can::mit::AkModel;
 use std::path::PathBuf;
 
 use serde::Deserialize;
@@ -55,6 +56,7 @@ pub use crate::can_checks::{RawReplyChecks, ReplyChecks};
 use crate::can_checks::{pair, validate_checks};
 use crate::can_watchdog::validate_watchdog;
 pub use crate::can_watchdog::{DriveTimeoutReaction, DriveWatchdog, RawWatchdog};
+use crate::ranges::opt_int;
 use crate::run::one_of;
 
 /// `can.safe_torque_max` when not given (N·m per joint, at most the torque limit): damping
@@ -89,16 +91,6 @@ pub const SENSOR_FIELDS: [&str; 25] = [
     "insole.cell6",
     "insole.cell7",
     "insole.total",
-];
-
-/// AK model names `shared/can` knows (PROTOCOLS.md), with their torque half-span (N·m).
-const MIT_MODELS: [(&str, f64); 6] = [
-    ("AK80-9", 18.0),
-    ("AK10-9", 65.0),
-    ("AK70-10", 25.0),
-    ("AK60-6", 15.0),
-    ("AK80-6", 12.0),
-    ("AK80-64", 144.0),
 ];
 
 /// `[can]` as written.
@@ -345,29 +337,6 @@ pub struct CanConfig {
     pub log: Option<CanLogConfig>,
 }
 
-pub(crate) fn int(
-    src: &Source<'_>,
-    v: &Option<Spanned<i64>>,
-    field: &str,
-    range: (i64, i64),
-    default: i64,
-    unit: &str,
-) -> Result<i64, ConfigError> {
-    let Some(v) = v else { return Ok(default) };
-    let x = *v.get_ref();
-    if x < range.0 || x > range.1 {
-        return Err(src.error_at(
-            v.span(),
-            field,
-            format!(
-                "{x} is out of range: allowed {}..={} {unit}",
-                range.0, range.1
-            ),
-        ));
-    }
-    Ok(x)
-}
-
 pub(crate) fn real(
     src: &Source<'_>,
     v: &Spanned<f64>,
@@ -410,7 +379,7 @@ pub(crate) fn validate_can(
             format!("{bus:?} is not allowed: 1-15 characters of a-z, A-Z, 0-9, '_' or '-' (e.g. \"can0\", \"vcan0\", \"leg0\")"),
         ));
     }
-    let reply_id = int(
+    let reply_id = opt_int(
         src,
         &raw.reply_id,
         "can.reply_id",
@@ -418,7 +387,7 @@ pub(crate) fn validate_can(
         0,
         "(11-bit CAN id)",
     )? as u32;
-    let startup_timeout_ms = int(
+    let startup_timeout_ms = opt_int(
         src,
         &raw.startup_timeout_ms,
         "can.startup_timeout_ms",
@@ -427,7 +396,7 @@ pub(crate) fn validate_can(
         "ms",
     )? as u64;
     let period_us = (loop_period_ns / 1000) as i64;
-    let reply_window_us = int(
+    let reply_window_us = opt_int(
         src,
         &raw.reply_window_us,
         "can.reply_window_us",
@@ -435,7 +404,7 @@ pub(crate) fn validate_can(
         (period_us * 3 / 10).max(1),
         "µs (less than the loop period)",
     )?;
-    let lost_after_cycles = int(
+    let lost_after_cycles = opt_int(
         src,
         &raw.lost_after_cycles,
         "can.lost_after_cycles",
@@ -553,7 +522,7 @@ fn validate_log(src: &Source<'_>, raw: &RawCan) -> Result<Option<CanLogConfig>, 
             ),
         ));
     }
-    let queue = int(
+    let queue = opt_int(
         src,
         &raw.log_queue,
         "can.log_queue",
@@ -594,7 +563,7 @@ fn validate_joint(
     } else {
         127
     };
-    let node_id = int(
+    let node_id = opt_int(
         src,
         &Some(raw.node_id.clone()),
         &f("node_id"),
@@ -623,9 +592,9 @@ fn validate_joint(
     };
     let (model, model_torque) = match (protocol, &raw.model) {
         (DriveProtocol::Mit, Some(m)) => {
-            let want = m.get_ref().trim().to_ascii_uppercase().replace('_', "-");
-            let Some((n, t)) = MIT_MODELS.iter().find(|(n, _)| *n == want) else {
-                let names: Vec<&str> = MIT_MODELS.iter().map(|(n, _)| *n).collect();
+            // The table is shared/can's (PROTOCOLS.md): one list of names and ranges.
+            let Ok(model) = AkModel::from_name(m.get_ref()) else {
+                let names: Vec<&str> = AkModel::ALL.iter().map(|m| m.name()).collect();
                 return Err(src.error_at(
                     m.span(),
                     f("model"),
@@ -636,7 +605,7 @@ fn validate_joint(
                     ),
                 ));
             };
-            (Some((*n).to_string()), Some(*t))
+            (Some(model.name().to_string()), Some(model.torque_span()))
         }
         (DriveProtocol::Mit, None) => {
             return Err(src.error_at(
@@ -655,7 +624,7 @@ fn validate_joint(
         (DriveProtocol::Cia402, None) => (None, None),
     };
     let counts_per_rev = match (protocol, &raw.counts_per_rev) {
-        (DriveProtocol::Cia402, Some(c)) => Some(int(
+        (DriveProtocol::Cia402, Some(c)) => Some(opt_int(
             src,
             &Some(c.clone()),
             &f("counts_per_rev"),

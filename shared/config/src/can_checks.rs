@@ -22,7 +22,8 @@ use stance_msgs::N_JOINTS;
 use toml::Spanned;
 
 use crate::ConfigError;
-use crate::can::{int, real};
+use crate::can::real;
+use crate::ranges::opt_int;
 use crate::source::Source;
 
 /// Largest `reject_limit` (can-io keeps that many recent rejections per drive).
@@ -167,7 +168,7 @@ pub(crate) fn validate_checks(
             |x| x >= 0.0,
             "give a tolerance >= 0 rad/s",
         )?,
-        reject_limit: int(
+        reject_limit: opt_int(
             src,
             &raw.reject_limit,
             "can.checks.reject_limit",
@@ -175,7 +176,7 @@ pub(crate) fn validate_checks(
             i64::from(d.reject_limit),
             "rejections",
         )? as u32,
-        reject_window_cycles: int(
+        reject_window_cycles: opt_int(
             src,
             &raw.reject_window_cycles,
             "can.checks.reject_window_cycles",

@@ -19,7 +19,7 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use crate::ConfigError;
-use crate::can::int;
+use crate::ranges::opt_int;
 use crate::source::Source;
 
 /// `[can.watchdog]` as written.
@@ -108,7 +108,7 @@ pub(crate) fn validate_watchdog(
         }
         return Ok(d);
     };
-    let rpdo_timeout_ms = int(
+    let rpdo_timeout_ms = opt_int(
         src,
         &raw.rpdo_timeout_ms,
         "can.watchdog.rpdo_timeout_ms",
@@ -116,7 +116,7 @@ pub(crate) fn validate_watchdog(
         i64::from(d.rpdo_timeout_ms),
         "ms",
     )?;
-    let heartbeat_ms = int(
+    let heartbeat_ms = opt_int(
         src,
         &raw.heartbeat_ms,
         "can.watchdog.heartbeat_ms",
@@ -124,7 +124,7 @@ pub(crate) fn validate_watchdog(
         i64::from(d.heartbeat_ms),
         "ms",
     )?;
-    let heartbeat_timeout_ms = int(
+    let heartbeat_timeout_ms = opt_int(
         src,
         &raw.heartbeat_timeout_ms,
         "can.watchdog.heartbeat_timeout_ms",
@@ -132,7 +132,7 @@ pub(crate) fn validate_watchdog(
         i64::from(d.heartbeat_timeout_ms).max(2 * heartbeat_ms),
         "ms (at least two of can-io's heartbeats, can.watchdog.heartbeat_ms)",
     )?;
-    let host_node_id = int(
+    let host_node_id = opt_int(
         src,
         &raw.host_node_id,
         "can.watchdog.host_node_id",

@@ -25,20 +25,22 @@
 //! ess_eps_bar = 1.0              # id-clf-qp-ess only: ε̄ of the ESS margin (> 0), or "none"
 //!                                # for no margin (the study's sweep starts there)
 //! solver = "tuned"               # or "clarabel-defaults"
+//! formulation = "condensed"      # q̈ eliminated through the dynamics (6 variables); or "full"
+//!                                # (q̈, u, λ, ζ with the dynamics as equality rows, 11)
 //! max_iter = 50
 //! time_limit_us = 500
 //! ```
 
 use serde::Deserialize;
 use stance_control::RateBound;
-use stance_control::idclf::StanceOutputs;
+use stance_control::idclf::{QpFormulation, StanceOutputs};
 use stance_control::law::{Fallback, JointPd, LawConfig};
 use stance_msgs::ControllerKind;
 use stance_qp::QpSettings;
 use toml::Spanned;
 
 use crate::ConfigError;
-use crate::sim::opt_real as real;
+use crate::ranges::{opt_int, opt_real as real};
 use crate::source::Source;
 
 /// `[controller]` as written.
@@ -99,6 +101,7 @@ pub struct RawQp {
     pub torque_limit: Option<Spanned<Vec<f64>>>,
     pub ess_eps_bar: Option<Spanned<EpsBar>>,
     pub solver: Option<Spanned<String>>,
+    pub formulation: Option<Spanned<String>>,
     pub max_iter: Option<Spanned<i64>>,
     pub time_limit_us: Option<Spanned<i64>>,
 }
@@ -212,25 +215,6 @@ fn array<const N: usize>(
     Ok(core::array::from_fn(|i| v.get_ref()[i]))
 }
 
-fn count(
-    src: &Source<'_>,
-    v: &Option<Spanned<i64>>,
-    field: &str,
-    (lo, hi): (i64, i64),
-    default: i64,
-) -> Result<i64, ConfigError> {
-    let Some(v) = v else { return Ok(default) };
-    let x = *v.get_ref();
-    if !(lo..=hi).contains(&x) {
-        return Err(src.error_at(
-            v.span(),
-            field,
-            format!("{x} is out of range: allowed {lo}..={hi}"),
-        ));
-    }
-    Ok(x)
-}
-
 fn pd(
     src: &Source<'_>,
     raw: &RawPd,
@@ -303,19 +287,21 @@ pub(crate) fn validate_controller(
         } => (i64::from(max_iter), (time_limit_s * 1e6) as i64),
         QpSettings::ClarabelDefaults => (200, 500),
     };
-    let max_iter = count(
+    let max_iter = opt_int(
         src,
         &q.max_iter,
         "controller.qp.max_iter",
         (1, 1000),
         default_iter,
+        "",
     )?;
-    let time_limit_us = count(
+    let time_limit_us = opt_int(
         src,
         &q.time_limit_us,
         "controller.qp.time_limit_us",
         (10, 1_000_000),
         default_limit_us,
+        "",
     )?;
     let settings = match &q.solver {
         Some(s) => src.choice(
@@ -333,6 +319,18 @@ pub(crate) fn validate_controller(
         }
     } else {
         QpSettings::ClarabelDefaults
+    };
+    let formulation = match &q.formulation {
+        Some(f) => src.choice(
+            f.get_ref(),
+            f.span(),
+            "controller.qp.formulation",
+            &[
+                ("condensed", QpFormulation::Condensed),
+                ("full", QpFormulation::Full),
+            ],
+        )?,
+        None => dq.formulation,
     };
     let ess = eps_bar(src, &q.ess_eps_bar)?;
     let outputs = match &q.outputs {
@@ -448,6 +446,7 @@ pub(crate) fn validate_controller(
         )?,
         ess_eps_bar: ess,
         settings,
+        formulation,
     };
     let law = LawConfig {
         kind,
@@ -461,12 +460,13 @@ pub(crate) fn validate_controller(
             "rad",
             dl.swing_ankle_offset,
         )?,
-        qp_after_cycles: count(
+        qp_after_cycles: opt_int(
             src,
             &raw.qp_after_cycles,
             "controller.qp_after_cycles",
             (0, 10_000),
             i64::from(dl.qp_after_cycles),
+            "",
         )? as u32,
         fallback,
         safe_damping: array(
@@ -481,12 +481,13 @@ pub(crate) fn validate_controller(
         // Set by the loader from [force] source.
         ess_force: dl.ess_force,
     };
-    let force_wait_us = count(
+    let force_wait_us = opt_int(
         src,
         &raw.force_wait_us,
         "controller.force_wait_us",
         (0, 1_000_000),
         (d.force_wait_ns / 1000) as i64,
+        "",
     )?;
     Ok(ControllerConfig {
         law,

@@ -24,7 +24,7 @@ use stance_msgs::Role;
 use toml::Spanned;
 
 use crate::model::{first_with, relative_path};
-use crate::sim::opt_real;
+use crate::ranges::opt_real;
 use crate::source::Source;
 use crate::{ConfigError, ProcessConfig, SimConfig};
 

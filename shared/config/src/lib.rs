@@ -25,6 +25,7 @@ pub mod gait;
 pub mod model;
 mod overrides;
 mod process;
+mod ranges;
 pub mod raw;
 pub mod record;
 mod run;

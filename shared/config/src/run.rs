@@ -6,6 +6,7 @@ use stance_msgs::Role;
 use toml::Spanned;
 
 use crate::controller::{ControllerConfig, validate_controller};
+use crate::ranges::uint_in;
 use crate::raw::{RawFile, RawLauncher, RawLoop, RawProcess, RawRt};
 use crate::sim::{SimConfig, validate_sim};
 use crate::source::Source;
@@ -314,25 +315,6 @@ impl RunConfig {
     }
 }
 
-fn int_in(
-    src: &Source<'_>,
-    v: &Spanned<i64>,
-    field: &str,
-    lo: i64,
-    hi: i64,
-    unit: &str,
-) -> Result<u64, ConfigError> {
-    let x = *v.get_ref();
-    if x < lo || x > hi {
-        return Err(src.error_at(
-            v.span(),
-            field,
-            format!("{x} is out of range: allowed {lo}..={hi} {unit}"),
-        ));
-    }
-    Ok(x as u64)
-}
-
 pub(crate) fn one_of<T: Copy>(
     src: &Source<'_>,
     v: &Spanned<String>,
@@ -343,7 +325,7 @@ pub(crate) fn one_of<T: Copy>(
 }
 
 fn validate_loop(src: &Source<'_>, raw: &RawLoop) -> Result<LoopConfig, ConfigError> {
-    let period_us = int_in(src, &raw.period_us, "loop.period_us", 100, 100_000, "µs")?;
+    let period_us = uint_in(src, &raw.period_us, "loop.period_us", (100, 100_000), "µs")?;
     let deadline_us = match &raw.deadline_us {
         Some(d) => {
             let v = *d.get_ref();
@@ -368,7 +350,7 @@ fn validate_loop(src: &Source<'_>, raw: &RawLoop) -> Result<LoopConfig, ConfigEr
         None => MissPolicy::Hold,
     };
     let hold_cycles = match &raw.hold_cycles {
-        Some(h) => int_in(src, h, "loop.hold_cycles", 0, 1000, "cycles")? as u32,
+        Some(h) => uint_in(src, h, "loop.hold_cycles", (0, 1000), "cycles")? as u32,
         None => 3,
     };
     let hold_cycles = if miss_policy == MissPolicy::Safe {
@@ -377,7 +359,7 @@ fn validate_loop(src: &Source<'_>, raw: &RawLoop) -> Result<LoopConfig, ConfigEr
         hold_cycles
     };
     let rearm_cycles = match &raw.rearm_cycles {
-        Some(r) => int_in(src, r, "loop.rearm_cycles", 1, 100_000, "cycles")? as u32,
+        Some(r) => uint_in(src, r, "loop.rearm_cycles", (1, 100_000), "cycles")? as u32,
         None => 10,
     };
     Ok(LoopConfig {
@@ -390,8 +372,8 @@ fn validate_loop(src: &Source<'_>, raw: &RawLoop) -> Result<LoopConfig, ConfigEr
 }
 
 fn validate_launcher(src: &Source<'_>, raw: &RawLauncher) -> Result<LauncherConfig, ConfigError> {
-    let ms = |v: &Option<Spanned<i64>>, field: &str, lo: i64, hi: i64, default: u64| match v {
-        Some(v) => int_in(src, v, field, lo, hi, "ms"),
+    let ms = |v: &Option<Spanned<i64>>, field: &str, lo: u64, hi: u64, default: u64| match v {
+        Some(v) => uint_in(src, v, field, (lo, hi), "ms"),
         None => Ok(default),
     };
     Ok(LauncherConfig {
@@ -452,11 +434,11 @@ fn validate_process(
         .resolve(raw.binary.get_ref(), src.path)
         .map_err(|m| src.error_at(raw.binary.span(), f("binary"), m))?;
     let priority = match &raw.priority {
-        Some(p) => Some(int_in(src, p, &f("priority"), 1, 99, "(SCHED_FIFO)")? as u8),
+        Some(p) => Some(uint_in(src, p, &f("priority"), (1, 99), "(SCHED_FIFO)")? as u8),
         None => None,
     };
     let cpu = match &raw.cpu {
-        Some(c) => Some(int_in(src, c, &f("cpu"), 0, 1023, "")? as usize),
+        Some(c) => Some(uint_in(src, c, &f("cpu"), (0, 1023), "")? as usize),
         None => None,
     };
     let kind = match &raw.wait {
@@ -468,7 +450,7 @@ fn validate_process(
         )?,
         None => 0,
     };
-    let spin_us = |s: &Spanned<i64>| int_in(src, s, &f("spin_us"), 1, 10_000, "µs");
+    let spin_us = |s: &Spanned<i64>| uint_in(src, s, &f("spin_us"), (1, 10_000), "µs");
     if let (Some(m), false) = (&raw.margin_us, kind == 3) {
         return Err(src.error_at(
             m.span(),
@@ -489,7 +471,7 @@ fn validate_process(
         }
         (3, spin) => Wait::Scheduled {
             margin_ns: match &raw.margin_us {
-                Some(m) => int_in(src, m, &f("margin_us"), 0, 900, "µs")? * 1000,
+                Some(m) => uint_in(src, m, &f("margin_us"), (0, 900), "µs")? * 1000,
                 None => crate::process::SCHEDULED_MARGIN_US * 1000,
             },
             spin_ns: match spin {
@@ -521,7 +503,7 @@ fn validate_process(
         None => RestartPolicy::Never,
     };
     let max_restarts = match &raw.max_restarts {
-        Some(m) => int_in(src, m, &f("max_restarts"), 0, 1000, "")? as u32,
+        Some(m) => uint_in(src, m, &f("max_restarts"), (0, 1000), "")? as u32,
         None => 3,
     };
     let RawRt {

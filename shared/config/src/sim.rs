@@ -9,6 +9,7 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use crate::ConfigError;
+use crate::ranges::{opt_real, real_in};
 use crate::run::one_of;
 use crate::source::Source;
 
@@ -581,39 +582,6 @@ impl SimConfig {
 
 // ---------------------------------------------------------------- validation
 
-fn real_in(
-    src: &Source<'_>,
-    v: &Spanned<f64>,
-    field: &str,
-    lo: f64,
-    hi: f64,
-    unit: &str,
-) -> Result<f64, ConfigError> {
-    let x = *v.get_ref();
-    if !(x.is_finite() && x >= lo && x <= hi) {
-        return Err(src.error_at(
-            v.span(),
-            field,
-            format!("{x} is out of range: allowed {lo}..={hi} {unit}"),
-        ));
-    }
-    Ok(x)
-}
-
-pub(crate) fn opt_real(
-    src: &Source<'_>,
-    v: &Option<Spanned<f64>>,
-    field: &str,
-    (lo, hi): (f64, f64),
-    unit: &str,
-    default: f64,
-) -> Result<f64, ConfigError> {
-    match v {
-        Some(v) => real_in(src, v, field, lo, hi, unit),
-        None => Ok(default),
-    }
-}
-
 fn triple(
     src: &Source<'_>,
     v: &Option<Spanned<Vec<f64>>>,
@@ -736,7 +704,7 @@ pub(crate) fn validate_sim(src: &Source<'_>, raw: &RawSim) -> Result<SimConfig, 
         None => d.substeps,
     };
     let stop_after_s = match &raw.stop_after_s {
-        Some(s) => Some(real_in(src, s, "sim.stop_after_s", 0.001, 1.0e6, "s")?),
+        Some(s) => Some(real_in(src, s, "sim.stop_after_s", (0.001, 1.0e6), "s")?),
         None => None,
     };
     let mut terrains = d.terrains;
@@ -1044,13 +1012,12 @@ fn validate_fault(src: &Source<'_>, raw: &RawFault) -> Result<FaultConfig, Confi
             ("swing-knee-push", K::SwingPush),
         ],
     )?;
-    let start_s = real_in(src, &raw.start_s, "sim.fault.start_s", 0.0, 1.0e6, "s")?;
+    let start_s = real_in(src, &raw.start_s, "sim.fault.start_s", (0.0, 1.0e6), "s")?;
     let duration_s = real_in(
         src,
         &raw.duration_s,
         "sim.fault.duration_s",
-        0.0,
-        1.0e6,
+        (0.0, 1.0e6),
         "s",
     )?;
     let kind_span = raw.kind.span();
@@ -1086,7 +1053,7 @@ fn validate_fault(src: &Source<'_>, raw: &RawFault) -> Result<FaultConfig, Confi
     };
     let value = |lo: f64, hi: f64, unit: &str| -> Result<f64, ConfigError> {
         match &raw.value {
-            Some(v) => real_in(src, v, "sim.fault.value", lo, hi, unit),
+            Some(v) => real_in(src, v, "sim.fault.value", (lo, hi), unit),
             None => Err(src.error_at(
                 kind_span.clone(),
                 "sim.fault.value",
