@@ -6,7 +6,7 @@
 #   the 1 kHz pipeline of stand-in relays, per wait strategy;
 #   the main job (`stance run config/sim.toml`), per wait strategy, and with the live view off;
 #   the main job over the emulated CAN bus (`config/sim-can.toml`);
-#   the controller's steps (tuned QP beside Clarabel's defaults);
+#   the controller's steps (the condensed QP, tuned, beside the full formulation and Clarabel's defaults);
 #   the main job with the logger off and on;
 #   a timed wait: the iceoryx2 listener's against ppoll;
 #   the physical limit (Σ stage compute + 4 × the raw spin hop) and end-to-end / limit for

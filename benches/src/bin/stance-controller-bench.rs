@@ -1,12 +1,15 @@
 //! Per-cycle compute of the estimation and control chain, replayed on the states of a
 //! simulated walk: fusion step, residual force-estimate step, and the controller step
-//! (model terms + QP update + solve) with the tuned solver settings and with Clarabel's
-//! defaults, interleaved cycle by cycle so both see the same machine.
+//! (model terms + QP update + solve): the shipped one (condensed QP, tuned solver settings),
+//! the full formulation (q̈ kept, the dynamics as equality rows) with the same settings, and
+//! the condensed QP with Clarabel's defaults, interleaved cycle by cycle (the order rotating)
+//! so that all see the same machine.
 //!
 //! `cargo run --release -p stance-benches --bin stance-controller-bench -- --seconds 8`
 
 use clap::Parser;
 use stance_benches::report::{CHAIN_ROW, Row, print_table};
+use stance_control::idclf::QpFormulation;
 use stance_control::law::{ControlLaw, LawConfig};
 use stance_estimate::{
     Applied, Fusion, FusionConfig, ResidualConfig, ResidualEstimator, ResidualSample,
@@ -30,13 +33,26 @@ struct Args {
     json: Option<std::path::PathBuf>,
 }
 
-fn law_with(settings: QpSettings, model: &stance_model::Model<5>) -> ControlLaw {
+fn law_with(
+    settings: QpSettings,
+    formulation: QpFormulation,
+    model: &stance_model::Model<5>,
+) -> ControlLaw {
     let mut cfg = LawConfig {
         kind: ControllerKind::IdClfQpEstimated,
         ..LawConfig::default()
     };
     cfg.idclf.settings = settings;
+    cfg.idclf.formulation = formulation;
     ControlLaw::new(model, reference(), cfg).expect("law")
+}
+
+/// One variant of the controller step and what it measured.
+struct Variant {
+    label: &'static str,
+    law: ControlLaw,
+    stats: LatencyStats,
+    failures: u64,
 }
 
 fn main() -> anyhow::Result<()> {
@@ -61,9 +77,26 @@ fn main() -> anyhow::Result<()> {
     let records: Vec<_> = (0..n).map(|_| chain.step()).collect();
     let model = chain.model().clone();
 
-    let tuned_settings = QpSettings::tuned();
-    let mut tuned = law_with(tuned_settings, &model);
-    let mut defaults = law_with(QpSettings::ClarabelDefaults, &model);
+    let tuned = QpSettings::tuned();
+    let mut variants = [
+        ("controller step, QP tuned", tuned, QpFormulation::Condensed),
+        (
+            "controller step, QP tuned, full formulation",
+            tuned,
+            QpFormulation::Full,
+        ),
+        (
+            "controller step, QP defaults",
+            QpSettings::ClarabelDefaults,
+            QpFormulation::Condensed,
+        ),
+    ]
+    .map(|(label, settings, formulation)| Variant {
+        label,
+        law: law_with(settings, formulation, &model),
+        stats: LatencyStats::new(),
+        failures: 0,
+    });
     let reference = reference();
     let mut fusion = Fusion::new(
         &model,
@@ -73,14 +106,12 @@ fn main() -> anyhow::Result<()> {
 
     let mut s_fusion = LatencyStats::new();
     let mut s_residual = LatencyStats::new();
-    let mut s_tuned = LatencyStats::new();
-    let mut s_defaults = LatencyStats::new();
     let mut s_pd = LatencyStats::new();
     // The whole chain of one cycle, as the loop runs it: fusion + residual + controller
     // (tuned). Its percentiles, not the sum of the steps' percentiles, are the compute part
     // of the loop's physical limit (`stance-bench-limit`).
     let mut s_chain = LatencyStats::new();
-    let (mut fail_tuned, mut fail_defaults, mut qp_cycles) = (0u64, 0u64, 0u64);
+    let mut qp_cycles = 0u64;
     for rep in 0..args.repeat {
         let t_offset = rep as f64 * args.seconds;
         for (i, r) in records.iter().enumerate() {
@@ -109,23 +140,22 @@ fn main() -> anyhow::Result<()> {
                 chain_ns += dt;
             }
             let stance_qp = r.state.domain == Domain::Stance.to_raw()
-                && r.state.domain_cycles >= tuned.config().qp_after_cycles;
-            // Alternate which settings go first so neither always has the warmer cache.
-            let order: [&mut ControlLaw; 2] = if i % 2 == 0 {
-                [&mut tuned, &mut defaults]
-            } else {
-                [&mut defaults, &mut tuned]
-            };
-            for (slot, l) in order.into_iter().enumerate() {
-                let is_tuned = (i % 2 == 0) == (slot == 0);
+                && r.state.domain_cycles >= variants[0].law.config().qp_after_cycles;
+            qp_cycles += u64::from(stance_qp);
+            // Rotate which variant goes first so none always has the warmer cache.
+            let n_var = variants.len();
+            for slot in 0..n_var {
+                let v_i = (slot + i) % n_var;
+                let v = &mut variants[v_i];
                 let t0 = MonotonicClock::now();
-                let (_, d) = l.step(&model, &r.state, Some(&r.force));
+                let (_, d) = v.law.step(&model, &r.state, Some(&r.force));
                 let dt = MonotonicClock::now() - t0;
-                if is_tuned {
+                // The shipped variant is the loop's controller.
+                if v_i == 0 {
                     chain_ns += dt;
                 }
                 if !stance_qp {
-                    if is_tuned {
+                    if v_i == 0 {
                         s_pd.record(dt);
                     }
                     continue;
@@ -134,38 +164,46 @@ fn main() -> anyhow::Result<()> {
                 let failed = d.fallback == 1
                     && d.qp_status != WireQpStatus::InvalidInput.to_raw()
                     && d.qp_status != WireQpStatus::NotRun.to_raw();
-                if is_tuned {
-                    s_tuned.record(dt);
-                    fail_tuned += u64::from(failed);
-                    qp_cycles += 1;
-                } else {
-                    s_defaults.record(dt);
-                    fail_defaults += u64::from(failed);
-                }
+                v.stats.record(dt);
+                v.failures += u64::from(failed);
             }
             s_chain.record(chain_ns);
         }
     }
-    let rows = vec![
+    let mut rows = vec![
         Row::from_stats("fusion step", &s_fusion),
         Row::from_stats("residual force-estimate step", &s_residual),
         Row::from_stats("controller step, swing PD", &s_pd),
-        Row::from_stats("controller step, QP tuned", &s_tuned),
-        Row::from_stats("controller step, QP defaults", &s_defaults),
-        Row::from_stats(CHAIN_ROW, &s_chain),
     ];
+    rows.extend(variants.iter().map(|v| Row::from_stats(v.label, &v.stats)));
+    rows.push(Row::from_stats(CHAIN_ROW, &s_chain));
     print_table(
         &format!(
-            "stance-controller-bench: {} s of walking replayed {}×, {} stance QP cycles per settings",
+            "stance-controller-bench: {} s of walking replayed {}×, {} stance QP cycles per variant",
             args.seconds, args.repeat, qp_cycles
         ),
         &rows,
     );
-    let (t, d) = (s_tuned.summary(), s_defaults.summary());
+    let [c, f, d] = [0, 1, 2].map(|k| variants[k].stats.summary());
+    let ratio = |a: u64, b: u64| a as f64 / b.max(1) as f64;
     println!(
-        "  QP step defaults / tuned: p50 {:.2}, p99 {:.2}; solver failures (not solved, or over the 0.5 ms time limit): tuned {fail_tuned}, defaults {fail_defaults} of {qp_cycles}",
-        d.p50_ns as f64 / t.p50_ns.max(1) as f64,
-        d.p99_ns as f64 / t.p99_ns.max(1) as f64,
+        "  QP step full / condensed: p50 {:.2}, p99 {:.2}; defaults / tuned (condensed): p50 {:.2}, p99 {:.2}",
+        ratio(f.p50_ns, c.p50_ns),
+        ratio(f.p99_ns, c.p99_ns),
+        ratio(d.p50_ns, c.p50_ns),
+        ratio(d.p99_ns, c.p99_ns),
+    );
+    println!(
+        "  solver failures (not solved, or over the 0.5 ms time limit), of {qp_cycles}: {}",
+        variants
+            .iter()
+            .map(|v| format!(
+                "{} {}",
+                v.label.trim_start_matches("controller step, "),
+                v.failures
+            ))
+            .collect::<Vec<_>>()
+            .join(", ")
     );
     if let Some(path) = &args.json {
         std::fs::write(path, serde_json::to_string_pretty(&rows)? + "\n")?;

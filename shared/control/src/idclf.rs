@@ -28,6 +28,7 @@ use stance_qp::{
 use thiserror::Error;
 
 use crate::clf::{ClfError, RateBound, ResClf, ResClfError, ess_term};
+use crate::condensed;
 use crate::outputs::OutputState;
 use crate::{N_DOF, N_OUT};
 
@@ -58,6 +59,17 @@ impl StanceOutputs {
             StanceOutputs::KneeAnkle => [1.0, 1.0],
         }
     }
+}
+
+/// How the QP is handed to the solver.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum QpFormulation {
+    /// q̈ eliminated through the dynamics ([`crate::condensed`]): 6 variables (u, λ, ζ), no
+    /// equality rows; the same minimiser.
+    #[default]
+    Condensed,
+    /// All of (q̈, u, λ, ζ) with the dynamics as equality rows (11 variables).
+    Full,
 }
 
 /// Weights and limits of the ID-CLF-QP.
@@ -95,6 +107,8 @@ pub struct IdClfQpConfig {
     pub ess_eps_bar: Option<f64>,
     /// Solver settings.
     pub settings: QpSettings,
+    /// Full or condensed problem for the solver.
+    pub formulation: QpFormulation,
 }
 
 impl Default for IdClfQpConfig {
@@ -116,6 +130,7 @@ impl Default for IdClfQpConfig {
             torque_limit: [80.0, 120.0],
             ess_eps_bar: None,
             settings: QpSettings::tuned(),
+            formulation: QpFormulation::default(),
         }
     }
 }
@@ -215,7 +230,12 @@ pub struct IdClfInput<'a> {
 pub struct IdClfQp {
     config: IdClfQpConfig,
     clf: ResClf<N_OUT, { 2 * N_OUT }>,
+    /// The solver, on the full or the condensed problem.
     qp: DenseQp,
+    /// Condensed: the full problem's data, written each cycle and condensed into `qp`.
+    full: Option<QpProblem>,
+    /// The last solution in the full layout (q̈, u, λ, ζ).
+    x: [f64; N_VARS],
 }
 
 fn positive(field: &'static str, value: f64) -> Result<(), IdClfSetupError> {
@@ -313,8 +333,22 @@ impl IdClfQp {
             .map_err(|_| IdClfSetupError::SetupState(IdClfError::Data))?;
         write_data(&config, &clf, &mut problem, &representative)
             .map_err(IdClfSetupError::SetupState)?;
-        let qp = DenseQp::new(problem, config.settings)?;
-        Ok(Self { config, clf, qp })
+        let (qp, full) = match config.formulation {
+            QpFormulation::Full => (DenseQp::new(problem, config.settings)?, None),
+            QpFormulation::Condensed => {
+                let mut small = QpProblem::new(&condensed::structure(&structure()))?;
+                condensed::condense(&problem, &mut small)
+                    .map_err(|_| IdClfSetupError::SetupState(IdClfError::Singular))?;
+                (DenseQp::new(small, config.settings)?, Some(problem))
+            }
+        };
+        Ok(Self {
+            config,
+            clf,
+            qp,
+            full,
+            x: [0.0; N_VARS],
+        })
     }
 
     /// The configuration.
@@ -327,32 +361,51 @@ impl IdClfQp {
         &self.clf
     }
 
-    /// The QP data as last written (for recording instances and tests).
+    /// The full QP's data as last written (for recording instances and tests), whichever
+    /// formulation the solver sees.
     pub fn problem(&self) -> &QpProblem {
-        self.qp.problem()
+        self.full.as_ref().unwrap_or_else(|| self.qp.problem())
     }
 
-    /// The solver's last solution x = (q̈, u, λ, ζ) as it solved it (with knee-only outputs
-    /// the ankle's u is a free variable the dynamics do not see, ≈ 0; the torque applied is
-    /// [`IdClfSolution::torque`]).
+    /// The last solution x = (q̈, u, λ, ζ) in the full layout (condensed: q̈ recovered from
+    /// the dynamics; with knee-only outputs the ankle's u is a free variable the dynamics do
+    /// not see, ≈ 0; the torque applied is [`IdClfSolution::torque`]).
     pub fn raw_solution(&self) -> &[f64] {
-        self.qp.solution()
+        &self.x
     }
 
     /// Writes this cycle's data, solves, and returns the solution. Allocation-free apart from
     /// what Clarabel does inside a solve (measured: see `shared/qp/tests/it/no_alloc.rs`).
     pub fn solve(&mut self, input: IdClfInput<'_>) -> Result<IdClfSolution, IdClfError> {
-        let w = write_data(&self.config, &self.clf, self.qp.problem_mut(), &input)?;
+        let (w, elimination) = match self.full.as_mut() {
+            None => (
+                write_data(&self.config, &self.clf, self.qp.problem_mut(), &input)?,
+                None,
+            ),
+            Some(full) => {
+                let w = write_data(&self.config, &self.clf, full, &input)?;
+                let e = condensed::condense(full, self.qp.problem_mut())
+                    .map_err(|_| IdClfError::Singular)?;
+                (w, Some(e))
+            }
+        };
         let qp = self.qp.solve().map_err(IdClfError::Solve)?;
         if !qp.status.is_usable() {
             return Err(IdClfError::NotSolved(qp));
         }
-        let x = self.qp.solution();
-        if x.len() != N_VARS || !x.iter().all(|v| v.is_finite()) {
-            return Err(IdClfError::NotSolved(QpResult {
-                status: QpStatus::NumericalError,
-                ..qp
-            }));
+        let not_finite = IdClfError::NotSolved(QpResult {
+            status: QpStatus::NumericalError,
+            ..qp
+        });
+        let solved = self.qp.solution();
+        match elimination {
+            None if solved.len() == N_VARS => self.x.copy_from_slice(solved),
+            Some(e) => self.x = e.full_solution(solved).ok_or(not_finite)?,
+            None => return Err(not_finite),
+        }
+        let x = &self.x;
+        if !x.iter().all(|v| v.is_finite()) {
+            return Err(not_finite);
         }
         let qdd = SVector::<f64, N_DOF>::from_fn(|i, _| x[i]);
         let lambda = SVector::<f64, N_CONTACT>::from_fn(|i, _| x[L0 + i]);

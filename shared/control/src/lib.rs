@@ -19,6 +19,7 @@
 
 pub mod care;
 pub mod clf;
+pub mod condensed;
 pub mod idclf;
 pub mod law;
 pub mod outputs;

@@ -32,8 +32,8 @@ use crate::common;
 use nalgebra::{SMatrix, SVector, Vector2};
 use serde_json::Value;
 use stance_control::idclf::{
-    FootContact, IdClfInput, IdClfQp, IdClfQpConfig, IdClfSolution, ROLL_ANGLE, StanceOutputs,
-    contact_rows,
+    FootContact, IdClfInput, IdClfQp, IdClfQpConfig, IdClfSolution, QpFormulation, ROLL_ANGLE,
+    StanceOutputs, contact_rows,
 };
 use stance_control::outputs::{OutputState, evaluate_outputs};
 use stance_control::{N_DOF, N_OUT};
@@ -92,9 +92,13 @@ fn settings() -> QpSettings {
 }
 
 /// Tiny regularisations and a large contact weight, so that the QP's optimum is the
-/// hard-constrained one up to the solver's accuracy (see `TOL`).
+/// hard-constrained one up to the solver's accuracy (see `TOL`). The full formulation: with
+/// σ ≤ 1e-10 the condensed one's reduced Hessian is too ill-conditioned for Clarabel
+/// (`stance_control::condensed`); that the two give the same solution with the shipped σ is
+/// checked on the recorded instances (`independent_solver`).
 fn analytic_config() -> IdClfQpConfig {
     IdClfQpConfig {
+        formulation: QpFormulation::Full,
         output_weight: 1.0,
         contact_weight: 1e3,
         qdd_regularization: 1e-10,

@@ -25,7 +25,10 @@ use crate::common;
 
 use common::{load, mat, num, opt_vec, setup, vec};
 use serde_json::Value;
-use stance_control::idclf::{IdClfInput, IdClfQp, IdClfQpConfig, N_CONTACT, N_VARS, StanceOutputs};
+use stance_control::condensed;
+use stance_control::idclf::{
+    IdClfInput, IdClfQp, IdClfQpConfig, N_CONTACT, N_VARS, QpFormulation, StanceOutputs,
+};
 use stance_control::outputs::evaluate_outputs;
 use stance_control::{N_DOF, RateBound};
 use stance_qp::{
@@ -90,18 +93,23 @@ impl Dense {
         d
     }
 
-    /// A `QpProblem` with full patterns (every entry structural) holding this data.
-    fn problem(&self) -> QpProblem {
+    /// Full patterns (every entry structural) of this data's shape.
+    fn structure(&self) -> QpStructure {
         let n = self.n;
-        let s = QpStructure {
+        QpStructure {
             n,
             p: DensePattern::full(n, n),
             a_eq: DensePattern::full(self.a_eq.len(), n),
             a_ineq: DensePattern::full(self.a_ineq.len(), n),
             lower_bounded: self.lower.iter().map(Option::is_some).collect(),
             upper_bounded: self.upper.iter().map(Option::is_some).collect(),
-        };
-        let mut p = QpProblem::new(&s).expect("structure");
+        }
+    }
+
+    /// A `QpProblem` with full patterns holding this data.
+    fn problem(&self) -> QpProblem {
+        let n = self.n;
+        let mut p = QpProblem::new(&self.structure()).expect("structure");
         p.fill_p(|i, j| self.p[i][j]).unwrap();
         p.set_q_all(&self.q).unwrap();
         p.fill_a_eq(|r, c| self.a_eq[r][c]).unwrap();
@@ -200,10 +208,22 @@ fn x_tolerance(reference: &Value, f_star: f64, x_star: &[f64], i: usize) -> f64 
 /// Whether x matches the reference: the largest error/tolerance ratio (objective, x), or
 /// the first mismatch as an error message.
 fn compare(d: &Dense, reference: &Value, x: &[f64]) -> Result<[f64; 2], String> {
+    compare_on_scale(d, reference, x, 1.0)
+}
+
+/// [`compare`] with the objective's error measured against max(1, |f*|, `solver_scale`):
+/// the size of the objective the solver itself stopped on (its relative gap test is made on
+/// that), when it solved another form of the same problem.
+fn compare_on_scale(
+    d: &Dense,
+    reference: &Value,
+    x: &[f64],
+    solver_scale: f64,
+) -> Result<[f64; 2], String> {
     let x_star = vec(&reference["x"]);
     let f_star = num(&reference["objective"]);
     let f = d.objective(x);
-    let obj_err = (f - f_star).abs() / f_star.abs().max(1.0);
+    let obj_err = (f - f_star).abs() / f_star.abs().max(solver_scale.abs()).max(1.0);
     if obj_err > OBJ_REL {
         return Err(format!("objective {f} vs {f_star} (rel {obj_err:e})"));
     }
@@ -220,6 +240,13 @@ fn compare(d: &Dense, reference: &Value, x: &[f64]) -> Result<[f64; 2], String> 
         worst_x = worst_x.max(err / tol);
     }
     Ok([obj_err / OBJ_REL, worst_x])
+}
+
+/// The objective the condensed solver stopped on, at the optimum: the full one less its
+/// value at the condensed problem's centre (δ = 0, the unconstrained minimiser), ≥ 0.
+fn condensed_objective_scale(d: &Dense, reference: &Value, e: &condensed::Elimination) -> f64 {
+    let centre = e.full_solution(&[0.0; condensed::N_KEPT]).expect("size");
+    num(&reference["objective"]) - d.objective(&centre)
 }
 
 /// Element-wise maximum, for reporting how close to the tolerances a run came.
@@ -308,6 +335,12 @@ fn recorded_controller_solutions_match_independent_solver() {
 
 #[test]
 fn formulation_from_recorded_state_matches_independent_solver() {
+    for formulation in [QpFormulation::Full, QpFormulation::Condensed] {
+        formulation_matches_independent_solver(formulation);
+    }
+}
+
+fn formulation_matches_independent_solver(formulation: QpFormulation) {
     let (model, frames, reference) = setup();
     let (inst, refs) = load();
     let mut w = [0.0; 2];
@@ -326,6 +359,7 @@ fn formulation_from_recorded_state_matches_independent_solver() {
             ess_eps_bar: (i["variant"] == "id-clf-qp-ess").then_some(1.0),
             settings: no_time_limit(),
             rate_bound: RateBound::LambdaMaxPEps,
+            formulation,
             ..IdClfQpConfig::default()
         };
         assert_eq!(cfg.outputs, StanceOutputs::Knee);
@@ -370,14 +404,82 @@ fn formulation_from_recorded_state_matches_independent_solver() {
             "{what}: the knee torque is the QP's"
         );
         d.assert_feasible(&x, &what);
+        // The condensed solver stopped on the condensed objective: its scale, from the same
+        // (recorded) data condensed here.
+        let scale = match formulation {
+            QpFormulation::Full => 1.0,
+            QpFormulation::Condensed => {
+                let mut small =
+                    QpProblem::new(&condensed::structure(&d.structure())).expect("structure");
+                let e = condensed::condense(&d.problem(), &mut small).expect("condense");
+                condensed_objective_scale(&d, r, &e)
+            }
+        };
         w = worst(
             w,
-            compare(&d, r, &x).unwrap_or_else(|e| panic!("{what}: {e}")),
+            compare_on_scale(&d, r, &x, scale).unwrap_or_else(|e| panic!("{what}: {e}")),
         );
     }
     println!(
-        "reformulated: worst error/tolerance: objective {:.2e}, x {:.2e}",
+        "reformulated ({formulation:?}): worst error/tolerance: objective {:.2e}, x {:.2e}",
         w[0], w[1]
+    );
+}
+
+/// The condensed problem (q̈ eliminated through the dynamics) against the full one, both
+/// solved by Clarabel from the recorded data, and against the reference's exact KKT point:
+/// the same status; u within `U_TOL` N·m of the reference (the figure); x within
+/// the same per-block tolerance as the full solver's, and the objective within the same
+/// relative tolerance of the objective Clarabel stopped on (the condensed one, see
+/// [`condensed_objective_scale`]).
+#[test]
+fn condensed_and_full_problems_give_the_same_solution_on_recorded_instances() {
+    // 1e-6 N·m: the acceptance figure for the torque (u is 10..80 N·m, so this is
+    // 1e-8..1e-7 relative, Clarabel's stopping accuracy on the well-curved directions).
+    const U_TOL: f64 = 1e-6;
+    let (inst, refs) = load();
+    let mut worst_u = [0.0f64; 2];
+    let mut w = [0.0; 2];
+    let mut iterations = [0u64; 2];
+    let mut failures = Vec::new();
+    for (i, r) in inst.iter().zip(&refs) {
+        let what = format!("condensed, {}", label(i));
+        let d = Dense::from_json(i);
+        let full = d.problem();
+        let mut full_qp = DenseQp::new(full.clone(), no_time_limit()).expect("set-up");
+        let full_res = full_qp.solve().expect("solve full");
+        let mut small = QpProblem::new(&condensed::structure(&d.structure())).expect("structure");
+        let e = condensed::condense(&full, &mut small).expect("condense");
+        let mut small_qp = DenseQp::new(small, no_time_limit()).expect("set-up");
+        let small_res = small_qp.solve().expect("solve condensed");
+        assert_eq!(small_res.status, full_res.status, "{what}: status");
+        assert_eq!(small_res.status, QpStatus::Solved, "{what}");
+        iterations[0] += u64::from(full_res.iterations);
+        iterations[1] += u64::from(small_res.iterations);
+        let x = e.full_solution(small_qp.solution()).expect("size");
+        d.assert_feasible(&x, &what);
+        let solver_scale = condensed_objective_scale(&d, r, &e);
+        match compare_on_scale(&d, r, &x, solver_scale) {
+            Ok(e) => w = worst(w, e),
+            Err(err) => failures.push(format!("{what}: {err}")),
+        }
+        let x_star = vec(&r["x"]);
+        for (k, sol) in [full_qp.solution(), &x[..]].into_iter().enumerate() {
+            for j in 0..2 {
+                let err = (sol[N_DOF + j] - x_star[N_DOF + j]).abs();
+                worst_u[k] = worst_u[k].max(err);
+            }
+        }
+    }
+    println!(
+        "condensed: worst |u − u*| full {:.2e} N·m, condensed {:.2e} N·m; error/tolerance objective {:.2e}, x {:.2e}; Clarabel iterations full {} condensed {} (100 instances)",
+        worst_u[0], worst_u[1], w[0], w[1], iterations[0], iterations[1]
+    );
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+    assert!(
+        worst_u[1] <= U_TOL,
+        "condensed u off the reference by {:.2e} N·m",
+        worst_u[1]
     );
 }
 

@@ -8,6 +8,7 @@ static GLOBAL: stance_testkit::CountingAllocator = stance_testkit::CountingAlloc
 mod care_props;
 mod clf;
 mod common;
+mod condensed;
 mod idclf_analytic;
 mod independent_solver;
 mod law;
