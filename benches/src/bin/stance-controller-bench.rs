@@ -1,15 +1,15 @@
 //! Per-cycle compute of the estimation and control chain, replayed on the states of a
 //! simulated walk: fusion step, residual force-estimate step, and the controller step
-//! (model terms + QP update + solve): the shipped one (condensed QP, tuned solver settings),
-//! the full formulation (q̈ kept, the dynamics as equality rows) with the same settings, and
-//! the condensed QP with Clarabel's defaults, interleaved cycle by cycle (the order rotating)
-//! so that all see the same machine.
+//! (model terms + QP update + solve): the shipped one (condensed QP, dense active-set
+//! solver), the condensed QP by Clarabel (tuned settings), the full formulation (q̈ kept, the
+//! dynamics as equality rows) by Clarabel, and the condensed QP by Clarabel with its
+//! defaults, interleaved cycle by cycle (the order rotating) so that all see the same machine.
 //!
 //! `cargo run --release -p stance-benches --bin stance-controller-bench -- --seconds 8`
 
 use clap::Parser;
 use stance_benches::report::{CHAIN_ROW, Row, print_table};
-use stance_control::idclf::QpFormulation;
+use stance_control::idclf::{QpFormulation, QpMethod};
 use stance_control::law::{ControlLaw, LawConfig};
 use stance_estimate::{
     Applied, Fusion, FusionConfig, ResidualConfig, ResidualEstimator, ResidualSample,
@@ -36,6 +36,7 @@ struct Args {
 fn law_with(
     settings: QpSettings,
     formulation: QpFormulation,
+    method: QpMethod,
     model: &stance_model::Model<5>,
 ) -> ControlLaw {
     let mut cfg = LawConfig {
@@ -44,6 +45,7 @@ fn law_with(
     };
     cfg.idclf.settings = settings;
     cfg.idclf.formulation = formulation;
+    cfg.idclf.method = method;
     ControlLaw::new(model, reference(), cfg).expect("law")
 }
 
@@ -79,21 +81,34 @@ fn main() -> anyhow::Result<()> {
 
     let tuned = QpSettings::tuned();
     let mut variants = [
-        ("controller step, QP tuned", tuned, QpFormulation::Condensed),
+        (
+            "controller step, QP active set",
+            tuned,
+            QpFormulation::Condensed,
+            QpMethod::ActiveSet,
+        ),
+        (
+            "controller step, QP tuned",
+            tuned,
+            QpFormulation::Condensed,
+            QpMethod::Clarabel,
+        ),
         (
             "controller step, QP tuned, full formulation",
             tuned,
             QpFormulation::Full,
+            QpMethod::Clarabel,
         ),
         (
             "controller step, QP defaults",
             QpSettings::ClarabelDefaults,
             QpFormulation::Condensed,
+            QpMethod::Clarabel,
         ),
     ]
-    .map(|(label, settings, formulation)| Variant {
+    .map(|(label, settings, formulation, method)| Variant {
         label,
-        law: law_with(settings, formulation, &model),
+        law: law_with(settings, formulation, method, &model),
         stats: LatencyStats::new(),
         failures: 0,
     });
@@ -184,15 +199,19 @@ fn main() -> anyhow::Result<()> {
         ),
         &rows,
     );
-    let [c, f, d] = [0, 1, 2].map(|k| variants[k].stats.summary());
-    let ratio = |a: u64, b: u64| a as f64 / b.max(1) as f64;
+    let [a, c, f, d] = [0, 1, 2, 3].map(|k| variants[k].stats.summary());
+    let ratio = |x: u64, y: u64| x as f64 / y.max(1) as f64;
     println!(
-        "  QP step full / condensed: p50 {:.2}, p99 {:.2}; defaults / tuned (condensed): p50 {:.2}, p99 {:.2}",
+        "  QP step condensed Clarabel / active set: p50 {:.2}, p99 {:.2}; full / condensed (Clarabel): p50 {:.2}, p99 {:.2}; defaults / tuned (condensed): p50 {:.2}, p99 {:.2}",
+        ratio(c.p50_ns, a.p50_ns),
+        ratio(c.p99_ns, a.p99_ns),
         ratio(f.p50_ns, c.p50_ns),
         ratio(f.p99_ns, c.p99_ns),
         ratio(d.p50_ns, c.p50_ns),
         ratio(d.p99_ns, c.p99_ns),
     );
+    let fallbacks = variants[0].law.qp().map_or(0, |q| q.active_set_fallbacks());
+    println!("  active-set cycles Clarabel had to solve (no KKT point found): {fallbacks}");
     println!(
         "  solver failures (not solved, or over the 0.5 ms time limit), of {qp_cycles}: {}",
         variants

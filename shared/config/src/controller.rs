@@ -27,13 +27,15 @@
 //! solver = "tuned"               # or "clarabel-defaults"
 //! formulation = "condensed"      # q̈ eliminated through the dynamics (6 variables); or "full"
 //!                                # (q̈, u, λ, ζ with the dynamics as equality rows, 11)
+//! method = "active-set"          # condensed only: the exact dense solver, Clarabel when it
+//!                                # finds no KKT point; or "clarabel" (the reference)
 //! max_iter = 50
 //! time_limit_us = 500
 //! ```
 
 use serde::Deserialize;
 use stance_control::RateBound;
-use stance_control::idclf::{QpFormulation, StanceOutputs};
+use stance_control::idclf::{QpFormulation, QpMethod, StanceOutputs};
 use stance_control::law::{Fallback, JointPd, LawConfig};
 use stance_msgs::ControllerKind;
 use stance_qp::QpSettings;
@@ -102,6 +104,7 @@ pub struct RawQp {
     pub ess_eps_bar: Option<Spanned<EpsBar>>,
     pub solver: Option<Spanned<String>>,
     pub formulation: Option<Spanned<String>>,
+    pub method: Option<Spanned<String>>,
     pub max_iter: Option<Spanned<i64>>,
     pub time_limit_us: Option<Spanned<i64>>,
 }
@@ -332,6 +335,18 @@ pub(crate) fn validate_controller(
         )?,
         None => dq.formulation,
     };
+    let method = match &q.method {
+        Some(m) => src.choice(
+            m.get_ref(),
+            m.span(),
+            "controller.qp.method",
+            &[
+                ("active-set", QpMethod::ActiveSet),
+                ("clarabel", QpMethod::Clarabel),
+            ],
+        )?,
+        None => dq.method,
+    };
     let ess = eps_bar(src, &q.ess_eps_bar)?;
     let outputs = match &q.outputs {
         Some(o) => src.choice(
@@ -447,6 +462,7 @@ pub(crate) fn validate_controller(
         ess_eps_bar: ess,
         settings,
         formulation,
+        method,
     };
     let law = LawConfig {
         kind,

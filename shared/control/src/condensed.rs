@@ -25,6 +25,7 @@
 //! Allocation-free: fixed-size matrices.
 
 use nalgebra::{SMatrix, SVector};
+use stance_qp::active_set::{self, ActiveSetError, ActiveSetSolution};
 use stance_qp::{DensePattern, QpDataError, QpProblem, QpStructure};
 
 use crate::N_DOF;
@@ -163,4 +164,53 @@ pub fn condense(full: &QpProblem, out: &mut QpProblem) -> Result<Elimination, Co
         }
     }
     Ok(Elimination { t, t0, w_u })
+}
+
+/// Rows of the condensed problem as the active-set solver takes them (C δ ≤ d): the CLF
+/// row, the upper bounds of u (2), the lower bounds of u (2) and of ζ.
+pub const N_ROWS: usize = 6;
+
+/// Solves the condensed problem written in `p` (built from [`structure`]) with the dense
+/// active-set solver. `Err` when its shape is not the ID-CLF-QP's or no KKT point was found
+/// (the caller falls back to Clarabel).
+pub fn solve_active_set(
+    p: &QpProblem,
+) -> Result<ActiveSetSolution<N_KEPT, N_ROWS>, ActiveSetError> {
+    if p.n() != N_KEPT || p.m_eq() != 0 || p.m_ineq() != 1 {
+        return Err(ActiveSetError::NoKktPoint);
+    }
+    let get = |v: Option<f64>| v.unwrap_or(0.0);
+    let h = SMatrix::<f64, N_KEPT, N_KEPT>::from_fn(|i, j| get(p.p(i, j)));
+    let g = SVector::<f64, N_KEPT>::from_fn(|i, _| get(p.q(i)));
+    let mut c = SMatrix::<f64, N_ROWS, N_KEPT>::zeros();
+    let mut d = SVector::<f64, N_ROWS>::zeros();
+    for j in 0..N_KEPT {
+        c[(0, j)] = get(p.a_ineq(0, j));
+    }
+    d[0] = get(p.b_ineq(0));
+    let mut r = 1;
+    for i in 0..N_KEPT {
+        if let Some(hi) = p.upper(i) {
+            if r >= N_ROWS {
+                return Err(ActiveSetError::NoKktPoint);
+            }
+            c[(r, i)] = 1.0;
+            d[r] = hi;
+            r += 1;
+        }
+    }
+    for i in 0..N_KEPT {
+        if let Some(lo) = p.lower(i) {
+            if r >= N_ROWS {
+                return Err(ActiveSetError::NoKktPoint);
+            }
+            c[(r, i)] = -1.0;
+            d[r] = -lo;
+            r += 1;
+        }
+    }
+    if r != N_ROWS {
+        return Err(ActiveSetError::NoKktPoint);
+    }
+    active_set::solve(&h, &g, &c, &d)
 }

@@ -72,6 +72,17 @@ pub enum QpFormulation {
     Full,
 }
 
+/// Which solver takes the condensed problem.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum QpMethod {
+    /// The exact dense active-set solver (`stance_qp::active_set`), Clarabel when it finds no
+    /// KKT point.
+    #[default]
+    ActiveSet,
+    /// Clarabel always (the reference).
+    Clarabel,
+}
+
 /// Weights and limits of the ID-CLF-QP.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IdClfQpConfig {
@@ -109,6 +120,8 @@ pub struct IdClfQpConfig {
     pub settings: QpSettings,
     /// Full or condensed problem for the solver.
     pub formulation: QpFormulation,
+    /// The solver of the condensed problem (the full one is always Clarabel's).
+    pub method: QpMethod,
 }
 
 impl Default for IdClfQpConfig {
@@ -131,6 +144,7 @@ impl Default for IdClfQpConfig {
             ess_eps_bar: None,
             settings: QpSettings::tuned(),
             formulation: QpFormulation::default(),
+            method: QpMethod::default(),
         }
     }
 }
@@ -236,6 +250,8 @@ pub struct IdClfQp {
     full: Option<QpProblem>,
     /// The last solution in the full layout (q̈, u, λ, ζ).
     x: [f64; N_VARS],
+    /// Cycles the active-set solver found no KKT point and Clarabel solved instead.
+    active_set_fallbacks: u64,
 }
 
 fn positive(field: &'static str, value: f64) -> Result<(), IdClfSetupError> {
@@ -348,6 +364,7 @@ impl IdClfQp {
             qp,
             full,
             x: [0.0; N_VARS],
+            active_set_fallbacks: 0,
         })
     }
 
@@ -359,6 +376,11 @@ impl IdClfQp {
     /// The RES-CLF.
     pub fn clf(&self) -> &ResClf<N_OUT, { 2 * N_OUT }> {
         &self.clf
+    }
+
+    /// Cycles where the active-set solver found no KKT point and Clarabel solved instead.
+    pub fn active_set_fallbacks(&self) -> u64 {
+        self.active_set_fallbacks
     }
 
     /// The full QP's data as last written (for recording instances and tests), whichever
@@ -374,8 +396,9 @@ impl IdClfQp {
         &self.x
     }
 
-    /// Writes this cycle's data, solves, and returns the solution. Allocation-free apart from
-    /// what Clarabel does inside a solve (measured: see `shared/qp/tests/it/no_alloc.rs`).
+    /// Writes this cycle's data, solves, and returns the solution. `qp.iterations` counts
+    /// the active sets tried when the active-set solver solved (`solve_time_s` is then 0:
+    /// it has no clock). Allocation-free apart from what Clarabel does inside a solve (measured: see `shared/qp/tests/it/no_alloc.rs`).
     pub fn solve(&mut self, input: IdClfInput<'_>) -> Result<IdClfSolution, IdClfError> {
         let (w, elimination) = match self.full.as_mut() {
             None => (
@@ -389,20 +412,52 @@ impl IdClfQp {
                 (w, Some(e))
             }
         };
-        let qp = self.qp.solve().map_err(IdClfError::Solve)?;
-        if !qp.status.is_usable() {
-            return Err(IdClfError::NotSolved(qp));
-        }
+        // The condensed problem by the active-set solver when it finds the KKT point;
+        // Clarabel otherwise (and for the full formulation).
+        let exact = match (&elimination, self.config.method) {
+            (Some(e), QpMethod::ActiveSet) => {
+                match condensed::solve_active_set(self.qp.problem()) {
+                    Ok(s) => e.full_solution(s.x.as_slice()).map(|x| (x, s)),
+                    Err(_) => None,
+                }
+            }
+            _ => None,
+        };
+        let qp = match exact {
+            Some((x, s)) => {
+                self.x = x;
+                QpResult {
+                    status: QpStatus::Solved,
+                    iterations: s.sets_tried,
+                    solve_time_s: 0.0,
+                    objective: s.objective,
+                }
+            }
+            None => {
+                if elimination.is_some() && self.config.method == QpMethod::ActiveSet {
+                    self.active_set_fallbacks += 1;
+                }
+                let qp = self.qp.solve().map_err(IdClfError::Solve)?;
+                if !qp.status.is_usable() {
+                    return Err(IdClfError::NotSolved(qp));
+                }
+                let not_finite = IdClfError::NotSolved(QpResult {
+                    status: QpStatus::NumericalError,
+                    ..qp
+                });
+                let solved = self.qp.solution();
+                match elimination {
+                    None if solved.len() == N_VARS => self.x.copy_from_slice(solved),
+                    Some(e) => self.x = e.full_solution(solved).ok_or(not_finite)?,
+                    None => return Err(not_finite),
+                }
+                qp
+            }
+        };
         let not_finite = IdClfError::NotSolved(QpResult {
             status: QpStatus::NumericalError,
             ..qp
         });
-        let solved = self.qp.solution();
-        match elimination {
-            None if solved.len() == N_VARS => self.x.copy_from_slice(solved),
-            Some(e) => self.x = e.full_solution(solved).ok_or(not_finite)?,
-            None => return Err(not_finite),
-        }
         let x = &self.x;
         if !x.iter().all(|v| v.is_finite()) {
             return Err(not_finite);

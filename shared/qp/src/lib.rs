@@ -9,7 +9,11 @@
 //!
 //! Problem form: `min ½xᵀPx + qᵀx` s.t. `A_eq x = b_eq`, `A_ineq x ≤ b_ineq`,
 //! `lo ≤ x ≤ hi` on the variables that have bounds.
+//!
+//! [`active_set`] solves the small dense problems without equality rows exactly (the
+//! condensed ID-CLF-QP), with Clarabel as the reference and the fallback.
 
+pub mod active_set;
 mod problem;
 mod settings;
 mod solver;

@@ -1,7 +1,8 @@
 //! The condensation (q̈ eliminated through the equality rows) on random problems of the
 //! ID-CLF-QP's shape, against the full problem solved as it is: the same minimiser (the
 //! elimination is exact, so the two solvers' answers differ only by their accuracy), the
-//! same status, and the recovered q̈ satisfies the eliminated rows.
+//! same status, and the recovered q̈ satisfies the eliminated rows; and the dense
+//! active-set solver against Clarabel on the same condensed problems.
 
 use nalgebra::{SMatrix, SVector};
 use proptest::prelude::*;
@@ -101,6 +102,15 @@ proptest! {
             prop_assert!(
                 (x[i] - xf[i]).abs() <= 1e-5 * scale,
                 "x[{}]: condensed {} vs full {}", i, x[i], xf[i]
+            );
+        }
+        // The active-set solver on the same condensed problem: the same point.
+        let exact = condensed::solve_active_set(small_qp.problem()).unwrap();
+        let xa = e.full_solution(exact.x.as_slice()).unwrap();
+        for i in 0..N_VARS {
+            prop_assert!(
+                (xa[i] - xf[i]).abs() <= 1e-5 * scale,
+                "x[{}]: active set {} vs full {}", i, xa[i], xf[i]
             );
         }
         // The recovered q̈ satisfies the eliminated rows exactly (up to rounding).

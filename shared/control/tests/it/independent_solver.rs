@@ -427,7 +427,8 @@ fn formulation_matches_independent_solver(formulation: QpFormulation) {
 }
 
 /// The condensed problem (q̈ eliminated through the dynamics) against the full one, both
-/// solved by Clarabel from the recorded data, and against the reference's exact KKT point:
+/// solved by Clarabel from the recorded data, and the condensed one by the dense
+/// active-set solver too, against the reference's exact KKT point:
 /// the same status; u within `U_TOL` N·m of the reference (the figure); x within
 /// the same per-block tolerance as the full solver's, and the objective within the same
 /// relative tolerance of the objective Clarabel stopped on (the condensed one, see
@@ -438,8 +439,10 @@ fn condensed_and_full_problems_give_the_same_solution_on_recorded_instances() {
     // 1e-8..1e-7 relative, Clarabel's stopping accuracy on the well-curved directions).
     const U_TOL: f64 = 1e-6;
     let (inst, refs) = load();
-    let mut worst_u = [0.0f64; 2];
+    let mut worst_u = [0.0f64; 3];
     let mut w = [0.0; 2];
+    let mut w_active = [0.0; 2];
+    let mut sets_tried = 0u64;
     let mut iterations = [0u64; 2];
     let mut failures = Vec::new();
     for (i, r) in inst.iter().zip(&refs) {
@@ -463,8 +466,30 @@ fn condensed_and_full_problems_give_the_same_solution_on_recorded_instances() {
             Ok(e) => w = worst(w, e),
             Err(err) => failures.push(format!("{what}: {err}")),
         }
+        // The dense active-set solver on the same condensed problem.
+        let xa = match condensed::solve_active_set(small_qp.problem()) {
+            Ok(s) => {
+                sets_tried += u64::from(s.sets_tried);
+                let xa = e.full_solution(s.x.as_slice()).expect("size");
+                d.assert_feasible(&xa, &format!("{what} (active set)"));
+                match compare_on_scale(&d, r, &xa, solver_scale) {
+                    Ok(e) => w_active = worst(w_active, e),
+                    Err(err) => failures.push(format!("{what} (active set): {err}")),
+                }
+                xa
+            }
+            Err(err) => {
+                failures.push(format!(
+                    "{what}: the active-set solver found no KKT point: {err:?}"
+                ));
+                continue;
+            }
+        };
         let x_star = vec(&r["x"]);
-        for (k, sol) in [full_qp.solution(), &x[..]].into_iter().enumerate() {
+        for (k, sol) in [full_qp.solution(), &x[..], &xa[..]]
+            .into_iter()
+            .enumerate()
+        {
             for j in 0..2 {
                 let err = (sol[N_DOF + j] - x_star[N_DOF + j]).abs();
                 worst_u[k] = worst_u[k].max(err);
@@ -472,14 +497,24 @@ fn condensed_and_full_problems_give_the_same_solution_on_recorded_instances() {
         }
     }
     println!(
-        "condensed: worst |u − u*| full {:.2e} N·m, condensed {:.2e} N·m; error/tolerance objective {:.2e}, x {:.2e}; Clarabel iterations full {} condensed {} (100 instances)",
-        worst_u[0], worst_u[1], w[0], w[1], iterations[0], iterations[1]
+        "condensed: worst |u − u*| full {:.2e} N·m, condensed {:.2e} N·m, active set {:.2e} N·m; error/tolerance objective {:.2e} / {:.2e}, x {:.2e} / {:.2e} (Clarabel / active set); Clarabel iterations full {} condensed {}, active sets tried {} (100 instances)",
+        worst_u[0],
+        worst_u[1],
+        worst_u[2],
+        w[0],
+        w_active[0],
+        w[1],
+        w_active[1],
+        iterations[0],
+        iterations[1],
+        sets_tried
     );
     assert!(failures.is_empty(), "{}", failures.join("\n"));
     assert!(
-        worst_u[1] <= U_TOL,
-        "condensed u off the reference by {:.2e} N·m",
-        worst_u[1]
+        worst_u[1] <= U_TOL && worst_u[2] <= U_TOL,
+        "condensed u off the reference by {:.2e} (Clarabel), {:.2e} (active set) N·m",
+        worst_u[1],
+        worst_u[2]
     );
 }
 

@@ -12,6 +12,13 @@ const URDF: &str = include_str!("../../../../config/model/prosthesis.urdf");
 const GAIT: &str = include_str!("../../../../config/gait/winter_gait_angles.csv");
 
 fn law(kind: ControllerKind) -> (Model<5>, ControlLaw) {
+    law_solved_by(kind, stance_control::idclf::QpMethod::default())
+}
+
+fn law_solved_by(
+    kind: ControllerKind,
+    method: stance_control::idclf::QpMethod,
+) -> (Model<5>, ControlLaw) {
     let model = Model::<5>::from_urdf_str(URDF).unwrap();
     let (reference, _) = build_from_gait_csv(GAIT, &BuildOptions::default()).unwrap();
     let mut cfg = LawConfig {
@@ -24,6 +31,7 @@ fn law(kind: ControllerKind) -> (Model<5>, ControlLaw) {
         max_iter: 50,
         time_limit_s: f64::INFINITY,
     };
+    cfg.idclf.method = method;
     let law = ControlLaw::new(&model, reference, cfg).unwrap();
     (model, law)
 }
@@ -136,10 +144,32 @@ fn without_the_base_the_qp_falls_back_to_pd() {
 }
 
 #[test]
-fn the_cycle_allocates_nothing_but_clarabels_one_allocation_per_solve() {
+fn the_cycle_allocates_nothing_and_clarabel_its_one_allocation_per_solve() {
+    // The shipped solver (the condensed problem's active set) allocates nothing.
+    use stance_control::idclf::QpMethod;
+    let (model, mut qp) = law_solved_by(ControllerKind::IdClfQpEstimated, QpMethod::ActiveSet);
+    let f = force(0, [0.0, -300.0, 2.0, 0.0, 0.0]);
+    for k in 0..5 {
+        let (_, d) = qp.step(&model, &stance_state(k), Some(&f));
+        assert_eq!(d.fallback, 0, "warm-up {k}: {d:?}");
+    }
+    let n = allocations_in(|| {
+        for k in 5..105 {
+            let (_, d) = qp.step(&model, &stance_state(k), Some(&f));
+            assert_eq!(d.fallback, 0, "cycle {k}: {d:?}");
+        }
+    });
+    assert_eq!(n, 0, "QP cycle allocated (active-set solver)");
+    assert_eq!(
+        qp.qp().map(|q| q.active_set_fallbacks()),
+        Some(0),
+        "every cycle was the active-set solver's"
+    );
+
+    // Clarabel (the reference and the fallback): one allocation per solve, none more.
     // Each law's frame handles belong to the model it was built with.
     let (pd_model, mut pd) = law(ControllerKind::Pd);
-    let (model, mut qp) = law(ControllerKind::IdClfQpEstimated);
+    let (model, mut qp) = law_solved_by(ControllerKind::IdClfQpEstimated, QpMethod::Clarabel);
     let f = force(0, [0.0, -300.0, 2.0, 0.0, 0.0]);
     // Warm-up.
     for k in 0..5 {
