@@ -288,10 +288,18 @@ pub fn print_walk(w: &stance_metrics::WalkSummary, missed: u64) {
             100.0 * w.clf.planned,
             100.0 * w.clf.measured
         );
-        println!(
-            "  QP:               {} failures (fallback), solve mean {:.1} µs, max {:.1} µs",
-            w.qp_failures, w.qp_solve_mean_us, w.qp_solve_max_us
-        );
+        if w.qp_solve_max_us > 0.0 {
+            println!(
+                "  QP:               {} failures (fallback), solve mean {:.1} µs, max {:.1} µs",
+                w.qp_failures, w.qp_solve_mean_us, w.qp_solve_max_us
+            );
+        } else {
+            // The active-set solver has no clock (only Clarabel times its solves).
+            println!(
+                "  QP:               {} failures (fallback), solve time not timed in the loop (the active-set solver; stance-controller-bench measures the step)",
+                w.qp_failures
+            );
+        }
     }
     print_force_fit("force vs truth:  ", &w.force);
     print_force_fit("… in swing:      ", &w.force_swing);
