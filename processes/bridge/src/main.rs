@@ -7,13 +7,15 @@ use anyhow::Context;
 use clap::Parser;
 use crossbeam::channel::bounded;
 use stance_bridge::forward::{Channels, Fanout};
-use stance_bridge::zenoh_out::{ZenohOut, in_config};
-use stance_bridge::{Args, DEPTH, DRAIN_EVERY_NS, QUEUE, SERVER_NAME};
+use stance_bridge::zenoh_out::ZenohOut;
+use stance_bridge::{Args, DEPTH, DRAIN_EVERY_NS, QUEUE};
 use stance_ipc::WaitStrategy;
 use stance_msgs::{HealthDetail, Role};
 use stance_process::ProcessContext;
 use stance_rt::MonotonicClock;
 use stance_tap::Taps;
+
+mod outputs;
 
 fn main() -> ExitCode {
     match run(&Args::parse()) {
@@ -21,33 +23,6 @@ fn main() -> ExitCode {
         Err(e) => {
             eprintln!("stance-bridge: {e:#}");
             ExitCode::FAILURE
-        }
-    }
-}
-
-/// The Foxglove server, or `None` with a warning when it cannot listen (a live view that
-/// cannot start must not stop the run).
-fn foxglove_server(
-    addr: std::net::SocketAddr,
-    topics: usize,
-    config: &str,
-) -> Option<foxglove::WebSocketServerHandle> {
-    match foxglove::WebSocketServer::new()
-        .name(SERVER_NAME)
-        .bind(addr.ip().to_string(), addr.port())
-        .start_blocking()
-    {
-        Ok(s) => {
-            tracing::info!(
-                "bridge: serving {topics} topics on ws://{addr} (Foxglove: Open connection → Foxglove WebSocket)"
-            );
-            Some(s)
-        }
-        Err(e) => {
-            tracing::warn!(
-                "bridge: cannot serve on {addr} ({e}); bridge.foxglove in {config}: another run may hold the port, pick another with --set bridge.foxglove=127.0.0.1:<port> or turn it off with --set bridge.foxglove=off; the run goes on without a live view"
-            );
-            None
         }
     }
 }
@@ -71,7 +46,7 @@ fn run(args: &Args) -> anyhow::Result<()> {
 
     let server = bridge
         .foxglove
-        .and_then(|addr| foxglove_server(addr, declared.len(), &config));
+        .and_then(|addr| outputs::foxglove_server(addr, declared.len(), &config));
     let (fox_tx, fox_rx) = bounded(QUEUE);
     let fox_forwarder = match &server {
         Some(_) => {
@@ -86,32 +61,12 @@ fn run(args: &Args) -> anyhow::Result<()> {
         None => None,
     };
 
-    let zenoh = match &bridge.zenoh {
-        Some(z) => match in_config(
-            ZenohOut::open(z, ctx.ipc.run().as_str(), &declared),
-            &config,
-        ) {
-            Ok(out) => {
-                tracing::info!(
-                    "bridge: publishing {} on Zenoh as stance/{}/<topic> ({}, listening on {:?}, connecting to {:?})",
-                    z.topics.join(", "),
-                    ctx.ipc.run(),
-                    z.mode.name(),
-                    z.listen,
-                    z.connect
-                );
-                Some(out)
-            }
-            Err(e) => {
-                // Telemetry that cannot start must not stop the run.
-                tracing::warn!(
-                    "bridge: {e:#}; another run may hold the endpoint: pick another listen; the run goes on without Zenoh"
-                );
-                None
-            }
-        },
-        None => None,
-    };
+    let zenoh = outputs::zenoh(
+        bridge.zenoh.as_ref(),
+        ctx.ipc.run().as_str(),
+        &declared,
+        &config,
+    );
     let selected = zenoh.as_ref().map(ZenohOut::selected).unwrap_or_default();
     let (zenoh_tx, zenoh_rx) = bounded(QUEUE);
     let zenoh_forwarder = match zenoh {

@@ -12,6 +12,7 @@
 
 pub mod cycle;
 pub mod drive;
+mod drive_report;
 pub mod host_watch;
 pub mod plausibility;
 pub mod safety;

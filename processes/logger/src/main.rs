@@ -1,18 +1,20 @@
 //! `stance-logger`: the MCAP recorder process (see the library's documentation).
 
-use std::collections::BTreeMap;
 use std::process::ExitCode;
 use std::time::Duration;
 
 use anyhow::Context;
 use clap::Parser;
 use stance_logger::queue::{Queue, ToWriter};
-use stance_logger::writer::{FileWriter, RunInfo};
+use stance_logger::writer::FileWriter;
 use stance_logger::{Args, CHUNK_PERIOD_NS, DEPTH, DRAIN_EVERY_NS, QUEUE, output_path};
 use stance_msgs::{HealthDetail, Role};
 use stance_process::ProcessContext;
 use stance_rt::MonotonicClock;
 use stance_tap::Taps;
+
+mod run_info;
+use run_info::run_info;
 
 fn main() -> ExitCode {
     match run(&Args::parse()) {
@@ -21,53 +23,6 @@ fn main() -> ExitCode {
             eprintln!("stance-logger: {e:#}");
             ExitCode::FAILURE
         }
-    }
-}
-
-fn run_info(ctx: &ProcessContext) -> RunInfo {
-    let mut versions = BTreeMap::from([
-        ("stance".to_owned(), env!("CARGO_PKG_VERSION").to_owned()),
-        (
-            "stance-record".to_owned(),
-            env!("CARGO_PKG_VERSION").to_owned(),
-        ),
-    ]);
-    if let Some(rev) = option_env!("STANCE_GIT_REV") {
-        versions.insert("git".to_owned(), rev.to_owned());
-    }
-    let limit = ctx.run.controller.law.idclf.torque_limit;
-    let mut run = BTreeMap::from([
-        ("run_id".to_owned(), ctx.ipc.run().to_string()),
-        ("name".to_owned(), ctx.run.name.clone()),
-        ("config".to_owned(), ctx.run.path.display().to_string()),
-        ("logger".to_owned(), ctx.me.name.clone()),
-        ("period_ns".to_owned(), ctx.run.loop_.period_ns.to_string()),
-        // What `stance report` needs for the walk's figures against the truth.
-        ("torque_limit_knee".to_owned(), limit[0].to_string()),
-        ("torque_limit_ankle".to_owned(), limit[1].to_string()),
-    ]);
-    if let Some(sim) = &ctx.run.sim {
-        run.insert("cadence_spm".to_owned(), sim.human.cadence_spm.to_string());
-        if let Some((from, to)) = sim.recovery_window_s() {
-            run.insert("recovery_from_s".to_owned(), from.to_string());
-            run.insert("recovery_to_s".to_owned(), to.to_string());
-        }
-    }
-    let config_name = ctx
-        .run
-        .path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "config.toml".to_owned());
-    RunInfo {
-        versions,
-        run,
-        config: Some((config_name, ctx.run.text.clone())),
-        start_ns: MonotonicClock::now(),
-        time_base: Some({
-            let (offset, source) = stance_rt::time_base::run_offset_ns();
-            (offset, source.name())
-        }),
     }
 }
 

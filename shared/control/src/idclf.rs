@@ -22,13 +22,16 @@
 use nalgebra::{SMatrix, SVector};
 use stance_model::ModelTerms;
 use stance_qp::{
-    DensePattern, DenseQp, QpDataError, QpProblem, QpResult, QpSettings, QpSetupError,
-    QpSolveError, QpStatus, QpStructure, QpStructureError,
+    DensePattern, DenseQp, QpDataError, QpProblem, QpResult, QpSetupError, QpSolveError, QpStatus,
+    QpStructure, QpStructureError,
 };
 use thiserror::Error;
 
-use crate::clf::{ClfError, RateBound, ResClf, ResClfError, ess_term};
+use crate::clf::{ClfError, ResClf, ResClfError, ess_term};
 use crate::condensed;
+pub use crate::contact::{FootContact, ROLL_ANGLE, contact_rows};
+use crate::contact::{constrained_inverse, contact_free_part};
+pub use crate::idclf_config::{IdClfQpConfig, QpFormulation, QpMethod, StanceOutputs};
 use crate::outputs::OutputState;
 use crate::{N_DOF, N_OUT};
 
@@ -39,115 +42,6 @@ pub const N_VARS: usize = N_DOF + N_OUT + N_CONTACT + 1;
 const U0: usize = N_DOF;
 const L0: usize = N_DOF + N_OUT;
 const ZETA: usize = N_VARS - 1;
-
-/// Which joints are the QP's outputs in stance.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum StanceOutputs {
-    /// The knee only; the ankle torque is the ankle PD's (toward the varying set point of the
-    /// stance reference), given to the QP as a known input (the study, ch. 7).
-    #[default]
-    Knee,
-    /// Knee and ankle both in the outputs, the CLF and the QP's torques.
-    KneeAnkle,
-}
-
-impl StanceOutputs {
-    /// Weight of each output row (knee, ankle): 1 in the outputs, 0 out of them.
-    pub fn mask(self) -> [f64; N_OUT] {
-        match self {
-            StanceOutputs::Knee => [1.0, 0.0],
-            StanceOutputs::KneeAnkle => [1.0, 1.0],
-        }
-    }
-}
-
-/// How the QP is handed to the solver.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum QpFormulation {
-    /// q̈ eliminated through the dynamics ([`crate::condensed`]): 6 variables (u, λ, ζ), no
-    /// equality rows; the same minimiser.
-    #[default]
-    Condensed,
-    /// All of (q̈, u, λ, ζ) with the dynamics as equality rows (11 variables).
-    Full,
-}
-
-/// Which solver takes the condensed problem.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum QpMethod {
-    /// The exact dense active-set solver (`stance_qp::active_set`), Clarabel when it finds no
-    /// KKT point.
-    #[default]
-    ActiveSet,
-    /// Clarabel always (the reference).
-    Clarabel,
-}
-
-/// Weights and limits of the ID-CLF-QP.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct IdClfQpConfig {
-    /// The outputs in stance.
-    pub outputs: StanceOutputs,
-    /// RES-CLF ε ∈ (0, 1].
-    pub epsilon: f64,
-    /// Diagonal of the CARE weight Q (4: y_knee, y_ankle, ẏ_knee, ẏ_ankle), > 0.
-    pub clf_q: [f64; 2 * N_OUT],
-    /// Which rate the CLF condition demands.
-    pub rate_bound: RateBound,
-    /// K_p of ν_pd per output (1/s²).
-    pub kp: [f64; N_OUT],
-    /// K_d of ν_pd per output (1/s).
-    pub kd: [f64; N_OUT],
-    /// w_y, weight of the output tracking term.
-    pub output_weight: f64,
-    /// w_c, weight of the soft holonomic (flat-foot) constraint term.
-    pub contact_weight: f64,
-    /// σ_q̈ (regularisation of q̈).
-    pub qdd_regularization: f64,
-    /// σ_u (regularisation of u, per (N·m)²).
-    pub torque_regularization: f64,
-    /// σ_λ (regularisation of λ, per N²).
-    pub lambda_regularization: f64,
-    /// ρ, linear penalty on the CLF relaxation ζ.
-    pub relaxation_penalty: f64,
-    /// σ_ζ, small quadratic weight on ζ (keeps the Hessian positive definite).
-    pub relaxation_quadratic: f64,
-    /// u_max per joint (N·m).
-    pub torque_limit: [f64; N_OUT],
-    /// ε̄ of the estimate-to-state-stable term, `None` for the plain CLF condition.
-    pub ess_eps_bar: Option<f64>,
-    /// Solver settings.
-    pub settings: QpSettings,
-    /// Full or condensed problem for the solver.
-    pub formulation: QpFormulation,
-    /// The solver of the condensed problem (the full one is always Clarabel's).
-    pub method: QpMethod,
-}
-
-impl Default for IdClfQpConfig {
-    fn default() -> Self {
-        Self {
-            outputs: StanceOutputs::default(),
-            epsilon: 0.2,
-            clf_q: [1.0; 2 * N_OUT],
-            rate_bound: RateBound::default(),
-            kp: [100.0, 100.0],
-            kd: [20.0, 20.0],
-            output_weight: 1.0,
-            contact_weight: 10.0,
-            qdd_regularization: 1e-6,
-            torque_regularization: 1e-6,
-            lambda_regularization: 1e-8,
-            relaxation_penalty: 10.0,
-            relaxation_quadratic: 1e-4,
-            torque_limit: [80.0, 120.0],
-            ess_eps_bar: None,
-            settings: QpSettings::tuned(),
-            formulation: QpFormulation::default(),
-            method: QpMethod::default(),
-        }
-    }
-}
 
 /// Why the ID-CLF-QP could not be built.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -252,52 +146,6 @@ pub struct IdClfQp {
     x: [f64; N_VARS],
     /// Cycles the active-set solver found no KKT point and Clarabel solved instead.
     active_set_fallbacks: u64,
-}
-
-fn positive(field: &'static str, value: f64) -> Result<(), IdClfSetupError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(IdClfSetupError::BadParameter { field, value })
-    }
-}
-
-fn non_negative(field: &'static str, value: f64) -> Result<(), IdClfSetupError> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(())
-    } else {
-        Err(IdClfSetupError::BadParameter { field, value })
-    }
-}
-
-impl IdClfQpConfig {
-    /// Checks every number (names the field).
-    pub fn validate(&self) -> Result<(), IdClfSetupError> {
-        positive("epsilon", self.epsilon)?;
-        for v in self.clf_q {
-            positive("clf_q", v)?;
-        }
-        for v in self.kp {
-            positive("kp", v)?;
-        }
-        for v in self.kd {
-            positive("kd", v)?;
-        }
-        positive("output_weight", self.output_weight)?;
-        non_negative("contact_weight", self.contact_weight)?;
-        positive("qdd_regularization", self.qdd_regularization)?;
-        positive("torque_regularization", self.torque_regularization)?;
-        positive("lambda_regularization", self.lambda_regularization)?;
-        non_negative("relaxation_penalty", self.relaxation_penalty)?;
-        positive("relaxation_quadratic", self.relaxation_quadratic)?;
-        for v in self.torque_limit {
-            positive("torque_limit", v)?;
-        }
-        if let Some(e) = self.ess_eps_bar {
-            positive("ess_eps_bar", e)?;
-        }
-        Ok(())
-    }
 }
 
 /// The fixed sparsity of the QP.
@@ -491,66 +339,6 @@ impl IdClfQp {
     }
 }
 
-/// The foot's angle to the ground (rad) beyond which it rolls over the heel (> 0) or the toe
-/// (< 0) instead of lying flat.
-pub const ROLL_ANGLE: f64 = 0.035;
-
-/// How the foot meets the ground, from its angle.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum FootContact {
-    /// Flat: the heel point and the foot's angle are fixed (3 constraints).
-    Flat,
-    /// Rolling over the heel (toe up): the heel point is fixed, the foot turns (2).
-    Heel,
-    /// Rolling over the toe (heel up): the toe point is fixed, the foot turns (2).
-    Toe,
-}
-
-impl FootContact {
-    /// The contact of a foot at angle `angle` (rad, toe up positive).
-    pub fn of_angle(angle: f64) -> Self {
-        if angle > ROLL_ANGLE {
-            FootContact::Heel
-        } else if angle < -ROLL_ANGLE {
-            FootContact::Toe
-        } else {
-            FootContact::Flat
-        }
-    }
-}
-
-/// J_c and J̇_c q̇ of the contact the foot's angle says: the heel frame's (x, z, angle) rows
-/// when flat; the heel's or the toe's (x, z) rows and a zero third row (its λ then acts on
-/// nothing and costs nothing) when the foot rolls.
-pub fn contact_rows(
-    terms: &ModelTerms<N_DOF>,
-) -> (SMatrix<f64, N_CONTACT, N_DOF>, nalgebra::Vector3<f64>) {
-    let (mut j, mut jd) = match FootContact::of_angle(terms.heel.pose.angle) {
-        FootContact::Flat | FootContact::Heel => (terms.heel.jacobian, terms.heel.jdot_qdot),
-        FootContact::Toe => (terms.toe.jacobian, terms.toe.jdot_qdot),
-    };
-    if FootContact::of_angle(terms.heel.pose.angle) != FootContact::Flat {
-        j.row_mut(2).fill(0.0);
-        jd[2] = 0.0;
-    }
-    (j, jd)
-}
-
-/// J_c D⁻¹ J_cᵀ with a unit diagonal where J_c has a zero row (a rolling foot's free angle),
-/// so that it stays invertible and that row's multiplier is zero.
-fn contact_gram(
-    jc: &SMatrix<f64, N_CONTACT, N_DOF>,
-    d_inv_jct: &SMatrix<f64, N_DOF, N_CONTACT>,
-) -> SMatrix<f64, N_CONTACT, N_CONTACT> {
-    let mut a = jc * d_inv_jct;
-    for r in 0..N_CONTACT {
-        if jc.row(r).iter().all(|v| *v == 0.0) {
-            a[(r, r)] = 1.0;
-        }
-    }
-    a
-}
-
 /// CLF quantities of one cycle, kept for the report.
 struct Written {
     /// The ankle torque given to the dynamics (knee-only outputs), N·m.
@@ -564,37 +352,6 @@ struct Written {
 
 fn finite(s: &[f64]) -> bool {
     s.iter().all(|v| v.is_finite())
-}
-
-/// κ = D⁻¹ − D⁻¹J_cᵀ(J_c D⁻¹ J_cᵀ)⁻¹J_c D⁻¹.
-fn constrained_inverse(
-    d: &SMatrix<f64, N_DOF, N_DOF>,
-    jc: &SMatrix<f64, N_CONTACT, N_DOF>,
-) -> Option<SMatrix<f64, N_DOF, N_DOF>> {
-    let d_inv = d.cholesky()?.inverse();
-    let a = contact_gram(jc, &(d_inv * jc.transpose()));
-    let a_inv = a.cholesky()?.inverse();
-    let k = d_inv - d_inv * jc.transpose() * a_inv * jc * d_inv;
-    finite(k.as_slice()).then_some(k)
-}
-
-/// The part of a joint-space force that moves the system under the contact:
-/// P F = F − J_cᵀ (J_c D⁻¹ J_cᵀ)⁻¹ J_c D⁻¹ F. The rest lies in range(J_cᵀ), where λ takes it
-/// and it cannot change q̈ (κ P F = κ F). Removing it matters for the residual estimate F̂,
-/// which carries J_cᵀ(λ_true − λ_used): fed back unprojected, λ would integrate that
-/// difference from cycle to cycle.
-fn contact_free_part(
-    d: &SMatrix<f64, N_DOF, N_DOF>,
-    jc: &SMatrix<f64, N_CONTACT, N_DOF>,
-    f: &SVector<f64, N_DOF>,
-) -> Option<SVector<f64, N_DOF>> {
-    let chol = d.cholesky()?;
-    let d_inv_f = chol.solve(f);
-    let d_inv_jct = chol.solve(&jc.transpose());
-    let a = contact_gram(jc, &d_inv_jct);
-    let mu = a.cholesky()?.solve(&(jc * d_inv_f));
-    let p = f - jc.transpose() * mu;
-    finite(p.as_slice()).then_some(p)
 }
 
 /// Writes P, q, A, b of one cycle.

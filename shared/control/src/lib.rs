@@ -20,7 +20,9 @@
 pub mod care;
 pub mod clf;
 pub mod condensed;
+mod contact;
 pub mod idclf;
+mod idclf_config;
 pub mod law;
 pub mod outputs;
 pub mod pd;

@@ -1,8 +1,9 @@
 //! The condensation (q̈ eliminated through the equality rows) on random problems of the
 //! ID-CLF-QP's shape, against the full problem solved as it is: the same minimiser (the
 //! elimination is exact, so the two solvers' answers differ only by their accuracy), the
-//! same status, and the recovered q̈ satisfies the eliminated rows; and the dense
-//! active-set solver against Clarabel on the same condensed problems.
+//! same status; the exact solution (the dense active-set solver on the condensed problem)
+//! certified optimal for the full problem by its own KKT conditions; and Clarabel on either
+//! form reaching the same objective.
 
 use nalgebra::{SMatrix, SVector};
 use proptest::prelude::*;
@@ -76,7 +77,7 @@ fn settings() -> QpSettings {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(64))]
+    #![proptest_config(ProptestConfig::with_cases(256))]
 
     #[test]
     fn condensed_and_full_problems_have_the_same_minimiser(
@@ -92,32 +93,76 @@ proptest! {
         let small_res = small_qp.solve().unwrap();
         prop_assert_eq!(full_res.status, QpStatus::Solved);
         prop_assert_eq!(small_res.status, QpStatus::Solved);
-        let x = e.full_solution(small_qp.solution()).unwrap();
-        let xf = full_qp.solution();
-        // Both solve to Clarabel's 1e-8 tolerances on a problem curved by ≥ 0.1: 1e-5 on
-        // O(1..10) variables leaves a wide margin over the solvers' difference and none for
-        // a wrong elimination (a sign or a dropped term moves x by O(1)).
-        let scale = xf.iter().fold(1.0f64, |m, v| m.max(v.abs()));
-        for i in 0..N_VARS {
-            prop_assert!(
-                (x[i] - xf[i]).abs() <= 1e-5 * scale,
-                "x[{}]: condensed {} vs full {}", i, x[i], xf[i]
-            );
-        }
-        // The active-set solver on the same condensed problem: the same point.
+        // The exact solution: the active-set solver on the condensed problem, recovered.
         let exact = condensed::solve_active_set(small_qp.problem()).unwrap();
         let xa = e.full_solution(exact.x.as_slice()).unwrap();
-        for i in 0..N_VARS {
-            prop_assert!(
-                (xa[i] - xf[i]).abs() <= 1e-5 * scale,
-                "x[{}]: active set {} vs full {}", i, xa[i], xf[i]
-            );
-        }
-        // The recovered q̈ satisfies the eliminated rows exactly (up to rounding).
+        // Certified optimal for the FULL problem, independently of the condensation: it meets
+        // the eliminated rows and the bounds, and P x + q is a combination of the equality
+        // rows (any sign) and the active inequality rows (non-negative) to rounding.
+        let scale = xa.iter().fold(1.0f64, |m, v| m.max(v.abs()));
         for r in 0..N_DOF {
-            let ax: f64 = (0..N_VARS).map(|c| full.a_eq(r, c).unwrap() * x[c]).sum();
+            let ax: f64 = (0..N_VARS).map(|c| full.a_eq(r, c).unwrap() * xa[c]).sum();
             let b = full.b_eq(r).unwrap();
             prop_assert!((ax - b).abs() <= 1e-9 * b.abs().max(1.0) * scale);
+        }
+        let mut rows: Vec<Vec<f64>> = (0..N_DOF)
+            .map(|r| (0..N_VARS).map(|c| full.a_eq(r, c).unwrap()).collect())
+            .collect();
+        let n_eq = rows.len();
+        // Condensed rows in order: the CLF row, u upper (2), u lower (2), ζ lower.
+        let unit = |i: usize, sign: f64| {
+            let mut v = vec![0.0; N_VARS];
+            v[i] = sign;
+            v
+        };
+        let full_rows = [
+            (0..N_VARS).map(|c| full.a_ineq(0, c).unwrap()).collect::<Vec<_>>(),
+            unit(N_DOF, 1.0),
+            unit(N_DOF + 1, 1.0),
+            unit(N_DOF, -1.0),
+            unit(N_DOF + 1, -1.0),
+            unit(N_VARS - 1, -1.0),
+        ];
+        for (k, row) in full_rows.iter().enumerate() {
+            if exact.active & (1 << k) != 0 {
+                rows.push(row.clone());
+            }
+        }
+        let grad: Vec<f64> = (0..N_VARS)
+            .map(|i| {
+                (0..N_VARS).map(|j| full.p(i, j).unwrap() * xa[j]).sum::<f64>() + full.q(i).unwrap()
+            })
+            .collect();
+        let g = nalgebra::DMatrix::from_fn(N_VARS, rows.len(), |i, k| rows[k][i]);
+        let minus_grad = nalgebra::DVector::from_iterator(N_VARS, grad.iter().map(|v| -v));
+        let mult = g.clone().svd(true, true).solve(&minus_grad, 1e-12).unwrap();
+        let residual = (&g * &mult - &minus_grad).amax();
+        let gscale = grad.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+        prop_assert!(residual <= 1e-8 * gscale, "stationarity residual {}", residual);
+        for k in n_eq..rows.len() {
+            prop_assert!(mult[k] >= -1e-8 * gscale, "active row multiplier {}", mult[k]);
+        }
+        // Clarabel on either form lands on the same point to its accuracy (its 1e-8 gap
+        // test bounds the objective, not x: on these random problems its x was off by up
+        // to 1.7e-5 relative, the full form's more than the condensed one's).
+        let f = |x: &[f64]| -> f64 {
+            let mut v = 0.0;
+            for i in 0..N_VARS {
+                for j in 0..N_VARS {
+                    v += 0.5 * x[i] * full.p(i, j).unwrap() * x[j];
+                }
+                v += full.q(i).unwrap() * x[i];
+            }
+            v
+        };
+        let x_cond = e.full_solution(small_qp.solution()).unwrap();
+        let f_a = f(&xa);
+        for (what, xc) in [("full", full_qp.solution()), ("condensed", &x_cond[..])] {
+            let fc = f(xc);
+            prop_assert!(
+                (fc - f_a).abs() <= 1e-6 * f_a.abs().max(1.0),
+                "{} Clarabel objective {} vs exact {}", what, fc, f_a
+            );
         }
     }
 }
