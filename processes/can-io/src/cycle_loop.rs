@@ -13,7 +13,7 @@ use stance_canbus::bus::Bus;
 use stance_canbus::frame_log::LoggingBus;
 use stance_config::{CanBackend, CanConfig};
 use stance_msgs::{ProcessState, SensorsRaw};
-use stance_process::{CommandWait, CyclePacing, ProcessContext};
+use stance_process::{CommandWait, CycleCounts, CyclePacing, ProcessContext};
 use stance_rt::{MonotonicClock, PeriodicLoop};
 
 /// The cycle's panic, kept by the panic hook until the drives have their shutdown frames.
@@ -140,14 +140,17 @@ pub fn run<B: Bus>(
             }
             let c = cycle.authority().counters();
             ctx.health.set_state(state.0, state.1);
-            let h = ctx.health.health_mut();
-            h.header.seq = k;
-            h.cycles = k + 1;
-            h.deadline_misses = c.missing;
-            h.rejected_inputs = c.rejected;
-            h.safe_entries = c.safe_entries;
-            // Missing drive replies and frames the frame log could not take.
-            h.dropped_samples = cycle.counters().missing_replies + cycle.bus_mut().log_dropped();
+            ctx.health.set_cycle(
+                k,
+                CycleCounts {
+                    deadline_misses: c.missing,
+                    rejected_inputs: c.rejected,
+                    // Missing drive replies and frames the frame log could not take.
+                    dropped_samples: cycle.counters().missing_replies
+                        + cycle.bus_mut().log_dropped(),
+                    safe_entries: c.safe_entries,
+                },
+            );
             commands.fill_latency(&mut ctx.health, k + 1);
             ctx.health.publish(MonotonicClock::now());
             k += 1;

@@ -10,7 +10,7 @@
 
 use std::process::ExitCode;
 
-use anyhow::{Context, bail};
+use anyhow::Context;
 use clap::Parser;
 use stance_canbus::frame_log::{FrameLog, LoggingBus};
 use stance_canbus::socketcan_bus::SocketCanBus;
@@ -44,12 +44,7 @@ fn main() -> ExitCode {
 
 fn run(args: &Args) -> anyhow::Result<()> {
     let mut ctx = ProcessContext::start(&args.common, Role::CanIo)?;
-    let Some(can) = ctx.run.can.clone() else {
-        bail!(
-            "{}: no [can] section: can-io needs one",
-            ctx.run.path.display()
-        );
-    };
+    let can = ctx.run.require_can("can-io needs one")?.clone();
     let dbc = stance_process::load_dbc(&can)?;
     let parts = stance_can_io::setup::build(&can, &ctx.run.loop_, dbc.as_deref())?;
     let (log, rec) = FrameLog::open_configured(&can, ctx.ipc.run().as_str())?.unzip();

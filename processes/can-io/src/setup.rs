@@ -1,12 +1,10 @@
 //! From the validated `[can]` and `[loop]` sections to the cycle's parts: drives, safety
 //! settings and the DBC sensor set. Set-up only; the caller reads the DBC file.
 
+use stance_can::config::{DriveSpec, DriveSpecError};
 use stance_can::dbc::DbcSetupError;
-use stance_can::mit::{MitCodec, MitRanges, UnknownModel};
-use stance_config::{CanConfig, CanSafeMode, DriveProtocol, LoopConfig, MissPolicy, ReplyChecks};
+use stance_config::{CanConfig, CanSafeMode, LoopConfig, MissPolicy, ReplyChecks};
 use stance_msgs::N_JOINTS;
-
-use stance_can::canopen::NodeId;
 
 use crate::cycle::CycleSettings;
 use crate::drive::MitDrive;
@@ -15,29 +13,14 @@ use crate::host_watch::HostWatch;
 use crate::plausibility::{JointPlausibility, ReplyPlausibility};
 use crate::safety::{JointLimits, SafeMode, SafetyConfig};
 use crate::sensors::{SensorField, SensorMapping, SensorSet};
-use stance_can::joint::JOINT_NAMES;
-use stance_can::joint::JointMap;
 
 /// Why the configuration cannot make a cycle.
 #[derive(Debug, thiserror::Error)]
 pub enum SetupError {
-    /// A CiA 402 drive without what its scaling needs (the config validation makes this
+    /// A `[can.<joint>]` that cannot make a drive (the config validation makes this
     /// unreachable from a file).
-    #[error("can.{joint}: {what}")]
-    Cia402 {
-        /// Joint name.
-        joint: &'static str,
-        /// What is wrong.
-        what: String,
-    },
-    /// The MIT model name is not known to shared/can.
-    #[error("can.{joint}.model: {source}")]
-    Model {
-        /// Joint name.
-        joint: &'static str,
-        /// The codec's error.
-        source: UnknownModel,
-    },
+    #[error(transparent)]
+    Drive(#[from] DriveSpecError),
     /// The DBC file and the signal mapping do not fit.
     #[error("can.sensors: {0}")]
     Dbc(#[from] DbcSetupError),
@@ -98,35 +81,20 @@ pub fn build(
         position_min: 0.0,
         position_max: 0.0,
     }; N_JOINTS];
-    for (j, c) in can.joints.iter().enumerate() {
-        let joint = JOINT_NAMES.get(j).copied().unwrap_or("joint");
-        let map = JointMap {
-            gear_ratio: c.gear_ratio,
-            direction: c.direction,
-            zero_offset: c.zero_offset,
-        };
-        drives.push(match c.protocol {
-            DriveProtocol::Mit => {
-                let ranges = MitRanges::for_model_name(c.model.as_deref().unwrap_or(""))
-                    .map_err(|source| SetupError::Model { joint, source })?;
-                Drive::Mit(MitDrive {
-                    codec: MitCodec::new(c.node_id, ranges),
-                    map,
-                    max_temperature_c: c.max_temperature_c,
-                })
-            }
-            DriveProtocol::Cia402 => Drive::Cia402(Cia402Drive {
-                node: NodeId::new(c.node_id).map_err(|e| SetupError::Cia402 {
-                    joint,
-                    what: format!("node_id: {e}"),
-                })?,
-                map,
-                counts_per_rev: c.counts_per_rev.ok_or_else(|| SetupError::Cia402 {
-                    joint,
-                    what:
-                        "counts_per_rev is missing (position increments per drive shaft revolution)"
-                            .into(),
-                })?,
+    for (j, (c, d)) in can.joints.iter().zip(can.drives()?).enumerate() {
+        drives.push(match d.spec {
+            DriveSpec::Mit(codec) => Drive::Mit(MitDrive {
+                codec,
+                map: d.map,
+                max_temperature_c: c.max_temperature_c,
+            }),
+            DriveSpec::Cia402 {
+                node,
+                counts_per_rev,
+            } => Drive::Cia402(Cia402Drive {
+                node,
+                map: d.map,
+                counts_per_rev,
                 torque: None,
             }),
         });

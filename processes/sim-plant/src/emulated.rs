@@ -7,7 +7,7 @@ use stance_config::{SimClock, SimConfig};
 use stance_msgs::{HealthDetail, ProcessState, Role, SensorsRaw, SimTruth};
 use stance_plant::Plant;
 use stance_plant::emulation::Emulator;
-use stance_process::ProcessContext;
+use stance_process::{CycleCounts, ProcessContext};
 use stance_rt::MonotonicClock;
 
 use crate::LOCKSTEP_TIMEOUT_NS;
@@ -132,12 +132,15 @@ pub fn run(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> anyho
             let c = emu.counters();
             ctx.health
                 .set_state(ProcessState::Running, HealthDetail::None);
-            let h = ctx.health.health_mut();
-            h.header.seq = k;
-            h.cycles = k + 1;
-            h.deadline_misses = c.timeout_steps;
-            h.dropped_samples = c.withheld_messages;
-            h.rejected_inputs = c.malformed;
+            ctx.health.set_cycle(
+                k,
+                CycleCounts {
+                    deadline_misses: c.timeout_steps,
+                    rejected_inputs: c.malformed,
+                    dropped_samples: c.withheld_messages,
+                    safe_entries: 0,
+                },
+            );
             last_beat = MonotonicClock::now();
             ctx.health.publish(last_beat);
             continue;

@@ -12,7 +12,7 @@
 
 use std::process::ExitCode;
 
-use anyhow::{Context, bail};
+use anyhow::Context;
 use clap::Parser;
 use stance_config::{SimClock, SimConfig, SimDevices};
 use stance_msgs::Role;
@@ -72,12 +72,10 @@ fn build_plant(
 
 fn run(args: &Args) -> anyhow::Result<()> {
     let mut ctx = ProcessContext::start(&args.common, Role::SimPlant)?;
-    let Some(sim) = ctx.run.sim.clone() else {
-        bail!(
-            "{}: no [sim] section: the simulated plant needs one",
-            ctx.run.path.display()
-        );
-    };
+    let sim = ctx
+        .run
+        .require_sim("the simulated plant needs one")?
+        .clone();
     let plant = build_plant(&ctx.run, &sim, ctx.run.loop_.period_ns)?;
     match sim.devices {
         SimDevices::Can => emulated::run(&mut ctx, &sim, plant),

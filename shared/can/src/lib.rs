@@ -10,12 +10,16 @@
 //! - [`dbc`]: sensor frames described by DBC files (load cell, IMU, insole), decoded and
 //!   encoded by a codec built once at set-up.
 //!
+//! [`config`] holds the validated `[can]` section the CAN side is built from (read and
+//! checked by `stance-config`).
+//!
 //! Per-frame functions never panic on any input: they return [`CodecError`], a small
 //! `Copy` enum. Set-up functions (model names, DBC text, PDO maps) may allocate and fail
 //! with a descriptive `thiserror` error.
 
 pub mod canopen;
 pub mod cia402;
+pub mod config;
 pub mod dbc;
 mod error;
 mod frame;

@@ -44,54 +44,21 @@
 //!                              # default_sensor_range
 //! ```
 
-use stance_can::mit::AkModel;
-use std::path::PathBuf;
-
 use serde::Deserialize;
+use stance_can::mit::AkModel;
 use stance_msgs::N_JOINTS;
 use toml::Spanned;
 
+pub use stance_can::config::*;
+
 use crate::ConfigError;
-pub use crate::can_checks::{RawReplyChecks, ReplyChecks};
+pub use crate::can_checks::RawReplyChecks;
 use crate::can_checks::{pair, validate_checks};
+pub use crate::can_watchdog::RawWatchdog;
 use crate::can_watchdog::validate_watchdog;
-pub use crate::can_watchdog::{DriveTimeoutReaction, DriveWatchdog, RawWatchdog};
 use crate::ranges::opt_int;
 use crate::run::one_of;
-
-/// `can.safe_torque_max` when not given (N·m per joint, at most the torque limit): damping
-/// of 2 N·m·s/rad at 5 rad/s.
-pub const DEFAULT_SAFE_TORQUE_MAX: f64 = 10.0;
 use crate::source::Source;
-
-/// Field names a DBC signal may be mapped to.
-pub const SENSOR_FIELDS: [&str; 25] = [
-    "load_cell.fx",
-    "load_cell.fy",
-    "load_cell.fz",
-    "load_cell.mx",
-    "load_cell.my",
-    "load_cell.mz",
-    "imu.qw",
-    "imu.qx",
-    "imu.qy",
-    "imu.qz",
-    "imu.gx",
-    "imu.gy",
-    "imu.gz",
-    "imu.ax",
-    "imu.ay",
-    "imu.az",
-    "insole.cell0",
-    "insole.cell1",
-    "insole.cell2",
-    "insole.cell3",
-    "insole.cell4",
-    "insole.cell5",
-    "insole.cell6",
-    "insole.cell7",
-    "insole.total",
-];
 
 /// `[can]` as written.
 #[derive(Debug, Deserialize)]
@@ -182,159 +149,6 @@ pub struct RawSignal {
     pub scale: Option<Spanned<f64>>,
     /// Physical range of the stored value.
     pub range: Option<Spanned<Vec<f64>>>,
-}
-
-/// Back end.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum CanBackend {
-    /// The project's virtual bus over shared memory (`can/<bus>`).
-    Virtual,
-    /// A SocketCAN interface.
-    SocketCan,
-}
-
-/// Drive protocol.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum DriveProtocol {
-    /// CubeMars / T-Motor AK MIT mode.
-    Mit,
-    /// CANopen CiA 402, cyclic synchronous torque.
-    Cia402,
-}
-
-/// Safe mode.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum CanSafeMode {
-    /// τ = −d q̇ (N·m·s/rad per joint).
-    Damping([f64; N_JOINTS]),
-    /// τ = 0.
-    ZeroTorque,
-}
-
-/// One joint's drive, validated.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CanJoint {
-    /// Protocol.
-    pub protocol: DriveProtocol,
-    /// Motor / node id.
-    pub node_id: u8,
-    /// MIT model name (canonical, e.g. `AK10-9`); `None` for CiA 402.
-    pub model: Option<String>,
-    /// Gear ratio (> 0).
-    pub gear_ratio: f64,
-    /// +1 or −1.
-    pub direction: f64,
-    /// Zero offset (rad).
-    pub zero_offset: f64,
-    /// Torque limit (N·m, > 0).
-    pub torque_limit: f64,
-    /// Joint range (rad), min < max.
-    pub range: (f64, f64),
-    /// Over-temperature threshold (°C).
-    pub max_temperature_c: f64,
-    /// CiA 402: position increments per revolution of the drive shaft (position actual
-    /// 0x6064 in increments, velocity actual 0x606C in increments/s); `None` for MIT.
-    pub counts_per_rev: Option<u32>,
-}
-
-/// One signal mapping, validated.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CanSignal {
-    /// DBC message name.
-    pub message: String,
-    /// DBC signal name.
-    pub signal: String,
-    /// One of [`SENSOR_FIELDS`].
-    pub field: String,
-    /// Scale (finite).
-    pub scale: f64,
-    /// Stored values outside [min, max] (field units) are not believed.
-    pub range: (f64, f64),
-}
-
-/// The physical range a field's stored value is believed in when `range` is not given:
-/// what the sensor can measure on a walking leg, wide enough for running and a stumble,
-/// narrow enough that a full-scale garbage value is caught. Load cell forces ±2 500 N
-/// (a 100 kg user at 2.5 body weights) and moments ±250 N·m; quaternion components ±1.05;
-/// angular rate ±35 rad/s (a ±2 000 °/s gyro); specific force ±160 m/s² (±16 g); insole
-/// cells 0–2 000 N and the total 0–5 000 N (negative pressure is not a reading).
-pub fn default_sensor_range(field: &str) -> (f64, f64) {
-    match field.split('.').collect::<Vec<_>>().as_slice() {
-        ["load_cell", a] if a.starts_with('f') => (-2500.0, 2500.0),
-        ["load_cell", _] => (-250.0, 250.0),
-        ["imu", a] if a.starts_with('q') => (-1.05, 1.05),
-        ["imu", a] if a.starts_with('g') => (-35.0, 35.0),
-        ["imu", _] => (-160.0, 160.0),
-        ["insole", "total"] => (-50.0, 5000.0),
-        ["insole", _] => (-50.0, 2000.0),
-        _ => (f64::NEG_INFINITY, f64::INFINITY),
-    }
-}
-
-/// DBC sensors, validated.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CanSensors {
-    /// DBC file, resolved against the configuration file's directory.
-    pub dbc_path: PathBuf,
-    /// Mapping rows.
-    pub signals: Vec<CanSignal>,
-}
-
-/// Default capacity of the frame log's queue (frames): a saturated 1 Mbit/s classic bus
-/// carries at most ≈ 9000 frames/s, so the writer may stall for almost a second before a
-/// frame is dropped (a leg at 1 kHz with two drives and a few sensors: ≈ 6000 frames/s).
-pub const DEFAULT_LOG_QUEUE: usize = 8192;
-
-/// The placeholder a frame log path may contain.
-pub const RUN_ID_PLACEHOLDER: &str = "{run_id}";
-
-/// `can.log` / `can.log_queue`, validated: where can-io records every frame in the candump
-/// `-l` format.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct CanLogConfig {
-    /// Path template, relative to the working directory unless absolute; every
-    /// `{run_id}` is replaced by the run id.
-    pub path: String,
-    /// Frames the cycle may hand to the writer before further frames are dropped (counted).
-    pub queue: usize,
-}
-
-impl CanLogConfig {
-    /// The log file of run `run_id`.
-    pub fn path_for(&self, run_id: &str) -> PathBuf {
-        PathBuf::from(self.path.replace(RUN_ID_PLACEHOLDER, run_id))
-    }
-}
-
-/// `[can]`, validated.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CanConfig {
-    /// Back end.
-    pub backend: CanBackend,
-    /// Bus / interface name.
-    pub bus: String,
-    /// MIT reply id (≤ 0x7FF).
-    pub reply_id: u32,
-    /// Per-drive start-up time-out (ms).
-    pub startup_timeout_ms: u64,
-    /// Reply window after t_k (ns).
-    pub reply_window_ns: u64,
-    /// Silent cycles before a drive counts as lost (≥ 1).
-    pub lost_after_cycles: u32,
-    /// Safe mode.
-    pub safe_mode: CanSafeMode,
-    /// Most |torque| safe mode sends, per joint (N·m, 0..=torque_limit).
-    pub safe_torque_max: [f64; N_JOINTS],
-    /// What a drive reply must satisfy to be believed.
-    pub checks: ReplyChecks,
-    /// The drives' own watch on can-io (configured on CiA 402 drives at start-up).
-    pub watchdog: DriveWatchdog,
-    /// Knee (0) and ankle (1).
-    pub joints: [CanJoint; N_JOINTS],
-    /// DBC sensors, if any.
-    pub sensors: Option<CanSensors>,
-    /// The candump frame log, if enabled (off by default).
-    pub log: Option<CanLogConfig>,
 }
 
 pub(crate) fn real(

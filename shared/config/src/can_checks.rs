@@ -22,7 +22,7 @@ use stance_msgs::N_JOINTS;
 use toml::Spanned;
 
 use crate::ConfigError;
-use crate::can::real;
+use crate::can::{ReplyChecks, real};
 use crate::ranges::opt_int;
 use crate::source::Source;
 
@@ -47,39 +47,6 @@ pub struct RawReplyChecks {
     pub reject_limit: Option<Spanned<i64>>,
     /// Cycles.
     pub reject_window_cycles: Option<Spanned<i64>>,
-}
-
-/// `[can.checks]`, validated.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ReplyChecks {
-    /// Largest believable |q̇| per joint (rad/s, > 0).
-    pub max_velocity: [f64; N_JOINTS],
-    /// Largest believable |q̈| per joint (rad/s², > 0).
-    pub max_acceleration: [f64; N_JOINTS],
-    /// Angles are believed up to this far outside `can.<joint>.range` (rad, ≥ 0).
-    pub range_margin: f64,
-    /// Position noise per reading (rad, ≥ 0).
-    pub position_tolerance: f64,
-    /// Velocity noise per reading (rad/s, ≥ 0).
-    pub velocity_tolerance: f64,
-    /// Rejections within the window that put the leg in safe mode (1..=64).
-    pub reject_limit: u32,
-    /// The window (cycles, ≥ 1).
-    pub reject_window_cycles: u32,
-}
-
-impl Default for ReplyChecks {
-    fn default() -> Self {
-        Self {
-            max_velocity: [20.0; N_JOINTS],
-            max_acceleration: [20_000.0; N_JOINTS],
-            range_margin: 0.3,
-            position_tolerance: 0.001,
-            velocity_tolerance: 1.0,
-            reject_limit: 5,
-            reject_window_cycles: 100,
-        }
-    }
 }
 
 /// `[knee, ankle]`, each finite and allowed by `ok`.

@@ -28,8 +28,10 @@ mod process;
 mod ranges;
 pub mod raw;
 pub mod record;
+mod required;
 mod run;
 pub mod sim;
+mod sim_raw;
 mod source;
 
 pub use bridge::{BridgeConfig, ZenohConfig, ZenohMode};
@@ -46,6 +48,7 @@ pub use model::ModelConfig;
 pub use overrides::{Override, load_with_overrides};
 pub use process::{ProcessConfig, RestartPolicy, Wait};
 pub use record::RecordConfig;
+pub use required::MissingSection;
 pub use run::{LauncherConfig, LoopConfig, MissPolicy, RtDefaults, RunConfig, load, load_str};
 pub use sim::{
     EmulationConfig, FaultConfig, FaultJoint, FaultKind, HumanConfig, HumanMode, SensorGroup,

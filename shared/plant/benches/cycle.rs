@@ -4,8 +4,8 @@
 use std::time::Instant;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use stance_config::SimConfig;
 use stance_plant::Plant;
+use stance_plant::config::SimConfig;
 
 const URDF: &str = include_str!("../../../config/model/prosthesis.urdf");
 const GAIT: &str = include_str!("../../../config/gait/winter_gait_angles.csv");

@@ -2,7 +2,7 @@
 //! cell offset, a joint torque disturbance and a knee push through one swing, applied to the
 //! published readings and to the plant's joint torques.
 
-use stance_config::{FaultConfig, FaultKind, SensorGroup};
+use crate::config::{FaultConfig, FaultKind, SensorGroup};
 use stance_msgs::SensorsRaw;
 
 use crate::sensors::{fill_group, group_bits};

@@ -6,6 +6,8 @@
 //! socket; time advances by [`Plant::step`], the noise seed comes in with the configuration.
 //! The process `processes/sim-plant` wires it to the transport and the clock.
 //!
+//! - [`config`]: the validated `[sim]` section (clock, terrain presets, human, sensors,
+//!   faults), the plant's own types; `stance-config` reads and checks it;
 //! - [`terrain`]: Hunt–Crossley normal force and regularised Coulomb friction, four presets;
 //! - [`contact`]: heel and toe contact forces and their generalized force;
 //! - [`human`]: the human walking the prosthesis reference's gait (stance posture from the
@@ -25,6 +27,7 @@
 // Index loops over the two joints and the eight cells read better than zipped iterators.
 #![allow(clippy::needless_range_loop)]
 
+pub mod config;
 pub mod contact;
 pub mod emulation;
 pub mod faults;

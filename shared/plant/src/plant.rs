@@ -6,8 +6,8 @@
 //! effort limits), records the truth of cycle k (state at t_k, the forces there, the torque
 //! applied over the cycle) and integrates to t_{k+1} in sub-steps.
 
+use crate::config::SimConfig;
 use nalgebra::{Vector2, Vector3};
-use stance_config::SimConfig;
 use stance_gait::data::GaitData;
 use stance_gait::normative::build_from_gait_data;
 use stance_gait::{BuildOptions, GaitReference};

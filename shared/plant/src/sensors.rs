@@ -3,9 +3,8 @@
 //! delay (whole cycles, from a ring of past readings). Faults are applied afterwards
 //! ([`crate::faults`]).
 
+use crate::config::{MAX_SENSOR_DELAY, SensorGroup, SensorsConfig};
 use nalgebra::Vector2;
-use stance_config::sim::MAX_SENSOR_DELAY;
-use stance_config::{SensorGroup, SensorsConfig};
 use stance_msgs::{INSOLE_CELLS, SensorsRaw, sensor_valid};
 
 use crate::rng::Rng;

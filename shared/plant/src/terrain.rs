@@ -1,7 +1,7 @@
 //! Compliant ground: the Hunt–Crossley normal force and regularised Coulomb friction of one
 //! terrain preset. The ground is the plane z = 0.
 
-use stance_config::{TerrainKind, TerrainParams};
+use crate::config::{TerrainKind, TerrainParams};
 
 /// One terrain, ready to evaluate.
 #[derive(Debug, Clone, Copy, PartialEq)]

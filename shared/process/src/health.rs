@@ -7,6 +7,19 @@ use stance_rt::{LatencyStats, MonotonicClock};
 /// Heartbeats at most this often when nothing changes (ns).
 const BEAT_INTERVAL_NS: u64 = 10_000_000;
 
+/// A cycle owner's counters after one cycle, as its health sample carries them.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct CycleCounts {
+    /// Cycles whose input did not come in time.
+    pub deadline_misses: u64,
+    /// Inputs refused (malformed, implausible, forged).
+    pub rejected_inputs: u64,
+    /// Samples or frames lost (not received, or not taken by a full queue).
+    pub dropped_samples: u64,
+    /// Entries into the safe command.
+    pub safe_entries: u64,
+}
+
 /// Publishes this process's [`Health`].
 #[derive(Debug)]
 pub struct HealthReporter {
@@ -36,6 +49,18 @@ impl HealthReporter {
     /// The sample as it stands (to update counters in place).
     pub fn health_mut(&mut self) -> &mut Health {
         &mut self.health
+    }
+
+    /// Copies a cycle owner's counters after cycle `k` (0-based) into the sample. The caller
+    /// publishes.
+    pub fn set_cycle(&mut self, k: u64, counts: CycleCounts) {
+        let h = &mut self.health;
+        h.header.seq = k;
+        h.cycles = k + 1;
+        h.deadline_misses = counts.deadline_misses;
+        h.rejected_inputs = counts.rejected_inputs;
+        h.dropped_samples = counts.dropped_samples;
+        h.safe_entries = counts.safe_entries;
     }
 
     /// The current state.

@@ -26,7 +26,7 @@ mod stage;
 pub use ack::{ACK_LAG, ACK_PATIENCE_NS, AckGate, AckPublisher, AckWait};
 pub use args::ProcessArgs;
 pub use context::{ProcessContext, wait_strategy};
-pub use health::HealthReporter;
+pub use health::{CycleCounts, HealthReporter};
 pub use intake::{CommandIntake, CommandWait};
 pub use logging::init_logging;
 pub use models::{load_dbc, load_gait, load_model};

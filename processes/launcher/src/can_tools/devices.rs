@@ -8,11 +8,11 @@ use std::path::Path;
 use anyhow::Context;
 use can_dbc::{Dbc, MultiplexIndicator};
 use stance_can::CanFrame;
+use stance_can::config::DriveSpec;
 use stance_can::dbc::{Binding, SensorCodec};
-use stance_can::joint::JOINT_NAMES;
 use stance_can::joint::JointMap;
-use stance_can::mit::{MitCodec, MitRanges};
-use stance_config::{BinarySearch, CanConfig, DriveProtocol};
+use stance_can::mit::MitCodec;
+use stance_config::{BinarySearch, CanConfig};
 
 /// One MIT drive.
 #[derive(Debug, Clone)]
@@ -125,13 +125,7 @@ impl Devices {
     /// The devices of the run configuration at `path` (its `[can]` section).
     pub fn load(path: &Path) -> anyhow::Result<Self> {
         let run = stance_config::load(path, &BinarySearch::from_environment())?;
-        let Some(can) = run.can else {
-            anyhow::bail!(
-                "{}: no [can] section: nothing to decode the log with",
-                path.display()
-            );
-        };
-        Self::from_config(&can)
+        Self::from_config(run.require_can("nothing to decode the log with")?)
     }
 
     /// The devices of a validated `[can]` section (reads the DBC file).
@@ -140,25 +134,15 @@ impl Devices {
             reply_id: can.reply_id,
             ..Self::default()
         };
-        for (j, c) in can.joints.iter().enumerate() {
-            let joint = JOINT_NAMES.get(j).copied().unwrap_or("joint");
-            match c.protocol {
-                DriveProtocol::Mit => {
-                    let model = c.model.clone().unwrap_or_default();
-                    let ranges = MitRanges::for_model_name(&model)
-                        .with_context(|| format!("can.{joint}.model"))?;
-                    d.mit.push(MitDevice {
-                        joint,
-                        model,
-                        codec: MitCodec::new(c.node_id, ranges),
-                        map: JointMap {
-                            gear_ratio: c.gear_ratio,
-                            direction: c.direction,
-                            zero_offset: c.zero_offset,
-                        },
-                    });
-                }
-                DriveProtocol::Cia402 => d.cia402.push((joint, c.node_id)),
+        for (c, drive) in can.joints.iter().zip(can.drives()?) {
+            match drive.spec {
+                DriveSpec::Mit(codec) => d.mit.push(MitDevice {
+                    joint: drive.joint,
+                    model: c.model.clone().unwrap_or_default(),
+                    codec,
+                    map: drive.map,
+                }),
+                DriveSpec::Cia402 { node, .. } => d.cia402.push((drive.joint, node.get())),
             }
         }
         d.host_node = can.watchdog.host_node_id;

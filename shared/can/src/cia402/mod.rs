@@ -1,9 +1,10 @@
 //! CiA 402 (drive profile for motion control): object indices, controlword commands,
 //! statusword → state, the host's "next controlword" towards operation enabled, modes of
-//! operation, torque scaling, and (in [`drive`]) the drive-side state machine used by
-//! drive emulators.
+//! operation, torque scaling, and, for drive emulators, the drive side: its state machine
+//! ([`drive`]) and its PDO set ([`drive_pdo`]).
 
 pub mod drive;
+pub mod drive_pdo;
 mod state;
 mod torque;
 

@@ -54,6 +54,21 @@ fn check(text: &str) -> Result<stance_config::RunConfig, ConfigError> {
 }
 
 #[test]
+fn a_missing_section_names_the_file_the_section_and_who_needs_it() {
+    let cfg = check(GOOD).unwrap();
+    assert_eq!(
+        cfg.require_can("can-io needs one").unwrap_err().to_string(),
+        "cfg/run.toml: no [can] section: can-io needs one"
+    );
+    assert_eq!(
+        cfg.require_sim("the simulated plant needs one")
+            .unwrap_err()
+            .to_string(),
+        "cfg/run.toml: no [sim] section: the simulated plant needs one"
+    );
+}
+
+#[test]
 fn a_good_file_validates_to_typed_values() {
     let cfg = check(GOOD).unwrap();
     assert_eq!(cfg.name, "demo");

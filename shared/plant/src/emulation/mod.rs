@@ -35,39 +35,21 @@ pub mod mit_drive;
 pub mod sensor_frames;
 
 use stance_can::CanFrame;
-use stance_can::canopen::NodeId;
-use stance_can::mit::{MitCodec, MitRanges, UnknownModel};
-use stance_config::{CanConfig, DriveProtocol, EmulationConfig};
+use stance_can::config::{CanConfig, DriveSpec, DriveSpecError};
 use stance_msgs::{N_JOINTS, SensorsRaw};
 
+use crate::config::EmulationConfig;
 use crate::rng::Rng;
 use cia402_drive::{Cia402DriveEmu, Cia402Effect};
 use mit_drive::{FrameEffect, JointReading, MitDriveEmu};
 use sensor_frames::{SensorFrames, SensorFramesError};
-use stance_can::joint::JointMap;
-
-/// Joint names, by index, for errors.
-const JOINTS: [&str; N_JOINTS] = ["knee", "ankle"];
 
 /// Why the `[can]` set cannot be emulated.
 #[derive(Debug, thiserror::Error)]
 pub enum EmulationSetupError {
-    /// A CiA 402 drive without what the emulation needs (unreachable from a validated file).
-    #[error("can.{joint}: {what}")]
-    Cia402 {
-        /// Joint name.
-        joint: &'static str,
-        /// What is missing.
-        what: &'static str,
-    },
-    /// Unknown MIT model.
-    #[error("can.{joint}.model: {source}")]
-    Model {
-        /// Joint name.
-        joint: &'static str,
-        /// The codec's error.
-        source: UnknownModel,
-    },
+    /// A `[can.<joint>]` that cannot make a drive (unreachable from a validated file).
+    #[error(transparent)]
+    Drive(#[from] DriveSpecError),
     /// The DBC sensor set.
     #[error(transparent)]
     Sensors(#[from] SensorFramesError),
@@ -182,36 +164,20 @@ impl Emulator {
         seed: u64,
     ) -> Result<Self, EmulationSetupError> {
         let mut drives = Vec::with_capacity(N_JOINTS);
-        for (c, joint) in can.joints.iter().zip(JOINTS) {
-            let map = JointMap {
-                gear_ratio: c.gear_ratio,
-                direction: c.direction,
-                zero_offset: c.zero_offset,
-            };
-            drives.push(match c.protocol {
-                DriveProtocol::Mit => {
-                    let ranges = MitRanges::for_model_name(c.model.as_deref().unwrap_or(""))
-                        .map_err(|source| EmulationSetupError::Model { joint, source })?;
-                    EmulatedDrive::Mit(MitDriveEmu::new(
-                        MitCodec::new(c.node_id, ranges),
-                        map,
-                        emu.drive_watchdog_ns,
-                    ))
+        for (c, d) in can.joints.iter().zip(can.drives()?) {
+            drives.push(match d.spec {
+                DriveSpec::Mit(codec) => {
+                    EmulatedDrive::Mit(MitDriveEmu::new(codec, d.map, emu.drive_watchdog_ns))
                 }
-                DriveProtocol::Cia402 => {
-                    let node = NodeId::new(c.node_id).map_err(|_| EmulationSetupError::Cia402 {
-                        joint,
-                        what: "node_id must be 1..=127",
-                    })?;
-                    let cpr = c.counts_per_rev.ok_or(EmulationSetupError::Cia402 {
-                        joint,
-                        what: "counts_per_rev is missing",
-                    })?;
+                DriveSpec::Cia402 {
+                    node,
+                    counts_per_rev,
+                } => {
                     let rated = (c.torque_limit / c.gear_ratio * 1000.0).round().max(1.0) as u32;
                     EmulatedDrive::Cia402(Cia402DriveEmu::new(
                         node,
-                        map,
-                        cpr,
+                        d.map,
+                        counts_per_rev,
                         rated,
                         emu.deadline_floor_ns,
                     ))

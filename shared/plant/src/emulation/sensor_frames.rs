@@ -4,14 +4,13 @@
 //! `field / scale`; a message is sent only when every field bound in it is valid and
 //! finite in the reading (a missing reading stays missing, it is never invented).
 //!
-//! Fields are the indices of [`stance_config::can::SENSOR_FIELDS`] (load cell Fx … Mz, IMU
+//! Fields are the indices of [`stance_can::config::SENSOR_FIELDS`] (load cell Fx … Mz, IMU
 //! quaternion w x y z, gyro, accel, insole cells 0–7, insole total): the same table and
 //! order can-io binds. Set-up allocates; [`SensorFrames::encode`] does not.
 
 use stance_can::CanFrame;
+use stance_can::config::{CanSignal, SENSOR_FIELDS};
 use stance_can::dbc::{Binding, DbcSetupError, MessageHandle, SensorCodec};
-use stance_config::CanSignal;
-use stance_config::can::SENSOR_FIELDS;
 use stance_msgs::{INSOLE_CELLS, SensorsRaw, sensor_valid};
 
 /// Number of mappable fields.

@@ -15,7 +15,7 @@
 //! as far as the ground carries the foot (scaled by F_n / 50 N below 50 N), so a foot in
 //! the air is never pushed into the ground by a clock.
 
-use stance_config::{HumanConfig, HumanMode};
+use crate::config::{HumanConfig, HumanMode};
 use stance_gait::data::GaitData;
 
 /// Stance ends (toe-off) at this share of the stride, as in the gait data.

@@ -12,7 +12,7 @@ pub mod clock;
 mod table;
 pub mod walk;
 
-use stance_config::{HumanConfig, HumanMode};
+use crate::config::{HumanConfig, HumanMode};
 use stance_gait::GaitReference;
 use stance_gait::data::GaitData;
 use stance_model::{Coords, Model};

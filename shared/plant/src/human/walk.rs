@@ -42,7 +42,7 @@
 //!
 //! The impedance and the load are the interaction force F the controller does not know.
 
-use stance_config::HumanConfig;
+use crate::config::HumanConfig;
 use stance_gait::data::GaitData;
 use stance_gait::{DesiredOutput, GaitReference, Joint, Phase, PhaseKind};
 use stance_model::{Coords, FrameId, Model};

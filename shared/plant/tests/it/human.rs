@@ -4,9 +4,9 @@
 use crate::common;
 
 use common::*;
-use stance_config::HumanConfig;
 use stance_gait::{DesiredOutput, Phase};
 use stance_model::{Coords, Model};
+use stance_plant::config::HumanConfig;
 use stance_plant::contact::ContactForces;
 use stance_plant::human::walk::PIVOT_BLEND_M;
 use stance_plant::human::{WalkHuman, WalkPhase};

@@ -1,7 +1,7 @@
 //! The per-cycle plant step (sense + step) allocates nothing after warm-up.
 
-use stance_config::{FaultConfig, FaultKind, SensorGroup, SimConfig};
 use stance_plant::Plant;
+use stance_plant::config::{FaultConfig, FaultKind, SensorGroup, SimConfig};
 
 #[test]
 fn a_cycle_allocates_nothing_after_warm_up() {
@@ -45,10 +45,12 @@ fn a_cycle_allocates_nothing_after_warm_up() {
 #[test]
 fn the_emulated_devices_allocate_nothing_per_cycle() {
     use stance_can::CanFrame;
+    use stance_can::config::{
+        CanBackend, CanConfig, CanJoint, CanSafeMode, CanSensors, CanSignal, DriveProtocol,
+    };
     use stance_can::mit::{AkModel, MitCodec, MitCommand, MitRanges, SpecialCommand};
-    use stance_config::{CanBackend, CanConfig, CanJoint, CanSafeMode, CanSensors, CanSignal};
-    use stance_config::{DriveProtocol, EmulationConfig};
     use stance_msgs::{SensorsRaw, sensor_valid};
+    use stance_plant::config::EmulationConfig;
     use stance_plant::emulation::Emulator;
 
     let joint = |id: u8, model: &str| CanJoint {
@@ -73,7 +75,7 @@ fn the_emulated_devices_allocate_nothing_per_cycle() {
         signal: s.into(),
         field: f.into(),
         scale: 1.0,
-        range: stance_config::can::default_sensor_range(f),
+        range: stance_can::config::default_sensor_range(f),
     });
     let can = CanConfig {
         backend: CanBackend::Virtual,
@@ -84,7 +86,7 @@ fn the_emulated_devices_allocate_nothing_per_cycle() {
         lost_after_cycles: 3,
         safe_mode: CanSafeMode::ZeroTorque,
         safe_torque_max: [10.0; 2],
-        checks: stance_config::ReplyChecks::default(),
+        checks: stance_can::config::ReplyChecks::default(),
         watchdog: Default::default(),
         joints: [joint(1, "AK10-9"), joint(2, "AK80-64")],
         sensors: Some(CanSensors {
@@ -155,10 +157,10 @@ fn the_cia402_emulation_allocates_nothing_per_frame() {
         CST_RPDO_MAP, CstRpdo, NmtCommand, NodeId, PDO1, PDO2, PdoKind, cst_tpdo_maps, nmt_frame,
         remap_sequence, sdo, sync_frame,
     };
+    use stance_can::config::{CanBackend, CanConfig, CanJoint, CanSafeMode, DriveProtocol};
     use stance_can::mit::{AkModel, MitCodec, MitCommand, MitRanges, SpecialCommand};
-    use stance_config::EmulationConfig;
-    use stance_config::{CanBackend, CanConfig, CanJoint, CanSafeMode, DriveProtocol};
     use stance_msgs::SensorsRaw;
+    use stance_plant::config::EmulationConfig;
     use stance_plant::emulation::Emulator;
 
     // Knee MIT, ankle CiA 402 (node 2).
@@ -190,7 +192,7 @@ fn the_cia402_emulation_allocates_nothing_per_frame() {
         lost_after_cycles: 3,
         safe_mode: CanSafeMode::ZeroTorque,
         safe_torque_max: [10.0; 2],
-        checks: stance_config::ReplyChecks::default(),
+        checks: stance_can::config::ReplyChecks::default(),
         watchdog: Default::default(),
         joints: [knee, ankle],
         sensors: None,

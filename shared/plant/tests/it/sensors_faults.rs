@@ -6,11 +6,11 @@
 use crate::common;
 
 use common::*;
-use stance_config::{
-    FaultConfig, FaultJoint, FaultKind, SensorGroup, SensorNoise, SimConfig, TerrainKind,
-};
 use stance_msgs::{SensorsRaw, sensor_valid};
 use stance_plant::Plant;
+use stance_plant::config::{
+    FaultConfig, FaultJoint, FaultKind, SensorGroup, SensorNoise, SimConfig, TerrainKind,
+};
 use stance_plant::sensors::{ALL_VALID, group_bits};
 
 /// Runs standing with locked joints for `n` cycles, returning readings and plant.

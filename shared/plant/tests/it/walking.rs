@@ -5,9 +5,9 @@
 use crate::common;
 
 use common::*;
-use stance_config::TerrainKind;
 use stance_msgs::{Domain, SimTruth};
 use stance_plant::Plant;
+use stance_plant::config::TerrainKind;
 
 /// Quiet standing with locked joints: at rest the ground carries the leg's weight plus the
 /// human's load, so the vertical ground reaction equals (m_leg + share · m_body) g (static
@@ -185,7 +185,7 @@ fn ten_substeps_agree_with_forty() {
 /// undisturbed one; the leg lands with the knee more flexed; it acts once.
 #[test]
 fn a_swing_knee_push_acts_from_toe_off_to_heel_strike_and_lands_the_knee_flexed() {
-    use stance_config::{FaultConfig, FaultKind};
+    use stance_plant::config::{FaultConfig, FaultKind};
     let torque = 40.0;
     let mut cfg = walking();
     cfg.faults = vec![FaultConfig {

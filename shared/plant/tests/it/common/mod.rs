@@ -3,9 +3,9 @@
 
 #![allow(dead_code)]
 
-use stance_config::{HumanMode, SimConfig, TerrainKind};
 use stance_gait::{BuildOptions, Domain, GaitReference, build_from_gait_csv};
 use stance_plant::Plant;
+use stance_plant::config::{HumanMode, SimConfig, TerrainKind};
 
 pub const URDF: &str = include_str!("../../../../../config/model/prosthesis.urdf");
 pub const GAIT: &str = include_str!("../../../../../config/gait/winter_gait_angles.csv");
@@ -15,7 +15,7 @@ pub const SWING_DORSIFLEXION: f64 = 0.3;
 
 pub fn walking() -> SimConfig {
     SimConfig {
-        clock: stance_config::SimClock::Lockstep,
+        clock: stance_plant::config::SimClock::Lockstep,
         ..SimConfig::default()
     }
 }

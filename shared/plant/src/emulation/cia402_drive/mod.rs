@@ -37,12 +37,13 @@
 
 use stance_can::CanFrame;
 use stance_can::canopen::sdo::{self, SdoRequest};
-use stance_can::canopen::watchdog::{
-    ABORT_CONNECTION, AbortConnection, CONSUMER_HEARTBEAT, decode_consumer_heartbeat_entry,
-};
+use stance_can::canopen::watchdog::{AbortConnection, decode_consumer_heartbeat_entry};
 use stance_can::canopen::{Emcy, NmtCommand, NmtState, NodeId, SdoAbortCode, cob, decode_nmt};
 use stance_can::cia402::drive::DriveModel;
-use stance_can::cia402::{DriveState, controlword as cw, object};
+use stance_can::cia402::drive_pdo::DrivePdos;
+use stance_can::cia402::{DriveState, controlword as cw};
+
+mod objects;
 
 use super::mit_drive::JointReading;
 use stance_can::joint::JointMap;
@@ -81,49 +82,6 @@ pub enum Cia402Effect {
     Heartbeat,
 }
 
-/// One PDO's communication and mapping parameters.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-struct Pdo {
-    /// COB-ID; bit 31 set = not valid.
-    cob_id: u32,
-    transmission: u8,
-    /// Sub 5 (ms): for an RPDO its deadline, 0 = none.
-    event_timer_ms: u16,
-    map: [u32; 8],
-    n: u8,
-}
-
-impl Pdo {
-    fn new(cob_id: u32, valid: bool, first: Option<u32>) -> Self {
-        let mut map = [0; 8];
-        if let Some(e) = first {
-            map[0] = e;
-        }
-        Self {
-            cob_id: if valid { cob_id } else { cob_id | 0x8000_0000 },
-            transmission: 255,
-            event_timer_ms: 0,
-            map,
-            n: u8::from(first.is_some()),
-        }
-    }
-
-    fn valid(&self) -> bool {
-        self.cob_id & 0x8000_0000 == 0
-    }
-
-    fn entries(&self) -> &[u32] {
-        self.map.get(..usize::from(self.n)).unwrap_or(&[])
-    }
-
-    fn bytes(&self) -> usize {
-        self.entries()
-            .iter()
-            .map(|e| usize::from(*e as u8) / 8)
-            .sum()
-    }
-}
-
 /// Something owed to the bus.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Out {
@@ -145,8 +103,7 @@ pub struct Cia402DriveEmu {
     model: DriveModel,
     target_torque: i16,
     error_code: u16,
-    rpdo: [Pdo; 4],
-    tpdo: [Pdo; 4],
+    pdos: DrivePdos,
     syncs: u64,
     heartbeat_ms: u16,
     heartbeat_next: Option<u64>,
@@ -163,24 +120,6 @@ pub struct Cia402DriveEmu {
     dropped: u64,
 }
 
-fn mappable(kind_rpdo: bool, entry: u32) -> bool {
-    let (index, sub, bits) = ((entry >> 16) as u16, (entry >> 8) as u8, entry as u8);
-    if sub != 0 {
-        return false;
-    }
-    let want = match index {
-        object::CONTROLWORD | object::TARGET_TORQUE => kind_rpdo.then_some(16),
-        object::MODES_OF_OPERATION => kind_rpdo.then_some(8),
-        object::STATUSWORD | object::TORQUE_ACTUAL | object::ERROR_CODE => {
-            (!kind_rpdo).then_some(16)
-        }
-        object::POSITION_ACTUAL | object::VELOCITY_ACTUAL => (!kind_rpdo).then_some(32),
-        object::MODES_OF_OPERATION_DISPLAY => (!kind_rpdo).then_some(8),
-        _ => None,
-    };
-    want == Some(bits)
-}
-
 impl Cia402DriveEmu {
     /// A powered drive (NMT pre-operational, switch on disabled, default map) with node id
     /// `node`, the joint mapping, its encoder's increments per revolution of the drive
@@ -193,7 +132,6 @@ impl Cia402DriveEmu {
         rated_torque_mnm: u32,
         deadline_floor_ns: u64,
     ) -> Self {
-        let n = |k| u32::from(node.get()) + k;
         let mut model = DriveModel::new();
         model.tick();
         Self {
@@ -206,13 +144,7 @@ impl Cia402DriveEmu {
             model,
             target_torque: 0,
             error_code: 0,
-            rpdo: Self::default_rpdo(node),
-            tpdo: [
-                Pdo::new(n(0x180), true, Some(0x6041_0010)),
-                Pdo::new(n(0x280), false, None),
-                Pdo::new(n(0x380), false, None),
-                Pdo::new(n(0x480), false, None),
-            ],
+            pdos: DrivePdos::out_of_the_box(node),
             syncs: 0,
             heartbeat_ms: 0,
             heartbeat_next: None,
@@ -226,16 +158,6 @@ impl Cia402DriveEmu {
             seq: 0,
             dropped: 0,
         }
-    }
-
-    fn default_rpdo(node: NodeId) -> [Pdo; 4] {
-        let n = |k| u32::from(node.get()) + k;
-        [
-            Pdo::new(n(0x200), true, Some(0x6040_0010)),
-            Pdo::new(n(0x300), false, None),
-            Pdo::new(n(0x400), false, None),
-            Pdo::new(n(0x500), false, None),
-        ]
     }
 
     /// The node id.
@@ -293,7 +215,7 @@ impl Cia402DriveEmu {
         id == cob::NMT
             || id == cob::SYNC
             || id == cob::sdo_request(self.node)
-            || self.rpdo.iter().any(|p| p.valid() && p.cob_id == id)
+            || self.pdos.rpdo_on(id).is_some()
             || self.watched_heartbeat_id() == Some(id)
     }
 
@@ -311,8 +233,8 @@ impl Cia402DriveEmu {
     fn expiries(&self) -> [Option<u64>; 2] {
         let rpdo = self
             .last_rpdo_ns
-            .filter(|_| self.rpdo[0].event_timer_ms > 0)
-            .map(|t| t.saturating_add(self.stretched(self.rpdo[0].event_timer_ms)));
+            .filter(|_| self.pdos.rpdo[0].event_timer_ms > 0)
+            .map(|t| t.saturating_add(self.stretched(self.pdos.rpdo[0].event_timer_ms)));
         let heartbeat = decode_consumer_heartbeat_entry(self.consumer_heartbeat)
             .zip(self.last_host_heartbeat_ns)
             .map(|((_, ms), t)| t.saturating_add(self.stretched(ms)));
@@ -455,7 +377,7 @@ impl Cia402DriveEmu {
             if self.nmt == NmtState::Operational {
                 self.syncs += 1;
                 for k in 0..4u8 {
-                    let p = self.tpdo[usize::from(k)];
+                    let p = self.pdos.tpdo[usize::from(k)];
                     let t = u64::from(p.transmission);
                     if p.valid() && (1..=240).contains(&t) && self.syncs.is_multiple_of(t) {
                         self.push(due, Out::Tpdo(k));
@@ -484,12 +406,7 @@ impl Cia402DriveEmu {
         if self.nmt != NmtState::Operational {
             return Cia402Effect::Ignored;
         }
-        let Some(p) = self
-            .rpdo
-            .iter()
-            .find(|p| p.valid() && p.cob_id == id)
-            .copied()
-        else {
+        let Some(p) = self.pdos.rpdo_on(id).copied() else {
             return Cia402Effect::NotMine;
         };
         if f.len() != p.bytes() {
@@ -527,7 +444,7 @@ impl Cia402DriveEmu {
             }
             NmtCommand::ResetNode | NmtCommand::ResetCommunication => {
                 self.leave_operational(NmtState::PreOperational, now_ns);
-                self.rpdo = Self::default_rpdo(self.node);
+                self.pdos = DrivePdos::out_of_the_box(self.node);
                 let fresh = Self::new(
                     self.node,
                     self.map,
@@ -535,7 +452,6 @@ impl Cia402DriveEmu {
                     self.rated_mnm,
                     self.deadline_floor_ns,
                 );
-                self.tpdo = fresh.tpdo;
                 self.consumer_heartbeat = 0;
                 self.last_host_heartbeat_ns = None;
                 if cmd == NmtCommand::ResetNode {
@@ -598,261 +514,6 @@ impl Cia402DriveEmu {
         }
     }
 
-    fn counts(&self, rad: f64) -> Option<i32> {
-        let c = (rad * f64::from(self.counts_per_rev) / core::f64::consts::TAU).round();
-        c.is_finite()
-            .then(|| c.clamp(f64::from(i32::MIN), f64::from(i32::MAX)) as i32)
-    }
-
-    fn per_mille(&self, nm: f64) -> Option<i16> {
-        let pm = (nm * 1.0e6 / f64::from(self.rated_mnm)).round();
-        pm.is_finite()
-            .then(|| pm.clamp(f64::from(i16::MIN), f64::from(i16::MAX)) as i16)
-    }
-
-    fn pdo_of(&self, index: u16) -> Option<(bool, bool, usize)> {
-        // (is RPDO, is mapping, number 0–3)
-        let k = usize::from(index & 0x3);
-        match index & !0x3 {
-            0x1400 => Some((true, false, k)),
-            0x1600 => Some((true, true, k)),
-            0x1800 => Some((false, false, k)),
-            0x1A00 => Some((false, true, k)),
-            _ => None,
-        }
-    }
-
-    /// The value (zero-extended) and size in bytes of `index:sub`, or the abort code.
-    fn read_object(
-        &self,
-        index: u16,
-        sub: u8,
-        reading: &JointReading,
-    ) -> Result<(u32, u8), SdoAbortCode> {
-        use SdoAbortCode as A;
-        if let Some((rx, mapping, k)) = self.pdo_of(index) {
-            let p = if rx { &self.rpdo } else { &self.tpdo }
-                .get(k)
-                .ok_or(A::NoObject)?;
-            return match (mapping, sub) {
-                (false, 0) => Ok((if rx { 5 } else { 2 }, 1)),
-                (false, 1) => Ok((p.cob_id, 4)),
-                (false, 2) => Ok((u32::from(p.transmission), 1)),
-                (false, 5) if rx => Ok((u32::from(p.event_timer_ms), 2)),
-                (true, 0) => Ok((u32::from(p.n), 1)),
-                (true, 1..=8) => Ok((p.map.get(usize::from(sub - 1)).copied().unwrap_or(0), 4)),
-                _ => Err(A::NoSubindex),
-            };
-        }
-        let one = |v: u32, len: u8| {
-            if sub == 0 {
-                Ok((v, len))
-            } else {
-                Err(A::NoSubindex)
-            }
-        };
-        let enabled = self.model.torque_enabled();
-        match index {
-            CONSUMER_HEARTBEAT => match sub {
-                0 => Ok((1, 1)),
-                1 => Ok((self.consumer_heartbeat, 4)),
-                _ => Err(A::NoSubindex),
-            },
-            ABORT_CONNECTION => one(u32::from(self.abort_connection as u16), 2),
-            0x1000 => one(DEVICE_TYPE, 4),
-            0x1001 => one(u32::from(self.model.state() == DriveState::Fault), 1),
-            0x1017 => one(u32::from(self.heartbeat_ms), 2),
-            object::ERROR_CODE => one(u32::from(self.error_code), 2),
-            object::CONTROLWORD => one(0, 2),
-            object::STATUSWORD => one(u32::from(self.model.statusword()), 2),
-            object::MODES_OF_OPERATION | object::MODES_OF_OPERATION_DISPLAY => {
-                one(u32::from(self.model.mode_display() as u8), 1)
-            }
-            object::POSITION_ACTUAL => one(
-                self.counts(self.map.motor_position(reading.position))
-                    .ok_or(A::HardwareError)? as u32,
-                4,
-            ),
-            object::VELOCITY_ACTUAL => one(
-                self.counts(self.map.motor_velocity(reading.velocity))
-                    .ok_or(A::HardwareError)? as u32,
-                4,
-            ),
-            object::TARGET_TORQUE => one(u32::from(self.target_torque as u16), 2),
-            object::RATED_TORQUE => one(self.rated_mnm, 4),
-            object::TORQUE_ACTUAL => {
-                let t = if enabled {
-                    self.per_mille(self.map.motor_torque(reading.torque))
-                        .ok_or(A::HardwareError)?
-                } else {
-                    0
-                };
-                one(u32::from(t as u16), 2)
-            }
-            _ => Err(A::NoObject),
-        }
-    }
-
-    fn write_pdo(
-        &mut self,
-        rx: bool,
-        mapping: bool,
-        k: usize,
-        sub: u8,
-        v: u32,
-        len: u8,
-    ) -> Result<(), SdoAbortCode> {
-        use SdoAbortCode as A;
-        let p = if rx { &mut self.rpdo } else { &mut self.tpdo }
-            .get_mut(k)
-            .ok_or(A::NoObject)?;
-        let need = |want: u8| match len.cmp(&want) {
-            core::cmp::Ordering::Equal => Ok(()),
-            core::cmp::Ordering::Greater => Err(A::LengthTooHigh),
-            core::cmp::Ordering::Less => Err(A::LengthTooLow),
-        };
-        match (mapping, sub) {
-            (false, 0) => Err(A::ReadOnly),
-            (false, 1) => {
-                need(4)?;
-                let stays_valid = p.valid() && v & 0x8000_0000 == 0;
-                if stays_valid && v != p.cob_id {
-                    // A valid PDO's id cannot change (CiA 301): invalidate it first.
-                    return Err(A::ValueRange);
-                }
-                if v & 0x8000_0000 == 0 && p.n == 0 {
-                    return Err(A::ParameterIncompatible);
-                }
-                p.cob_id = v;
-                Ok(())
-            }
-            (false, 2) => {
-                need(1)?;
-                p.transmission = v as u8;
-                Ok(())
-            }
-            (false, 5) if rx => {
-                need(2)?;
-                p.event_timer_ms = v as u16;
-                Ok(())
-            }
-            (true, 0) => {
-                need(1)?;
-                if p.valid() {
-                    return Err(A::ParameterIncompatible);
-                }
-                let n = v as u8;
-                let entries = p.map.get(..usize::from(n)).ok_or(A::PdoTooLong)?;
-                let bits: u32 = entries.iter().map(|e| u32::from(*e as u8)).sum();
-                if bits > 64 {
-                    return Err(A::PdoTooLong);
-                }
-                if entries.iter().any(|e| !mappable(rx, *e)) {
-                    return Err(A::CannotMap);
-                }
-                p.n = n;
-                Ok(())
-            }
-            (true, 1..=8) => {
-                need(4)?;
-                if p.valid() || p.n != 0 {
-                    return Err(A::ParameterIncompatible);
-                }
-                if !mappable(rx, v) {
-                    return Err(A::CannotMap);
-                }
-                if let Some(slot) = p.map.get_mut(usize::from(sub - 1)) {
-                    *slot = v;
-                }
-                Ok(())
-            }
-            _ => Err(A::NoSubindex),
-        }
-    }
-
-    /// Writes `len` bytes to `index:sub` (from an SDO download, or from an RPDO when
-    /// `pdo`, where the map already fixed the length).
-    fn write_object(
-        &mut self,
-        index: u16,
-        sub: u8,
-        data: [u8; 4],
-        len: u8,
-        now_ns: u64,
-        pdo: bool,
-    ) -> Result<(), SdoAbortCode> {
-        use SdoAbortCode as A;
-        let v = u32::from_le_bytes(data);
-        if let Some((rx, mapping, k)) = self.pdo_of(index) {
-            return self.write_pdo(rx, mapping, k, sub, v, len);
-        }
-        if index == CONSUMER_HEARTBEAT && !pdo {
-            return match sub {
-                0 => Err(A::ReadOnly),
-                1 if len > 4 => Err(A::LengthTooHigh),
-                1 if len < 4 => Err(A::LengthTooLow),
-                1 => {
-                    self.consumer_heartbeat = v;
-                    // Monitoring starts with the first heartbeat after the change.
-                    self.last_host_heartbeat_ns = None;
-                    Ok(())
-                }
-                _ => Err(A::NoSubindex),
-            };
-        }
-        let (writable, size) = match index {
-            ABORT_CONNECTION => (true, 2),
-            0x1000 => (false, 4),
-            0x1001 => (false, 1),
-            0x1017 => (true, 2),
-            object::CONTROLWORD => (true, 2),
-            object::MODES_OF_OPERATION => (true, 1),
-            object::TARGET_TORQUE => (true, 2),
-            object::ERROR_CODE
-            | object::STATUSWORD
-            | object::MODES_OF_OPERATION_DISPLAY
-            | object::TORQUE_ACTUAL => (false, 2),
-            object::POSITION_ACTUAL | object::VELOCITY_ACTUAL | object::RATED_TORQUE => (false, 4),
-            _ => return Err(A::NoObject),
-        };
-        if sub != 0 {
-            return Err(A::NoSubindex);
-        }
-        if !writable {
-            return Err(A::ReadOnly);
-        }
-        if !pdo {
-            match len.cmp(&size) {
-                core::cmp::Ordering::Greater => return Err(A::LengthTooHigh),
-                core::cmp::Ordering::Less => return Err(A::LengthTooLow),
-                core::cmp::Ordering::Equal => {}
-            }
-        }
-        match index {
-            0x1017 => {
-                self.heartbeat_ms = v as u16;
-                self.heartbeat_next = (self.heartbeat_ms > 0)
-                    .then(|| now_ns.saturating_add(u64::from(self.heartbeat_ms) * 1_000_000));
-            }
-            ABORT_CONNECTION => {
-                let code = v as u16 as i16;
-                if AbortConnection::from_code(code).is_none() {
-                    return Err(A::ValueRange);
-                }
-                self.abort_connection = code;
-            }
-            object::CONTROLWORD => self.set_controlword(v as u16, now_ns),
-            object::MODES_OF_OPERATION => {
-                if v as u8 as i8 != CST {
-                    return Err(A::ValueRange);
-                }
-                self.model.set_mode(CST);
-            }
-            _ => self.target_torque = v as u16 as i16,
-        }
-        Ok(())
-    }
-
     /// The joint torque (N·m) the drive applies: the target torque in operation enabled
     /// with mode CST while NMT operational and its host is not lost; else zero.
     pub fn joint_torque(&self, now_ns: u64) -> f64 {
@@ -869,7 +530,7 @@ impl Cia402DriveEmu {
     }
 
     fn tpdo_frame(&self, k: u8, reading: &JointReading) -> Option<CanFrame> {
-        let p = self.tpdo.get(usize::from(k))?;
+        let p = self.pdos.tpdo.get(usize::from(k))?;
         if !p.valid() {
             return None;
         }
