@@ -15,4 +15,5 @@
 //! Results are printed as a table and written as JSON; no test asserts a timing.
 
 pub mod payload;
+pub mod raw_pair;
 pub mod report;

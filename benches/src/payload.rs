@@ -36,3 +36,16 @@ impl Sample for BenchSample {
 }
 
 const _: () = assert!(core::mem::size_of::<BenchSample>() == 256);
+
+/// The sample of round trip `seq` (its first filler byte written too).
+pub fn sample(seq: u64) -> BenchSample {
+    let mut s = BenchSample {
+        header: Header {
+            seq,
+            ..Header::default()
+        },
+        ..BenchSample::default()
+    };
+    s.data[0] = seq as u8;
+    s
+}

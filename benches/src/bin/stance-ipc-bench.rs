@@ -24,12 +24,11 @@ use std::process::{Command, ExitCode};
 use std::time::Duration;
 
 use clap::Parser;
-use iceoryx2::prelude::*;
 use serde::Serialize;
-use stance_benches::payload::BenchSample;
-use stance_benches::report::{Row, print_table};
+use stance_benches::payload::{BenchSample, sample};
+use stance_benches::raw_pair::RawPair;
+use stance_benches::report::{Row, machine, print_table};
 use stance_ipc::{Deadline, Ipc, Publisher, RunId, Subscriber, WaitStrategy};
-use stance_msgs::Header;
 use stance_rt::{LatencyStats, MonotonicClock, RtSettings};
 
 const MODES: &[&str] = &[
@@ -208,35 +207,7 @@ fn ping_all(args: &Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// `uname -nrm` and the CPU count, for the record.
-pub fn machine() -> String {
-    let cpus = std::thread::available_parallelism()
-        .map(|n| n.get())
-        .unwrap_or(0);
-    let model = std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|t| {
-            t.lines()
-                .find(|l| l.starts_with("model name"))
-                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
-        })
-        .unwrap_or_default();
-    format!("{cpus} CPUs, {model}")
-}
-
 const WARMUP: u64 = 2_000;
-
-fn sample(seq: u64) -> BenchSample {
-    let mut s = BenchSample {
-        header: Header {
-            seq,
-            ..Header::default()
-        },
-        ..BenchSample::default()
-    };
-    s.data[0] = seq as u8;
-    s
-}
 
 /// Runs the ping side: send i, wait for echo i, record the round trip.
 fn ping(mode: &str, id: &str, args: &Args) -> anyhow::Result<LatencyStats> {
@@ -486,118 +457,4 @@ fn uds_paths(id: &str) -> (PathBuf, PathBuf) {
 fn bytes(s: &BenchSample) -> &[u8] {
     // SAFETY: BenchSample is repr(C) plain data without padding (256 bytes, asserted).
     unsafe { core::slice::from_raw_parts((s as *const BenchSample).cast::<u8>(), 256) }
-}
-
-/// iceoryx2 used directly: the baseline the stance modes are compared with.
-struct RawPair {
-    _node: Node<ipc::Service>,
-    publisher: iceoryx2::port::publisher::Publisher<ipc::Service, BenchSample, ()>,
-    subscriber: iceoryx2::port::subscriber::Subscriber<ipc::Service, BenchSample, ()>,
-    notifier: Option<iceoryx2::port::notifier::Notifier<ipc::Service>>,
-    listener: Option<iceoryx2::port::listener::Listener<ipc::Service>>,
-}
-
-impl RawPair {
-    fn open(id: &str, me: &str, peer: &str, events: bool) -> anyhow::Result<Self> {
-        let node = NodeBuilder::new()
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<ipc::Service>()?;
-        let svc = |name: &str| -> anyhow::Result<_> {
-            let sn = ServiceName::new(&format!("raw/{id}/{name}"))?;
-            let mut last = None;
-            for _ in 0..200 {
-                match node
-                    .service_builder(&sn)
-                    .publish_subscribe::<BenchSample>()
-                    .enable_safe_overflow(true)
-                    .open_or_create()
-                {
-                    Ok(s) => return Ok(s),
-                    Err(e) => last = Some(format!("{e:?}")),
-                }
-                std::thread::sleep(Duration::from_millis(5));
-            }
-            anyhow::bail!("raw service {name}: {last:?}")
-        };
-        let ev = |name: &str| -> anyhow::Result<_> {
-            let sn = ServiceName::new(&format!("raw/{id}/{name}"))?;
-            let mut last = None;
-            for _ in 0..200 {
-                match node.service_builder(&sn).event().open_or_create() {
-                    Ok(s) => return Ok(s),
-                    Err(e) => last = Some(format!("{e:?}")),
-                }
-                std::thread::sleep(Duration::from_millis(5));
-            }
-            anyhow::bail!("raw event {name}: {last:?}")
-        };
-        let out = svc(me)?;
-        let inp = svc(peer)?;
-        let publisher = out.publisher_builder().create()?;
-        let subscriber = inp.subscriber_builder().buffer_size(1).create()?;
-        let (notifier, listener) = if events {
-            (
-                Some(ev(me)?.notifier_builder().create()?),
-                Some(ev(peer)?.listener_builder().create()?),
-            )
-        } else {
-            (None, None)
-        };
-        Ok(Self {
-            _node: node,
-            publisher,
-            subscriber,
-            notifier,
-            listener,
-        })
-    }
-
-    fn send(&self, seq: u64) -> anyhow::Result<()> {
-        self.publisher
-            .loan_uninit()?
-            .write_payload(sample(seq))
-            .send()?;
-        if let Some(n) = &self.notifier {
-            n.notify()?;
-        }
-        Ok(())
-    }
-
-    fn wait_any(&self) -> anyhow::Result<u64> {
-        loop {
-            if let Some(s) = self.subscriber.receive()? {
-                return Ok(s.payload().header.seq);
-            }
-            if let Some(l) = &self.listener {
-                l.timed_wait(|_| {}, Duration::from_millis(100))?;
-            } else {
-                core::hint::spin_loop();
-            }
-        }
-    }
-
-    fn handshake(&mut self) -> anyhow::Result<()> {
-        loop {
-            self.send(u64::MAX)?;
-            let end = MonotonicClock::now() + 20_000_000;
-            while MonotonicClock::now() < end {
-                if self
-                    .subscriber
-                    .receive()?
-                    .is_some_and(|s| s.payload().header.seq == u64::MAX)
-                {
-                    return Ok(());
-                }
-            }
-        }
-    }
-
-    fn send_and_wait(&mut self, seq: u64) -> anyhow::Result<bool> {
-        self.send(seq)?;
-        loop {
-            if self.wait_any()? == seq {
-                return Ok(true);
-            }
-        }
-    }
 }
