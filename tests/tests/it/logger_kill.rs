@@ -13,11 +13,32 @@
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use stance_msgs::SimTruth;
+use stance_ipc::{Ipc, RunId, WaitStrategy};
+use stance_msgs::{Health, Role, SimTruth};
 use stance_tests::{bin, pid_of, scratch_dir};
 
 /// Simulated seconds: long enough that the kill lands mid-run on a fast machine too.
 const SIMULATED_S: u32 = 60;
+
+/// In real time the logger is killed once the plant has run this many cycles (2.5 s of a
+/// 6 s walk at 1 kHz).
+const KILL_AFTER_CYCLES: u64 = 2500;
+
+/// Waits until the plant of `run_id` reports `cycles` cycles in its health sample, or
+/// `timeout` (the run's own assertions then say what went wrong).
+fn wait_for_plant_cycles(run_id: &str, cycles: u64, timeout: Duration) {
+    let ipc = Ipc::open(&RunId::new(run_id).unwrap(), "logger-kill-watch").unwrap();
+    let mut health = ipc.subscriber::<Health>(512, WaitStrategy::Spin).unwrap();
+    let end = Instant::now() + timeout;
+    while Instant::now() < end {
+        while let Ok(Some(h)) = health.try_next() {
+            if h.header.role() == Some(Role::SimPlant) && h.cycles >= cycles {
+                return;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
 
 /// What a run did.
 struct Ran {
@@ -61,7 +82,14 @@ fn run(dir: &std::path::Path, name: &str, kill_logger: bool, lockstep: bool) -> 
         while Instant::now() < end && pid_of("stance-sim-plant", &run_id).is_none() {
             std::thread::sleep(Duration::from_millis(5));
         }
-        std::thread::sleep(Duration::from_millis(if lockstep { 500 } else { 3000 }));
+        if lockstep {
+            std::thread::sleep(Duration::from_millis(500));
+        } else {
+            // In real time, once the plant has walked 2.5 s: the file must then hold the
+            // cycles up to 1 s before the kill (> 1000), however long the start-up took on
+            // a loaded machine (a fixed sleep after the plant's start once left only 912).
+            wait_for_plant_cycles(&run_id, KILL_AFTER_CYCLES, Duration::from_secs(60));
+        }
         if let Some(pid) = pid_of("stance-logger", &run_id) {
             killed_at_ns = Some(stance_rt::MonotonicClock::now());
             // SAFETY: kill(2) on the logger this test's launcher started.
