@@ -18,13 +18,7 @@ use stance_tap::Taps;
 mod outputs;
 
 fn main() -> ExitCode {
-    match run(&Args::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("stance-bridge: {e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    stance_process::exit_code("stance-bridge", run(&Args::parse()))
 }
 
 fn run(args: &Args) -> anyhow::Result<()> {

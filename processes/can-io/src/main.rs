@@ -33,13 +33,7 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    match run(&Args::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("stance-can-io: {e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    stance_process::exit_code("stance-can-io", run(&Args::parse()))
 }
 
 fn run(args: &Args) -> anyhow::Result<()> {

@@ -23,13 +23,7 @@ const IDLE_NS: u64 = 50_000_000;
 const FORCE_DEPTH: usize = 4;
 
 fn main() -> ExitCode {
-    match run(&Args::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("stance-controller: {e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    stance_process::exit_code("stance-controller", run(&Args::parse()))
 }
 
 fn run(args: &Args) -> anyhow::Result<()> {

@@ -26,13 +26,7 @@ const IDLE_NS: u64 = 20_000_000;
 const SIDE_BUFFER: usize = 8;
 
 fn main() -> ExitCode {
-    match run(&Args::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("stance-force-est: {e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    stance_process::exit_code("stance-force-est", run(&Args::parse()))
 }
 
 fn run(args: &Args) -> anyhow::Result<()> {

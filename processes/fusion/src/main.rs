@@ -23,13 +23,7 @@ struct Args {
 const IDLE_NS: u64 = 20_000_000;
 
 fn main() -> ExitCode {
-    match run(&Args::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("stance-fusion: {e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    stance_process::exit_code("stance-fusion", run(&Args::parse()))
 }
 
 fn run(args: &Args) -> anyhow::Result<()> {

@@ -17,13 +17,7 @@ mod run_info;
 use run_info::run_info;
 
 fn main() -> ExitCode {
-    match run(&Args::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("stance-logger: {e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    stance_process::exit_code("stance-logger", run(&Args::parse()))
 }
 
 fn run(args: &Args) -> anyhow::Result<()> {

@@ -33,13 +33,7 @@ struct Args {
 pub(crate) const LOCKSTEP_TIMEOUT_NS: u64 = SimClock::LOCKSTEP_TIMEOUT_NS;
 
 fn main() -> ExitCode {
-    match run(&Args::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("stance-sim-plant: {e:#}");
-            ExitCode::FAILURE
-        }
-    }
+    stance_process::exit_code("stance-sim-plant", run(&Args::parse()))
 }
 
 /// The plant of `[sim]`, its human walking the reference the set tracks (`[gait]`, or

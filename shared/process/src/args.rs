@@ -28,3 +28,15 @@ impl ProcessArgs {
             .collect()
     }
 }
+
+/// A process's exit: success, or the error's whole chain on stderr after the binary's
+/// `name`, and failure (the launcher reports the exit status and the last stderr lines).
+pub fn exit_code(name: &str, result: anyhow::Result<()>) -> std::process::ExitCode {
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{name}: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

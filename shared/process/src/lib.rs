@@ -24,7 +24,7 @@ mod pacing;
 mod stage;
 
 pub use ack::{ACK_LAG, ACK_PATIENCE_NS, AckGate, AckPublisher, AckWait};
-pub use args::ProcessArgs;
+pub use args::{ProcessArgs, exit_code};
 pub use context::{ProcessContext, wait_strategy};
 pub use health::{CycleCounts, HealthReporter};
 pub use intake::{CommandIntake, CommandWait};
