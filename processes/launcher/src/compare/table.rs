@@ -5,6 +5,19 @@ use stance_metrics::WalkSummary;
 
 use super::{CompareArgs, CompareRow};
 
+/// One table row: the first cell left-aligned in its width, the others right-aligned.
+fn print_row(widths: &[usize], cells: &[String]) {
+    let mut out = String::from("  ");
+    for (i, c) in cells.iter().enumerate() {
+        if i == 0 {
+            out += &format!("{c:<width$}", width = widths[i]);
+        } else {
+            out += &format!("{c:>width$}", width = widths[i]);
+        }
+    }
+    println!("{out}");
+}
+
 /// Mean and half range of one metric over a controller's seeds ("—" when absent).
 fn agg(rows: &[&CompareRow], f: impl Fn(&WalkSummary) -> f64, scale: f64, digits: usize) -> String {
     let v: Vec<f64> = rows
@@ -45,17 +58,7 @@ fn print_recovery(rows: &[CompareRow]) {
         .max()
         .unwrap_or(0);
     let w = [first.max(22), 8, 10, 10, 15, 11, 15, 15];
-    let line = |cells: &[String]| {
-        let mut out = String::from("  ");
-        for (i, c) in cells.iter().enumerate() {
-            if i == 0 {
-                out += &format!("{c:<width$}", width = w[i]);
-            } else {
-                out += &format!("{c:>width$}", width = w[i]);
-            }
-        }
-        println!("{out}");
-    };
+    let line = |cells: &[String]| print_row(&w, cells);
     println!();
     println!(
         "  recovery: one swing pushed (swing-knee-push); the stance after it started with the knee off"
@@ -210,17 +213,7 @@ pub(super) fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow])
         ("QP", "fails"),
         ("safe", "cmds"),
     ];
-    let line = |cells: &[String]| {
-        let mut out = String::from("  ");
-        for (i, c) in cells.iter().enumerate() {
-            if i == 0 {
-                out += &format!("{c:<width$}", width = w[i]);
-            } else {
-                out += &format!("{c:>width$}", width = w[i]);
-            }
-        }
-        println!("{out}");
-    };
+    let line = |cells: &[String]| print_row(&w, cells);
     line(&head.iter().map(|h| h.0.to_string()).collect::<Vec<_>>());
     line(&head.iter().map(|h| h.1.to_string()).collect::<Vec<_>>());
     let deg = 180.0 / std::f64::consts::PI;
