@@ -1,12 +1,14 @@
 //! CANopen (CiA 301): node ids and COB-IDs, NMT, SYNC, heartbeat, EMCY, expedited SDO,
-//! PDO mapping and packing for a CiA 402 drive in cyclic synchronous torque, and the drive's
-//! own watch on its host ([`watchdog`]).
+//! PDO mapping and packing for a CiA 402 drive in cyclic synchronous torque, the device side
+//! every node shares ([`server`]: NMT transitions, the SDO server) and the drive's own watch
+//! on its host ([`watchdog`]).
 
 mod abort;
 mod emcy;
 pub mod nmt;
 pub mod pdo;
 pub mod sdo;
+pub mod server;
 pub mod watchdog;
 
 pub use abort::SdoAbortCode;

@@ -6,6 +6,7 @@
 static GLOBAL: stance_testkit::CountingAllocator = stance_testkit::CountingAllocator;
 
 mod canopen;
+mod canopen_server;
 mod cia402;
 mod dbc;
 mod mit;

@@ -1,10 +1,12 @@
 //! One emulated CANopen CiA 402 drive in cyclic synchronous torque (PROTOCOLS.md), seen
 //! from the drive's side of the bus:
 //!
-//! - **NMT**: pre-operational after power-up; start / stop / pre-operational / reset
-//!   (a reset restores the default PDO map and sends the boot-up message). Leaving
-//!   operational while enabled disables the drive (power stage off).
-//! - **SDO server** (expedited) for the objects a host's start-up touches: 0x1000 device
+//! - **NMT** (the transitions of `stance_can::canopen::server`): pre-operational after
+//!   power-up; start / stop / pre-operational / reset (a reset restores the default PDO map
+//!   and sends the boot-up message). Leaving operational while enabled disables the drive
+//!   (power stage off).
+//! - **SDO server** (expedited, `stance_can::canopen::server::serve_sdo` over this drive's
+//!   object dictionary) for the objects a host's start-up touches: 0x1000 device
 //!   type, 0x1001 error register, 0x1017 producer heartbeat time, PDO communication and
 //!   mapping 0x1400–0x1403 / 0x1600–0x1603 / 0x1800–0x1803 / 0x1A00–0x1A03, 0x603F error
 //!   code, 0x6040 controlword, 0x6041 statusword, 0x6060 / 0x6061 modes of operation (CST
@@ -37,8 +39,9 @@
 
 use stance_can::CanFrame;
 use stance_can::canopen::sdo::{self, SdoRequest};
+use stance_can::canopen::server::{NmtTransition, nmt_command_for, serve_sdo};
 use stance_can::canopen::watchdog::{AbortConnection, decode_consumer_heartbeat_entry};
-use stance_can::canopen::{Emcy, NmtCommand, NmtState, NodeId, SdoAbortCode, cob, decode_nmt};
+use stance_can::canopen::{Emcy, NmtState, NodeId, cob};
 use stance_can::cia402::drive::DriveModel;
 use stance_can::cia402::drive_pdo::DrivePdos;
 use stance_can::cia402::{DriveState, controlword as cw};
@@ -361,14 +364,14 @@ impl Cia402DriveEmu {
         let id = f.id();
         let due = now_ns.saturating_add(delay_ns);
         if id == cob::NMT {
-            let Ok((cmd, target)) = decode_nmt(f) else {
-                return Cia402Effect::Malformed;
+            return match nmt_command_for(f, self.node) {
+                Ok(Some(cmd)) => {
+                    self.on_nmt(NmtTransition::of(cmd), now_ns, due);
+                    Cia402Effect::Nmt
+                }
+                Ok(None) => Cia402Effect::NotMine,
+                Err(_) => Cia402Effect::Malformed,
             };
-            if target.is_some_and(|n| n != self.node) {
-                return Cia402Effect::NotMine;
-            }
-            self.on_nmt(cmd, now_ns, due);
-            return Cia402Effect::Nmt;
         }
         if id == cob::SYNC {
             if !f.is_empty() && f.len() != 1 {
@@ -435,26 +438,26 @@ impl Cia402DriveEmu {
         Cia402Effect::Rpdo
     }
 
-    fn on_nmt(&mut self, cmd: NmtCommand, now_ns: u64, due: u64) {
-        match cmd {
-            NmtCommand::Start => self.nmt = NmtState::Operational,
-            NmtCommand::Stop => self.leave_operational(NmtState::Stopped, now_ns),
-            NmtCommand::EnterPreOperational => {
-                self.leave_operational(NmtState::PreOperational, now_ns);
-            }
-            NmtCommand::ResetNode | NmtCommand::ResetCommunication => {
-                self.leave_operational(NmtState::PreOperational, now_ns);
+    /// What the node does on an NMT command, beyond its NMT state: leaving operational while
+    /// enabled disables the drive; a reset restores the default PDO map and the host watch
+    /// (reset node: the drive profile's objects too) and sends the boot-up message.
+    fn on_nmt(&mut self, t: NmtTransition, now_ns: u64, due: u64) {
+        match t {
+            NmtTransition::Enter(NmtState::Operational) => self.nmt = NmtState::Operational,
+            NmtTransition::Enter(state) => self.leave_operational(state, now_ns),
+            NmtTransition::Reset { application } => {
+                self.leave_operational(t.state_after(), now_ns);
                 self.pdos = DrivePdos::out_of_the_box(self.node);
-                let fresh = Self::new(
-                    self.node,
-                    self.map,
-                    self.counts_per_rev,
-                    self.rated_mnm,
-                    self.deadline_floor_ns,
-                );
                 self.consumer_heartbeat = 0;
                 self.last_host_heartbeat_ns = None;
-                if cmd == NmtCommand::ResetNode {
+                if application {
+                    let fresh = Self::new(
+                        self.node,
+                        self.map,
+                        self.counts_per_rev,
+                        self.rated_mnm,
+                        self.deadline_floor_ns,
+                    );
                     self.model = fresh.model;
                     self.target_torque = 0;
                     self.abort_connection = DEFAULT_ABORT_CONNECTION;
@@ -478,40 +481,16 @@ impl Cia402DriveEmu {
         now_ns: u64,
         reading: &JointReading,
     ) -> Option<CanFrame> {
-        match *req {
-            SdoRequest::Upload { index, subindex } => {
-                Some(match self.read_object(index, subindex, reading) {
-                    Ok((v, len)) => {
-                        let b = v.to_le_bytes();
-                        let data = b.get(..usize::from(len)).unwrap_or(&b);
-                        sdo::upload_response(self.node, index, subindex, data).unwrap_or_else(
-                            |_| {
-                                sdo::abort_response(
-                                    self.node,
-                                    index,
-                                    subindex,
-                                    SdoAbortCode::General,
-                                )
-                            },
-                        )
-                    }
-                    Err(code) => sdo::abort_response(self.node, index, subindex, code),
-                })
-            }
-            SdoRequest::Download {
-                index,
-                subindex,
-                data,
-                len,
-            } => Some(
-                match self.write_object(index, subindex, data, len, now_ns, false) {
-                    Ok(()) => sdo::download_ack(self.node, index, subindex),
-                    Err(code) => sdo::abort_response(self.node, index, subindex, code),
-                },
-            ),
-            // The client gave up: nothing to answer.
-            SdoRequest::Abort { .. } => None,
-        }
+        let node = self.node;
+        serve_sdo(
+            node,
+            req,
+            &mut objects::SdoView {
+                drive: self,
+                now_ns,
+                reading,
+            },
+        )
     }
 
     /// The joint torque (N·m) the drive applies: the target torque in operation enabled

@@ -4,11 +4,31 @@
 //! `stance_can::cia402::drive_pdo`) the PDO parameters.
 
 use stance_can::canopen::SdoAbortCode;
+use stance_can::canopen::server::ObjectDictionary;
 use stance_can::canopen::watchdog::{ABORT_CONNECTION, AbortConnection, CONSUMER_HEARTBEAT};
 use stance_can::cia402::{DriveState, object};
 
 use super::{CST, Cia402DriveEmu, DEVICE_TYPE};
 use crate::emulation::mit_drive::JointReading;
+
+/// The drive's dictionary as its SDO server sees it: at `now_ns` (a controlword written
+/// through it may send an EMCY), with the joint's reading (for the actual values).
+pub(super) struct SdoView<'a> {
+    pub drive: &'a mut Cia402DriveEmu,
+    pub now_ns: u64,
+    pub reading: &'a JointReading,
+}
+
+impl ObjectDictionary for SdoView<'_> {
+    fn read(&self, index: u16, sub: u8) -> Result<(u32, u8), SdoAbortCode> {
+        self.drive.read_object(index, sub, self.reading)
+    }
+
+    fn write(&mut self, index: u16, sub: u8, data: [u8; 4], len: u8) -> Result<(), SdoAbortCode> {
+        self.drive
+            .write_object(index, sub, data, len, self.now_ns, false)
+    }
+}
 
 impl Cia402DriveEmu {
     pub(super) fn counts(&self, rad: f64) -> Option<i32> {
