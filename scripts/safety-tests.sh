@@ -11,7 +11,7 @@
 set -uo pipefail
 cd "$(dirname "$0")/.."
 n=${1:-20}
-cargo build --workspace --bins
+cargo build --workspace --bins --tests   # as scripts/test.sh: one feature resolution
 cargo test -p stance-tests --no-run --test it
 mkdir -p target/safety-tests
 # The filters select by module path in the one test binary; a filter that matched nothing
