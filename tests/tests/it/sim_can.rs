@@ -1031,10 +1031,18 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
         (Some(lo), Some(hi)) => (hi - lo) / 2 + 1,
         _ => 0,
     };
+    // When it fails: when the first forged frames went out (ms after the first), to tell a
+    // forger that stalled from a detector that was slow.
+    let first_sent: Vec<String> = forged_ns
+        .iter()
+        .take(12)
+        .map(|t| format!("{:.1}", (t - started_ns) as f64 * 1e-6))
+        .collect();
     assert!(
         cycles <= 20,
-        "safe mode {cycles} cycles ({:.1} ms) after the first forged frame",
-        (first.header.publish_ns - started_ns) as f64 * 1e-6
+        "safe mode {cycles} cycles ({:.1} ms) after the first forged frame; the first 12 went out at {} ms",
+        (first.header.publish_ns - started_ns) as f64 * 1e-6,
+        first_sent.join(", ")
     );
     // Safe whenever the bus carried 8 or more forged replies over the last 95 ms (each is a
     // rejection, a duplicate or a jump; 5 within 100 cycles are the limit). A forger a
