@@ -2,6 +2,7 @@
 //! directories, and reading what the test processes recorded.
 
 pub mod closed_loop;
+pub mod machine;
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -15,7 +16,12 @@ pub fn bin_dir() -> PathBuf {
 }
 
 /// A workspace binary, which must have been built (`cargo test --workspace` builds them all).
+/// The calling thread must hold the machine ([`machine`]).
 pub fn bin(name: &str) -> PathBuf {
+    assert!(
+        machine::is_held(),
+        "a test that starts {name} first takes `stance_tests::machine::shared()` or `alone()`"
+    );
     let p = bin_dir().join(name);
     assert!(
         p.exists(),

@@ -147,6 +147,7 @@ struct Live {
 
 #[test]
 fn a_websocket_client_gets_every_topic_with_the_recordings_schemas_and_messages() {
+    let _machine = stance_tests::machine::shared();
     let dir = scratch_dir("bridge");
     let mcap = dir.join("live.mcap");
     let port = free_port();
@@ -313,6 +314,7 @@ fn resolve(schema: &serde_json::Value, path: &str, whole: &str) {
 
 #[test]
 fn every_path_of_the_shipped_foxglove_layout_names_a_published_field() {
+    let _machine = stance_tests::machine::shared();
     let text = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../config/foxglove-layout.json"
@@ -350,6 +352,7 @@ fn every_path_of_the_shipped_foxglove_layout_names_a_published_field() {
 
 #[test]
 fn a_zenoh_subscriber_in_another_process_gets_the_topics_it_asked_for_in_order() {
+    let _machine = stance_tests::machine::shared();
     let port = free_port();
     let run_id = format!("zenoh{}", std::process::id());
     let endpoint = format!("tcp/127.0.0.1:{port}");

@@ -125,6 +125,7 @@ fn assert_same_frames(got: &[CanFrame]) {
 
 #[test]
 fn a_python_can_log_replays_onto_the_virtual_bus_with_its_timing() {
+    let _machine = stance_tests::machine::shared();
     let got = replay("can0", &[]);
     assert_same_frames(&got);
     // The log's timing is kept: the replayer never sends frame i before start + (t_i − t_0),
@@ -147,6 +148,7 @@ fn a_python_can_log_replays_onto_the_virtual_bus_with_its_timing() {
 /// A run nobody is on (a wrong run id or bus name): refused, not replayed into the void.
 #[test]
 fn replay_onto_a_bus_nobody_is_on_is_refused_naming_run_and_bus() {
+    let _machine = stance_tests::machine::shared();
     let run = RunId::generate("canreplaynobody");
     let out = Command::new(bin("stance"))
         .args(["can", "replay"])
@@ -173,12 +175,14 @@ fn replay_onto_a_bus_nobody_is_on_is_refused_naming_run_and_bus() {
 
 #[test]
 fn as_fast_as_possible_replays_the_same_frames_in_order_onto_another_bus() {
+    let _machine = stance_tests::machine::shared();
     let got = replay("leg7", &["--as-fast-as-possible"]);
     assert_same_frames(&got);
 }
 
 #[test]
 fn a_malformed_line_stops_replay_naming_file_and_line_and_decode_goes_on() {
+    let _machine = stance_tests::machine::shared();
     let dir = scratch_dir("can-bad-log");
     let log = dir.join("bad.candump");
     std::fs::write(
@@ -242,6 +246,7 @@ fn bytes(j: &Value) -> Vec<u8> {
 
 #[test]
 fn decode_prints_the_values_the_recorded_frames_encode() {
+    let _machine = stance_tests::machine::shared();
     let out = Command::new(bin("stance"))
         .args(["can", "decode"])
         .arg(fixture("stance_written.candump"))
@@ -376,6 +381,7 @@ fn decode_prints_the_values_the_recorded_frames_encode() {
 
 #[test]
 fn the_hardware_example_loads_and_validates() {
+    let _machine = stance_tests::machine::shared();
     // Stand-in executables: the test checks the file, not which binaries are built.
     let dir = scratch_dir("hardware-toml");
     for b in [

@@ -39,6 +39,7 @@ fn walk(kind: ControllerKind, source: ForceSource, cycles: usize) -> Vec<CycleRe
 
 #[test]
 fn every_controller_walks_with_finite_bounded_commands() {
+    let _machine = stance_tests::machine::shared();
     let limit = LawConfig::default().idclf.torque_limit;
     for (kind, source) in [
         (ControllerKind::Pd, ForceSource::None),
@@ -100,6 +101,7 @@ fn every_controller_walks_with_finite_bounded_commands() {
 
 #[test]
 fn the_chain_is_deterministic() {
+    let _machine = stance_tests::machine::shared();
     let a = walk(
         ControllerKind::IdClfQpEstimated,
         ForceSource::Estimated,

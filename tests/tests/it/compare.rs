@@ -38,6 +38,7 @@ fn compare(json: &std::path::Path) -> serde_json::Value {
 
 #[test]
 fn lockstep_compare_is_deterministic_and_walks() {
+    let _machine = stance_tests::machine::shared();
     let dir = scratch_dir("compare");
     let a = compare(&dir.join("a.json"));
     let b = compare(&dir.join("b.json"));
@@ -78,6 +79,7 @@ fn lockstep_compare_is_deterministic_and_walks() {
 
 #[test]
 fn ctrl_c_stops_the_whole_comparison_with_exit_130_and_no_table() {
+    let _machine = stance_tests::machine::shared();
     use std::io::{BufRead, BufReader};
     let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml");
     let mut child = Command::new(bin("stance"))
@@ -135,6 +137,7 @@ fn ctrl_c_stops_the_whole_comparison_with_exit_130_and_no_table() {
 /// force term is off by the offset's vertical −62 N (×2 at offset_scale 2).
 #[test]
 fn a_sweep_gives_one_row_per_value_and_ess_walks_on_the_exact_force_plus_its_offset() {
+    let _machine = stance_tests::machine::shared();
     let dir = scratch_dir("compare-sweep");
     let json = dir.join("sweep.json");
     let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml");
@@ -203,6 +206,7 @@ fn a_sweep_gives_one_row_per_value_and_ess_walks_on_the_exact_force_plus_its_off
 /// the truth says how far off it landed and when each controller brought it back.
 #[test]
 fn the_recovery_scenario_lands_the_knee_off_and_times_its_return() {
+    let _machine = stance_tests::machine::shared();
     let dir = scratch_dir("compare-recovery");
     let json = dir.join("recovery.json");
     let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml");

@@ -14,6 +14,7 @@ use stance_tests::bin;
 
 #[test]
 fn state_and_force_samples_arrive_for_the_same_cycles() {
+    let _machine = stance_tests::machine::shared();
     let cfg = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/estimate-only.toml");
     let run_id = format!("estit{}", std::process::id());
     // The chain's binaries are looked up beside `stance`.

@@ -84,6 +84,7 @@ fn stuck_knee(start: f64) -> (u64, f64, f64) {
 /// (measured up to 82 ms at a turnaround).
 #[test]
 fn a_stuck_knee_encoder_is_refused_and_the_knee_stays_inside_its_stops() {
+    let _machine = stance_tests::machine::shared();
     for start in [3.0, 3.3, 3.5, 3.7, 3.9, 4.1, 4.3, 4.6] {
         let (ms, off, speed) = stuck_knee(start);
         eprintln!(
@@ -104,6 +105,7 @@ fn a_stuck_knee_encoder_is_refused_and_the_knee_stays_inside_its_stops() {
 
 #[test]
 fn the_walk_without_faults_never_has_encoder_and_velocity_disagree() {
+    let _machine = stance_tests::machine::shared();
     let run = shipped_with("");
     let mut chain = Chain::new(&ChainOptions::from_run(&run).unwrap());
     for k in 0..8_000u64 {
@@ -124,6 +126,7 @@ fn the_walk_without_faults_never_has_encoder_and_velocity_disagree() {
 /// torque limit, and the true joints stay inside their stops (0.05 rad of slack).
 #[test]
 fn each_fault_kind_is_refused_or_ridden_through_inside_the_stops() {
+    let _machine = stance_tests::machine::shared();
     let cases: [(&str, bool); 8] = [
         ("kind = \"dropout\"\nsensor = \"encoder\"", true),
         ("kind = \"nan-burst\"\nsensor = \"encoder\"", true),
@@ -244,6 +247,7 @@ fn run_processes(dir: &std::path::Path, name: &str, fault: &str) -> BTreeMap<u64
 /// of the run is in the recording with its state, command and truth.
 #[test]
 fn each_fault_kind_with_the_real_process_set() {
+    let _machine = stance_tests::machine::shared();
     let dir = scratch_dir("faults-processes");
     let cases: [(&str, &str, bool); 9] = [
         (

@@ -79,6 +79,7 @@ const LAUNCH: &str = "startup_timeout_ms = 20000\nshutdown_timeout_ms = 3000";
 
 #[test]
 fn starts_in_order_and_stops_in_reverse_order_on_sigterm() {
+    let _machine = stance_tests::machine::shared();
     let dir = scratch_dir("order");
     let (cfg, ev_path) = write_config(
         &dir,
@@ -129,6 +130,7 @@ fn starts_in_order_and_stops_in_reverse_order_on_sigterm() {
 
 #[test]
 fn a_crashed_child_is_restarted_per_policy_and_the_run_goes_on() {
+    let _machine = stance_tests::machine::shared();
     let dir = scratch_dir("restart");
     let (cfg, ev_path) = write_config(
         &dir,
@@ -173,6 +175,7 @@ fn a_crashed_child_is_restarted_per_policy_and_the_run_goes_on() {
 
 #[test]
 fn a_critical_child_that_uses_up_its_restarts_stops_the_run_with_exit_code_2() {
+    let _machine = stance_tests::machine::shared();
     let dir = scratch_dir("critical");
     let (cfg, ev_path) = write_config(
         &dir,
@@ -220,6 +223,7 @@ fn a_critical_child_that_uses_up_its_restarts_stops_the_run_with_exit_code_2() {
 
 #[test]
 fn a_non_critical_child_that_exits_does_not_stop_the_run() {
+    let _machine = stance_tests::machine::shared();
     let dir = scratch_dir("noncritical");
     let (cfg, ev_path) = write_config(
         &dir,
@@ -255,6 +259,7 @@ fn a_non_critical_child_that_exits_does_not_stop_the_run() {
 
 #[test]
 fn a_process_that_never_reports_running_fails_start_up_naming_it() {
+    let _machine = stance_tests::machine::shared();
     let dir = scratch_dir("neverready");
     let (cfg, ev_path) = write_config(
         &dir,
@@ -284,6 +289,7 @@ fn a_process_that_never_reports_running_fails_start_up_naming_it() {
 
 #[test]
 fn a_child_that_ignores_sigterm_is_killed_after_the_shutdown_timeout() {
+    let _machine = stance_tests::machine::shared();
     let dir = scratch_dir("ignoreterm");
     let (cfg, ev_path) = write_config(
         &dir,
@@ -316,6 +322,7 @@ fn a_child_that_ignores_sigterm_is_killed_after_the_shutdown_timeout() {
 
 #[test]
 fn a_stopped_heartbeat_is_reported() {
+    let _machine = stance_tests::machine::shared();
     let dir = scratch_dir("heartbeat");
     let (cfg, _) = write_config(
         &dir,
@@ -335,6 +342,7 @@ fn a_stopped_heartbeat_is_reported() {
 
 #[test]
 fn no_child_outlives_a_launcher_killed_with_sigkill() {
+    let _machine = stance_tests::machine::shared();
     let dir = scratch_dir("orphans");
     let (cfg, ev_path) = write_config(
         &dir,
@@ -352,6 +360,7 @@ fn no_child_outlives_a_launcher_killed_with_sigkill() {
 
 #[test]
 fn a_bad_configuration_exits_with_code_1_naming_the_file() {
+    let _machine = stance_tests::machine::shared();
     let dir = scratch_dir("badcfg");
     let cfg = dir.join("broken.toml");
     std::fs::write(&cfg, "[loop]\nperiod_us = 5\n").unwrap();
@@ -364,6 +373,7 @@ fn a_bad_configuration_exits_with_code_1_naming_the_file() {
 /// argument, a value that does not parse, a file that is not a recording; `--help` is 0.
 #[test]
 fn bad_usage_exits_with_code_1_and_says_what_is_wrong() {
+    let _machine = stance_tests::machine::shared();
     let cases: [(&[&str], &str); 4] = [
         (
             &["run"],
@@ -400,6 +410,7 @@ fn bad_usage_exits_with_code_1_and_says_what_is_wrong() {
 /// file, the process, the field and what the machine has.
 #[test]
 fn a_cpu_the_machine_lacks_is_named_with_the_file_and_the_fix() {
+    let _machine = stance_tests::machine::shared();
     let dir = scratch_dir("cpu-pin");
     let text = stance_tests::shipped_sim_toml()
         .replace("required = false", "required = true")
@@ -431,6 +442,7 @@ fn a_cpu_the_machine_lacks_is_named_with_the_file_and_the_fix() {
 
 #[test]
 fn a_second_run_with_a_running_run_id_is_refused_at_once_naming_the_first() {
+    let _machine = stance_tests::machine::shared();
     let dir = scratch_dir("run-id");
     let (cfg, ev_path) = write_config(&dir, LAUNCH, &[proc("a", "normal", "")]);
     let run_id = format!("dupid{}", std::process::id());
@@ -473,6 +485,7 @@ fn a_second_run_with_a_running_run_id_is_refused_at_once_naming_the_first() {
 /// exits 1 before starting anything and leaves the file as it was; `--force` overwrites it.
 #[test]
 fn a_run_refuses_to_overwrite_a_recording_unless_forced() {
+    let _machine = stance_tests::machine::shared();
     let dir = scratch_dir("no-overwrite");
     let cfg = dir.join("sim.toml");
     std::fs::write(&cfg, stance_tests::shipped_sim_toml()).unwrap();
@@ -518,6 +531,7 @@ fn a_run_refuses_to_overwrite_a_recording_unless_forced() {
 /// heartbeats; a run nobody is running is an error naming it (exit 1).
 #[test]
 fn top_shows_every_process_of_a_running_set_and_refuses_an_absent_run() {
+    let _machine = stance_tests::machine::shared();
     let run_id = format!("top{}", std::process::id());
     let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml");
     let run = stance(&["run", config, "--run-id", &run_id, "--duration", "30"])
@@ -573,6 +587,7 @@ fn top_shows_every_process_of_a_running_set_and_refuses_an_absent_run() {
 
 #[test]
 fn echo_prints_a_running_sets_samples_as_json_lines_and_refuses_what_is_not_there() {
+    let _machine = stance_tests::machine::shared();
     let run_id = format!("echo{}", std::process::id());
     let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml");
     let run = stance(&["run", config, "--run-id", &run_id, "--duration", "30"])

@@ -147,6 +147,7 @@ fn run(dir: &std::path::Path, name: &str, kill_logger: bool, lockstep: bool) -> 
 
 #[test]
 fn a_logger_killed_mid_run_changes_nothing_in_the_loop() {
+    let _machine = stance_tests::machine::shared();
     let dir = scratch_dir("logger-kill");
     let whole = run(&dir, "whole", false, true).summary;
     let killed = run(&dir, "killed", true, true).summary;
@@ -212,6 +213,7 @@ fn indexed_truth(file: &[u8]) -> Vec<(u64, u64)> {
 
 #[test]
 fn a_logger_killed_in_a_real_time_walk_leaves_a_file_every_reader_opens() {
+    let _machine = stance_tests::machine::alone();
     let dir = scratch_dir("logger-kill-rt");
     let ran = run(&dir, "rt", true, false);
     let path = dir.join("rt.mcap");

@@ -8,6 +8,7 @@ use stance_tests::{bin, scratch_dir};
 
 #[test]
 fn the_shipped_simulation_walks_in_real_time() {
+    let _machine = stance_tests::machine::alone();
     let dir = scratch_dir("main-job");
     let json = dir.join("summary.json");
     let mcap = dir.join("main.mcap");
@@ -85,6 +86,7 @@ fn the_shipped_simulation_walks_in_real_time() {
 /// and run the QP without a force term). The exact source's force is the truth itself.
 #[test]
 fn a_controller_kind_gets_the_force_source_it_needs() {
+    let _machine = stance_tests::machine::shared();
     let dir = scratch_dir("force-source");
     let json = dir.join("summary.json");
     let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml");
@@ -118,6 +120,7 @@ fn a_controller_kind_gets_the_force_source_it_needs() {
 /// Both set, and they disagree: refused before anything starts, naming both fields.
 #[test]
 fn a_force_source_against_the_controller_kind_is_refused() {
+    let _machine = stance_tests::machine::shared();
     let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml");
     let out = Command::new(bin("stance"))
         .args(["run", config, "--duration", "1"])

@@ -19,6 +19,7 @@ fn flat(v: &serde_json::Value) -> Vec<f64> {
 
 #[test]
 fn model_eval_json_matches_pinocchio_fixtures() {
+    let _machine = stance_tests::machine::shared();
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
     let fixture: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(format!(
@@ -70,6 +71,7 @@ fn model_eval_json_matches_pinocchio_fixtures() {
 
 #[test]
 fn model_eval_rejects_a_wrong_number_of_coordinates() {
+    let _machine = stance_tests::machine::shared();
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
     let out = Command::new(bin("stance"))
         .args([

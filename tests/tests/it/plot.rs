@@ -239,6 +239,7 @@ fn check_figures(out: &Path, flat_ok: &[&str]) -> Vec<String> {
 
 #[test]
 fn plot_of_one_recording_draws_every_figure_with_its_curves() {
+    let _machine = stance_tests::machine::shared();
     let (_, exact) = recordings();
     let out = scratch_dir("plot-one");
     let o = plot(&[exact], &out);
@@ -295,6 +296,7 @@ fn plot_of_one_recording_draws_every_figure_with_its_curves() {
 
 #[test]
 fn plot_of_compare_recordings_draws_the_controllers_side_by_side() {
+    let _machine = stance_tests::machine::shared();
     let (pd, exact) = recordings();
     let out = scratch_dir("plot-compare");
     let o = plot(&[pd, exact], &out);
@@ -324,6 +326,7 @@ fn plot_of_compare_recordings_draws_the_controllers_side_by_side() {
 
 #[test]
 fn plot_errors_say_what_is_missing() {
+    let _machine = stance_tests::machine::shared();
     let dir = scratch_dir("plot-errors");
     let out = dir.join("figs");
     let err = |o: std::process::Output| {

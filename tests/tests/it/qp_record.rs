@@ -164,6 +164,7 @@ fn one_instance_per_line(doc: &Value) -> String {
 #[test]
 #[ignore = "regenerates shared/control/tests/fixtures/qp_instances.json"]
 fn record_qp_instances() {
+    let _machine = stance_tests::machine::shared();
     let mut instances = Vec::new();
     record(
         ControllerKind::IdClfQpExact,

@@ -8,6 +8,7 @@ use stance_tests::{bin, scratch_dir};
 
 #[test]
 fn report_of_a_recorded_lockstep_walk_equals_the_live_summary() {
+    let _machine = stance_tests::machine::shared();
     let dir = scratch_dir("report");
     // The shipped simulation plus a logger, with the plant's files made absolute so the copy
     // can live in the scratch directory.
@@ -84,6 +85,7 @@ fn report_of_a_recorded_lockstep_walk_equals_the_live_summary() {
 /// recording is refused.
 #[test]
 fn stance_repair_finishes_a_killed_writers_file_and_refuses_other_files() {
+    let _machine = stance_tests::machine::shared();
     let dir = scratch_dir("repair");
     let fixture = concat!(
         env!("CARGO_MANIFEST_DIR"),

@@ -126,6 +126,7 @@ const LOCKSTEP: [&str; 8] = [
 
 #[test]
 fn the_full_set_over_the_virtual_bus_walks_like_the_direct_simulation() {
+    let _machine = stance_tests::machine::shared();
     built();
     let dir = scratch_dir("sim-can-walk");
     let rms = |s: &serde_json::Value, d: &str, j: &str| s["walk"][d][j].as_f64().unwrap();
@@ -221,6 +222,7 @@ fn the_full_set_over_the_virtual_bus_walks_like_the_direct_simulation() {
 /// RPDO + SYNC every cycle, in lockstep so the run does not depend on the machine.
 #[test]
 fn cia402_drives_over_the_virtual_bus_walk_too() {
+    let _machine = stance_tests::machine::shared();
     built();
     let dir = scratch_dir("sim-can-cia402");
     let cfg = variant(&dir, |t| {
@@ -619,12 +621,14 @@ fn kill_the_controller(lockstep: bool) -> Option<serde_json::Value> {
 
 #[test]
 fn killing_the_controller_puts_can_io_in_safe_mode_in_real_time() {
+    let _machine = stance_tests::machine::alone();
     let s = kill_the_controller(false).unwrap();
     assert!(s["safe_entries"].as_u64().unwrap() >= 1, "{s}");
 }
 
 #[test]
 fn killing_the_controller_in_lockstep_gives_safe_mode_and_a_restart_rearms_it() {
+    let _machine = stance_tests::machine::shared();
     let s = kill_the_controller(true).unwrap();
     let ctl = s["processes"]
         .as_array()
@@ -638,6 +642,7 @@ fn killing_the_controller_in_lockstep_gives_safe_mode_and_a_restart_rearms_it() 
 
 #[test]
 fn a_drive_that_stops_answering_puts_the_leg_in_safe_mode_and_is_named() {
+    let _machine = stance_tests::machine::alone();
     built();
     let dir = scratch_dir("sim-can-silent");
     let cfg = variant(&dir, |t| {
@@ -689,6 +694,7 @@ fn a_drive_that_stops_answering_puts_the_leg_in_safe_mode_and_is_named() {
 /// goes on stepping (on its time-out) after it: every step after the frames applies zero.
 #[test]
 fn a_panic_in_the_can_io_cycle_still_sends_every_drive_its_shutdown_frames() {
+    let _machine = stance_tests::machine::alone();
     built();
     let dir = scratch_dir("sim-can-panic");
     const PANIC_AT: u64 = 2500;
@@ -825,6 +831,7 @@ fn load_variant(edit: impl Fn(String) -> String) -> Result<stance_config::RunCon
 
 #[test]
 fn sim_devices_is_validated_and_makes_can_io_the_cycle_owner() {
+    let _machine = stance_tests::machine::shared();
     let cfg = load_variant(|t| t).unwrap();
     assert_eq!(cfg.cycle_owner().unwrap().name, "can-io");
     let sim = cfg.sim.unwrap();
@@ -907,6 +914,7 @@ fn inject(
 
 #[test]
 fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_bound() {
+    let _machine = stance_tests::machine::alone();
     built();
     let dir = scratch_dir("sim-can-forged");
     let cfg = variant(&dir, |t| t);
@@ -1183,6 +1191,7 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
 
 #[test]
 fn safe_torque_max_and_the_reply_checks_are_validated_naming_the_field() {
+    let _machine = stance_tests::machine::shared();
     let cfg = load_variant(|t| t).unwrap();
     let can = cfg.can.unwrap();
     assert_eq!(can.safe_torque_max, [10.0, 10.0]);

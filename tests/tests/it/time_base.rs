@@ -43,6 +43,7 @@ fn candump_line(line: &str) -> (u64, u32, Vec<u8>) {
 
 #[test]
 fn the_mcap_is_on_the_wall_clock_and_its_candump_twin_lines_up_to_the_microsecond() {
+    let _machine = stance_tests::machine::shared();
     let dir = scratch_dir("time-base");
     let mcap = dir.join("walk.mcap");
     let candump = dir.join("walk.candump");

@@ -159,11 +159,13 @@ fn check_terrain(dir: &Path, terrain: &str, seeds: &str) {
 
 #[test]
 fn the_leg_walks_on_the_rigid_floor_against_the_truth() {
+    let _machine = stance_tests::machine::shared();
     check_terrain(&scratch_dir("walk-rigid"), "rigid", "1,2,3");
 }
 
 #[test]
 fn the_leg_walks_on_rubber_grass_and_sand_against_the_truth() {
+    let _machine = stance_tests::machine::shared();
     let dir = scratch_dir("walk-terrains");
     for terrain in ["rubber", "grass", "sand"] {
         check_terrain(&dir, terrain, "1");
