@@ -12,7 +12,9 @@ set -uo pipefail
 cd "$(dirname "$0")/.."
 n=${1:-20}
 cargo build --workspace --bins --tests   # as scripts/test.sh: one feature resolution
-cargo test -p stance-tests --no-run --test it
+# `--workspace --test it` (every crate's `it` binary, the filters pick the tests) and not
+# `-p stance-tests`: that resolves features for one package and rebuilt the workspace crates.
+cargo test --workspace --no-run --test it
 mkdir -p target/safety-tests
 # The filters select by module path in the one test binary; a filter that matched nothing
 # would pass silently, so every run must show this many passed tests: sim_can 5, faults 1,
@@ -21,10 +23,10 @@ expected=8
 for i in $(seq 1 "$n"); do
   log=target/safety-tests/run-$i.log
   start=$(date +%s)
-  if cargo test -p stance-tests --test it -- sim_can::killing sim_can::forged \
+  if cargo test --workspace --test it -- sim_can::killing sim_can::forged \
     sim_can::a_drive_that_stops sim_can::a_panic >"$log" 2>&1 \
-    && cargo test -p stance-tests --test it -- faults::each_fault_kind_with_the_real_process_set >>"$log" 2>&1 \
-    && cargo test -p stance-tests --test it -- logger_kill:: >>"$log" 2>&1 \
+    && cargo test --workspace --test it -- faults::each_fault_kind_with_the_real_process_set >>"$log" 2>&1 \
+    && cargo test --workspace --test it -- logger_kill:: >>"$log" 2>&1 \
     && [ "$(grep -c '^test .* \.\.\. ok$' "$log")" -eq "$expected" ]; then
     echo "run $i/$n: passed ($(( $(date +%s) - start )) s)"
   else

@@ -87,18 +87,24 @@ impl RawPair {
         Ok(())
     }
 
-    /// Waits for the next sample (spinning, or on the listener with events) and returns
-    /// its `seq`.
+    /// Waits for the next sample (spinning, or with events blocked on the listener) and
+    /// returns its `seq`.
     pub fn wait_any(&self) -> anyhow::Result<u64> {
         loop {
             if let Some(s) = self.subscriber.receive()? {
                 return Ok(s.payload().header.seq);
             }
-            if let Some(l) = &self.listener {
-                l.timed_wait(|_| {}, Duration::from_millis(100))?;
-            } else {
+            let Some(l) = &self.listener else {
                 core::hint::spin_loop();
+                continue;
+            };
+            // Drop the notifications of samples already taken, then look once more: a sample
+            // published from here on leaves a fresh notification, so none is slept through.
+            l.try_wait(|_| {})?;
+            if let Some(s) = self.subscriber.receive()? {
+                return Ok(s.payload().header.seq);
             }
+            poll_listener(l)?;
         }
     }
 
@@ -128,4 +134,36 @@ impl RawPair {
             }
         }
     }
+}
+
+/// The best blocking wait raw iceoryx2 allows, and the one stance's event wait makes: `ppoll`
+/// on the listener's socket (the notification is drained by the next round's `try_wait`).
+/// The listener's own `timed_wait` sets `SO_RCVTIMEO`, which the kernel rounds to
+/// whole jiffies, and it made the raw baseline 4× slower than stance's event wait (29.7 µs
+/// against 7.7 µs round trip p50, issue 16): no baseline at all.
+fn poll_listener(
+    listener: &iceoryx2::port::listener::Listener<ipc::Service>,
+) -> anyhow::Result<()> {
+    // SAFETY: the descriptor stays owned by the listener, which outlives this call; it is
+    // only polled, never read or closed here.
+    let fd = unsafe { listener.file_descriptor().native_handle() };
+    let mut poll = libc::pollfd {
+        fd,
+        events: libc::POLLIN,
+        revents: 0,
+    };
+    // A time-out only so that a peer that went away is noticed by the caller's loop.
+    let timeout = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 100_000_000,
+    };
+    // SAFETY: one valid pollfd, a valid timespec and no signal mask.
+    let rc = unsafe { libc::ppoll(&mut poll, 1, &timeout, core::ptr::null()) };
+    if rc < 0 {
+        let e = std::io::Error::last_os_error();
+        if e.kind() != std::io::ErrorKind::Interrupted {
+            return Err(e.into());
+        }
+    }
+    Ok(())
 }

@@ -1,7 +1,8 @@
 //! Two-process round-trip latency of a 256-byte sample, all in one run:
 //!
 //! - `raw-spin`, `raw-event`: iceoryx2 used directly (publisher, subscriber, and for
-//!   `raw-event` a notifier/listener pair), the baseline;
+//!   `raw-event` a notifier/listener pair blocked on with `ppoll` on the listener's socket,
+//!   as stance's event wait blocks: the best raw wait), the baseline;
 //! - `stance-spin`, `stance-event`, `stance-hybrid`: the same through `stance-ipc`;
 //! - `uds`: a Unix datagram socket pair;
 //! - `spin-pair`: raw spin and stance spin interleaved in blocks of 1 000 round trips between
