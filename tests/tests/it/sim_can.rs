@@ -1005,8 +1005,18 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
         !stderr.contains(" 0 sensor values out of range"),
         "no load cell value was out of range:\n{stderr}"
     );
-    // Detected within 20 of can-io's cycles (its commands to the knee drive) of the first
-    // forged frame: counted in cycles, not wall time, which a loaded machine stretches.
+    // Detected within 20 of can-io's cycles (its commands to the knee drive) of the forged
+    // frame that makes `reject_limit` of them: no detector can act on fewer, and a forger
+    // thread (normal priority beside a SCHED_FIFO chain) the scheduler holds back between its
+    // first frames must not count against can-io. Counted in cycles, not wall time, which a
+    // loaded machine stretches.
+    let reject_limit = load_variant(|t| t)
+        .unwrap()
+        .can
+        .expect("sim-can.toml has [can]")
+        .checks
+        .reject_limit as usize;
+    let limit_ns = forged_ns[reject_limit - 1];
     let during: Vec<&Health> = o
         .seen
         .can_io
@@ -1030,7 +1040,7 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
         .iter()
         .filter(|f| {
             f.id == 1
-                && f.header.publish_ns >= started_ns
+                && f.header.publish_ns >= limit_ns
                 && f.header.publish_ns < first.header.publish_ns
         })
         .map(|f| f.header.seq)
@@ -1048,8 +1058,8 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
         .collect();
     assert!(
         cycles <= 20,
-        "safe mode {cycles} cycles ({:.1} ms) after the first forged frame; the first 12 went out at {} ms",
-        (first.header.publish_ns - started_ns) as f64 * 1e-6,
+        "safe mode {cycles} cycles ({:.1} ms) after forged frame {reject_limit}; the first 12 went out at {} ms",
+        (first.header.publish_ns - limit_ns) as f64 * 1e-6,
         first_sent.join(", ")
     );
     // Safe whenever the bus carried 8 or more forged replies over the last 95 ms (each is a
@@ -1142,27 +1152,39 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
             c.kp
         );
     }
-    // What the drives applied in cycles deep inside safe mode (the 5 cycles before and the
-    // one after were safe too) is reported, not asserted: in real time an emulated drive
-    // applies the last frame that reached it, and on a loaded machine it steps on its own
-    // time-out with an older one (measured: −19 and −29 N·m, the controller's last commands
-    // before the entry, in 2 of 10 runs beside a build), so which frame a step applied
-    // cannot be told from the truth; the frames above are the authority's check, and the
-    // lockstep kill test checks what the drives applied. Where the knee went during the
-    // whole attack is asserted: nowhere the leg should not.
-    let mut safe_seq = std::collections::HashMap::new();
-    for h in health {
-        safe_seq.insert(h.header.seq, is_state(h, ProcessState::Safe));
-    }
-    let deep_safe = |k: u64| (k.saturating_sub(5)..=k + 1).all(|i| safe_seq.get(&i) == Some(&true));
+    // What the drives applied deep inside safe mode: every can-io health sample from 6 ms
+    // before the step's truth to 1 ms after it, and the one before those, safe. The emulated
+    // drive applies the last frame that reached it and reads the bus before every step, its
+    // own time-out steps included, so 6 ms into safe mode that frame is a safe one: no more
+    // than safe_torque_max. Judged by publication time, not by cycle number: the emulating
+    // plant numbers a step it takes on its own time-out one past the last
+    // (processes/sim-plant/src/emulated.rs), so on a loaded machine its numbers run ahead of
+    // can-io's, and by number the steps of the controller's last cycles before the entry were
+    // judged deep in safe mode (−19 and −29 N·m in 2 of 10 runs beside a build, 2026-12-17;
+    // 80 N·m once, 2026-12-24): why this was only reported until then. Where the knee went
+    // during the whole attack is asserted too: nowhere the leg should not.
+    let deep_safe = |t_ns: u64| {
+        let from = health.partition_point(|h| h.header.publish_ns < t_ns.saturating_sub(6_000_000));
+        let to = health.partition_point(|h| h.header.publish_ns <= t_ns + 1_000_000);
+        from > 0
+            && to > from
+            && health[from - 1..to]
+                .iter()
+                .all(|h| is_state(h, ProcessState::Safe))
+    };
     let mut applied_checked = 0;
     let mut applied_max = [0.0f64; 2];
     let mut peak_knee: f64 = 0.0;
     for t in &truth {
-        if deep_safe(t.header.seq) {
+        if deep_safe(t.header.publish_ns) {
             applied_checked += 1;
-            for (m, a) in applied_max.iter_mut().zip(t.applied_torque) {
+            for (j, (m, a)) in applied_max.iter_mut().zip(t.applied_torque).enumerate() {
                 *m = m.max(a.abs());
+                assert!(
+                    a.abs() <= safe_torque_max + 0.2,
+                    "joint {j}: the drive applied {a:.3} N·m deep in safe mode (cycle {} of the plant), more than safe_torque_max {safe_torque_max} N·m",
+                    t.header.seq
+                );
             }
         }
         // Limp in safe mode, the knee swings with the hip; it must stay inside its stops.
