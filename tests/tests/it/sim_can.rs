@@ -535,11 +535,23 @@ fn kill_the_controller(lockstep: bool) -> Option<serde_json::Value> {
     // told from outside, so the check is the bound every such torque obeys and no
     // controller's command does: |τ| ≤ d · (max |q̇| + the rate's resolution) over the safe
     // window and the 12 cycles before, plus a torque count of slack.
+    //
+    // In lockstep by cycle number; in real time by publication time, as the emulating plant
+    // numbers a step it takes on its own time-out one past the last, so under load its
+    // numbers run ahead of can-io's cycles and a window by number misses the last steps.
     let first_seq = window.iter().map(|t| t.header.seq).min().unwrap_or(0);
+    let safe_entry_ns = safe.header.publish_ns;
+    let rearm_ns = rearmed.map_or(u64::MAX, |r| r.header.publish_ns);
     let rates: Vec<&SimTruth> = seen
         .truth
         .iter()
-        .filter(|t| t.header.seq + 12 >= first_seq && t.header.seq < safe_to)
+        .filter(|t| {
+            if lockstep {
+                t.header.seq + 12 >= first_seq && t.header.seq < safe_to
+            } else {
+                t.header.publish_ns + 12_000_000 >= safe_entry_ns && t.header.publish_ns <= rearm_ns
+            }
+        })
         .collect();
     // 14-bit joint positions differenced over at least 4 ms: about 0.1 rad/s, doubled.
     let rate_resolution = 0.2;
