@@ -12,9 +12,8 @@ set -uo pipefail
 cd "$(dirname "$0")/.."
 n=${1:-20}
 cargo build --workspace --bins --tests   # as scripts/test.sh: one feature resolution
-# `--workspace --test it` (every crate's `it` binary, the filters pick the tests) and not
-# `-p stance-tests`: that resolves features for one package and rebuilt the workspace crates.
-cargo test --workspace --no-run --test it
+# Below, `--workspace --test it` (every crate's `it` binary, the filters pick the tests) and
+# not `-p stance-tests`: that resolves features for one package and rebuilt the workspace crates.
 mkdir -p target/safety-tests
 # The filters select by module path in the one test binary; a filter that matched nothing
 # would pass silently, so every run must show this many passed tests: sim_can 5, faults 1,

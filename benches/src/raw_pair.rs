@@ -147,23 +147,8 @@ fn poll_listener(
     // SAFETY: the descriptor stays owned by the listener, which outlives this call; it is
     // only polled, never read or closed here.
     let fd = unsafe { listener.file_descriptor().native_handle() };
-    let mut poll = libc::pollfd {
-        fd,
-        events: libc::POLLIN,
-        revents: 0,
-    };
     // A time-out only so that a peer that went away is noticed by the caller's loop.
-    let timeout = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 100_000_000,
-    };
-    // SAFETY: one valid pollfd, a valid timespec and no signal mask.
-    let rc = unsafe { libc::ppoll(&mut poll, 1, &timeout, core::ptr::null()) };
-    if rc < 0 {
-        let e = std::io::Error::last_os_error();
-        if e.kind() != std::io::ErrorKind::Interrupted {
-            return Err(e.into());
-        }
-    }
+    stance_rt::wait_readable(fd, Some(100_000_000))
+        .map_err(|e| anyhow::anyhow!("ppoll on the listener failed: errno {}", e.0))?;
     Ok(())
 }

@@ -563,7 +563,7 @@ fn kill_the_controller(lockstep: bool) -> Option<serde_json::Value> {
     // A cycle's frames go out before its health sample: the safe frames are those after the
     // first safe sample and before the last health sample ahead of the re-arm (the re-arm
     // cycle's own frames carry the controller's command again).
-    let safe_sent_from = safe.header.publish_ns;
+    let safe_sent_from = safe_entry_ns;
     let safe_sent_to = rearmed.map_or(u64::MAX, |r| {
         seen.can_io
             .iter()
