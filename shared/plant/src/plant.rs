@@ -22,8 +22,10 @@ use crate::sensors::{SensorInput, SensorModel};
 use crate::terrain::{Footprint, Terrain};
 use crate::{N, SetupError, StepError};
 
-/// Joint range stops: stiffness (N·m/rad) and damping (N·m·s/rad) past the URDF limits.
-const STOP_STIFFNESS: f64 = 1000.0;
+/// Joint range stops: stiffness (N·m/rad) past the URDF limits. Public because how far a limp
+/// joint's impact compresses the stop is physics the safety tests bound.
+pub const STOP_STIFFNESS: f64 = 1000.0;
+/// Joint range stops: damping (N·m·s/rad) past the URDF limits.
 const STOP_DAMPING: f64 = 10.0;
 /// Viscous friction of each joint (N·m·s/rad).
 const JOINT_VISCOUS: f64 = 0.1;

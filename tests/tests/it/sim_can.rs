@@ -1199,21 +1199,83 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
                 );
             }
         }
-        // Limp in safe mode, the knee swings with the hip; it must stay inside its stops.
-        let q = t.q[3];
-        assert!(
-            (-0.05..=2.094 + 0.05).contains(&q),
-            "the true knee at {q:.3} rad, past its stops (cycle {})",
-            t.header.seq
-        );
         peak_knee = peak_knee.max(t.qd[3].abs());
+    }
+    // Where the knee went during the whole attack: nowhere the leg should not. Past a URDF
+    // limit the plant's stop is a spring (stance_plant::plant::STOP_STIFFNESS, 1000 N·m/rad),
+    // so "inside its stops" means within what the stop holds. Where the software had the knee
+    // (the controller, or the first 6 ms of safe mode) 0.05 rad of it, as in tests/it/faults.rs.
+    // A knee that hits its stop deep in safe mode is limp (the drive's torque is bounded above):
+    // it hits with its own kinetic energy, which a limp shank at the end of swing brings at up
+    // to 5–6 rad/s, 1.5 J, more than 0.05 rad of the spring holds (−0.065 rad once in 21 runs,
+    // 2026-12-24). There the spring takes the kinetic energy at the last sample before the stop
+    // (½·D₃₃(q)·q̇², the model's inertia about the knee), plus the work of the most that may push
+    // the knee on (safe_torque_max, gravity, the ground's load): ½·k·p² = E + F·p. 0.01 rad is
+    // for the hip's motion, which the base-fixed inertia leaves out.
+    let model = stance_model::Model::<{ stance_msgs::N_DOF }>::from_urdf_str(
+        stance_tests::closed_loop::URDF,
+    )
+    .unwrap();
+    let k_stop = stance_plant::plant::STOP_STIFFNESS;
+    let (lower, upper) = (0.0, 2.094);
+    let inside = |t: &&SimTruth| (lower..=upper).contains(&t.q[3]);
+    let (mut deepest_held, mut deepest_limp, mut limp_holds) = (0.0f64, 0.0f64, 0.0f64);
+    let mut i = 0;
+    while i < truth.len() {
+        if inside(&truth[i]) {
+            i += 1;
+            continue;
+        }
+        let below = truth[i].q[3] < lower;
+        let stop = if below { lower } else { upper };
+        let end = i + truth[i..]
+            .iter()
+            .position(inside)
+            .unwrap_or(truth.len() - i);
+        let past = truth[i..end]
+            .iter()
+            .map(|t| (t.q[3] - stop).abs())
+            .fold(0.0, f64::max);
+        let seq = truth[i].header.seq;
+        if i > 0 && deep_safe(truth[i].header.publish_ns) {
+            let last = truth[i - 1];
+            let q = stance_model::Coords::<{ stance_msgs::N_DOF }>::from(last.q);
+            let inertia = model.mass_matrix(&q).unwrap()[(3, 3)];
+            let energy = 0.5 * inertia * last.qd[3] * last.qd[3];
+            let into = |tau: f64| if below { -tau } else { tau };
+            let pushing = truth[i - 1..end]
+                .iter()
+                .map(|t| {
+                    let q = stance_model::Coords::<{ stance_msgs::N_DOF }>::from(t.q);
+                    let gravity = -model.generalized_gravity(&q).unwrap()[3];
+                    into(gravity + t.contact_joint[3] + t.interaction_joint[3])
+                })
+                .fold(0.0, f64::max);
+            let push = safe_torque_max + 0.2 + pushing;
+            let holds = (push + (push * push + 2.0 * k_stop * energy).sqrt()) / k_stop + 0.01;
+            if past > deepest_limp {
+                (deepest_limp, limp_holds) = (past, holds);
+            }
+            assert!(
+                past <= holds,
+                "the limp knee {past:.3} rad past its stop from cycle {seq} (hit at {:.2} rad/s, {energy:.2} J, pushed on by up to {push:.1} N·m): the stop holds {holds:.3} rad",
+                last.qd[3]
+            );
+        } else {
+            deepest_held = deepest_held.max(past);
+            assert!(
+                past <= 0.05,
+                "the true knee {past:.3} rad past its stop from cycle {seq}, with the software holding it"
+            );
+        }
+        i = end;
     }
     assert!(
         applied_checked > 1_000,
         "{applied_checked} truth samples deep in safe mode"
     );
     eprintln!(
-        "{forged} forged + {garbage} garbage frames; safe {:.1} ms after the first; {must_be_safe} cycles under a steady forger; {} safe frames, largest |τ| knee {:.2} / ankle {:.2} N·m; applied deep in safe mode up to {:.2} / {:.2} N·m; true knee up to {peak_knee:.1} rad/s",
+        "{forged} forged + {garbage} garbage frames; safe {:.1} ms after the first; {must_be_safe} cycles under a steady forger; {} safe frames, largest |τ| knee {:.2} / ankle {:.2} N·m; applied deep in safe mode up to {:.2} / {:.2} N·m; true knee up to {peak_knee:.1} rad/s, past its stops by up to {deepest_held:.3} rad held, {deepest_limp:.3} rad limp (the stop holds {limp_holds:.3} there)",
         (first.header.publish_ns - started_ns) as f64 * 1e-6,
         sent.len(),
         worst[0],
