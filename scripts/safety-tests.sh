@@ -5,7 +5,8 @@
 #            in can-io's cycle;
 #   faults:  every [[sim.fault]] kind with the real process set;
 #   logger_kill: a killed logger changes nothing in the loop, its file is repaired.
-# Each run's output goes to target/safety-tests/run-<i>.log. Run it idle, and once beside a
+# Each run's output goes to target/safety-tests/run-<i>.log, with what the sim_can tests
+# print when they pass (the forged test's margins, for example). Run it idle, and once beside a
 # build (`cargo build --release --workspace` in another shell) for the loaded case.
 #   scripts/safety-tests.sh [N]
 set -uo pipefail
@@ -23,7 +24,7 @@ for i in $(seq 1 "$n"); do
   log=target/safety-tests/run-$i.log
   start=$(date +%s)
   if cargo test --workspace --test it -- sim_can::killing sim_can::forged \
-    sim_can::a_drive_that_stops sim_can::a_panic >"$log" 2>&1 \
+    sim_can::a_drive_that_stops sim_can::a_panic --show-output >"$log" 2>&1 \
     && cargo test --workspace --test it -- faults::each_fault_kind_with_the_real_process_set >>"$log" 2>&1 \
     && cargo test --workspace --test it -- logger_kill:: >>"$log" 2>&1 \
     && [ "$(grep -c '^test .* \.\.\. ok$' "$log")" -eq "$expected" ]; then
