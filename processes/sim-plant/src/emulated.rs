@@ -51,7 +51,6 @@ pub fn run(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> anyho
         .ipc
         .subscriber::<SensorsRaw>(16, stance_ipc::WaitStrategy::Spin)?;
     let mut last_k: Option<u64> = None;
-    let mut truth_seq_prev: Option<u64> = None;
     let mut last_t_k = 0u64;
     // sim.stop_after_s is can-io's to honour: it owns the cycle and ends the run.
     ctx.apply_rt()?;
@@ -87,7 +86,9 @@ pub fn run(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> anyho
         }
         if emu.step_due(now) {
             let k = plant.cycle();
+            let timeouts = emu.counters().timeout_steps;
             let torque = emu.take_step(now);
+            let on_time_out = emu.counters().timeout_steps != timeouts;
             let mut truth = match plant.step(torque) {
                 Ok(t) => *t,
                 Err(e) => {
@@ -99,18 +100,20 @@ pub fn run(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> anyho
                 last_k = Some(r.header.seq);
                 last_t_k = r.header.origin_ns;
             }
-            // Never backwards, never twice (a step without can-io's cycle moves on by one).
+            // The truth is numbered by can-io's newest cycle, never by the plant's own count
+            // of steps. A step the drives take on their time-out (can-io late) applies the
+            // commands they hold, of that cycle, and so carries its number too: the cycle's
+            // later step, if its commands come, repeats the number, and a reader keeping
+            // the newest per cycle gets it. Counting steps instead (one past the last on a
+            // time-out) ran the truth's numbers ahead of can-io's for good after the first
+            // time-out: fused against true velocity 0.109 rad/s RMS by number, 0.012 one
+            // cycle apart, in the last third of bench.sh's sim-can run of 2026-12-24 03:13.
             // Steps on can-io's start-up frames, before its first cycle, have no number.
-            let seq = match (last_k, truth_seq_prev) {
-                (Some(k), Some(p)) => Some(k.max(p + 1)),
-                (Some(k), None) => Some(k),
-                (None, _) => None,
-            };
-            if let Some(seq) = seq {
-                truth_seq_prev = Some(seq);
+            if let Some(seq) = last_k {
                 truth.header.seq = seq;
-                // t_k of can-io's cycle, as the direct plant stamps its own.
-                truth.header.origin_ns = if Some(seq) == last_k { last_t_k } else { now };
+                // t_k of can-io's cycle, as the direct plant stamps its own; a time-out step
+                // has no cycle of its own and is stamped when it stepped.
+                truth.header.origin_ns = if on_time_out { now } else { last_t_k };
                 truth.header.publish_ns = MonotonicClock::now();
                 let _ = truth_pub.publish(&truth);
             }

@@ -536,9 +536,10 @@ fn kill_the_controller(lockstep: bool) -> Option<serde_json::Value> {
     // controller's command does: |τ| ≤ d · (max |q̇| + the rate's resolution) over the safe
     // window and the 12 cycles before, plus a torque count of slack.
     //
-    // In lockstep by cycle number; in real time by publication time, as the emulating plant
-    // numbers a step it takes on its own time-out one past the last, so under load its
-    // numbers run ahead of can-io's cycles and a window by number misses the last steps.
+    // In lockstep by cycle number; in real time by publication time: there the emulating
+    // plant takes steps of its own on its time-out, which repeat the number of the cycle
+    // whose commands the drives hold, so a window by number says little about time. (Until
+    // 2026-12-24 it numbered them one past the last, and its numbers ran ahead of can-io's.)
     let first_seq = window.iter().map(|t| t.header.seq).min().unwrap_or(0);
     let safe_entry_ns = safe.header.publish_ns;
     let rearm_ns = rearmed.map_or(u64::MAX, |r| r.header.publish_ns);
@@ -1169,11 +1170,12 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
     // drive applies the last frame that reached it and reads the bus before every step, its
     // own time-out steps included, so 6 ms into safe mode that frame is a safe one: no more
     // than safe_torque_max. Judged by publication time, not by cycle number: the emulating
-    // plant numbers a step it takes on its own time-out one past the last
-    // (processes/sim-plant/src/emulated.rs), so on a loaded machine its numbers run ahead of
+    // plant used to number a step it took on its own time-out one past the last
+    // (processes/sim-plant/src/emulated.rs), so on a loaded machine its numbers ran ahead of
     // can-io's, and by number the steps of the controller's last cycles before the entry were
     // judged deep in safe mode (−19 and −29 N·m in 2 of 10 runs beside a build, 2026-12-17;
-    // 80 N·m once, 2026-12-24): why this was only reported until then. Where the knee went
+    // 80 N·m once, 2026-12-24): why this was only reported until then. Its time-out steps
+    // now repeat the held cycle's number; time is still what says how deep in safe mode. Where the knee went
     // during the whole attack is asserted too: nowhere the leg should not.
     let deep_safe = |t_ns: u64| {
         let from = health.partition_point(|h| h.header.publish_ns < t_ns.saturating_sub(6_000_000));
