@@ -266,6 +266,8 @@ fn cia402_drives_over_the_virtual_bus_walk_too() {
 #[derive(Default)]
 struct Seen {
     truth: Vec<SimTruth>,
+    /// Fusion's `state`.
+    states: Vec<stance_msgs::State>,
     commands: Vec<Command>,
     can_io: Vec<Health>,
     controller_pid: Option<u32>,
@@ -277,6 +279,7 @@ struct Seen {
 
 struct Observer {
     truth: stance_ipc::Subscriber<SimTruth>,
+    states: stance_ipc::Subscriber<stance_msgs::State>,
     commands: stance_ipc::Subscriber<Command>,
     health: stance_ipc::Subscriber<Health>,
     frames: stance_ipc::Subscriber<stance_msgs::CanFrame>,
@@ -293,6 +296,9 @@ impl Observer {
         let ipc = Ipc::open(&RunId::new(run_id).unwrap(), "observer").unwrap();
         Self {
             truth: ipc.subscriber::<SimTruth>(512, WaitStrategy::Spin).unwrap(),
+            states: ipc
+                .subscriber::<stance_msgs::State>(512, WaitStrategy::Spin)
+                .unwrap(),
             commands: ipc.subscriber::<Command>(512, WaitStrategy::Spin).unwrap(),
             health: ipc.subscriber::<Health>(512, WaitStrategy::Spin).unwrap(),
             frames: ipc
@@ -316,6 +322,9 @@ impl Observer {
         }
         while let Ok(Some(c)) = self.commands.try_next() {
             self.seen.commands.push(c);
+        }
+        while let Ok(Some(x)) = self.states.try_next() {
+            self.seen.states.push(x);
         }
         while let Ok(Some(h)) = self.health.try_next() {
             match h.header.role() {
@@ -651,6 +660,108 @@ fn killing_the_controller_in_lockstep_gives_safe_mode_and_a_restart_rearms_it() 
         .unwrap();
     assert_eq!(ctl["restarts"], 1, "{ctl}");
     assert!(s["safe_entries"].as_u64().unwrap() >= 1, "{s}");
+}
+
+/// can-io (the cycle owner) stalled for 8 ms mid-walk (SIGSTOP): the emulated drives step on
+/// their 2 ms time-out meanwhile, and afterwards the truth of cycle k is still the step of
+/// cycle k: fusion's knee of cycle k and the true knee of cycle k agree to the encoder's
+/// resolution (median 0.0001–0.0002 rad in 4 runs, 0.0012–0.0015 against the next cycle's).
+/// When the plant counted its steps instead, every time-out step put the truth's numbers one
+/// further ahead of can-io's: 0.0144 rad (37 time-out steps; 2026-12-24). The stall also puts
+/// can-io in safe mode (the backlog of replies reads as duplicates: `safe-implausible-reply`)
+/// for the rest of the run, which this test does not judge; fusion goes on either way.
+#[test]
+fn a_stalled_cycle_owner_leaves_the_truth_numbered_by_its_cycles() {
+    let _machine = stance_tests::machine::alone();
+    built();
+    let dir = scratch_dir("sim-can-stall");
+    let cfg = variant(&dir, |t| t);
+    let run_id = format!("simcanstall{}", std::process::id());
+    let child = stance(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--run-id",
+        &run_id,
+        "--duration",
+        "7",
+        "--set",
+        "record.enabled=false",
+    ]);
+    let mut o = Observer::open(&run_id);
+    let end = Instant::now() + Duration::from_secs(30);
+    let armed = loop {
+        o.drain();
+        if let Some(h) = o
+            .seen
+            .can_io
+            .iter()
+            .find(|h| is_state(h, ProcessState::Running))
+        {
+            break *h;
+        }
+        assert!(Instant::now() < end, "can-io never armed");
+        std::thread::sleep(Duration::from_millis(1));
+    };
+    while o
+        .seen
+        .can_io
+        .last()
+        .is_none_or(|h| h.header.seq < armed.header.seq + 2000)
+    {
+        o.for_a_while(Duration::from_millis(5));
+        assert!(Instant::now() < end, "can-io stopped cycling");
+    }
+    let timeouts_before = o.seen.plant_timeout_steps;
+    // SAFETY: kill has no memory-safety preconditions; the pid is can-io's own.
+    assert_eq!(unsafe { libc::kill(armed.pid as i32, libc::SIGSTOP) }, 0);
+    std::thread::sleep(Duration::from_millis(8));
+    // SAFETY: as above.
+    assert_eq!(unsafe { libc::kill(armed.pid as i32, libc::SIGCONT) }, 0);
+    let resumed_ns = stance_rt::MonotonicClock::now();
+    o.for_a_while(Duration::from_secs(3));
+    let (code, stdout, stderr) = finish(child);
+    o.drain();
+    assert_eq!(code, 0, "stdout: {stdout}\nstderr: {stderr}");
+    assert!(
+        o.seen.plant_timeout_steps > timeouts_before,
+        "the plant took no time-out step during the stall ({timeouts_before} before, {} after): the test saw nothing",
+        o.seen.plant_timeout_steps
+    );
+    // The newest truth of each cycle (a time-out step repeats the held cycle's number, and
+    // the cycle's own step, when its commands come, follows it).
+    let mut truth = std::collections::BTreeMap::new();
+    for t in &o.seen.truth {
+        truth.insert(t.header.seq, *t);
+    }
+    // From 100 ms after the stall on (can-io may be in safe mode by then: fusion goes on).
+    let median_apart = |lag: u64| {
+        let mut apart: Vec<f64> = o
+            .seen
+            .states
+            .iter()
+            .filter(|x| {
+                x.header.publish_ns > resumed_ns + 100_000_000
+                    && x.valid & stance_msgs::state_valid::JOINTS != 0
+            })
+            .filter_map(|x| {
+                truth
+                    .get(&(x.header.seq + lag))
+                    .map(|t| (t.q[3] - x.q[3]).abs())
+            })
+            .collect();
+        assert!(apart.len() > 1_000, "{} cycles compared", apart.len());
+        apart.sort_by(f64::total_cmp);
+        apart[apart.len() / 2]
+    };
+    let (same, next) = (median_apart(0), median_apart(1));
+    eprintln!(
+        "{} time-out steps in the stall; fused − true knee, median: truth of the same cycle {same:.5} rad, of the next {next:.5}",
+        o.seen.plant_timeout_steps - timeouts_before
+    );
+    assert!(
+        same <= 0.0005,
+        "the truth of cycle k is {same:.5} rad (median) off cycle k's fused knee after the stall (the next cycle's truth: {next:.5})"
+    );
 }
 
 #[test]
