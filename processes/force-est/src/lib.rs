@@ -137,6 +137,8 @@ pub struct ForceStage {
     has_controller: bool,
     commands: Ring<Command>,
     truths: Ring<SimTruth>,
+    /// Seq of the last truth kept.
+    last_truth_seq: Option<u64>,
     last: Option<(u64, u64)>,
     prev_qd: Option<(u64, [f64; N_DOF])>,
     history: bool,
@@ -167,6 +169,7 @@ impl ForceStage {
             has_controller,
             commands: Ring::new(),
             truths: Ring::new(),
+            last_truth_seq: None,
             last: None,
             prev_qd: None,
             history: false,
@@ -195,8 +198,14 @@ impl ForceStage {
         self.commands.push(*command);
     }
 
-    /// Keeps a truth sample of the simulator (the newest few, by seq).
+    /// Keeps a truth sample of the simulator (the newest few, by seq). A repeat of the seq
+    /// just kept is dropped: over the emulated bus the plant's further steps before can-io's
+    /// next cycle repeat its number, and the first is the cycle's own.
     pub fn on_truth(&mut self, truth: &SimTruth) {
+        if self.last_truth_seq == Some(truth.header.seq) {
+            return;
+        }
+        self.last_truth_seq = Some(truth.header.seq);
         self.truths.push(*truth);
     }
 
@@ -381,6 +390,7 @@ impl ForceStage {
     pub fn reset(&mut self) {
         self.commands.clear();
         self.truths.clear();
+        self.last_truth_seq = None;
         self.residual.reset();
         self.history = false;
         self.stale_run = 0;

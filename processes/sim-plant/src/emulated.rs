@@ -51,6 +51,7 @@ pub fn run(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> anyho
         .ipc
         .subscriber::<SensorsRaw>(16, stance_ipc::WaitStrategy::Spin)?;
     let mut last_k: Option<u64> = None;
+    let mut truth_seq_prev: Option<u64> = None;
     let mut last_t_k = 0u64;
     // sim.stop_after_s is can-io's to honour: it owns the cycle and ends the run.
     ctx.apply_rt()?;
@@ -86,9 +87,7 @@ pub fn run(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> anyho
         }
         if emu.step_due(now) {
             let k = plant.cycle();
-            let timeouts = emu.counters().timeout_steps;
             let torque = emu.take_step(now);
-            let on_time_out = emu.counters().timeout_steps != timeouts;
             let mut truth = match plant.step(torque) {
                 Ok(t) => *t,
                 Err(e) => {
@@ -101,19 +100,22 @@ pub fn run(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> anyho
                 last_t_k = r.header.origin_ns;
             }
             // The truth is numbered by can-io's newest cycle, never by the plant's own count
-            // of steps. A step the drives take on their time-out (can-io late) applies the
-            // commands they hold, of that cycle, and so carries its number too: the cycle's
-            // later step, if its commands come, repeats the number, and a reader keeping
-            // the newest per cycle gets it. Counting steps instead (one past the last on a
-            // time-out) ran the truth's numbers ahead of can-io's for good after the first
-            // time-out: fused against true velocity 0.109 rad/s RMS by number, 0.012 one
-            // cycle apart, in the last third of bench.sh's sim-can run of 2026-12-24 03:13.
+            // of steps. The first step after can-io's sensors/raw k starts from the state
+            // that cycle measured: it is cycle k's truth, whether the drives took it on k's
+            // commands or on their time-out with the ones they held. Every further step before
+            // cycle k + 1 (can-io late, or gone) repeats k; readers pair only the first truth
+            // of a cycle. Counting steps instead (one past the last on a time-out) ran the
+            // truth's numbers ahead of can-io's for good after the first time-out: fused
+            // against true velocity 0.109 rad/s RMS by number, 0.012 one cycle apart, in the
+            // last third of bench.sh's sim-can run of 2026-12-24 03:13.
             // Steps on can-io's start-up frames, before its first cycle, have no number.
             if let Some(seq) = last_k {
+                let first = truth_seq_prev != Some(seq);
+                truth_seq_prev = Some(seq);
                 truth.header.seq = seq;
-                // t_k of can-io's cycle, as the direct plant stamps its own; a time-out step
-                // has no cycle of its own and is stamped when it stepped.
-                truth.header.origin_ns = if on_time_out { now } else { last_t_k };
+                // t_k of can-io's cycle, as the direct plant stamps its own; a repeat is no
+                // cycle's own step and is stamped when it stepped.
+                truth.header.origin_ns = if first { last_t_k } else { now };
                 truth.header.publish_ns = MonotonicClock::now();
                 let _ = truth_pub.publish(&truth);
             }

@@ -727,11 +727,11 @@ fn a_stalled_cycle_owner_leaves_the_truth_numbered_by_its_cycles() {
         "the plant took no time-out step during the stall ({timeouts_before} before, {} after): the test saw nothing",
         o.seen.plant_timeout_steps
     );
-    // The newest truth of each cycle (a time-out step repeats the held cycle's number, and
-    // the cycle's own step, when its commands come, follows it).
+    // The first truth of each cycle (the plant's further steps before can-io's next cycle
+    // repeat its number).
     let mut truth = std::collections::BTreeMap::new();
     for t in &o.seen.truth {
-        truth.insert(t.header.seq, *t);
+        truth.entry(t.header.seq).or_insert(*t);
     }
     // From 100 ms after the stall on (can-io may be in safe mode by then: fusion goes on).
     let median_apart = |lag: u64| {
@@ -1317,14 +1317,16 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
     // Where the knee went during the whole attack: nowhere the leg should not. Past a URDF
     // limit the plant's stop is a spring (stance_plant::plant::STOP_STIFFNESS, 1000 N·m/rad),
     // so "inside its stops" means within what the stop holds. Where the software had the knee
-    // (the controller, or the first 6 ms of safe mode) 0.05 rad of it, as in tests/it/faults.rs.
-    // A knee that hits its stop deep in safe mode is limp (the drive's torque is bounded above):
-    // it hits with its own kinetic energy, which a limp shank at the end of swing brings at up
-    // to 5–6 rad/s, 1.5 J, more than 0.05 rad of the spring holds (−0.065 rad once in 21 runs,
-    // 2026-12-24). There the spring takes the kinetic energy at the last sample before the stop
-    // (½·D₃₃(q)·q̇², the model's inertia about the knee), plus the work of the most that may push
-    // the knee on (safe_torque_max, gravity, the ground's load): ½·k·p² = E + F·p. 0.01 rad is
-    // for the hip's motion, which the base-fixed inertia leaves out.
+    // at any sample of the excursion (the controller, or the first 6 ms of safe mode): 0.05 rad
+    // of it, as in tests/it/faults.rs. A knee that hits its stop and stays deep in safe mode is
+    // limp (the drive's torque is bounded above): it hits with its own kinetic energy, which a
+    // limp shank at the end of swing brings at up to 5–6 rad/s, 1.5 J, more than 0.05 rad of the
+    // spring holds (−0.065 rad once in 21 runs, 2026-12-24). There the spring takes the kinetic
+    // energy at the last sample before the stop (½·D₃₃(q)·q̇², the model's inertia about the
+    // knee), plus the work of the most that may push the knee on (safe_torque_max, gravity,
+    // the ground's load): ½·k·p² = E + F·p. 0.01 rad is for the hip's motion, which the
+    // base-fixed inertia leaves out. An approximation, not a bound proved: it leaves out the
+    // thigh's inertial coupling and the stop's damping, and counts safe damping as pushing on.
     let model = stance_model::Model::<{ stance_msgs::N_DOF }>::from_urdf_str(
         stance_tests::closed_loop::URDF,
     )
@@ -1350,7 +1352,7 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
             .map(|t| (t.q[3] - stop).abs())
             .fold(0.0, f64::max);
         let seq = truth[i].header.seq;
-        if i > 0 && deep_safe(truth[i].header.publish_ns) {
+        if i > 0 && truth[i..end].iter().all(|t| deep_safe(t.header.publish_ns)) {
             let last = truth[i - 1];
             let q = stance_model::Coords::<{ stance_msgs::N_DOF }>::from(last.q);
             let inertia = model.mass_matrix(&q).unwrap()[(3, 3)];

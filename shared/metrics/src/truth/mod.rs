@@ -207,6 +207,9 @@ impl TruthMetrics {
             return;
         }
         let seq = t.header.seq;
+        // Over the emulated bus the plant's steps between two of can-io's cycles repeat the
+        // cycle's number (processes/sim-plant/src/emulated.rs): the first is the cycle's own.
+        let repeat = self.last_truth_seq == Some(seq);
         self.first_counted.get_or_insert(t.header.stamp_ns);
         self.last_counted = Some(t.header.stamp_ns);
         self.last_truth_seq = Some(seq);
@@ -275,6 +278,9 @@ impl TruthMetrics {
             domain,
             external: core::array::from_fn(|i| t.contact_joint[i] + t.interaction_joint[i]),
         };
+        if repeat {
+            return;
+        }
         self.truths[slot(seq)] = Some(lite);
         if let Some((s, v)) = self.states[slot(seq)]
             && s == seq
@@ -505,6 +511,45 @@ mod tests {
         assert!((s.fused_pitch_max - 0.02).abs() < 1e-12);
         assert_eq!(s.stance.cycles, 4);
         assert!((s.stance.knee_rms - 0.1).abs() < 1e-12);
+    }
+
+    /// Over the emulated bus the plant's steps between two of can-io's cycles repeat the
+    /// cycle's number: only the first truth of a seq is paired, whichever topic came first.
+    #[test]
+    fn a_repeated_truth_seq_is_paired_once_with_its_first_sample() {
+        let mut m = TruthMetrics::new(WalkSettings::default(), 0);
+        for k in 0..4u64 {
+            let mut s = State {
+                valid: state_valid::JOINTS | state_valid::PITCH,
+                ..State::default()
+            };
+            s.header.seq = k;
+            s.header.stamp_ns = k * 1_000_000;
+            s.qd[4] = 1.0; // equal to the first truth's
+            let first = truth(k, Domain::Stance, 1.0, [0.0; 2]);
+            // Later steps under the same number: 3 rad/s, pitch 0.5 rad off.
+            let mut later = truth(k, Domain::Stance, 4.0, [0.0; 2]);
+            later.q[2] = 0.5;
+            if k % 2 == 0 {
+                m.push_state(&s);
+                m.push_truth(&first);
+                m.push_truth(&later);
+                m.push_truth(&later);
+            } else {
+                m.push_truth(&first);
+                m.push_truth(&later);
+                m.push_state(&s);
+                m.push_truth(&later);
+            }
+        }
+        let s = m.summary();
+        assert_eq!(s.fused_cycles, 4);
+        assert!(
+            s.fused_velocity_rms[1].abs() < 1e-12,
+            "{:?}",
+            s.fused_velocity_rms
+        );
+        assert!(s.fused_pitch_max.abs() < 1e-12, "{}", s.fused_pitch_max);
     }
 
     /// Fig. 7.3b: the QP's J_cᵀλ + F against the truth's contact + interaction force, in

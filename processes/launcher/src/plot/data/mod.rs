@@ -203,9 +203,15 @@ pub struct SummedForcePoint {
     pub truth: [f64; N_DOF],
 }
 
-/// The truth samples by seq (the newest of a seq recorded twice).
+/// The truth samples by seq: the first of a seq recorded more than once (over the emulated
+/// bus, the plant's steps between two of can-io's cycles repeat the cycle's number; the first
+/// is the cycle's own).
 fn by_seq(truths: &[SimTruth]) -> HashMap<u64, &SimTruth> {
-    truths.iter().map(|t| (t.header.seq, t)).collect()
+    let mut m = HashMap::with_capacity(truths.len());
+    for t in truths {
+        m.entry(t.header.seq).or_insert(t);
+    }
+    m
 }
 
 /// The cycles inside `w` in true stance whose diagnostics carry the QP's external force.
