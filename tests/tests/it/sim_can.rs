@@ -345,6 +345,35 @@ impl Observer {
         }
     }
 
+    /// Waits (30 s at most) until can-io first reports running (armed), then until it has
+    /// cycled `cycles` more; returns that first running health sample.
+    fn walk_armed(&mut self, cycles: u64) -> Health {
+        let end = Instant::now() + Duration::from_secs(30);
+        let armed = loop {
+            self.drain();
+            if let Some(h) = self
+                .seen
+                .can_io
+                .iter()
+                .find(|h| is_state(h, ProcessState::Running))
+            {
+                break *h;
+            }
+            assert!(Instant::now() < end, "can-io never armed");
+            std::thread::sleep(Duration::from_millis(1));
+        };
+        while self
+            .seen
+            .can_io
+            .last()
+            .is_none_or(|h| h.header.seq < armed.header.seq + cycles)
+        {
+            self.for_a_while(Duration::from_millis(5));
+            assert!(Instant::now() < end, "can-io stopped cycling");
+        }
+        armed
+    }
+
     fn for_a_while(&mut self, d: Duration) {
         let end = Instant::now() + d;
         while Instant::now() < end {
@@ -402,29 +431,7 @@ fn kill_the_controller(lockstep: bool) -> Option<serde_json::Value> {
     let child = stance(&args);
     let mut o = Observer::open(&run_id);
     // Walk until can-io is running (armed) for 2.5 s: mid-stride of the third stride.
-    let end = Instant::now() + Duration::from_secs(30);
-    let armed_at = loop {
-        o.drain();
-        if let Some(h) = o
-            .seen
-            .can_io
-            .iter()
-            .find(|h| is_state(h, ProcessState::Running))
-        {
-            break h.header.seq;
-        }
-        assert!(Instant::now() < end, "can-io never armed");
-        std::thread::sleep(Duration::from_millis(1));
-    };
-    while o
-        .seen
-        .can_io
-        .last()
-        .is_none_or(|h| h.header.seq < armed_at + 2500)
-    {
-        o.for_a_while(Duration::from_millis(5));
-        assert!(Instant::now() < end, "can-io stopped cycling");
-    }
+    o.walk_armed(2500);
     let pid = o.seen.controller_pid.expect("the controller's health");
     if lockstep {
         // A lockstep cycle without its command waits 1 s, so a restart (~1 s) would come
@@ -688,29 +695,7 @@ fn a_stalled_cycle_owner_leaves_the_truth_numbered_by_its_cycles() {
         "record.enabled=false",
     ]);
     let mut o = Observer::open(&run_id);
-    let end = Instant::now() + Duration::from_secs(30);
-    let armed = loop {
-        o.drain();
-        if let Some(h) = o
-            .seen
-            .can_io
-            .iter()
-            .find(|h| is_state(h, ProcessState::Running))
-        {
-            break *h;
-        }
-        assert!(Instant::now() < end, "can-io never armed");
-        std::thread::sleep(Duration::from_millis(1));
-    };
-    while o
-        .seen
-        .can_io
-        .last()
-        .is_none_or(|h| h.header.seq < armed.header.seq + 2000)
-    {
-        o.for_a_while(Duration::from_millis(5));
-        assert!(Instant::now() < end, "can-io stopped cycling");
-    }
+    let armed = o.walk_armed(2000);
     let timeouts_before = o.seen.plant_timeout_steps;
     // SAFETY: kill has no memory-safety preconditions; the pid is can-io's own.
     assert_eq!(unsafe { libc::kill(armed.pid as i32, libc::SIGSTOP) }, 0);
