@@ -134,6 +134,20 @@ impl<T: Sample> Subscriber<T> {
         self._samples.dynamic_config().number_of_publishers()
     }
 
+    /// Calls `each` with the process id of every publisher connected to the topic now (as
+    /// [`Self::publishers`] counts them; a publisher whose process id cannot be read is
+    /// left out). Allocation-free: iceoryx2 walks its shared table in place.
+    pub fn publisher_pids(&self, mut each: impl FnMut(u32)) {
+        self._samples.dynamic_config().list_publishers(|p| {
+            if let Ok(pid) = p.node_id.pid::<ipc::Service>()
+                && let Ok(pid) = u32::try_from(pid.value())
+            {
+                each(pid);
+            }
+            CallbackProgression::Continue
+        });
+    }
+
     /// The oldest sample in the buffer, if any. Never blocks.
     pub fn try_next(&mut self) -> Result<Option<T>, ReceiveError> {
         let sample = match self.subscriber.receive() {

@@ -4,17 +4,18 @@
 //! time nobody waits: a reader that falls behind drops, and counts what it dropped.
 //!
 //! A reader announces itself when it starts ([`AckPublisher::announce`], before the first
-//! cycle), then acknowledges the newest cycle it has taken everything of. The owner learns
-//! the readers from their announcements and acknowledgements. Readers start before the
-//! owner, and a sample published before a subscriber exists never reaches it: a reader
-//! repeats its announcement until its first acknowledgement ([`AckPublisher::remind`]), and
-//! the owner waits, before running on, until it has heard from as many readers as the `ack`
-//! topic has publishers (for one wait time-out; a publisher that never speaks — its process
-//! died before its first word — is not waited for again). A reader that is slow — on
-//! two CPUs the lockstep chain's SCHED_FIFO processes can starve a logger at normal priority
-//! for seconds — is waited for as long as its process lives (up to [`ACK_PATIENCE_NS`]); a
-//! reader whose process is gone (a killed logger) is given up on at once and no longer
-//! awaited, so a dead logger costs one wait, not the run.
+//! cycle), then acknowledges the newest cycle it has taken everything of. Readers start
+//! before the owner, and a sample published before a subscriber exists never reaches it, so
+//! the owner does not learn its readers from what they say: every publisher on `ack` is a
+//! reader from the moment the owner sees it, known by its process id (iceoryx2's publisher
+//! table), having taken nothing yet. A reader that is slow or silent — on two CPUs the
+//! lockstep chain's SCHED_FIFO processes, or a second run's, can starve a logger at normal
+//! priority for seconds before its first word — is waited for as long as its process lives
+//! (up to the gate's patience, [`ACK_PATIENCE_NS`]); a reader whose process is gone (a
+//! killed logger) is given up on at once and no longer awaited, so a dead logger costs one
+//! wait, not the run. (Until 2026-12-24 a reader was known only once it had spoken, and a
+//! silent one was waited for one time-out: a logger starved for 1.4 s at the start of a CI
+//! run lost the first 1 360 cycles of its recording without a gap to show for it.)
 //! Allocation-free after construction (a fixed table of readers).
 
 use stance_ipc::{Ipc, IpcError, Publisher, Subscriber, WaitStrategy};
@@ -121,8 +122,10 @@ pub struct AckGate {
     acks: Subscriber<Ack>,
     readers: [Option<Reader>; MAX_READERS],
     given_up: [Option<u32>; MAX_READERS],
-    /// Publisher count on `ack` up to which silent readers are no longer waited for.
-    settled: usize,
+    /// The publisher count on `ack` when its table was last read (`None`: never).
+    enrolled_at: Option<usize>,
+    /// Longest wait for a living reader, in all (ns).
+    patience_ns: u64,
 }
 
 impl AckGate {
@@ -132,14 +135,54 @@ impl AckGate {
             acks: ipc.subscriber::<Ack>(64, WaitStrategy::Event)?,
             readers: [None; MAX_READERS],
             given_up: [None; MAX_READERS],
-            settled: 0,
+            enrolled_at: None,
+            patience_ns: ACK_PATIENCE_NS,
         })
+    }
+
+    /// The same gate with another patience (ns) in place of [`ACK_PATIENCE_NS`] (tests).
+    pub fn with_patience(mut self, patience_ns: u64) -> Self {
+        self.patience_ns = patience_ns;
+        self
+    }
+
+    /// Adds reader `id` (having taken nothing) unless it is known or was given up on.
+    fn enrol(&mut self, id: u32) {
+        if self.given_up.contains(&Some(id)) || self.readers.iter().flatten().any(|r| r.id == id) {
+            return;
+        }
+        if let Some(slot) = self.readers.iter_mut().find(|r| r.is_none()) {
+            *slot = Some(Reader { id, next: 0 });
+        }
+    }
+
+    /// Every publisher on `ack` is a reader, whether it has spoken or not: its table is read
+    /// again whenever the publisher count changed (a reader started, or dead-node clean-up
+    /// removed one).
+    fn enrol_publishers(&mut self) {
+        let publishers = self.acks.publishers();
+        if self.enrolled_at == Some(publishers) {
+            return;
+        }
+        self.enrolled_at = Some(publishers);
+        let mut pids = [0u32; MAX_READERS];
+        let mut n = 0;
+        self.acks.publisher_pids(|pid| {
+            if n < MAX_READERS {
+                pids[n] = pid;
+                n += 1;
+            }
+        });
+        for &pid in &pids[..n] {
+            self.enrol(pid);
+        }
     }
 
     fn take(&mut self, a: &Ack) {
         if self.given_up.contains(&Some(a.reader)) {
             return;
         }
+        self.enrol(a.reader);
         let next = if a.has_cycle == 1 {
             a.cycle.saturating_add(1)
         } else {
@@ -147,8 +190,6 @@ impl AckGate {
         };
         if let Some(r) = self.readers.iter_mut().flatten().find(|r| r.id == a.reader) {
             r.next = r.next.max(next);
-        } else if let Some(slot) = self.readers.iter_mut().find(|r| r.is_none()) {
-            *slot = Some(Reader { id: a.reader, next });
         }
     }
 
@@ -168,45 +209,25 @@ impl AckGate {
             .map(|r| r.id)
     }
 
-    /// Readers known so far.
+    /// Readers known so far (spoken or not).
     pub fn readers(&self) -> usize {
         self.readers.iter().flatten().count()
     }
 
-    /// Whether `ack` has more publishers than readers heard from (or given up on): a reader
-    /// whose announcement went out before this gate listened.
-    fn silent_readers(&self) -> bool {
-        let publishers = self.acks.publishers();
-        let heard = self.readers() + self.given_up.iter().flatten().count();
-        publishers > self.settled && publishers > heard
-    }
-
-    /// Before cycle `k`: waits until every known reader has acknowledged cycle k − 1 − lag,
-    /// and until every reader on `ack` has said a word. After `timeout_ns` without progress,
-    /// a reader whose process is gone is given up on; one that lives is waited for again, up
-    /// to [`ACK_PATIENCE_NS`] in all; silent publishers are waited for until the first
-    /// time-out (what is left of it after the wait for laggards), then never again.
+    /// Before cycle `k`: waits until every reader — every publisher on `ack` — has
+    /// acknowledged cycle k − 1 − lag. After `timeout_ns` without progress, a reader whose
+    /// process is gone is given up on; one that lives is waited for again, up to the
+    /// patience in all.
     pub fn wait(&mut self, k: u64, timeout_ns: u64) -> AckWait {
         self.drain();
+        self.enrol_publishers();
         let start = MonotonicClock::now();
         let mut deadline = start.saturating_add(timeout_ns);
         loop {
-            let laggard = self.laggard(k);
-            if laggard.is_none() && !self.silent_readers() {
+            let Some(id) = self.laggard(k) else {
                 return AckWait::Ready;
-            }
-            let got = self.acks.wait_next(stance_ipc::Deadline::At(deadline));
-            let Some(id) = laggard else {
-                match got {
-                    Ok(Some(a)) => {
-                        self.take(&a);
-                        self.drain();
-                    }
-                    // Nobody else is coming: run on, and do not wait for these again.
-                    _ => self.settled = self.acks.publishers(),
-                }
-                continue;
             };
+            let got = self.acks.wait_next(stance_ipc::Deadline::At(deadline));
             match got {
                 Ok(Some(a)) => {
                     self.take(&a);
@@ -216,7 +237,7 @@ impl AckGate {
                 // come, and waiting again would spin.
                 Ok(None)
                     if stance_rt::process_alive(id)
-                        && MonotonicClock::now().saturating_sub(start) < ACK_PATIENCE_NS =>
+                        && MonotonicClock::now().saturating_sub(start) < self.patience_ns =>
                 {
                     deadline = MonotonicClock::now().saturating_add(timeout_ns);
                 }

@@ -1,7 +1,9 @@
 //! Lockstep back-pressure between a reader and the cycle owner, over real iceoryx2
 //! services: a reader that announced itself before the owner listened is still waited for
-//! (the walk tests lost 1 700 cycles of a recording to that once), and a publisher on `ack`
-//! that never says a word does not hold the owner up for ever.
+//! (the walk tests lost 1 700 cycles of a recording to that once), so is one that then stays
+//! silent for many time-outs (a logger starved at the start of a CI run lost 1 360 cycles
+//! to that, 2026-12-24), and a publisher on `ack` that never says a word holds the owner up
+//! no longer than the gate's patience.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -56,15 +58,74 @@ fn a_reader_that_announced_before_the_owner_listened_is_waited_for() {
 }
 
 #[test]
-fn a_silent_publisher_on_ack_does_not_hold_the_owner_for_ever() {
+fn a_reader_silent_for_many_time_outs_before_its_first_word_is_waited_for() {
+    let run = RunId::generate("ack-starved");
+    let acked = Arc::new(AtomicBool::new(false));
+    let done = Arc::new(AtomicBool::new(false));
+    let (a, d) = (acked.clone(), done.clone());
+    let (announced_tx, announced) = std::sync::mpsc::channel();
+    let (listening, listening_rx) = std::sync::mpsc::channel();
+    let reader_run = run.clone();
+    let reader_thread = std::thread::spawn(move || {
+        let ipc = Ipc::open(&reader_run, "ack-reader").unwrap();
+        let mut reader = AckPublisher::new(&ipc, Role::Logger).unwrap();
+        // Before the gate exists: this announcement reaches nobody.
+        reader.announce();
+        announced_tx.send(()).unwrap();
+        listening_rx.recv().unwrap();
+        // Starved: not a word for ten of the owner's time-outs, then it has read cycle 100.
+        std::thread::sleep(Duration::from_millis(200));
+        a.store(true, Ordering::SeqCst);
+        reader.ack(100);
+        while !d.load(Ordering::SeqCst) {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    });
+    announced.recv().unwrap();
+    let owner_ipc = Ipc::open(&run, "ack-owner").unwrap();
+    let mut gate = AckGate::new(&owner_ipc).unwrap();
+    listening.send(()).unwrap();
+    // The first ACK_LAG + 1 cycles need nothing of the reader; the next one does.
+    for k in 0..=ACK_LAG {
+        assert_eq!(gate.wait(k, 20_000_000), AckWait::Ready, "cycle {k}");
+    }
+    let r = gate.wait(ACK_LAG + 1, 20_000_000);
+    let waited_for_the_ack = acked.load(Ordering::SeqCst);
+    done.store(true, Ordering::SeqCst);
+    reader_thread.join().unwrap();
+    assert_eq!(r, AckWait::Ready);
+    assert!(
+        waited_for_the_ack,
+        "the owner ran ahead of a silent reader after one time-out"
+    );
+    assert_eq!(gate.readers(), 1);
+}
+
+#[test]
+fn a_silent_publisher_on_ack_holds_the_owner_no_longer_than_its_patience() {
     let run = RunId::generate("ack-silent");
     let ipc = Ipc::open(&run, "ack-silent-reader").unwrap();
     // A reader that opened its publisher and never announces (hung before its first word).
     let _silent = AckPublisher::new(&ipc, Role::Logger).unwrap();
     let owner_ipc = Ipc::open(&run, "ack-owner").unwrap();
-    let mut gate = AckGate::new(&owner_ipc).unwrap();
-    for k in 0..3 {
+    let patience = Duration::from_millis(200);
+    let mut gate = AckGate::new(&owner_ipc)
+        .unwrap()
+        .with_patience(patience.as_nanos() as u64);
+    for k in 0..=ACK_LAG {
         assert_eq!(gate.wait(k, 20_000_000), AckWait::Ready, "cycle {k}");
     }
+    // It is a reader from the start (its process lives: this one), waited for, then given up.
+    assert_eq!(gate.readers(), 1);
+    let t = std::time::Instant::now();
+    assert_eq!(
+        gate.wait(ACK_LAG + 1, 20_000_000),
+        AckWait::GaveUp(std::process::id())
+    );
+    assert!(t.elapsed() >= patience, "given up before its patience");
     assert_eq!(gate.readers(), 0);
+    // Never waited for again, even though its publisher is still there.
+    for k in ACK_LAG + 2..ACK_LAG + 10 {
+        assert_eq!(gate.wait(k, 20_000_000), AckWait::Ready, "cycle {k}");
+    }
 }
