@@ -34,7 +34,7 @@ pub struct ProcessSummary {
     pub cycles: u64,
     /// Rejected inputs.
     pub rejected_inputs: u64,
-    /// Samples lost (sequence gaps).
+    /// Samples lost (sequence gaps, samples before the first, samples its queue refused).
     pub dropped_samples: u64,
     /// Last reported state.
     pub last_state: String,
@@ -139,7 +139,7 @@ impl Summary {
         if let Some(r) = &self.recording {
             match r.bytes {
                 Some(b) => println!(
-                    "  recording:        {} ({:.1} MB, {} sequence gaps) — stance report / stance plot it",
+                    "  recording:        {} ({:.1} MB, {} samples lost) — stance report / stance plot it",
                     r.path,
                     b as f64 / 1e6,
                     r.dropped_samples

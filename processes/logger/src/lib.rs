@@ -25,11 +25,13 @@
 //! # Counting drops
 //!
 //! Per topic: sequence gaps seen by the subscriber (samples overwritten in the full buffer,
-//! or never published upstream — the file cannot tell which) plus samples the full queue
-//! refused. `health` has several publishers whose `seq` is their last cycle, so its gaps say
-//! nothing and are not counted there. A CAN bus `can/<bus>` has a publisher per node, each
-//! numbering its own frames: its gaps are counted per sender (header source and instance). The totals go into the file (metadata record `drops`,
-//! written at the end) and into the logger's `health.dropped_samples`.
+//! or never published upstream — the file cannot tell which), the samples before the first
+//! one taken (every cycle-numbered topic starts at cycle 0, and the logger starts before the
+//! cycle owner), plus samples the full queue refused. `health` has several publishers whose
+//! `seq` is their last cycle, so its gaps say nothing and are not counted there. A CAN bus
+//! `can/<bus>` has a publisher per node, each numbering its own frames: its gaps are counted
+//! per sender (header source and instance). The totals go into the file (metadata record
+//! `drops`, written at the end) and into the logger's `health.dropped_samples`.
 
 pub mod queue;
 pub mod writer;

@@ -29,7 +29,10 @@ fn run(args: &Args) -> anyhow::Result<()> {
         .sim
         .as_ref()
         .is_some_and(|s| s.clock == stance_config::SimClock::Lockstep);
-    let mut taps = Taps::subscribe(&ctx.ipc, DEPTH, ctx.wait_strategy(), &args.can_buses)?;
+    // The launcher starts the logger before every other process: a sample it never took, from
+    // cycle 0 on, is a drop even before its first one (a logger starved at the start).
+    let mut taps = Taps::subscribe(&ctx.ipc, DEPTH, ctx.wait_strategy(), &args.can_buses)?
+        .counting_from_cycle_zero();
     // In lockstep the cycle owner waits for this logger's acknowledgements (complete
     // recordings); in real time they are sent and nobody waits.
     let mut acks = stance_process::AckPublisher::new(&ctx.ipc, Role::Logger)?;

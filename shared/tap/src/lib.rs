@@ -15,6 +15,12 @@
 //! and are not counted. A CAN bus `can/<bus>` has a publisher per node, each numbering its
 //! own frames: its gaps are counted per sender (header source and instance). Every other
 //! topic has one publisher: the subscriber's own count.
+//!
+//! A subscriber counts gaps from the first sample it takes. A reader that started before the
+//! cycle owner (the logger) knows that every cycle-numbered topic starts at cycle 0, so with
+//! [`Taps::counting_from_cycle_zero`] the samples before its first are lost too, and
+//! counted: a reader starved at the start of a run (its buffer overflowed before it took
+//! anything) otherwise loses the run's first seconds with no gap to show for it.
 
 use stance_ipc::{Deadline, Ipc, IpcError, ReceiveError, Subscriber, WaitStrategy};
 use stance_msgs::{
@@ -69,12 +75,15 @@ pub struct TapCounts {
     pub refused: u64,
     /// Sequence gaps (not counted for `health`).
     pub seq_gaps: u64,
+    /// Samples before the first one taken, from cycle 0 (only with
+    /// [`Taps::counting_from_cycle_zero`], and only where gaps are counted by `seq`).
+    pub before_first: u64,
 }
 
 impl TapCounts {
     /// Samples the reader lost: refused or never seen.
     pub fn dropped(&self) -> u64 {
-        self.refused + self.seq_gaps
+        self.refused + self.seq_gaps + self.before_first
     }
 }
 
@@ -86,6 +95,7 @@ trait Tap {
     fn wait(&mut self, index: u16, sink: &mut dyn Sink, ns: u64) -> Result<(), ReceiveError>;
     fn counts(&self) -> TapCounts;
     fn like(&self) -> AnySample;
+    fn count_from_cycle_zero(&mut self);
 }
 
 /// How a topic's sequence gaps are counted.
@@ -107,10 +117,15 @@ struct TapOf<T: Recordable> {
     /// With [`Gaps::PerSender`]: the newest seq of each (source, instance).
     senders: Vec<((u32, u32), u64)>,
     newest: Option<u64>,
+    /// Whether the samples before the first one taken count as lost (from cycle 0).
+    from_cycle_zero: bool,
 }
 
 impl<T: Recordable + Into<AnySample>> TapOf<T> {
     fn offer(&mut self, index: u16, sink: &mut dyn Sink, s: T) {
+        if self.counts.taken == 0 && self.from_cycle_zero && self.gaps == Gaps::Seq {
+            self.counts.before_first = s.header().seq;
+        }
         self.counts.taken += 1;
         self.newest = Some(s.header().seq);
         if self.gaps == Gaps::PerSender {
@@ -160,6 +175,10 @@ impl<T: Recordable + Into<AnySample>> Tap for TapOf<T> {
 
     fn like(&self) -> AnySample {
         T::default().into()
+    }
+
+    fn count_from_cycle_zero(&mut self) {
+        self.from_cycle_zero = true;
     }
 }
 
@@ -258,8 +277,19 @@ impl Taps {
             gaps,
             senders: Vec::new(),
             newest: None,
+            from_cycle_zero: false,
         }));
         Ok(())
+    }
+
+    /// For a reader started before the cycle owner: every topic counted by `seq` starts at
+    /// cycle 0, and the samples before the first one taken count as dropped
+    /// ([`TapCounts::before_first`]).
+    pub fn counting_from_cycle_zero(mut self) -> Self {
+        for tap in &mut self.taps {
+            tap.count_from_cycle_zero();
+        }
+        self
     }
 
     /// Topic names, indexed as [`Sink::offer`]'s `topic`.
@@ -329,5 +359,76 @@ impl Taps {
             let c = tap.counts();
             (t + c.taken, d + c.dropped())
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use stance_ipc::RunId;
+
+    /// Takes everything and remembers the `seq`s of `sensors/raw`.
+    #[derive(Default)]
+    struct Seqs(Vec<u64>);
+
+    impl Sink for Seqs {
+        fn offer(&mut self, _topic: u16, sample: AnySample) -> bool {
+            if let AnySample::SensorsRaw(s) = sample {
+                self.0.push(s.header.seq);
+            }
+            true
+        }
+    }
+
+    /// A reader subscribed 16 deep that takes nothing until the owner has published cycles
+    /// 0–99 (a starved logger), then keeps up with cycles 100–109.
+    fn starved_reader(from_cycle_zero: bool) -> (Seqs, TapCounts) {
+        let run = RunId::generate(if from_cycle_zero { "tap-zero" } else { "tap" });
+        let ipc = Ipc::open(&run, "tap-reader").unwrap();
+        let owner = Ipc::open(&run, "tap-owner").unwrap();
+        let names = [SensorsRaw::TOPIC.to_owned()];
+        let mut taps = Taps::subscribe_to(&ipc, 16, WaitStrategy::Spin, &names).unwrap();
+        if from_cycle_zero {
+            taps = taps.counting_from_cycle_zero();
+        }
+        let mut publisher = owner.publisher::<SensorsRaw>().unwrap();
+        let mut sink = Seqs::default();
+        let mut raw = SensorsRaw::default();
+        for k in 0..110 {
+            raw.header.seq = k;
+            publisher.publish(&raw).unwrap();
+            if k >= 99 {
+                taps.drain(&mut sink).unwrap();
+            }
+        }
+        let counts = taps.counts()[0].1;
+        (sink, counts)
+    }
+
+    #[test]
+    fn a_reader_starved_from_the_start_counts_the_cycles_it_never_saw() {
+        let (sink, c) = starved_reader(true);
+        // The buffer kept the newest 16 of cycles 0–99: 84 were lost before the first taken.
+        assert_eq!(sink.0.first(), Some(&84));
+        assert_eq!(sink.0.last(), Some(&109));
+        assert_eq!(c.taken, 26);
+        assert_eq!(c.before_first, 84);
+        assert_eq!(c.seq_gaps, 0);
+        assert_eq!(c.dropped(), 84);
+        assert_eq!(
+            c.taken + c.dropped(),
+            110,
+            "every cycle is taken or counted"
+        );
+    }
+
+    #[test]
+    fn a_reader_that_may_start_late_counts_from_its_first_sample() {
+        // `stance echo` and the bridge attach to a run at any time: what came before they
+        // started is not theirs to lose.
+        let (sink, c) = starved_reader(false);
+        assert_eq!(sink.0.first(), Some(&84));
+        assert_eq!(c.before_first, 0);
+        assert_eq!(c.dropped(), 0);
     }
 }

@@ -9,6 +9,10 @@
 //!   file, which then opens with a seeking reader (the mcap crate's summary and chunk
 //!   indexes; and the Python `mcap` package's `make_reader` where it is installed), holds
 //!   every cycle up to one second before the kill, and the summary says it ended early.
+//! - The main job in lockstep with the logger stopped (SIGSTOP) for 2.5 s as the cycle owner
+//!   starts, before it has said a word to it: the owner waits, and the recording still holds
+//!   every cycle (a logger starved at the start of a CI run lost its first 1 360 cycles
+//!   silently, 2026-12-24).
 
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -298,6 +302,70 @@ fn a_logger_killed_in_a_real_time_walk_leaves_a_file_every_reader_opens() {
             String::from_utf8_lossy(&out.stderr)
         ),
         Err(e) => eprintln!("no python3 ({e}): checked with the mcap crate only"),
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_logger_starved_as_the_lockstep_owner_starts_still_records_every_cycle() {
+    let _machine = stance_tests::machine::shared();
+    let dir = scratch_dir("logger-starved");
+    let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml");
+    let json = dir.join("starved.json");
+    let mcap = dir.join("starved.mcap");
+    let run_id = format!("lkstarved{}", std::process::id());
+    let child = Command::new(bin("stance"))
+        .args(["run", config, "--run-id", &run_id, "--summary-json"])
+        .arg(&json)
+        .args(["--set", "sim.clock=lockstep", "--set", "sim.stop_after_s=6"])
+        .args(["--set", "bridge.foxglove=off"])
+        .arg("--set")
+        .arg(format!("record.out={:?}", mcap.display().to_string()))
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start stance run");
+    // The launcher starts the logger first and the cycle owner last: stop the logger as soon
+    // as the owner exists, for longer than the owner's 1 s wait time-out.
+    let end = Instant::now() + Duration::from_secs(60);
+    while Instant::now() < end && pid_of("stance-sim-plant", &run_id).is_none() {
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let logger = pid_of("stance-logger", &run_id).expect("the logger runs");
+    // SAFETY: kill(2) on the logger this test's launcher started.
+    assert_eq!(unsafe { libc::kill(logger, libc::SIGSTOP) }, 0);
+    std::thread::sleep(Duration::from_millis(2500));
+    // SAFETY: as above.
+    assert_eq!(unsafe { libc::kill(logger, libc::SIGCONT) }, 0);
+    let out = child.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "stance run failed: {}\n{stdout}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(s["cycles"], 6000, "{stdout}");
+    assert_eq!(s["recording"]["dropped_samples"], 0, "{stdout}");
+    let report_json = dir.join("starved-report.json");
+    let report = Command::new(bin("stance"))
+        .args(["report", mcap.to_str().unwrap(), "--json"])
+        .arg(&report_json)
+        .output()
+        .unwrap();
+    assert!(
+        report.status.success(),
+        "{}",
+        String::from_utf8_lossy(&report.stderr)
+    );
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report_json).unwrap()).unwrap();
+    for topic in ["sensors/raw", "state", "force", "command", "sim/truth"] {
+        assert_eq!(r["messages"][topic], 6000, "{topic}: {}", r["messages"]);
+        assert_eq!(r["dropped"][topic], "0", "{topic}: {}", r["dropped"]);
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
