@@ -68,8 +68,17 @@ pub fn output_path(out: Option<&Path>, run_id: &str, cwd: &Path) -> PathBuf {
 /// Depth of every subscriber buffer (the deepest the transport allows).
 pub const DEPTH: usize = stance_ipc::MAX_BUFFER;
 
-/// Capacity of the reader → writer queue (samples): a few seconds of every topic at 1 kHz.
+/// Capacity of the reader → writer queue in real time (samples): a few seconds of every
+/// topic at 1 kHz, so that a writer held up for a moment drops nothing.
 pub const QUEUE: usize = 32 * 1024;
+
+/// Capacity of the queue in lockstep (samples, about 150 cycles of the main job). There the
+/// reader waits for room and acknowledges only what it queued, so the owner runs at most this
+/// far ahead of what is written, and what is left to write when the run stops is small. With
+/// the real-time queue a writer starved by a second lockstep walk still had seconds of
+/// samples to encode when the launcher's 3 s SIGTERM → SIGKILL ran out: the file was
+/// repaired, its last 1 000 cycles lost (CI, 2026-12-24).
+pub const LOCKSTEP_QUEUE: usize = 1024;
 
 /// Longest wait for the next `sensors/raw` before the other topics are drained anyway (ns).
 pub const DRAIN_EVERY_NS: u64 = 20_000_000;

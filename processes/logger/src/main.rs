@@ -7,7 +7,9 @@ use anyhow::Context;
 use clap::Parser;
 use stance_logger::queue::{Queue, ToWriter};
 use stance_logger::writer::FileWriter;
-use stance_logger::{Args, CHUNK_PERIOD_NS, DEPTH, DRAIN_EVERY_NS, QUEUE, output_path};
+use stance_logger::{
+    Args, CHUNK_PERIOD_NS, DEPTH, DRAIN_EVERY_NS, LOCKSTEP_QUEUE, QUEUE, output_path,
+};
 use stance_msgs::{HealthDetail, Role};
 use stance_process::ProcessContext;
 use stance_rt::MonotonicClock;
@@ -43,7 +45,8 @@ fn run(args: &Args) -> anyhow::Result<()> {
         &run_info(&ctx),
         Duration::from_nanos(CHUNK_PERIOD_NS),
     )?;
-    let (tx, rx) = crossbeam::channel::bounded::<ToWriter>(QUEUE);
+    let (tx, rx) =
+        crossbeam::channel::bounded::<ToWriter>(if lockstep { LOCKSTEP_QUEUE } else { QUEUE });
     let writer = std::thread::Builder::new()
         .name("mcap-writer".into())
         .spawn(move || file.run(&rx))

@@ -9,7 +9,9 @@
 //! and never reads (a stalled viewer). Checked against the run's own MCAP recording: every
 //! topic is advertised with the recording's schema name, encodings and schema text; every
 //! live message decodes, arrives in order, and is byte for byte a message of the recording
-//! with the same log time; the first log time is within a minute of the wall clock.
+//! with the same log time, unless the logger lost that cycle and counted it (the run is in
+//! real time: on a loaded machine the logger drops rather than waits); the first log time is
+//! within a minute of the wall clock.
 
 use std::collections::{BTreeMap, HashMap, HashSet};
 use std::net::TcpStream;
@@ -258,14 +260,40 @@ fn a_websocket_client_gets_every_topic_with_the_recordings_schemas_and_messages(
             .iter()
             .map(|m| (m.log_time, &m.data[..]))
             .collect();
-        let missing = msgs
+        // A live message the recording lacks must be one the logger lost and counted (in
+        // real time on a loaded machine it drops rather than waits): no message of its
+        // publisher and cycle in the file, and no more of them than the file's `drops` record
+        // says for the topic (health's losses are not counted, so none is allowed there).
+        let cycles: HashSet<(u32, u32, u64)> = rec.messages[topic]
+            .iter()
+            .map(|m| {
+                let h = *AnySample::decode(&ch.schema_name, &m.data)
+                    .unwrap()
+                    .header();
+                (h.source, h.instance, h.seq)
+            })
+            .collect();
+        let missing: Vec<_> = msgs
             .iter()
             .filter(|m| !recorded.contains(&(m.log_time, &m.payload[..])))
-            .count();
-        assert_eq!(
-            missing,
-            0,
-            "{topic}: {missing} of {} live messages are not in the recording",
+            .collect();
+        for m in &missing {
+            let h = m.sample.header();
+            assert!(
+                !cycles.contains(&(h.source, h.instance, h.seq)),
+                "{topic}: live message of cycle {} differs from the recording's",
+                h.seq
+            );
+        }
+        let dropped: usize = rec
+            .metadata("drops")
+            .and_then(|d| d.get(topic))
+            .map_or(0, |n| n.parse().unwrap());
+        let allowed = if topic == "health" { 0 } else { dropped };
+        assert!(
+            missing.len() <= allowed,
+            "{topic}: {} of {} live messages are not in the recording, which counts {dropped} lost",
+            missing.len(),
             msgs.len()
         );
     }

@@ -319,6 +319,9 @@ fn a_logger_starved_as_the_lockstep_owner_starts_still_records_every_cycle() {
         .arg(&json)
         .args(["--set", "sim.clock=lockstep", "--set", "sim.stop_after_s=6"])
         .args(["--set", "bridge.foxglove=off"])
+        // As in the lockstep runs above: on a loaded machine no stage gives up waiting.
+        .args(["--set", "controller.force_wait_us=200000"])
+        .args(["--set", "controller.qp.time_limit_us=1000000"])
         .arg("--set")
         .arg(format!("record.out={:?}", mcap.display().to_string()))
         .stdin(Stdio::null())
@@ -350,6 +353,7 @@ fn a_logger_starved_as_the_lockstep_owner_starts_still_records_every_cycle() {
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert_eq!(s["cycles"], 6000, "{stdout}");
     assert_eq!(s["recording"]["dropped_samples"], 0, "{stdout}");
+    assert!(s["recording"]["ended_early"].is_null(), "{stdout}");
     let report_json = dir.join("starved-report.json");
     let report = Command::new(bin("stance"))
         .args(["report", mcap.to_str().unwrap(), "--json"])

@@ -348,18 +348,19 @@ impl Observer {
     /// Waits (30 s at most) until can-io first reports running (armed), then until it has
     /// cycled `cycles` more; returns that first running health sample.
     fn walk_armed(&mut self, cycles: u64) -> Health {
+        self.walk_from("armed", |h| is_state(h, ProcessState::Running), cycles)
+    }
+
+    /// Waits (30 s at most) for can-io's first health sample that is `first` (`what` names
+    /// it for the failure), then until it has cycled `cycles` more; returns that sample.
+    fn walk_from(&mut self, what: &str, first: impl Fn(&Health) -> bool, cycles: u64) -> Health {
         let end = Instant::now() + Duration::from_secs(30);
         let armed = loop {
             self.drain();
-            if let Some(h) = self
-                .seen
-                .can_io
-                .iter()
-                .find(|h| is_state(h, ProcessState::Running))
-            {
+            if let Some(h) = self.seen.can_io.iter().find(|h| first(h)) {
                 break *h;
             }
-            assert!(Instant::now() < end, "can-io never armed");
+            assert!(Instant::now() < end, "can-io never {what}");
             std::thread::sleep(Duration::from_millis(1));
         };
         while self
@@ -669,7 +670,7 @@ fn killing_the_controller_in_lockstep_gives_safe_mode_and_a_restart_rearms_it() 
     assert!(s["safe_entries"].as_u64().unwrap() >= 1, "{s}");
 }
 
-/// can-io (the cycle owner) stalled for 8 ms mid-walk (SIGSTOP): the emulated drives step on
+/// can-io (the cycle owner) stalled for 8 ms mid-run (SIGSTOP): the emulated drives step on
 /// their 2 ms time-out meanwhile, and afterwards the truth of cycle k is still the step of
 /// cycle k: fusion's knee of cycle k and the true knee of cycle k agree to the encoder's
 /// resolution (median 0.0001–0.0002 rad in 4 runs, 0.0012–0.0015 against the next cycle's).
@@ -695,7 +696,10 @@ fn a_stalled_cycle_owner_leaves_the_truth_numbered_by_its_cycles() {
         "record.enabled=false",
     ]);
     let mut o = Observer::open(&run_id);
-    let armed = o.walk_armed(2000);
+    // Armed or not: a debug build on a slow host has can-io's replies come a cycle late now
+    // and then, which reads as duplicates and safe mode (2026-12-24: armed for 2 cycles of
+    // 7 s, with ppoll overshooting 12 µs p50, 306 µs p99), and the numbering is the same.
+    let armed = o.walk_from("cycled", |h| h.header.seq > 0, 2000);
     let timeouts_before = o.seen.plant_timeout_steps;
     // SAFETY: kill has no memory-safety preconditions; the pid is can-io's own.
     assert_eq!(unsafe { libc::kill(armed.pid as i32, libc::SIGSTOP) }, 0);

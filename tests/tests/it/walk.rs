@@ -129,6 +129,10 @@ fn check_terrain(dir: &Path, terrain: &str, seeds: &str) {
         // The recording holds every sample, and its report is the live summary.
         let rec = &run["recording"];
         assert_eq!(rec["dropped_samples"], 0, "{name}: recording gaps {rec}");
+        assert!(
+            rec["ended_early"].is_null(),
+            "{name}: the recording ended early {rec}"
+        );
         let mcap = rec["path"].as_str().unwrap();
         let out_json = dir.join(format!("{terrain}-report.json"));
         let out = Command::new(bin("stance"))
