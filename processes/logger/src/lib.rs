@@ -77,7 +77,8 @@ pub const QUEUE: usize = 32 * 1024;
 /// far ahead of what is written, and what is left to write when the run stops is small. With
 /// the real-time queue a writer starved by a second lockstep walk still had seconds of
 /// samples to encode when the launcher's 3 s SIGTERM → SIGKILL ran out: the file was
-/// repaired, its last 1 000 cycles lost (CI, 2026-12-24).
+/// repaired, its last 1 000–1 400 cycles lost (2026-12-24, the test suite beside a second
+/// walk).
 pub const LOCKSTEP_QUEUE: usize = 1024;
 
 /// Longest wait for the next `sensors/raw` before the other topics are drained anyway (ns).

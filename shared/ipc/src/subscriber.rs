@@ -136,7 +136,7 @@ impl<T: Sample> Subscriber<T> {
 
     /// Calls `each` with the process id of every publisher connected to the topic now (as
     /// [`Self::publishers`] counts them; a publisher whose process id cannot be read is
-    /// left out). Allocation-free: iceoryx2 walks its shared table in place.
+    /// left out). Allocates (iceoryx2 copies its table's state): not for a real-time loop.
     pub fn publisher_pids(&self, mut each: impl FnMut(u32)) {
         self._samples.dynamic_config().list_publishers(|p| {
             if let Ok(pid) = p.node_id.pid::<ipc::Service>()

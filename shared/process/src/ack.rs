@@ -6,17 +6,19 @@
 //! A reader announces itself when it starts ([`AckPublisher::announce`], before the first
 //! cycle), then acknowledges the newest cycle it has taken everything of. Readers start
 //! before the owner, and a sample published before a subscriber exists never reaches it, so
-//! the owner does not learn its readers from what they say: every publisher on `ack` is a
-//! reader from the moment the owner sees it, known by its process id (iceoryx2's publisher
-//! table), having taken nothing yet. A reader that is slow or silent — on two CPUs the
+//! the owner does not learn its readers from what they say alone: every publisher on `ack`
+//! when the owner's gate opens is a reader, known by its process id (iceoryx2's publisher
+//! table), having taken nothing yet; a reader that starts later is known by its
+//! announcement. A reader that is slow or silent — on two CPUs the
 //! lockstep chain's SCHED_FIFO processes, or a second run's, can starve a logger at normal
 //! priority for seconds before its first word — is waited for as long as its process lives
 //! (up to the gate's patience, [`ACK_PATIENCE_NS`]); a reader whose process is gone (a
 //! killed logger) is given up on at once and no longer awaited, so a dead logger costs one
 //! wait, not the run. (Until 2026-12-24 a reader was known only once it had spoken, and a
-//! silent one was waited for one time-out: a logger starved for 1.4 s at the start of a CI
-//! run lost the first 1 360 cycles of its recording without a gap to show for it.)
-//! Allocation-free after construction (a fixed table of readers).
+//! silent one was waited for one time-out: a logger SIGSTOPped for 2.5 s as the owner
+//! started lost the first 2 000 cycles of its recording, with no gap to show for it.)
+//! Allocation-free after construction (a fixed table of readers; the publisher table, whose
+//! reading allocates, is read once in [`AckGate::new`]).
 
 use stance_ipc::{Ipc, IpcError, Publisher, Subscriber, WaitStrategy};
 use stance_msgs::{Ack, Header, Role};
@@ -80,9 +82,10 @@ impl AckPublisher {
     }
 
     /// Says that every sample up to and including cycle `cycle` has been taken (only when it
-    /// advanced).
+    /// changed: a cycle owner that restarts counts from 0 again, and its new gate must hear
+    /// the readers from there, not once they pass the old owner's last cycle).
     pub fn ack(&mut self, cycle: u64) {
-        if self.sample.has_cycle == 1 && cycle <= self.sample.cycle {
+        if self.sample.has_cycle == 1 && cycle == self.sample.cycle {
             return;
         }
         self.sample.has_cycle = 1;
@@ -122,22 +125,35 @@ pub struct AckGate {
     acks: Subscriber<Ack>,
     readers: [Option<Reader>; MAX_READERS],
     given_up: [Option<u32>; MAX_READERS],
-    /// The publisher count on `ack` when its table was last read (`None`: never).
-    enrolled_at: Option<usize>,
     /// Longest wait for a living reader, in all (ns).
     patience_ns: u64,
 }
 
 impl AckGate {
-    /// Subscribes to `ack` (deep enough for every reader's acknowledgements of a few cycles).
+    /// Subscribes to `ack` (deep enough for every reader's acknowledgements of a few cycles)
+    /// and takes every publisher on it for a reader: the readers start before the owner, so
+    /// they are all there now, and one that starts later announces itself to a gate that
+    /// already listens. Reading iceoryx2's publisher table allocates, so it is read here,
+    /// before the loop, and never again.
     pub fn new(ipc: &Ipc) -> Result<Self, IpcError> {
-        Ok(Self {
+        let mut gate = Self {
             acks: ipc.subscriber::<Ack>(64, WaitStrategy::Event)?,
             readers: [None; MAX_READERS],
             given_up: [None; MAX_READERS],
-            enrolled_at: None,
             patience_ns: ACK_PATIENCE_NS,
-        })
+        };
+        let mut pids = [0u32; MAX_READERS];
+        let mut n = 0;
+        gate.acks.publisher_pids(|pid| {
+            if n < MAX_READERS {
+                pids[n] = pid;
+                n += 1;
+            }
+        });
+        for &pid in &pids[..n] {
+            gate.enrol(pid);
+        }
+        Ok(gate)
     }
 
     /// The same gate with another patience (ns) in place of [`ACK_PATIENCE_NS`] (tests).
@@ -153,28 +169,6 @@ impl AckGate {
         }
         if let Some(slot) = self.readers.iter_mut().find(|r| r.is_none()) {
             *slot = Some(Reader { id, next: 0 });
-        }
-    }
-
-    /// Every publisher on `ack` is a reader, whether it has spoken or not: its table is read
-    /// again whenever the publisher count changed (a reader started, or dead-node clean-up
-    /// removed one).
-    fn enrol_publishers(&mut self) {
-        let publishers = self.acks.publishers();
-        if self.enrolled_at == Some(publishers) {
-            return;
-        }
-        self.enrolled_at = Some(publishers);
-        let mut pids = [0u32; MAX_READERS];
-        let mut n = 0;
-        self.acks.publisher_pids(|pid| {
-            if n < MAX_READERS {
-                pids[n] = pid;
-                n += 1;
-            }
-        });
-        for &pid in &pids[..n] {
-            self.enrol(pid);
         }
     }
 
@@ -220,7 +214,6 @@ impl AckGate {
     /// patience in all.
     pub fn wait(&mut self, k: u64, timeout_ns: u64) -> AckWait {
         self.drain();
-        self.enrol_publishers();
         let start = MonotonicClock::now();
         let mut deadline = start.saturating_add(timeout_ns);
         loop {

@@ -129,3 +129,26 @@ fn a_silent_publisher_on_ack_holds_the_owner_no_longer_than_its_patience() {
         assert_eq!(gate.wait(k, 20_000_000), AckWait::Ready, "cycle {k}");
     }
 }
+
+#[test]
+fn a_restarted_owner_hears_its_readers_from_cycle_zero() {
+    let run = RunId::generate("ack-restart");
+    let ipc = Ipc::open(&run, "ack-reader").unwrap();
+    let mut reader = AckPublisher::new(&ipc, Role::Logger).unwrap();
+    reader.announce();
+    {
+        let owner = Ipc::open(&run, "ack-owner").unwrap();
+        let mut gate = AckGate::new(&owner).unwrap();
+        reader.ack(500);
+        assert_eq!(gate.wait(500, 20_000_000), AckWait::Ready);
+    }
+    // The owner restarts and counts from 0 again; the reader has read its cycle 10.
+    let owner = Ipc::open(&run, "ack-owner-restarted").unwrap();
+    let mut gate = AckGate::new(&owner).unwrap().with_patience(200_000_000);
+    reader.ack(10);
+    assert_eq!(
+        gate.wait(10 + ACK_LAG + 1, 20_000_000),
+        AckWait::Ready,
+        "the reader's acknowledgement of an earlier cycle than before was never sent"
+    );
+}
