@@ -345,12 +345,6 @@ impl Observer {
         }
     }
 
-    /// Waits (30 s at most) until can-io first reports running (armed), then until it has
-    /// cycled `cycles` more; returns that first running health sample.
-    fn walk_armed(&mut self, cycles: u64) -> Health {
-        self.walk_from("armed", |h| is_state(h, ProcessState::Running), cycles)
-    }
-
     /// Waits (30 s at most) for can-io's first health sample that is `first` (`what` names
     /// it for the failure), then until it has cycled `cycles` more; returns that sample.
     fn walk_from(&mut self, what: &str, first: impl Fn(&Health) -> bool, cycles: u64) -> Health {
@@ -373,6 +367,40 @@ impl Observer {
             assert!(Instant::now() < end, "can-io stopped cycling");
         }
         armed
+    }
+
+    /// Waits until can-io first reports running (armed), then until it has cycled `cycles`
+    /// more; returns that first running health sample, or `None` if that did not happen
+    /// within `within` (the run ended first).
+    fn try_walk_armed(&mut self, cycles: u64, within: Duration) -> Option<Health> {
+        let end = Instant::now() + within;
+        let armed = loop {
+            self.drain();
+            if let Some(h) = self
+                .seen
+                .can_io
+                .iter()
+                .find(|h| is_state(h, ProcessState::Running))
+            {
+                break *h;
+            }
+            if Instant::now() >= end {
+                return None;
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        };
+        while self
+            .seen
+            .can_io
+            .last()
+            .is_none_or(|h| h.header.seq < armed.header.seq + cycles)
+        {
+            self.for_a_while(Duration::from_millis(5));
+            if Instant::now() >= end {
+                return None;
+            }
+        }
+        Some(armed)
     }
 
     fn for_a_while(&mut self, d: Duration) {
@@ -404,35 +432,64 @@ fn kill_the_controller(lockstep: bool) -> Option<serde_json::Value> {
     });
     // The shipped file as it is: its controller restarts on failure (at most 3 times).
     let cfg = variant(&dir, |t| t);
-    let run_id = format!("simcankill{}{}", std::process::id(), u8::from(lockstep));
     let json = dir.join("summary.json");
-    let mut args = vec![
-        "run",
-        cfg.to_str().unwrap(),
-        "--run-id",
-        &run_id,
-        "--duration",
-        if lockstep { "30" } else { "9" },
-        "--set",
-        "record.enabled=false",
-        "--summary-json",
-        json.to_str().unwrap(),
-    ];
-    if lockstep {
-        // A cycle without its command waits up to the lockstep time-out (1 s), never a
-        // deadline: M + 1 of them take ~4 s.
-        args.extend([
+    // In real time the walk must first be armed for 2.5 s. A debug build on a slow host has
+    // drive replies come a cycle late now and then, which can-io rightly rejects as
+    // duplicates and answers with safe mode (2026-12-24: never armed for 2.5 s in one of
+    // five suite runs, with ppoll overshooting 14 µs p50, 315 µs p99): such a run tests
+    // nothing here and is run again, at most three times, each attempt reported.
+    let attempts = if lockstep { 1 } else { 3 };
+    let mut armed_run = None;
+    for attempt in 1..=attempts {
+        let run_id = format!(
+            "simcankill{}{}{attempt}",
+            std::process::id(),
+            u8::from(lockstep)
+        );
+        let mut args = vec![
+            "run",
+            cfg.to_str().unwrap(),
+            "--run-id",
+            &run_id,
+            "--duration",
+            if lockstep { "30" } else { "9" },
             "--set",
-            "sim.clock=lockstep",
-            "--set",
-            "controller.force_wait_us=200000",
-        ]);
-        args.extend(["--set", "controller.qp.time_limit_us=1000000"]);
+            "record.enabled=false",
+            "--summary-json",
+            json.to_str().unwrap(),
+        ];
+        if lockstep {
+            // A cycle without its command waits up to the lockstep time-out (1 s), never a
+            // deadline: M + 1 of them take ~4 s.
+            args.extend([
+                "--set",
+                "sim.clock=lockstep",
+                "--set",
+                "controller.force_wait_us=200000",
+            ]);
+            args.extend(["--set", "controller.qp.time_limit_us=1000000"]);
+        }
+        let child = stance(&args);
+        let mut o = Observer::open(&run_id);
+        // Walk until can-io is running (armed) for 2.5 s: mid-stride of the third stride.
+        let within = Duration::from_secs(if lockstep { 30 } else { 12 });
+        if o.try_walk_armed(2500, within).is_some() {
+            armed_run = Some((child, o));
+            break;
+        }
+        let (code, _, stderr) = finish(child);
+        let states: Vec<&str> = stderr
+            .lines()
+            .filter(|l| l.contains("can-io: cycle"))
+            .take(6)
+            .collect();
+        eprintln!(
+            "attempt {attempt}: can-io not armed for 2.5 s in the run (exit {code}); its first reports:\n  {}",
+            states.join("\n  ")
+        );
     }
-    let child = stance(&args);
-    let mut o = Observer::open(&run_id);
-    // Walk until can-io is running (armed) for 2.5 s: mid-stride of the third stride.
-    o.walk_armed(2500);
+    let (child, mut o) =
+        armed_run.unwrap_or_else(|| panic!("can-io never armed for 2.5 s in {attempts} runs"));
     let pid = o.seen.controller_pid.expect("the controller's health");
     if lockstep {
         // A lockstep cycle without its command waits 1 s, so a restart (~1 s) would come
