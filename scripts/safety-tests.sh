@@ -19,7 +19,7 @@ mkdir -p target/safety-tests
 # The filters select by module path in the one test binary; a filter that matched nothing
 # would pass silently, so every run must show this many passed tests: sim_can 5, faults 1,
 # logger_kill 2.
-expected=8
+expected=9   # 5 sim_can, 1 faults, 3 logger_kill
 for i in $(seq 1 "$n"); do
   log=target/safety-tests/run-$i.log
   start=$(date +%s)
