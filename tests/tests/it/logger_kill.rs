@@ -51,33 +51,68 @@ struct Ran {
     killed_at_ns: Option<u64>,
 }
 
-fn run(dir: &std::path::Path, name: &str, kill_logger: bool, lockstep: bool) -> Ran {
+/// A started `stance run` of the shipped `config/sim.toml`.
+struct Started {
+    child: std::process::Child,
+    run_id: String,
+    json: std::path::PathBuf,
+    mcap: std::path::PathBuf,
+}
+
+/// Starts run `name` under `dir`, recording into `<name>.mcap` and summing up into
+/// `<name>.json`: in lockstep for `lockstep_s` simulated seconds (with waits no loaded
+/// machine outlasts), else 6 s in real time; `extra` are further `--set`s.
+fn start(dir: &std::path::Path, name: &str, lockstep_s: Option<u32>, extra: &[&str]) -> Started {
     let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml");
     let json = dir.join(format!("{name}.json"));
     let mcap = dir.join(format!("{name}.mcap"));
     let run_id = format!("lk{name}{}", std::process::id());
-    let sets = if lockstep {
-        vec![
+    let mut sets = match lockstep_s {
+        Some(s) => vec![
             "sim.clock=lockstep".to_string(),
-            format!("sim.stop_after_s={SIMULATED_S}"),
+            format!("sim.stop_after_s={s}"),
             "controller.force_wait_us=200000".into(),
             "controller.qp.time_limit_us=1000000".into(),
-            format!("record.out={:?}", mcap.display().to_string()),
-        ]
-    } else {
-        vec![
-            "sim.stop_after_s=6".to_string(),
-            format!("record.out={:?}", mcap.display().to_string()),
-        ]
+        ],
+        None => vec!["sim.stop_after_s=6".to_string()],
     };
-    let mut cmd = Command::new(bin("stance"));
-    cmd.args(["run", config, "--run-id", &run_id, "--summary-json"])
+    sets.push(format!("record.out={:?}", mcap.display().to_string()));
+    sets.extend(extra.iter().map(|s| s.to_string()));
+    let child = Command::new(bin("stance"))
+        .args(["run", config, "--run-id", &run_id, "--summary-json"])
         .arg(&json)
         .args(sets.iter().flat_map(|s| ["--set", s.as_str()]))
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
-        .stderr(Stdio::piped());
-    let child = cmd.spawn().expect("start stance run");
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start stance run");
+    Started {
+        child,
+        run_id,
+        json,
+        mcap,
+    }
+}
+
+/// Waits for a started run, which must succeed: its summary and its standard output.
+fn finished(run: Started, name: &str) -> (serde_json::Value, String) {
+    let out = run.child.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "{name}: stance run failed: {}\n{stdout}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s = serde_json::from_str(&std::fs::read_to_string(&run.json).unwrap()).unwrap();
+    (s, stdout)
+}
+
+fn run(dir: &std::path::Path, name: &str, kill_logger: bool, lockstep: bool) -> Ran {
+    let started = start(dir, name, lockstep.then_some(SIMULATED_S), &[]);
+    let run_id = started.run_id.clone();
+    let mcap = started.mcap.clone();
     let mut killed = false;
     let mut killed_at_ns = None;
     if kill_logger {
@@ -105,16 +140,7 @@ fn run(dir: &std::path::Path, name: &str, kill_logger: bool, lockstep: bool) -> 
             "{name}: the run ended before the kill: make SIMULATED_S longer"
         );
     }
-    let out = child.wait_with_output().unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{name}: stance run failed: {}\n{stdout}\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let (s, stdout) = finished(started, name);
     if kill_logger {
         assert!(
             killed,
@@ -310,25 +336,8 @@ fn a_logger_killed_in_a_real_time_walk_leaves_a_file_every_reader_opens() {
 fn a_logger_starved_as_the_lockstep_owner_starts_still_records_every_cycle() {
     let _machine = stance_tests::machine::shared();
     let dir = scratch_dir("logger-starved");
-    let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml");
-    let json = dir.join("starved.json");
-    let mcap = dir.join("starved.mcap");
-    let run_id = format!("lkstarved{}", std::process::id());
-    let child = Command::new(bin("stance"))
-        .args(["run", config, "--run-id", &run_id, "--summary-json"])
-        .arg(&json)
-        .args(["--set", "sim.clock=lockstep", "--set", "sim.stop_after_s=6"])
-        .args(["--set", "bridge.foxglove=off"])
-        // As in the lockstep runs above: on a loaded machine no stage gives up waiting.
-        .args(["--set", "controller.force_wait_us=200000"])
-        .args(["--set", "controller.qp.time_limit_us=1000000"])
-        .arg("--set")
-        .arg(format!("record.out={:?}", mcap.display().to_string()))
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start stance run");
+    let started = start(&dir, "starved", Some(6), &["bridge.foxglove=off"]);
+    let (run_id, mcap) = (started.run_id.clone(), started.mcap.clone());
     // The launcher starts the logger first and the cycle owner last: stop the logger as soon
     // as the owner exists, for longer than the owner's 1 s wait time-out.
     let end = Instant::now() + Duration::from_secs(60);
@@ -341,16 +350,7 @@ fn a_logger_starved_as_the_lockstep_owner_starts_still_records_every_cycle() {
     std::thread::sleep(Duration::from_millis(2500));
     // SAFETY: as above.
     assert_eq!(unsafe { libc::kill(logger, libc::SIGCONT) }, 0);
-    let out = child.wait_with_output().unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "stance run failed: {}\n{stdout}\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let (s, stdout) = finished(started, "starved");
     assert_eq!(s["cycles"], 6000, "{stdout}");
     assert_eq!(s["recording"]["dropped_samples"], 0, "{stdout}");
     assert!(s["recording"]["ended_early"].is_null(), "{stdout}");

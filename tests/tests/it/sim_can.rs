@@ -345,43 +345,19 @@ impl Observer {
         }
     }
 
-    /// Waits (30 s at most) for can-io's first health sample that is `first` (`what` names
-    /// it for the failure), then until it has cycled `cycles` more; returns that sample.
-    fn walk_from(&mut self, what: &str, first: impl Fn(&Health) -> bool, cycles: u64) -> Health {
-        let end = Instant::now() + Duration::from_secs(30);
-        let armed = loop {
-            self.drain();
-            if let Some(h) = self.seen.can_io.iter().find(|h| first(h)) {
-                break *h;
-            }
-            assert!(Instant::now() < end, "can-io never {what}");
-            std::thread::sleep(Duration::from_millis(1));
-        };
-        while self
-            .seen
-            .can_io
-            .last()
-            .is_none_or(|h| h.header.seq < armed.header.seq + cycles)
-        {
-            self.for_a_while(Duration::from_millis(5));
-            assert!(Instant::now() < end, "can-io stopped cycling");
-        }
-        armed
-    }
-
-    /// Waits until can-io first reports running (armed), then until it has cycled `cycles`
-    /// more; returns that first running health sample, or `None` if that did not happen
-    /// within `within` (the run ended first).
-    fn try_walk_armed(&mut self, cycles: u64, within: Duration) -> Option<Health> {
+    /// Waits for can-io's first health sample that is `first`, then until it has cycled
+    /// `cycles` more; returns that sample, or `None` if that did not happen within `within`
+    /// (the run ended first).
+    fn try_walk_from(
+        &mut self,
+        first: impl Fn(&Health) -> bool,
+        cycles: u64,
+        within: Duration,
+    ) -> Option<Health> {
         let end = Instant::now() + within;
         let armed = loop {
             self.drain();
-            if let Some(h) = self
-                .seen
-                .can_io
-                .iter()
-                .find(|h| is_state(h, ProcessState::Running))
-            {
+            if let Some(h) = self.seen.can_io.iter().find(|h| first(h)) {
                 break *h;
             }
             if Instant::now() >= end {
@@ -473,7 +449,9 @@ fn kill_the_controller(lockstep: bool) -> Option<serde_json::Value> {
         let mut o = Observer::open(&run_id);
         // Walk until can-io is running (armed) for 2.5 s: mid-stride of the third stride.
         let within = Duration::from_secs(if lockstep { 30 } else { 12 });
-        if o.try_walk_armed(2500, within).is_some() {
+        if o.try_walk_from(|h| is_state(h, ProcessState::Running), 2500, within)
+            .is_some()
+        {
             armed_run = Some((child, o));
             break;
         }
@@ -756,7 +734,9 @@ fn a_stalled_cycle_owner_leaves_the_truth_numbered_by_its_cycles() {
     // Armed or not: a debug build on a slow host has can-io's replies come a cycle late now
     // and then, which reads as duplicates and safe mode (2026-12-24: armed for 2 cycles of
     // 7 s, with ppoll overshooting 12 µs p50, 306 µs p99), and the numbering is the same.
-    let armed = o.walk_from("cycled", |h| h.header.seq > 0, 2000);
+    let armed = o
+        .try_walk_from(|h| h.header.seq > 0, 2000, Duration::from_secs(30))
+        .expect("can-io did not cycle 2000 cycles within 30 s");
     let timeouts_before = o.seen.plant_timeout_steps;
     // SAFETY: kill has no memory-safety preconditions; the pid is can-io's own.
     assert_eq!(unsafe { libc::kill(armed.pid as i32, libc::SIGSTOP) }, 0);

@@ -13,27 +13,45 @@ use stance_ipc::{Ipc, RunId};
 use stance_msgs::Role;
 use stance_process::{ACK_LAG, AckGate, AckPublisher, AckWait};
 
-#[test]
-fn a_reader_that_announced_before_the_owner_listened_is_waited_for() {
-    let run = RunId::generate("ack-early");
+/// A reader in a thread of its own that announced itself before the owner's gate existed.
+struct LateReader {
+    acked: Arc<AtomicBool>,
+    done: Arc<AtomicBool>,
+    thread: std::thread::JoinHandle<()>,
+}
+
+impl LateReader {
+    /// Whether it had acknowledged when this was called; then it stops.
+    fn stop(self) -> bool {
+        let acked = self.acked.load(Ordering::SeqCst);
+        self.done.store(true, Ordering::SeqCst);
+        self.thread.join().unwrap();
+        acked
+    }
+}
+
+/// A reader that announces itself (to nobody), then the owner's gate; once the gate listens
+/// the reader spends a while in `until_ack` and then has read cycle 100. Returns the owner's
+/// node (which outlives the gate), the gate and the reader.
+fn gate_after_a_late_reader(
+    label: &str,
+    until_ack: fn(&mut AckPublisher),
+) -> (Ipc, AckGate, LateReader) {
+    let run = RunId::generate(label);
     let acked = Arc::new(AtomicBool::new(false));
     let done = Arc::new(AtomicBool::new(false));
     let (a, d) = (acked.clone(), done.clone());
     let (announced_tx, announced) = std::sync::mpsc::channel();
     let (listening, listening_rx) = std::sync::mpsc::channel();
     let reader_run = run.clone();
-    let reader_thread = std::thread::spawn(move || {
+    let thread = std::thread::spawn(move || {
         let ipc = Ipc::open(&reader_run, "ack-reader").unwrap();
         let mut reader = AckPublisher::new(&ipc, Role::Logger).unwrap();
         // Before the gate exists: this announcement reaches nobody.
         reader.announce();
         announced_tx.send(()).unwrap();
         listening_rx.recv().unwrap();
-        // A slow reader: it reminds the owner it exists for a while, then has read cycle 100.
-        for _ in 0..200 {
-            reader.remind();
-            std::thread::sleep(Duration::from_millis(1));
-        }
+        until_ack(&mut reader);
         a.store(true, Ordering::SeqCst);
         reader.ack(100);
         while !d.load(Ordering::SeqCst) {
@@ -42,13 +60,28 @@ fn a_reader_that_announced_before_the_owner_listened_is_waited_for() {
     });
     announced.recv().unwrap();
     let owner_ipc = Ipc::open(&run, "ack-owner").unwrap();
-    let mut gate = AckGate::new(&owner_ipc).unwrap();
+    let gate = AckGate::new(&owner_ipc).unwrap();
     listening.send(()).unwrap();
+    let reader = LateReader {
+        acked,
+        done,
+        thread,
+    };
+    (owner_ipc, gate, reader)
+}
+
+#[test]
+fn a_reader_that_announced_before_the_owner_listened_is_waited_for() {
+    // A slow reader: it reminds the owner it exists for a while, then has read cycle 100.
+    let (_owner, mut gate, reader) = gate_after_a_late_reader("ack-early", |reader| {
+        for _ in 0..200 {
+            reader.remind();
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    });
     // Cycle k may run only once the reader has everything up to k − 1 − ACK_LAG.
     let r = gate.wait(ACK_LAG + 8, 5_000_000_000);
-    let waited_for_the_ack = acked.load(Ordering::SeqCst);
-    done.store(true, Ordering::SeqCst);
-    reader_thread.join().unwrap();
+    let waited_for_the_ack = reader.stop();
     assert_eq!(r, AckWait::Ready);
     assert!(
         waited_for_the_ack,
@@ -59,40 +92,16 @@ fn a_reader_that_announced_before_the_owner_listened_is_waited_for() {
 
 #[test]
 fn a_reader_silent_for_many_time_outs_before_its_first_word_is_waited_for() {
-    let run = RunId::generate("ack-starved");
-    let acked = Arc::new(AtomicBool::new(false));
-    let done = Arc::new(AtomicBool::new(false));
-    let (a, d) = (acked.clone(), done.clone());
-    let (announced_tx, announced) = std::sync::mpsc::channel();
-    let (listening, listening_rx) = std::sync::mpsc::channel();
-    let reader_run = run.clone();
-    let reader_thread = std::thread::spawn(move || {
-        let ipc = Ipc::open(&reader_run, "ack-reader").unwrap();
-        let mut reader = AckPublisher::new(&ipc, Role::Logger).unwrap();
-        // Before the gate exists: this announcement reaches nobody.
-        reader.announce();
-        announced_tx.send(()).unwrap();
-        listening_rx.recv().unwrap();
-        // Starved: not a word for ten of the owner's time-outs, then it has read cycle 100.
-        std::thread::sleep(Duration::from_millis(200));
-        a.store(true, Ordering::SeqCst);
-        reader.ack(100);
-        while !d.load(Ordering::SeqCst) {
-            std::thread::sleep(Duration::from_millis(1));
-        }
+    // Starved: not a word for ten of the owner's time-outs, then it has read cycle 100.
+    let (_owner, mut gate, reader) = gate_after_a_late_reader("ack-starved", |_| {
+        std::thread::sleep(Duration::from_millis(200))
     });
-    announced.recv().unwrap();
-    let owner_ipc = Ipc::open(&run, "ack-owner").unwrap();
-    let mut gate = AckGate::new(&owner_ipc).unwrap();
-    listening.send(()).unwrap();
     // The first ACK_LAG + 1 cycles need nothing of the reader; the next one does.
     for k in 0..=ACK_LAG {
         assert_eq!(gate.wait(k, 20_000_000), AckWait::Ready, "cycle {k}");
     }
     let r = gate.wait(ACK_LAG + 1, 20_000_000);
-    let waited_for_the_ack = acked.load(Ordering::SeqCst);
-    done.store(true, Ordering::SeqCst);
-    reader_thread.join().unwrap();
+    let waited_for_the_ack = reader.stop();
     assert_eq!(r, AckWait::Ready);
     assert!(
         waited_for_the_ack,
