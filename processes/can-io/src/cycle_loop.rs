@@ -113,10 +113,12 @@ pub fn run<B: Bus>(
             if !pacing.lockstep {
                 periodic.wait_next();
             }
-            if let Some(gate) = acks.as_mut()
-                && let stance_process::AckWait::GaveUp(_) = gate.wait(k, pacing.command_wait_ns)
-            {
-                readers_given_up += 1;
+            if let Some(gate) = acks.as_mut() {
+                match gate.wait_unless(k, pacing.command_wait_ns, || ctx.term.is_raised()) {
+                    stance_process::AckWait::Ready => {}
+                    stance_process::AckWait::GaveUp(_) => readers_given_up += 1,
+                    stance_process::AckWait::Stopped => break,
+                }
             }
             let t_k = MonotonicClock::now();
             let mut raw = *cycle.sense(k, t_k, t_k + pacing.reply_wait_ns());

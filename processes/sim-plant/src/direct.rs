@@ -72,10 +72,12 @@ pub fn run(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> anyho
             break;
         }
         let k = plant.cycle();
-        if let Some(gate) = acks.as_mut()
-            && let stance_process::AckWait::GaveUp(_) = gate.wait(k, LOCKSTEP_TIMEOUT_NS)
-        {
-            readers_given_up += 1;
+        if let Some(gate) = acks.as_mut() {
+            match gate.wait_unless(k, LOCKSTEP_TIMEOUT_NS, || ctx.term.is_raised()) {
+                stance_process::AckWait::Ready => {}
+                stance_process::AckWait::GaveUp(_) => readers_given_up += 1,
+                stance_process::AckWait::Stopped => break,
+            }
         }
         if !pacing.lockstep {
             periodic.wait_next();

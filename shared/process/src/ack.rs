@@ -117,6 +117,9 @@ pub enum AckWait {
     Ready,
     /// A reader did not acknowledge in time and is no longer awaited (its process id).
     GaveUp(u32),
+    /// The owner was told to stop while it waited ([`AckGate::wait_unless`]): it ends the
+    /// run there, and the reader it waited for is still a reader.
+    Stopped,
 }
 
 /// The lockstep cycle owner's side.
@@ -213,6 +216,14 @@ impl AckGate {
     /// process is gone is given up on; one that lives is waited for again, up to the
     /// patience in all.
     pub fn wait(&mut self, k: u64, timeout_ns: u64) -> AckWait {
+        self.wait_unless(k, timeout_ns, || false)
+    }
+
+    /// [`Self::wait`], which also ends, with [`AckWait::Stopped`], at the first time-out
+    /// after `stop()` turns true. An owner told to stop (SIGTERM) while a living reader lags
+    /// used to keep waiting for it, up to the patience, and was killed by the launcher 3 s
+    /// later: can-io then sent no shutdown frames.
+    pub fn wait_unless(&mut self, k: u64, timeout_ns: u64, stop: impl Fn() -> bool) -> AckWait {
         self.drain();
         let start = MonotonicClock::now();
         let mut deadline = start.saturating_add(timeout_ns);
@@ -228,6 +239,7 @@ impl AckGate {
                 }
                 // Only a time-out is waited past: on a receive error no acknowledgement can
                 // come, and waiting again would spin.
+                Ok(None) if stop() => return AckWait::Stopped,
                 Ok(None)
                     if stance_rt::process_alive(id)
                         && MonotonicClock::now().saturating_sub(start) < self.patience_ns =>

@@ -13,6 +13,9 @@
 //!   starts, before it has said a word to it: the owner waits, and the recording still holds
 //!   every cycle (a logger starved at the start of a CI run lost its first 1 360 cycles
 //!   silently, 2026-12-24).
+//! - The main job in lockstep, stopped (SIGTERM to the launcher) while its logger is stopped
+//!   too: the cycle owner, which is waiting for the logger, ends its run by itself instead
+//!   of waiting on and being killed by the launcher 3 s later.
 
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -371,5 +374,60 @@ fn a_logger_starved_as_the_lockstep_owner_starts_still_records_every_cycle() {
         assert_eq!(r["messages"][topic], 6000, "{topic}: {}", r["messages"]);
         assert_eq!(r["dropped"][topic], "0", "{topic}: {}", r["dropped"]);
     }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_lockstep_owner_told_to_stop_while_its_logger_lags_exits_by_itself() {
+    let _machine = stance_tests::machine::shared();
+    let dir = scratch_dir("logger-lags-at-stop");
+    let started = start(&dir, "lags", Some(SIMULATED_S), &["bridge.foxglove=off"]);
+    let run_id = started.run_id.clone();
+    let end = Instant::now() + Duration::from_secs(60);
+    while Instant::now() < end && pid_of("stance-sim-plant", &run_id).is_none() {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    let logger = pid_of("stance-logger", &run_id).expect("the logger runs");
+    // SAFETY: kill(2) on the logger this test's launcher started.
+    assert_eq!(unsafe { libc::kill(logger, libc::SIGSTOP) }, 0);
+    // Long enough for the owner to be waiting for the stopped logger's acknowledgements.
+    std::thread::sleep(Duration::from_millis(1500));
+    assert!(
+        pid_of("stance-sim-plant", &run_id).is_some(),
+        "the run ended before the stop: make SIMULATED_S longer"
+    );
+    // SAFETY: kill(2) on the launcher this test started.
+    assert_eq!(
+        unsafe { libc::kill(started.child.id() as i32, libc::SIGTERM) },
+        0
+    );
+    // Let the logger go on once the owner is gone (the launcher stops it last).
+    let cont_end = Instant::now() + Duration::from_secs(30);
+    while Instant::now() < cont_end && pid_of("stance-sim-plant", &run_id).is_some() {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // SAFETY: as above.
+    assert_eq!(unsafe { libc::kill(logger, libc::SIGCONT) }, 0);
+    let out = started.child.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&started.json).unwrap()).unwrap();
+    let plant = s["processes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["role"] == "sim-plant")
+        .unwrap_or_else(|| panic!("no sim-plant in the summary: {s}"));
+    let exits = plant["exits"].to_string();
+    assert!(
+        !exits.contains("SIGKILL"),
+        "the cycle owner kept waiting for the stopped logger and was killed: {exits}\n{stdout}"
+    );
+    assert!(
+        s["reason"].as_str().unwrap_or("").contains("signal"),
+        "{}\n{stdout}",
+        s["reason"]
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
