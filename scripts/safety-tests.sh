@@ -4,7 +4,9 @@
 #   sim_can: both controller-kill tests, forged/garbage replies, the silent drive, a panic
 #            in can-io's cycle;
 #   faults:  every [[sim.fault]] kind with the real process set;
-#   logger_kill: a killed logger changes nothing in the loop, its file is repaired.
+#   logger_kill: a killed logger changes nothing in the loop, its file is repaired; a
+#            starved logger still records every cycle; a lockstep owner told to stop while
+#            its logger lags exits by itself.
 # Each run's output goes to target/safety-tests/run-<i>.log, with what the sim_can tests
 # print when they pass (the forged test's margins, for example). Run it idle, and once beside a
 # build (`cargo build --release --workspace` in another shell) for the loaded case.
@@ -18,8 +20,8 @@ cargo build --workspace --bins --tests   # as scripts/test.sh: one feature resol
 mkdir -p target/safety-tests
 # The filters select by module path in the one test binary; a filter that matched nothing
 # would pass silently, so every run must show this many passed tests: sim_can 5, faults 1,
-# logger_kill 2.
-expected=9   # 5 sim_can, 1 faults, 3 logger_kill
+# logger_kill 4.
+expected=10   # 5 sim_can, 1 faults, 4 logger_kill
 for i in $(seq 1 "$n"); do
   log=target/safety-tests/run-$i.log
   start=$(date +%s)
