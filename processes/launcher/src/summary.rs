@@ -230,6 +230,18 @@ fn print_truth(t: &stance_metrics::TruthWalk) {
         t.torque_at_limit,
         100.0 * t.torque_at_limit_share
     );
+    let stop = &t.knee_past_extension;
+    if stop.cycles > 0 {
+        println!(
+            "  knee stop:        past full extension {} times ({} cycles), entering at up to {:.2} rad/s, {:.2}° deep at most",
+            stop.entries,
+            stop.cycles,
+            stop.peak_entry_speed,
+            deg(stop.deepest)
+        );
+    } else {
+        println!("  knee stop:        never past full extension");
+    }
     if t.fused_cycles > 0 {
         println!(
             "  fused vs truth:   joint velocity RMS knee {:.3}, ankle {:.3} rad/s; pitch max {:.4} rad, RMS {:.4} rad",

@@ -186,6 +186,8 @@ pub(super) fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow])
         11,
         11,
         11,
+        11,
+        11,
         12,
         12,
         12,
@@ -202,6 +204,8 @@ pub(super) fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow])
         ("swing °", "knee"),
         ("swing °", "ankle"),
         ("at lim", "%"),
+        ("knee stop", "hits"),
+        ("knee stop", "rad/s"),
         ("chatter", "ankle %"),
         ("Δu st", "knee"),
         ("Δu st", "ankle"),
@@ -240,6 +244,13 @@ pub(super) fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow])
             agg(&rs, truth(|t| t.swing.knee_rms), deg, 2),
             agg(&rs, truth(|t| t.swing.ankle_rms), deg, 2),
             agg(&rs, truth(|t| t.torque_at_limit_share), 100.0, 2),
+            agg(&rs, truth(|t| t.knee_past_extension.entries as f64), 1.0, 0),
+            agg(
+                &rs,
+                truth(|t| t.knee_past_extension.peak_entry_speed),
+                1.0,
+                2,
+            ),
             agg(&rs, truth(|t| t.chatter[1]), 100.0, 1),
             agg(&rs, truth(|t| t.stance_torque_step_rms[0]), 1.0, 2),
             agg(&rs, truth(|t| t.stance_torque_step_rms[1]), 1.0, 2),
@@ -269,7 +280,10 @@ pub(super) fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow])
         "  heel strikes, stance %, tracking (true joint angle − desired, by the true domain), at lim (cycles with an applied"
     );
     println!(
-        "  torque at its limit), chatter (share of the true ankle velocity's power above 40 Hz) and Δu (RMS change of the"
+        "  torque at its limit), knee stop (times the true knee went past full extension, into its stop, and the fastest"
+    );
+    println!(
+        "  extension speed it entered at), chatter (share of the true ankle velocity's power above 40 Hz) and Δu (RMS change of the"
     );
     println!(
         "  applied torque from one stance cycle to the next, N·m: how harsh the input is): from sim/truth;"

@@ -9,7 +9,9 @@
 //! velocities' and pitch's errors; with `diag/controller`: the tracking error of the true
 //! joint angles against the controller's desired ones, per true domain, and in true stance
 //! the study's Fig. 7.3b comparison: the QP's external force J_cᵀλ + F against the truth's
-//! J_cᵀλ_true + J_fᵀF_f (`contact_joint + interaction_joint`), per model DoF.
+//! J_cᵀλ_true + J_fᵀF_f (`contact_joint + interaction_joint`), per model DoF. And the
+//! true knee's visits past full extension ([`stop`]): its stop hit, which no tracking error
+//! shows.
 
 use serde::Serialize;
 use stance_msgs::{ControllerDiag, Domain, N_DOF, N_JOINTS, SimTruth, State, state_valid};
@@ -19,10 +21,13 @@ use crate::stats::{Moments, PairFit};
 
 mod chatter;
 mod recovery;
+pub mod stop;
 
 pub use chatter::power_share_above;
 pub use recovery::{RECOVERY_BAND_RAD, Recovery};
 use recovery::{RECOVERY_MAX_CYCLES, RecoveryWatch};
+pub use stop::StopHits;
+use stop::StopWatch;
 
 /// The chatter figure counts power above this frequency (Hz).
 pub const CHATTER_HZ: f64 = 40.0;
@@ -97,6 +102,8 @@ pub struct TruthWalk {
     pub stance_external_force: ForceFit,
     /// The stance that started off the trajectory (with a `swing-knee-push` fault).
     pub recovery: Option<Recovery>,
+    /// The true knee past full extension (into its stop), in either domain.
+    pub knee_past_extension: StopHits,
 }
 
 /// The parts of a truth sample the pairing keeps.
@@ -155,6 +162,7 @@ pub struct TruthMetrics {
     /// A toe-off inside the recovery window was seen: the next heel strike is watched.
     recovery_armed: bool,
     last_truth_seq: Option<u64>,
+    knee_stop: StopWatch,
 }
 
 fn slot(seq: u64) -> usize {
@@ -191,6 +199,7 @@ impl TruthMetrics {
             recovery: None,
             recovery_armed: false,
             last_truth_seq: None,
+            knee_stop: StopWatch::default(),
         }
     }
 
@@ -269,6 +278,9 @@ impl TruthMetrics {
             if self.series[j].len() < MAX_SERIES {
                 self.series[j].push(t.qd[3 + j] as f32);
             }
+        }
+        if !repeat {
+            self.knee_stop.push(t.q[3], t.qd[3]);
         }
         let lite = TruthLite {
             seq,
@@ -417,6 +429,7 @@ impl TruthMetrics {
                 .recovery
                 .as_ref()
                 .map(|w| w.recovery(self.settings.period_s, self.last_truth_seq)),
+            knee_past_extension: self.knee_stop.hits(),
             stance_external_force: ForceFit {
                 samples: self.external[0].n,
                 rmse: core::array::from_fn(|i| self.external[i].rmse()),

@@ -175,3 +175,30 @@ fn the_external_force_pairs_in_true_stance_where_the_qp_ran() {
     // The x row: truth and estimate both 0: constant truth, R² undefined.
     assert!(f.r2[0].is_nan());
 }
+
+#[test]
+fn the_knee_past_full_extension_is_counted_once_per_cycle_after_the_warm_up() {
+    // 2 ms of warm-up: the entry at cycle 1 is left out; then in at cycle 4 (−4 rad/s),
+    // out at 6; the repeated truth of cycle 5 (emulated bus) is not a second cycle.
+    let mut m = TruthMetrics::new(WalkSettings::default(), 2_000_000);
+    for (k, q, qd) in [
+        (0, 0.05, -1.0),
+        (1, -0.01, -2.0),
+        (2, 0.02, 1.0),
+        (3, 0.01, -3.0),
+        (4, -0.003, -4.0),
+        (5, -0.008, -1.0),
+        (5, -0.008, -1.0),
+        (6, 0.004, 0.5),
+    ] {
+        let mut t = truth(k, Domain::Swing, 0.0, [0.0; 2]);
+        t.q[3] = q;
+        t.qd[3] = qd;
+        m.push_truth(&t);
+    }
+    let h = m.summary().knee_past_extension;
+    assert_eq!(h.entries, 1);
+    assert_eq!(h.cycles, 2);
+    assert_eq!(h.peak_entry_speed, 4.0);
+    assert!((h.deepest - 0.008).abs() < 1e-15);
+}
