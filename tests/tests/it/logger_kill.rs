@@ -387,12 +387,41 @@ fn a_lockstep_owner_told_to_stop_while_its_logger_lags_exits_by_itself() {
     while Instant::now() < end && pid_of("stance-sim-plant", &run_id).is_none() {
         std::thread::sleep(Duration::from_millis(5));
     }
+    let ipc = Ipc::open(&RunId::new(&run_id).unwrap(), "logger-lags-watch").unwrap();
+    let mut health = ipc.subscriber::<Health>(512, WaitStrategy::Spin).unwrap();
+    // The plant's newest cycle count in the health samples since the last call.
+    let mut newest_cycles = || {
+        let mut newest = None;
+        while let Ok(Some(h)) = health.try_next() {
+            if h.header.role() == Some(Role::SimPlant) {
+                newest = Some(h.cycles);
+            }
+        }
+        newest
+    };
     std::thread::sleep(Duration::from_millis(500));
     let logger = pid_of("stance-logger", &run_id).expect("the logger runs");
     // SAFETY: kill(2) on the logger this test's launcher started.
     assert_eq!(unsafe { libc::kill(logger, libc::SIGSTOP) }, 0);
-    // Long enough for the owner to be waiting for the stopped logger's acknowledgements.
+    // Whatever fails below, the logger is let go on again.
+    struct Resume(i32);
+    impl Drop for Resume {
+        fn drop(&mut self) {
+            // SAFETY: kill(2) on the logger this test stopped.
+            unsafe { libc::kill(self.0, libc::SIGCONT) };
+        }
+    }
+    let resume = Resume(logger);
+    // The owner runs at most ACK_LAG cycles past the stopped logger, then waits for it:
+    // its cycle count stops growing.
     std::thread::sleep(Duration::from_millis(1500));
+    let before = newest_cycles();
+    std::thread::sleep(Duration::from_millis(500));
+    let after = newest_cycles();
+    assert!(
+        after.is_none() || after == before,
+        "the plant still cycles ({before:?} → {after:?}) with its logger stopped"
+    );
     assert!(
         pid_of("stance-sim-plant", &run_id).is_some(),
         "the run ended before the stop: make SIMULATED_S longer"
@@ -407,8 +436,7 @@ fn a_lockstep_owner_told_to_stop_while_its_logger_lags_exits_by_itself() {
     while Instant::now() < cont_end && pid_of("stance-sim-plant", &run_id).is_some() {
         std::thread::sleep(Duration::from_millis(5));
     }
-    // SAFETY: as above.
-    assert_eq!(unsafe { libc::kill(logger, libc::SIGCONT) }, 0);
+    drop(resume);
     let out = started.child.wait_with_output().unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
     let s: serde_json::Value =
@@ -419,10 +447,10 @@ fn a_lockstep_owner_told_to_stop_while_its_logger_lags_exits_by_itself() {
         .iter()
         .find(|p| p["role"] == "sim-plant")
         .unwrap_or_else(|| panic!("no sim-plant in the summary: {s}"));
-    let exits = plant["exits"].to_string();
-    assert!(
-        !exits.contains("SIGKILL"),
-        "the cycle owner kept waiting for the stopped logger and was killed: {exits}\n{stdout}"
+    assert_eq!(
+        plant["exits"],
+        serde_json::json!(["exit status 0"]),
+        "the cycle owner did not end its run by itself (killed after waiting for the stopped logger?)\n{stdout}"
     );
     assert!(
         s["reason"].as_str().unwrap_or("").contains("signal"),

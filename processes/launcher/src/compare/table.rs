@@ -245,9 +245,17 @@ pub(super) fn print_table(config: &str, args: &CompareArgs, rows: &[CompareRow])
             agg(&rs, truth(|t| t.swing.ankle_rms), deg, 2),
             agg(&rs, truth(|t| t.torque_at_limit_share), 100.0, 2),
             agg(&rs, truth(|t| t.knee_past_extension.entries as f64), 1.0, 0),
+            // A run whose knee never entered its stop has no entry speed: left out.
             agg(
                 &rs,
-                truth(|t| t.knee_past_extension.peak_entry_speed),
+                truth(|t| {
+                    let h = &t.knee_past_extension;
+                    if h.entries > 0 {
+                        h.peak_entry_speed
+                    } else {
+                        f64::NAN
+                    }
+                }),
                 1.0,
                 2,
             ),

@@ -167,12 +167,12 @@ fn an_owner_told_to_stop_stops_waiting_for_a_living_reader() {
     let run = RunId::generate("ack-stop");
     let ipc = Ipc::open(&run, "ack-stop-reader").unwrap();
     // A living reader that never acknowledges: without the stop it would be waited for for
-    // the whole patience (an hour here).
+    // the whole patience and then given up (`GaveUp`, not `Stopped`).
     let _silent = AckPublisher::new(&ipc, Role::Logger).unwrap();
     let owner_ipc = Ipc::open(&run, "ack-owner").unwrap();
     let mut gate = AckGate::new(&owner_ipc)
         .unwrap()
-        .with_patience(3_600_000_000_000);
+        .with_patience(5_000_000_000);
     let stop = Arc::new(AtomicBool::new(false));
     let s = stop.clone();
     let raiser = std::thread::spawn(move || {
@@ -182,7 +182,6 @@ fn an_owner_told_to_stop_stops_waiting_for_a_living_reader() {
     let r = gate.wait_unless(ACK_LAG + 1, 20_000_000, || stop.load(Ordering::SeqCst));
     raiser.join().unwrap();
     assert_eq!(r, AckWait::Stopped);
-    assert!(stop.load(Ordering::SeqCst), "stopped before it was told to");
     // Still a reader: stopping is not giving up on it.
     assert_eq!(gate.readers(), 1);
 }
