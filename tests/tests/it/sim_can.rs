@@ -6,7 +6,8 @@
 //! control back after the re-arm condition; a drive that goes silent is named and the
 //! leg goes to safe mode; forged and garbage replies (and random load cell frames) from a
 //! second node on the bus are named, put the leg in safe mode while they come, and never
-//! make safe mode push past its bound; `safe_torque_max` and `[can.checks]` are validated.
+//! make safe mode push past its bound; `safe_torque_max` and `[can.checks]` are validated;
+//! in lockstep, can-io told to stop while its logger lags ends its run by itself.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command as Proc, Stdio};
@@ -1488,4 +1489,91 @@ fn safe_torque_max_and_the_reply_checks_are_validated_naming_the_field() {
         e.contains("can.sensors.signal.range") && e.contains("min < max"),
         "{e}"
     );
+}
+
+/// In lockstep can-io owns the cycle and waits for the logger's acknowledgements. Told to
+/// stop (SIGTERM to the launcher) while the logger lags (SIGSTOP), it ends its run by itself
+/// at the gate's next time-out, through the loop's end that sends every drive its shutdown
+/// frames; before 2026-12-24 it kept waiting for the living logger and the launcher killed
+/// it with SIGKILL 3 s later, frames unsent.
+#[test]
+fn can_io_told_to_stop_while_its_logger_lags_exits_by_itself() {
+    let _machine = stance_tests::machine::shared();
+    built();
+    let dir = scratch_dir("sim-can-logger-lags");
+    let run_id = format!("simcanlags{}", std::process::id());
+    let json = dir.join("lags.json");
+    let rec = format!("record.out={}", dir.join("lags.mcap").display());
+    let cfg = config_dir().join("sim-can.toml");
+    let child = stance(&[
+        "run",
+        cfg.to_str().unwrap(),
+        "--run-id",
+        &run_id,
+        "--summary-json",
+        json.to_str().unwrap(),
+        "--set",
+        &rec,
+        "--set",
+        "sim.clock=lockstep",
+        "--set",
+        "sim.stop_after_s=60",
+        "--set",
+        "controller.force_wait_us=200000",
+        "--set",
+        "controller.qp.time_limit_us=1000000",
+        "--set",
+        "bridge.foxglove=off",
+    ]);
+    let end = Instant::now() + Duration::from_secs(60);
+    while Instant::now() < end && stance_tests::pid_of("stance-can-io", &run_id).is_none() {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let ipc = Ipc::open(&RunId::new(&run_id).unwrap(), "sim-can-lags-watch").unwrap();
+    let mut health = ipc.subscriber::<Health>(512, WaitStrategy::Spin).unwrap();
+    let mut newest_cycles = || {
+        let mut newest = None;
+        while let Ok(Some(h)) = health.try_next() {
+            if h.header.role() == Some(Role::CanIo) {
+                newest = Some(h.cycles);
+            }
+        }
+        newest
+    };
+    std::thread::sleep(Duration::from_millis(500));
+    let logger = stance_tests::pid_of("stance-logger", &run_id).expect("the logger runs");
+    // SAFETY: kill(2) on the logger this test's launcher started.
+    assert_eq!(unsafe { libc::kill(logger, libc::SIGSTOP) }, 0);
+    struct Resume(i32);
+    impl Drop for Resume {
+        fn drop(&mut self) {
+            // SAFETY: kill(2) on the logger this test stopped.
+            unsafe { libc::kill(self.0, libc::SIGCONT) };
+        }
+    }
+    let resume = Resume(logger);
+    std::thread::sleep(Duration::from_millis(1500));
+    let before = newest_cycles();
+    std::thread::sleep(Duration::from_millis(500));
+    let after = newest_cycles();
+    assert!(
+        after.is_none() || after == before,
+        "can-io still cycles ({before:?} → {after:?}) with its logger stopped"
+    );
+    // SAFETY: kill(2) on the launcher this test started.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGTERM) }, 0);
+    let gone = Instant::now() + Duration::from_secs(30);
+    while Instant::now() < gone && stance_tests::pid_of("stance-can-io", &run_id).is_some() {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    drop(resume);
+    let (code, stdout, stderr) = finish(child);
+    assert_eq!(code, 0, "stdout: {stdout}\nstderr: {stderr}");
+    let s = summary(&json);
+    assert_eq!(
+        process_named(&s, "can-io")["exits"],
+        serde_json::json!(["exit status 0"]),
+        "can-io did not end its run by itself (killed after waiting for the stopped logger?)\n{stdout}\n{stderr}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
 }
