@@ -143,6 +143,63 @@ pub fn pid_of(binary: &str, run_id: &str) -> Option<i32> {
     None
 }
 
+/// A process of a test's run stopped with SIGSTOP, let go on (SIGCONT) when this is dropped,
+/// whatever fails in between.
+pub struct Paused(i32);
+
+impl Paused {
+    /// Stops `pid`.
+    pub fn pause(pid: i32) -> Self {
+        // SAFETY: kill(2) on a process the test's launcher started.
+        assert_eq!(
+            unsafe { libc::kill(pid, libc::SIGSTOP) },
+            0,
+            "SIGSTOP {pid}"
+        );
+        Self(pid)
+    }
+}
+
+impl Drop for Paused {
+    fn drop(&mut self) {
+        // SAFETY: as in `pause`.
+        unsafe { libc::kill(self.0, libc::SIGCONT) };
+    }
+}
+
+/// Pauses the logger of lockstep run `run_id` and waits until its cycle owner (`owner`, the
+/// role in its health samples) has stopped cycling: a lockstep owner runs at most `ACK_LAG`
+/// cycles past a reader that stopped acknowledging, then waits for it. Panics if the owner
+/// still cycles 1.5 s after the pause.
+pub fn pause_the_logger_until_the_owner_waits(run_id: &str, owner: stance_msgs::Role) -> Paused {
+    use stance_ipc::{Ipc, RunId, WaitStrategy};
+    let ipc = Ipc::open(&RunId::new(run_id).unwrap(), "logger-pause-watch").unwrap();
+    let mut health = ipc
+        .subscriber::<stance_msgs::Health>(512, WaitStrategy::Spin)
+        .unwrap();
+    let mut newest_cycles = || {
+        let mut newest = None;
+        while let Ok(Some(h)) = health.try_next() {
+            if h.header.role() == Some(owner) {
+                newest = Some(h.cycles);
+            }
+        }
+        newest
+    };
+    std::thread::sleep(Duration::from_millis(500));
+    let logger = pid_of("stance-logger", run_id).expect("the logger runs");
+    let paused = Paused::pause(logger);
+    std::thread::sleep(Duration::from_millis(1500));
+    let before = newest_cycles();
+    std::thread::sleep(Duration::from_millis(500));
+    let after = newest_cycles();
+    assert!(
+        after.is_none() || after == before,
+        "{owner:?} still cycles ({before:?} → {after:?}) with its logger stopped"
+    );
+    paused
+}
+
 /// The shipped `config/sim.toml` with its model and gait paths made absolute, so that an
 /// edited copy can be written to a scratch directory and still load.
 pub fn shipped_sim_toml() -> String {

@@ -387,41 +387,7 @@ fn a_lockstep_owner_told_to_stop_while_its_logger_lags_exits_by_itself() {
     while Instant::now() < end && pid_of("stance-sim-plant", &run_id).is_none() {
         std::thread::sleep(Duration::from_millis(5));
     }
-    let ipc = Ipc::open(&RunId::new(&run_id).unwrap(), "logger-lags-watch").unwrap();
-    let mut health = ipc.subscriber::<Health>(512, WaitStrategy::Spin).unwrap();
-    // The plant's newest cycle count in the health samples since the last call.
-    let mut newest_cycles = || {
-        let mut newest = None;
-        while let Ok(Some(h)) = health.try_next() {
-            if h.header.role() == Some(Role::SimPlant) {
-                newest = Some(h.cycles);
-            }
-        }
-        newest
-    };
-    std::thread::sleep(Duration::from_millis(500));
-    let logger = pid_of("stance-logger", &run_id).expect("the logger runs");
-    // SAFETY: kill(2) on the logger this test's launcher started.
-    assert_eq!(unsafe { libc::kill(logger, libc::SIGSTOP) }, 0);
-    // Whatever fails below, the logger is let go on again.
-    struct Resume(i32);
-    impl Drop for Resume {
-        fn drop(&mut self) {
-            // SAFETY: kill(2) on the logger this test stopped.
-            unsafe { libc::kill(self.0, libc::SIGCONT) };
-        }
-    }
-    let resume = Resume(logger);
-    // The owner runs at most ACK_LAG cycles past the stopped logger, then waits for it:
-    // its cycle count stops growing.
-    std::thread::sleep(Duration::from_millis(1500));
-    let before = newest_cycles();
-    std::thread::sleep(Duration::from_millis(500));
-    let after = newest_cycles();
-    assert!(
-        after.is_none() || after == before,
-        "the plant still cycles ({before:?} → {after:?}) with its logger stopped"
-    );
+    let resume = stance_tests::pause_the_logger_until_the_owner_waits(&run_id, Role::SimPlant);
     assert!(
         pid_of("stance-sim-plant", &run_id).is_some(),
         "the run ended before the stop: make SIMULATED_S longer"

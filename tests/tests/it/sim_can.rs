@@ -1529,37 +1529,7 @@ fn can_io_told_to_stop_while_its_logger_lags_exits_by_itself() {
     while Instant::now() < end && stance_tests::pid_of("stance-can-io", &run_id).is_none() {
         std::thread::sleep(Duration::from_millis(5));
     }
-    let ipc = Ipc::open(&RunId::new(&run_id).unwrap(), "sim-can-lags-watch").unwrap();
-    let mut health = ipc.subscriber::<Health>(512, WaitStrategy::Spin).unwrap();
-    let mut newest_cycles = || {
-        let mut newest = None;
-        while let Ok(Some(h)) = health.try_next() {
-            if h.header.role() == Some(Role::CanIo) {
-                newest = Some(h.cycles);
-            }
-        }
-        newest
-    };
-    std::thread::sleep(Duration::from_millis(500));
-    let logger = stance_tests::pid_of("stance-logger", &run_id).expect("the logger runs");
-    // SAFETY: kill(2) on the logger this test's launcher started.
-    assert_eq!(unsafe { libc::kill(logger, libc::SIGSTOP) }, 0);
-    struct Resume(i32);
-    impl Drop for Resume {
-        fn drop(&mut self) {
-            // SAFETY: kill(2) on the logger this test stopped.
-            unsafe { libc::kill(self.0, libc::SIGCONT) };
-        }
-    }
-    let resume = Resume(logger);
-    std::thread::sleep(Duration::from_millis(1500));
-    let before = newest_cycles();
-    std::thread::sleep(Duration::from_millis(500));
-    let after = newest_cycles();
-    assert!(
-        after.is_none() || after == before,
-        "can-io still cycles ({before:?} → {after:?}) with its logger stopped"
-    );
+    let resume = stance_tests::pause_the_logger_until_the_owner_waits(&run_id, Role::CanIo);
     // SAFETY: kill(2) on the launcher this test started.
     assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGTERM) }, 0);
     let gone = Instant::now() + Duration::from_secs(30);
