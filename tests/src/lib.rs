@@ -158,6 +158,18 @@ impl Paused {
         );
         Self(pid)
     }
+
+    /// Lets it go on now (SIGCONT), asserting that it could.
+    pub fn resume(self) {
+        let pid = self.0;
+        std::mem::forget(self);
+        // SAFETY: as in `pause`.
+        assert_eq!(
+            unsafe { libc::kill(pid, libc::SIGCONT) },
+            0,
+            "SIGCONT {pid}"
+        );
+    }
 }
 
 impl Drop for Paused {

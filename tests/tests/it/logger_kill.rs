@@ -348,11 +348,9 @@ fn a_logger_starved_as_the_lockstep_owner_starts_still_records_every_cycle() {
         std::thread::sleep(Duration::from_millis(1));
     }
     let logger = pid_of("stance-logger", &run_id).expect("the logger runs");
-    // SAFETY: kill(2) on the logger this test's launcher started.
-    assert_eq!(unsafe { libc::kill(logger, libc::SIGSTOP) }, 0);
+    let paused = stance_tests::Paused::pause(logger);
     std::thread::sleep(Duration::from_millis(2500));
-    // SAFETY: as above.
-    assert_eq!(unsafe { libc::kill(logger, libc::SIGCONT) }, 0);
+    paused.resume();
     let (s, stdout) = finished(started, "starved");
     assert_eq!(s["cycles"], 6000, "{stdout}");
     assert_eq!(s["recording"]["dropped_samples"], 0, "{stdout}");
@@ -402,11 +400,8 @@ fn a_lockstep_owner_told_to_stop_while_its_logger_lags_exits_by_itself() {
     while Instant::now() < cont_end && pid_of("stance-sim-plant", &run_id).is_some() {
         std::thread::sleep(Duration::from_millis(5));
     }
-    drop(resume);
-    let out = started.child.wait_with_output().unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&started.json).unwrap()).unwrap();
+    resume.resume();
+    let (s, stdout) = finished(started, "lags");
     let plant = s["processes"]
         .as_array()
         .unwrap()

@@ -1536,7 +1536,7 @@ fn can_io_told_to_stop_while_its_logger_lags_exits_by_itself() {
     while Instant::now() < gone && stance_tests::pid_of("stance-can-io", &run_id).is_some() {
         std::thread::sleep(Duration::from_millis(5));
     }
-    drop(resume);
+    resume.resume();
     let (code, stdout, stderr) = finish(child);
     assert_eq!(code, 0, "stdout: {stdout}\nstderr: {stderr}");
     let s = summary(&json);
