@@ -6,6 +6,9 @@
 //! [gait]
 //! reference = "gait/winter_gait_angles.csv"   # .csv: fitted at start-up; .toml: coefficients
 //! degree = 7              # fit options, .csv only (defaults: stance_gait::BuildOptions)
+//! swing_degree = 10       # of the swing curves (default: `degree`, 10 with the clock)
+//! terminal_clock = false  # true: swing after the knee's peak on a clock (experimental,
+//!                         # stance_gait::terminal); false: the thigh-only swing phase
 //! toe_off_percent = 60.0
 //! thigh_length = 0.4165   # m, of the stance phase variable
 //! shank_length = 0.4182   # m
@@ -34,8 +37,12 @@ use crate::{ConfigError, ProcessConfig, SimConfig};
 pub struct RawGait {
     /// `.csv` stride table or `.toml` coefficients, relative to the configuration file.
     pub reference: Spanned<String>,
-    /// Bézier degree of the fit (.csv only).
+    /// Bézier degree of the stance fit (.csv only).
     pub degree: Option<Spanned<i64>>,
+    /// Bézier degree of the swing fit (.csv only).
+    pub swing_degree: Option<Spanned<i64>>,
+    /// Terminal swing on a clock (.csv only).
+    pub terminal_clock: Option<Spanned<bool>>,
     /// Stride percentage of toe-off (.csv only).
     pub toe_off_percent: Option<Spanned<f64>>,
     /// Thigh length of the stance phase variable, m (.csv only).
@@ -121,22 +128,31 @@ fn validate_raw(src: &Source<'_>, r: &RawGait) -> Result<GaitConfig, ConfigError
     match ext.as_deref() {
         Some("csv") => {
             let d = BuildOptions::default();
-            let degree = match &r.degree {
-                Some(v) => {
-                    let x = *v.get_ref();
-                    if !(3..=MAX_DEGREE as i64).contains(&x) {
-                        return Err(src.error_at(
-                            v.span(),
-                            "gait.degree",
-                            format!("{x} is out of range: allowed 3..={MAX_DEGREE}"),
-                        ));
-                    }
-                    x as usize
+            let degree = |v: &Spanned<i64>, field: &'static str| {
+                let x = *v.get_ref();
+                if (3..=MAX_DEGREE as i64).contains(&x) {
+                    Ok(x as usize)
+                } else {
+                    Err(src.error_at(
+                        v.span(),
+                        field,
+                        format!("{x} is out of range: allowed 3..={MAX_DEGREE}"),
+                    ))
                 }
-                None => d.degree,
             };
             let options = BuildOptions {
-                degree,
+                degree: match &r.degree {
+                    Some(v) => degree(v, "gait.degree")?,
+                    None => d.degree,
+                },
+                swing_degree: match &r.swing_degree {
+                    Some(v) => Some(degree(v, "gait.swing_degree")?),
+                    None => d.swing_degree,
+                },
+                terminal_clock: r
+                    .terminal_clock
+                    .as_ref()
+                    .map_or(d.terminal_clock, |v| *v.get_ref()),
                 toe_off_percent: opt_real(
                     src,
                     &r.toe_off_percent,
@@ -183,6 +199,12 @@ fn validate_raw(src: &Source<'_>, r: &RawGait) -> Result<GaitConfig, ConfigError
         Some("toml") => {
             let fit_option = [
                 r.degree.as_ref().map(|v| (v.span(), "gait.degree")),
+                r.swing_degree
+                    .as_ref()
+                    .map(|v| (v.span(), "gait.swing_degree")),
+                r.terminal_clock
+                    .as_ref()
+                    .map(|v| (v.span(), "gait.terminal_clock")),
                 r.toe_off_percent
                     .as_ref()
                     .map(|v| (v.span(), "gait.toe_off_percent")),

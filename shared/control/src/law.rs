@@ -1,8 +1,9 @@
 //! The control law of one cycle: fused state (+ force term) → command + diagnostics.
 //!
 //! Stance runs the configured stance law (PD or one of the ID-CLF-QP variants); swing runs
-//! PD on the swing reference (with the configured ankle offset for toe clearance); the
-//! switch is the fused domain. What the law does with bad input:
+//! PD on the swing reference (with the configured ankle offset for toe clearance), in the
+//! thigh's phase or, when the reference has one, its terminal clock after the knee's peak
+//! (`stance_gait::terminal`, timed by the state's stamp); the switch is the fused domain. What the law does with bad input:
 //!
 //! | input | command |
 //! |---|---|
@@ -14,7 +15,7 @@
 //! A command holding a non-finite number is never returned: it becomes damping.
 
 use nalgebra::SVector;
-use stance_gait::{Domain as GaitDomain, GaitReference};
+use stance_gait::{Domain as GaitDomain, GaitReference, TerminalTimer};
 use stance_model::{Model, TermFrames};
 use stance_msgs::{
     Command, CommandMode, ControllerDiag, ControllerKind, Domain, Force, ForceSource, Header,
@@ -26,7 +27,7 @@ use crate::clf::ResClf;
 use crate::idclf::{
     IdClfError, IdClfInput, IdClfQp, IdClfQpConfig, IdClfSetupError, IdClfSolution,
 };
-use crate::outputs::{OutputState, evaluate_outputs};
+use crate::outputs::{OutputError, OutputState, evaluate_outputs, evaluate_outputs_at};
 use crate::{N_DOF, N_OUT};
 
 /// What to publish when the QP gives no usable solution.
@@ -174,6 +175,10 @@ pub struct ControlLaw {
     last_torque: [f64; N_OUT],
     last_solution: Option<IdClfSolution>,
     counters: LawCounters,
+    /// Swing's terminal clock (when the swing reference has one) and the fused domain
+    /// cycle count it last saw, to start afresh at every new swing.
+    swing_clock: TerminalTimer,
+    swing_cycles: u32,
 }
 
 fn gains_ok(g: &JointPd) -> bool {
@@ -241,6 +246,8 @@ impl ControlLaw {
             clf,
             qp,
             last_torque: [0.0; N_OUT],
+            swing_clock: TerminalTimer::default(),
+            swing_cycles: 0,
             last_solution: None,
             counters: LawCounters::default(),
         })
@@ -319,8 +326,7 @@ impl ControlLaw {
         if domain == GaitDomain::Stance {
             stance_gait::pitch_over_ground(q_phase.as_mut_slice(), state.ground_angle);
         }
-        let Ok(out) = evaluate_outputs(self.reference.domain(domain), &q_phase, &qd, &offset)
-        else {
+        let Ok(out) = self.outputs(domain, state, &q_phase, &qd, &offset) else {
             return self.safe(cmd, diag, SafeReason::Outputs);
         };
         fill_outputs(&mut diag, &out);
@@ -374,6 +380,43 @@ impl ControlLaw {
         }
         self.last_torque = cmd.torque;
         (cmd, diag)
+    }
+
+    /// The outputs of the domain's reference. In swing with a terminal clock the phase is
+    /// the thigh's until the handover, then the clock's, timed by the state's stamp; a swing
+    /// starts afresh when the fused domain's cycle count starts over.
+    fn outputs(
+        &mut self,
+        domain: GaitDomain,
+        state: &State,
+        q: &SVector<f64, N_DOF>,
+        qd: &SVector<f64, N_DOF>,
+        offset: &[f64; N_OUT],
+    ) -> Result<OutputState, OutputError> {
+        let reference = self.reference.domain(domain);
+        let clock = match (domain, reference.terminal_clock()) {
+            (GaitDomain::Swing, Some(c)) => *c,
+            _ => {
+                if domain == GaitDomain::Stance {
+                    self.swing_clock.stance(state.header.stamp_ns as f64 * 1e-9);
+                } else {
+                    self.swing_clock.reset();
+                }
+                self.swing_cycles = 0;
+                return evaluate_outputs(reference, q, qd, offset);
+            }
+        };
+        if state.domain_cycles < self.swing_cycles {
+            self.swing_clock.reset();
+        }
+        self.swing_cycles = state.domain_cycles;
+        let thigh = reference
+            .phase()
+            .evaluate(q.as_slice(), qd.as_slice())
+            .map_err(|e| OutputError::Reference(e.into()))?;
+        let t_s = state.header.stamp_ns as f64 * 1e-9;
+        let phase = self.swing_clock.phase(&clock, t_s, thigh);
+        evaluate_outputs_at(reference, &phase, q, qd, offset)
     }
 
     /// The safe command: joint damping, counted as a rejected state, with its reason.

@@ -55,13 +55,30 @@ pub fn evaluate_outputs(
     qd: &SVector<f64, N_DOF>,
     bump: &[f64; N_OUT],
 ) -> Result<OutputState, OutputError> {
+    let phase = reference
+        .phase()
+        .evaluate(q.as_slice(), qd.as_slice())
+        .map_err(|e| OutputError::Reference(e.into()))?;
+    evaluate_outputs_at(reference, &phase, q, qd, bump)
+}
+
+/// The outputs of `reference` at (q, q̇) with the desired values taken at `phase` (one
+/// computed elsewhere, e.g. swing's terminal clock, where ∂τ/∂q = 0). Allocation-free.
+pub fn evaluate_outputs_at(
+    reference: &DomainReference,
+    phase: &Phase,
+    q: &SVector<f64, N_DOF>,
+    qd: &SVector<f64, N_DOF>,
+    bump: &[f64; N_OUT],
+) -> Result<OutputState, OutputError> {
     let outputs = reference.outputs();
     if outputs.len() != N_OUT {
         return Err(OutputError::WrongOutputs);
     }
+    let phase = *phase;
     let mut desired = [DesiredOutput::default(); N_OUT];
-    let phase = reference
-        .evaluate(q.as_slice(), qd.as_slice(), &mut desired)
+    reference
+        .evaluate_at(&phase, &mut desired)
         .map_err(OutputError::Reference)?;
     let mut s = OutputState {
         y: SVector::zeros(),

@@ -25,7 +25,12 @@
 //! kind = "thigh_angle"               # θ = pitch, rad
 //! theta_start = -0.12
 //! theta_end = 0.33
+//! [domain.terminal_clock]            # swing only, optional (stance_gait::terminal):
+//! from_tau = 0.73                    # the thigh phase hands over to a clock here …
+//! duration_ratio = 2.33              # … which lasts this × the time the swing took to get there
 //! ```
+//!
+//! Without `terminal_clock` the swing phase is the thigh's to the end.
 //!
 //! Parsing is in two stages: serde reads the raw layout (unknown keys rejected), then each
 //! domain is validated into a [`DomainReference`] with errors naming domain and field.
@@ -33,6 +38,7 @@
 use crate::bezier::{Bezier, MAX_DEGREE};
 use crate::phase::{PhaseKind, PhaseSetupError, PhaseVariable};
 use crate::reference::{Domain, DomainReference, GaitReference, Joint, Output, ReferenceError};
+use crate::terminal::{TerminalClock, TerminalClockError};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -62,6 +68,15 @@ struct RawDomain {
     tau_range: Option<[f64; 2]>,
     coefficients: Vec<Vec<f64>>,
     phase: RawPhase,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    terminal_clock: Option<RawTerminalClock>,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawTerminalClock {
+    from_tau: f64,
+    duration_ratio: f64,
 }
 
 #[derive(Debug, Serialize, Deserialize)]
@@ -176,6 +191,14 @@ pub enum LoadError {
         /// Why.
         source: PhaseSetupError,
     },
+    /// Terminal-clock parameters rejected.
+    #[error("domain `{domain}`, [domain.terminal_clock]: {source}")]
+    TerminalClock {
+        /// The domain.
+        domain: Domain,
+        /// Why.
+        source: TerminalClockError,
+    },
     /// The domain reference was rejected (duplicate output, τ range).
     #[error(transparent)]
     Reference(#[from] ReferenceError),
@@ -288,7 +311,15 @@ fn validate_domain(domain: Domain, d: &RawDomain) -> Result<DomainReference, Loa
     };
     let phase = PhaseVariable::new(kind, start, end)
         .map_err(|source| LoadError::Phase { domain, source })?;
-    Ok(DomainReference::new(domain, phase, (a, b), outputs)?)
+    let reference = DomainReference::new(domain, phase, (a, b), outputs)?;
+    match &d.terminal_clock {
+        None => Ok(reference),
+        Some(t) => {
+            let clock = TerminalClock::new(t.from_tau, t.duration_ratio)
+                .map_err(|source| LoadError::TerminalClock { domain, source })?;
+            Ok(reference.with_terminal_clock(clock)?)
+        }
+    }
 }
 
 /// Writes `reference` as a coefficients file; `source` goes into the `source` key.
@@ -349,5 +380,9 @@ fn raw_domain(d: &DomainReference) -> RawDomain {
             .map(|o| o.curve.elevated(degree).coefficients().to_vec())
             .collect(),
         phase,
+        terminal_clock: d.terminal_clock().map(|c| RawTerminalClock {
+            from_tau: c.from_tau(),
+            duration_ratio: c.duration_ratio(),
+        }),
     }
 }

@@ -9,14 +9,17 @@
 //! * [`phase`]: phase variables τ(q) and τ̇(q, q̇) — hip over ankle in stance, thigh angle in
 //!   swing — saturated to [0, 1], with a `Copy` error for bad input.
 //! * [`mod@reference`]: multi-output references per domain, evaluated in the cycle.
+//! * [`terminal`]: terminal swing on a clock (the swing phase after the knee's peak).
 //! * [`data`] and [`normative`]: references fitted to a normative stride table (Winter).
 //! * [`mod@file`]: the TOML coefficients file (the form FROST-like optimizers export).
 //!
-//! Swing phase choice (details in [`phase`] and [`normative`]): the thigh angle, normalised
-//! from its toe-off value to its heel-strike value, saturated at 1 from the moment the
-//! thigh first reaches its heel-strike angle; the swing reference ends at the heel-strike
-//! posture there. It is a function of q only and never decreases over Winter's swing, at
-//! the price of extending the knee earlier than the able-bodied data do.
+//! Swing phase choice (details in [`phase`], [`terminal`] and [`normative`]): the thigh
+//! angle, normalised from its toe-off value to its heel-strike value, up to the knee's peak
+//! flexion; from there a clock ([`terminal`]) whose duration is set by how long this swing's
+//! first part took, so that the knee extends over the time the data give it and not in the
+//! ~0.1 s the thigh leaves (with a thigh-only phase the knee hit its extension stop at the
+//! end of every swing). A coefficients file without a `terminal_clock` keeps the thigh-only
+//! phase.
 //!
 //! Coordinates: q = [x, z, pitch, knee, ankle, …], pitch the thigh angle from vertical
 //! (positive forward), knee flexion and ankle dorsiflexion positive, all in rad. Parsing
@@ -29,6 +32,7 @@ pub mod fit;
 pub mod normative;
 pub mod phase;
 pub mod reference;
+pub mod terminal;
 
 pub use bezier::{Bezier, BezierPoint, MAX_DEGREE, NonFiniteParameter};
 pub use fit::{Endpoint, Fit, fit_bezier};
@@ -37,3 +41,4 @@ pub use normative::{
 };
 pub use phase::{Phase, PhaseError, PhaseKind, PhaseVariable, Saturation, pitch_over_ground};
 pub use reference::{DesiredOutput, Domain, DomainReference, EvalError, GaitReference, Joint};
+pub use terminal::{TerminalClock, TerminalClockError, TerminalTimer};

@@ -13,28 +13,38 @@
 //! * **stance** (0 % → toe-off): hip-over-ankle θ, θ⁺ = θ(0 %), θ⁻ = θ(toe-off); all stance
 //!   samples are fitted, with the end values pinned to the heel-strike (0 %) and toe-off
 //!   postures so that stance and swing references meet.
-//! * **swing** (toe-off → 100 %): thigh angle, θ⁺ = thigh(toe-off), θ⁻ = thigh(100 %).
-//!   Samples from toe-off up to peak swing knee flexion (72 % in Winter's data, τ ≈ 0.73)
-//!   are fitted at their phase-variable τ. The curve starts at the toe-off posture and ends
-//!   (τ = 1, zero slope) at the heel-strike posture of 0 %, so the knee is extended once
-//!   the thigh reaches its heel-strike angle (~80 % of the stride) and is held there until
-//!   heel strike; between the knee peak and τ = 1 the shape is the polynomial's, not data
-//!   (the later samples cannot be resolved by any thigh-only τ: the thigh peaks and turns
-//!   back while the knee still extends). Along the real data the reference therefore leads
-//!   the knee in terminal swing; that deviation is reported as `replay_max_abs` (~50° at
-//!   the knee, by design). With 2 % sampling, swing allows degree ≤ 8 (8 interpolates).
+//! * **swing** (toe-off → 100 %): thigh angle, θ⁺ = thigh(toe-off), θ⁻ = thigh(100 %), up to
+//!   peak swing knee flexion (72 % in Winter's data, τ ≈ 0.73); from there the phase runs on
+//!   the terminal clock ([`crate::terminal`], `from_tau` = τ at the knee peak,
+//!   `duration_ratio` = (100 − 72)/(72 − 60) for Winter's): every swing sample is fitted, the
+//!   early ones at the thigh's τ, the later ones at the clock's τ (linear in the stride
+//!   percentage from the knee peak to 100 %). The curve starts at the toe-off posture and ends
+//!   (τ = 1, zero slope) at the heel-strike posture of 0 %. With
+//!   [`BuildOptions::terminal_clock`] off, only the samples up to the knee peak are fitted and
+//!   the curve reaches the heel-strike posture when the thigh reaches its heel-strike angle
+//!   (~80 % of the stride): the later samples cannot be resolved by any thigh-only τ (the
+//!   thigh peaks and turns back while the knee still extends), the knee leads the data by up
+//!   to ~50° in terminal swing (`replay_max_abs`), and in simulation it hit its extension
+//!   stop at the end of every swing. With 2 % sampling and no clock, swing allows degree
+//!   ≤ 8 (8 interpolates); the clock fits every swing sample.
 
 use crate::data::{CsvError, GaitData, parse_gait_csv};
 use crate::fit::{Endpoint, FitError, fit_bezier, fit_errors};
 use crate::phase::{PhaseKind, PhaseSetupError, PhaseVariable};
 use crate::reference::{Domain, DomainReference, GaitReference, Joint, Output, ReferenceError};
+use crate::terminal::TerminalClock;
 use thiserror::Error;
 
 /// How to build references from gait data.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BuildOptions {
-    /// Bézier degree of every curve (3..=12).
+    /// Bézier degree of the stance curves (3..=12).
     pub degree: usize,
+    /// Bézier degree of the swing curves (3..=12); `None`: [`Self::degree`] without the
+    /// terminal clock, 10 with it (its samples crowd into the thigh part, 12 % of the stride
+    /// in τ 0–0.73, and thin out on the clock, 28 % in 0.27: degree 7 missed Winter's knee
+    /// by up to 7°, degree 10 by 1.8°).
+    pub swing_degree: Option<usize>,
     /// Stride percentage of toe-off (%); a sample must lie exactly there.
     pub toe_off_percent: f64,
     /// Thigh length L_t of the stance phase variable (m).
@@ -44,7 +54,21 @@ pub struct BuildOptions {
     /// Thigh pitch = data hip angle + this (rad); `None`: the foot-flat offset (see the
     /// module header).
     pub thigh_offset: Option<f64>,
+    /// Terminal swing on a clock from the knee's peak ([`crate::terminal`]); `false` (the
+    /// default): the thigh-only swing phase to the end (the knee extends by ~80 % of the
+    /// stride and hits its stop in simulation; the clock makes the walk less robust, see
+    /// [`crate::terminal`]).
+    pub terminal_clock: bool,
 }
+
+/// The swing degree with the terminal clock unless one is given.
+pub const CLOCK_SWING_DEGREE: usize = 10;
+
+/// With the terminal clock, swing samples after this stride percentage are not fitted:
+/// Winter's stride does not close (knee 2.2° at 100 % against 4.0° at 0 %, 0.5° at 98 %),
+/// and those samples pulled the curve 0.7° under the heel-strike posture it ends at, so the
+/// simulated knee touched its extension stop just before every heel strike.
+pub const TERMINAL_FIT_END_PERCENT: f64 = 94.0;
 
 /// Stride percentages over which the foot of level walking is flat on the ground (Winter:
 /// foot flat from ~8 % to heel-off at ~40 %; the window leaves the edges out).
@@ -56,10 +80,12 @@ impl Default for BuildOptions {
     fn default() -> Self {
         Self {
             degree: 7,
+            swing_degree: None,
             toe_off_percent: 60.0,
             thigh_length: 0.4165,
             shank_length: 0.4182,
             thigh_offset: None,
+            terminal_clock: false,
         }
     }
 }
@@ -251,34 +277,86 @@ pub fn build_from_gait_data(
             percent: data.percent[swing_idx[w + 1]],
         });
     }
-    // Fitted samples: toe-off up to peak knee flexion in swing, at their phase-variable τ.
-    // Later samples are not fitted: the thigh peaks and turns back while the knee extends,
-    // so no thigh-only τ resolves them (their deviation is the replay error).
+    // Toe-off up to peak knee flexion in swing: at the thigh's τ. Later samples: with the
+    // terminal clock, at the clock's τ (linear in the stride percentage from the knee peak
+    // to 100 %); without it they are not fitted (the thigh peaks and turns back while the
+    // knee extends, so no thigh-only τ resolves them; their deviation is the replay error).
     let i_pk = (0..swing_idx.len())
         .max_by(|&a, &b| data.knee[swing_idx[a]].total_cmp(&data.knee[swing_idx[b]]))
         .unwrap_or(0);
-    let fit_idx = &swing_idx[..=i_pk];
-    let fit_tau = &swing_tau[..=i_pk];
-    strictly_increasing(fit_tau, fit_idx, data, Domain::Swing)?;
-    if let Some(k) = fit_tau.iter().position(|&t| t >= 1.0) {
+    strictly_increasing(
+        &swing_tau[..=i_pk],
+        &swing_idx[..=i_pk],
+        data,
+        Domain::Swing,
+    )?;
+    if let Some(k) = swing_tau[..=i_pk].iter().position(|&t| t >= 1.0) {
         return Err(BuildError::NotMonotonic {
             domain: Domain::Swing,
-            percent: data.percent[fit_idx[k]],
+            percent: data.percent[swing_idx[k]],
         });
     }
+    let (s_to, s_pk) = (data.percent[i_to], data.percent[swing_idx[i_pk]]);
+    let tau_pk = swing_tau[i_pk];
+    let terminal = if opts.terminal_clock && i_pk > 0 && i_pk + 1 < swing_idx.len() {
+        let ratio = (100.0 - s_pk) / (s_pk - s_to);
+        Some(
+            TerminalClock::new(tau_pk, ratio).map_err(|_| BuildError::NotMonotonic {
+                domain: Domain::Swing,
+                percent: s_pk,
+            })?,
+        )
+    } else {
+        None
+    };
+    // τ of every swing sample as the controller will see it along the data.
+    let replay_tau: Vec<f64> = match terminal {
+        Some(_) => swing_idx
+            .iter()
+            .enumerate()
+            .map(|(k, &i)| {
+                if k <= i_pk {
+                    swing_tau[k]
+                } else {
+                    tau_pk + (1.0 - tau_pk) * (data.percent[i] - s_pk) / (100.0 - s_pk)
+                }
+            })
+            .collect(),
+        None => swing_tau.clone(),
+    };
+    let fit_idx = match terminal {
+        Some(_) => {
+            let n = swing_idx
+                .iter()
+                .take_while(|&&i| data.percent[i] <= TERMINAL_FIT_END_PERCENT)
+                .count();
+            &swing_idx[..n.max(i_pk + 1)]
+        }
+        None => &swing_idx[..=i_pk],
+    };
+    let fit_tau = &replay_tau[..fit_idx.len()];
     let mut swing_out = vec![];
     for joint in [Joint::Knee, Joint::Ankle] {
         let y = joint_data(joint);
         let ys: Vec<f64> = fit_idx.iter().map(|&i| y[i]).collect();
-        let start = Endpoint::Value(y[i_to]);
+        // With the clock's higher degree the start needs its slope too: free, it came out at
+        // 45 times the data's (the first samples' difference in τ), a desired knee rate of
+        // ~200 rad/s at toe-off.
+        let start = match terminal {
+            Some(_) => Endpoint::ValueSlope(y[i_to], (ys[1] - ys[0]) / (fit_tau[1] - fit_tau[0])),
+            None => Endpoint::Value(y[i_to]),
+        };
         let end = Endpoint::ValueSlope(y[i_hs], 0.0);
-        let fit = fit_bezier(fit_tau, &ys, opts.degree, start, end).map_err(|source| {
-            BuildError::Fit {
+        let degree = opts.swing_degree.unwrap_or(match terminal {
+            Some(_) => CLOCK_SWING_DEGREE,
+            None => opts.degree,
+        });
+        let fit =
+            fit_bezier(fit_tau, &ys, degree, start, end).map_err(|source| BuildError::Fit {
                 domain: Domain::Swing,
                 joint,
                 source,
-            }
-        })?;
+            })?;
         let all_y: Vec<f64> = swing_idx.iter().map(|&i| y[i]).collect();
         report.outputs.push(OutputFit {
             domain: Domain::Swing,
@@ -286,7 +364,7 @@ pub fn build_from_gait_data(
             samples: ys.len(),
             rms: fit.rms,
             max_abs: fit.max_abs,
-            replay_max_abs: fit_errors(&fit.curve, &swing_tau, &all_y).1,
+            replay_max_abs: fit_errors(&fit.curve, &replay_tau, &all_y).1,
         });
         swing_out.push(Output {
             joint,
@@ -297,7 +375,11 @@ pub fn build_from_gait_data(
     let full = (0.0, 1.0);
     let reference = GaitReference {
         stance: DomainReference::new(Domain::Stance, stance_phase, full, stance_out)?,
-        swing: DomainReference::new(Domain::Swing, swing_phase, full, swing_out)?,
+        swing: match terminal {
+            Some(clock) => DomainReference::new(Domain::Swing, swing_phase, full, swing_out)?
+                .with_terminal_clock(clock)?,
+            None => DomainReference::new(Domain::Swing, swing_phase, full, swing_out)?,
+        },
     };
     Ok((reference, report))
 }

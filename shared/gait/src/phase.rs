@@ -23,6 +23,7 @@
 //!   knee is extended by the time the thigh reaches its heel-strike angle and then held.
 //!   Limit: terminal knee extension happens earlier than in the data (see `winter`), and a
 //!   user whose thigh never reaches θ⁻ never gets τ = 1 (the saturation flag shows it).
+//!   [`crate::terminal`] is the experimental alternative: a clock from the knee's peak.
 //!
 //! When τ is saturated its derivatives are those of the clamped function: τ̇ = 0, ∂τ/∂q = 0.
 //! The raw (unclamped) values are kept alongside.

@@ -9,6 +9,7 @@
 
 use crate::bezier::Bezier;
 use crate::phase::{ANKLE, KNEE, Phase, PhaseError, PhaseVariable, Saturation};
+use crate::terminal::TerminalClock;
 use std::fmt;
 use thiserror::Error;
 
@@ -137,6 +138,9 @@ pub enum EvalError {
 /// Why a domain reference could not be built.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ReferenceError {
+    /// A terminal clock given to the stance domain.
+    #[error("domain `stance` cannot have a terminal_clock; only swing's phase goes over to one")]
+    TerminalClockInStance,
     /// No outputs.
     #[error(
         "domain `{domain}` has no outputs; give at least one of {:?}",
@@ -175,6 +179,8 @@ pub struct DomainReference {
     phase: PhaseVariable,
     tau_range: (f64, f64),
     outputs: Vec<Output>,
+    /// Swing only: where the phase goes over to a clock ([`crate::terminal`]).
+    terminal: Option<TerminalClock>,
 }
 
 impl DomainReference {
@@ -206,7 +212,23 @@ impl DomainReference {
             phase,
             tau_range,
             outputs,
+            terminal: None,
         })
+    }
+
+    /// The same reference with its terminal part on a clock ([`crate::terminal`]); swing
+    /// only (stance's phase is the hip's progress over the foot throughout).
+    pub fn with_terminal_clock(mut self, clock: TerminalClock) -> Result<Self, ReferenceError> {
+        if self.domain != Domain::Swing {
+            return Err(ReferenceError::TerminalClockInStance);
+        }
+        self.terminal = Some(clock);
+        Ok(self)
+    }
+
+    /// The terminal clock, if the phase goes over to one.
+    pub fn terminal_clock(&self) -> Option<&TerminalClock> {
+        self.terminal.as_ref()
     }
 
     /// The domain.

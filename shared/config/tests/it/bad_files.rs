@@ -728,6 +728,8 @@ urdf = "model/leg.urdf"
 [gait]
 reference = "gait/walk.csv"
 degree = 6
+swing_degree = 9
+terminal_clock = true
 toe_off_percent = 62.0
 
 [fusion]
@@ -764,6 +766,10 @@ fn good_estimation_sections_validate_to_typed_values() {
     };
     assert_eq!(path, Path::new("cfg/gait/walk.csv"));
     assert_eq!((options.degree, options.toe_off_percent), (6, 62.0));
+    assert_eq!(
+        (options.swing_degree, options.terminal_clock),
+        (Some(9), true)
+    );
     // Unwritten fit options keep the gait crate's defaults.
     assert_eq!(
         options.thigh_length,
@@ -894,6 +900,14 @@ fn bad_estimation_fields_name_file_line_field_and_what_is_allowed() {
             "degree = 20",
             "degree = ",
             "gait.degree",
+            "3..=12",
+        ),
+        (
+            "gait swing degree",
+            "swing_degree = 9",
+            "swing_degree = 2",
+            "swing_degree = ",
+            "gait.swing_degree",
             "3..=12",
         ),
         (

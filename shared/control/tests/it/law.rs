@@ -244,3 +244,81 @@ fn the_stance_phase_is_measured_against_the_ground_under_the_foot() {
     let b = law.step(&model, &swing_level, None).1;
     assert_eq!((a.tau, a.desired), (b.tau, b.desired));
 }
+
+/// With the experimental terminal clock ([gait] terminal_clock), the swing law tracks the
+/// thigh's phase until the knee's peak and then the clock: τ grows linearly with the state's
+/// stamp whatever the thigh does, at the rate the rhythm of the last stride leaves (heel
+/// strikes 1.2 s apart), and the desired angles are the reference's at that τ.
+#[test]
+fn in_swing_the_terminal_clock_takes_over_from_the_thigh_at_the_knee_peak() {
+    let model = Model::<5>::from_urdf_str(URDF).unwrap();
+    let opts = BuildOptions {
+        terminal_clock: true,
+        ..BuildOptions::default()
+    };
+    let (reference, _) = build_from_gait_csv(GAIT, &opts).unwrap();
+    let clock = *reference.swing.terminal_clock().unwrap();
+    let thigh = *reference.swing.phase();
+    let cfg = LawConfig {
+        kind: ControllerKind::Pd,
+        ..LawConfig::default()
+    };
+    let mut law = ControlLaw::new(&model, reference.clone(), cfg).unwrap();
+    let at = |t_s: f64, seq: u64, domain: Domain, cycles: u32, pitch: f64| {
+        let mut s = stance_state(seq);
+        s.header.stamp_ns = (t_s * 1e9).round() as u64;
+        s.domain = domain.to_raw();
+        s.domain_cycles = cycles;
+        s.q[2] = pitch;
+        s.qd[2] = 2.0;
+        s
+    };
+    let pitch_at = |tau: f64| thigh.theta_start() + tau * (thigh.theta_end() - thigh.theta_start());
+    // Heel strikes at 10.0 and 11.2 s, a swing between; toe-off at 11.9 s.
+    law.step(&model, &at(10.0, 1, Domain::Stance, 0, 0.4), None);
+    law.step(&model, &at(10.7, 2, Domain::Swing, 0, pitch_at(0.1)), None);
+    law.step(&model, &at(11.2, 3, Domain::Stance, 0, 0.4), None);
+    let early = law
+        .step(&model, &at(11.9, 4, Domain::Swing, 0, pitch_at(0.3)), None)
+        .1;
+    assert!(
+        (early.tau - 0.3).abs() < 1e-12,
+        "the thigh's τ: {}",
+        early.tau
+    );
+    let tau_h = clock.from_tau() + 0.01;
+    let h = law
+        .step(
+            &model,
+            &at(12.0, 5, Domain::Swing, 100, pitch_at(tau_h)),
+            None,
+        )
+        .1;
+    assert!((h.tau - tau_h).abs() < 1e-12);
+    // T = 11.2 + 1.2 − 12.0 = 0.4 s. 0.1 s later, with the thigh saturated far beyond its
+    // end, τ is a quarter of the way from τ_h to 1.
+    let later = law
+        .step(&model, &at(12.1, 6, Domain::Swing, 200, 0.9), None)
+        .1;
+    let want_tau = tau_h + (1.0 - tau_h) * 0.25;
+    assert!(
+        (later.tau - want_tau).abs() < 1e-9,
+        "{} vs {want_tau}",
+        later.tau
+    );
+    let phase = stance_gait::Phase {
+        tau: want_tau,
+        tau_raw: want_tau,
+        tau_dot: (1.0 - tau_h) / 0.4,
+        ..stance_gait::Phase::default()
+    };
+    let mut want = [stance_gait::DesiredOutput::default(); 2];
+    reference.swing.evaluate_at(&phase, &mut want).unwrap();
+    assert!((later.desired[0] - want[0].y).abs() < 1e-12);
+    assert!((later.desired_dot[0] - want[0].y_dot).abs() < 1e-9);
+    // A new swing (the fused domain's cycle count starts over) starts on the thigh again.
+    let fresh = law
+        .step(&model, &at(13.0, 7, Domain::Swing, 0, pitch_at(0.2)), None)
+        .1;
+    assert!((fresh.tau - 0.2).abs() < 1e-12);
+}

@@ -194,3 +194,52 @@ fn bad_files_name_domain_and_field() {
     let e = load_gait_reference(&minimal(GOOD_STANCE).replace("version = 1", "version = 2"));
     assert!(msg(e).contains("expected format = \"stance-gait-bezier\", version = 1"));
 }
+
+/// A swing with a terminal clock round-trips through the file; bad clock parameters and a
+/// clock on stance are refused, naming the domain and the table.
+#[test]
+fn the_terminal_clock_round_trips_and_bad_clocks_are_refused() {
+    let opts = BuildOptions {
+        terminal_clock: true,
+        ..BuildOptions::default()
+    };
+    let (fitted, _) = build_from_gait_csv(CSV, &opts).unwrap();
+    let text = to_toml_string(&fitted, "test").unwrap();
+    assert!(text.contains("[domain.terminal_clock]"));
+    let back = load_gait_reference(&text).unwrap();
+    assert_eq!(back, fitted);
+    assert!(back.swing.terminal_clock().is_some());
+
+    let swing_clock = |from_tau: f64| {
+        format!(
+            "{}[domain.terminal_clock]\nfrom_tau = {from_tau}\nduration_ratio = 2.0\n",
+            minimal(GOOD_STANCE)
+        )
+    };
+    assert!(
+        load_gait_reference(&swing_clock(0.7))
+            .unwrap()
+            .swing
+            .terminal_clock()
+            .is_some()
+    );
+    let err = load_gait_reference(&swing_clock(1.5)).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            LoadError::TerminalClock {
+                domain: Domain::Swing,
+                ..
+            }
+        ),
+        "{err}"
+    );
+    assert!(err.to_string().contains("[domain.terminal_clock]"), "{err}");
+    let on_stance = minimal(&format!(
+        "{GOOD_STANCE}\n[domain.terminal_clock]\nfrom_tau = 0.7\nduration_ratio = 2.0"
+    ));
+    assert!(matches!(
+        load_gait_reference(&on_stance),
+        Err(LoadError::Reference(ReferenceError::TerminalClockInStance))
+    ));
+}

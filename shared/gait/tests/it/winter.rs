@@ -403,3 +403,75 @@ proptest! {
         prop_assert!((g - p.tau_dot).abs() < 1e-12);
     }
 }
+
+/// The terminal clock's fit, against Winter's samples in time: up to the knee peak at the
+/// thigh's τ, after it at the clock's τ (linear in the stride from the peak to 100 %). The
+/// reference follows the data's knee through terminal swing (the thigh-only fit leads it by
+/// ~50°), starts at toe-off with the data's slope, and its knee rate at Winter's cadence
+/// stays near the data's (which peaks at ~6 rad/s) rather than twice it.
+#[test]
+fn the_terminal_clock_fit_follows_the_data_in_time_through_terminal_swing() {
+    let (percent, q) = winter();
+    let opts = BuildOptions {
+        terminal_clock: true,
+        ..BuildOptions::default()
+    };
+    let (r, _) = build_from_gait_csv(CSV, &opts).unwrap();
+    let clock = *r.swing.terminal_clock().expect("the clock is on");
+    let thigh = *r.swing.phase();
+    let at = |p: f64| percent.iter().position(|&x| (x - p).abs() < 1e-9).unwrap();
+    let (i_to, i_pk) = (at(60.0), at(72.0));
+    // The handover is the knee peak's thigh τ; the ratio is 28 % over 12 %.
+    let tau_pk = thigh.evaluate(&q[i_pk], &[0.0; 5]).unwrap().tau;
+    assert!((clock.from_tau() - tau_pk).abs() < 1e-12);
+    assert!((clock.duration_ratio() - 28.0 / 12.0).abs() < 1e-12);
+    let tau_of = |i: usize| {
+        if i <= i_pk {
+            thigh.evaluate(&q[i], &[0.0; 5]).unwrap().tau
+        } else {
+            tau_pk + (1.0 - tau_pk) * (percent[i] - 72.0) / 28.0
+        }
+    };
+    let knee = r.swing.outputs()[0].curve;
+    for i in i_to..=at(94.0) {
+        let err = knee.eval(tau_of(i)).unwrap().value - q[i][3];
+        assert!(
+            err.abs() < 2f64.to_radians(),
+            "{} %: {:.2}°",
+            percent[i],
+            err.to_degrees()
+        );
+    }
+    // Ends at the heel-strike posture, flat, never below it by more than 0.5°.
+    let end = knee.eval(1.0).unwrap();
+    assert!((end.value - q[0][3]).abs() < 1e-12 && end.d1.abs() < 1e-12);
+    for k in 0..=100 {
+        let y = knee
+            .eval(tau_pk + (1.0 - tau_pk) * k as f64 / 100.0)
+            .unwrap()
+            .value;
+        assert!(y > q[0][3] - 0.5f64.to_radians(), "{}", y.to_degrees());
+    }
+    // Knee rate on the clock at Winter's cadence (stride 1.2 s: the clock part lasts
+    // 28 % of it): dy/dτ · (1 − τ_pk)/T, against the data's central differences.
+    let t_clock = 0.28 * 1.2;
+    let rate = |tau: f64| knee.eval(tau).unwrap().d1 * (1.0 - tau_pk) / t_clock;
+    let peak_ref = (0..=100)
+        .map(|k| rate(tau_pk + (1.0 - tau_pk) * k as f64 / 100.0).abs())
+        .fold(0.0, f64::max);
+    let peak_data = (i_pk + 1..at(98.0))
+        .map(|i| ((q[i + 1][3] - q[i - 1][3]) / (0.04 * 1.2)).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        (peak_ref - peak_data).abs() < 0.15 * peak_data,
+        "reference {peak_ref:.2} rad/s, data {peak_data:.2} rad/s"
+    );
+    // Starts at toe-off with the data's slope in τ (free, it came out 45 times steeper).
+    let start = knee.eval(0.0).unwrap();
+    let data_slope = (q[i_to + 1][3] - q[i_to][3]) / (tau_of(i_to + 1) - tau_of(i_to));
+    assert!((start.value - q[i_to][3]).abs() < 1e-12);
+    assert!((start.d1 - data_slope).abs() < 1e-9 * data_slope.abs().max(1.0));
+    // The default is the thigh-only phase, without a clock.
+    let (plain, _) = build_from_gait_csv(CSV, &BuildOptions::default()).unwrap();
+    assert!(plain.swing.terminal_clock().is_none());
+}
