@@ -26,8 +26,7 @@
 //! theta_start = -0.12
 //! theta_end = 0.33
 //! [domain.terminal_clock]            # swing only, optional (stance_gait::terminal):
-//! from_tau = 0.73                    # the thigh phase hands over to a clock here …
-//! duration_ratio = 2.33              # … which lasts this × the time the swing took to get there
+//! from_tau = 0.73                    # the thigh phase hands over to a clock here
 //! ```
 //!
 //! Without `terminal_clock` the swing phase is the thigh's to the end.
@@ -76,7 +75,6 @@ struct RawDomain {
 #[serde(deny_unknown_fields)]
 struct RawTerminalClock {
     from_tau: f64,
-    duration_ratio: f64,
 }
 
 #[derive(Debug, Serialize, Deserialize)]
@@ -315,7 +313,7 @@ fn validate_domain(domain: Domain, d: &RawDomain) -> Result<DomainReference, Loa
     match &d.terminal_clock {
         None => Ok(reference),
         Some(t) => {
-            let clock = TerminalClock::new(t.from_tau, t.duration_ratio)
+            let clock = TerminalClock::new(t.from_tau)
                 .map_err(|source| LoadError::TerminalClock { domain, source })?;
             Ok(reference.with_terminal_clock(clock)?)
         }
@@ -382,7 +380,6 @@ fn raw_domain(d: &DomainReference) -> RawDomain {
         phase,
         terminal_clock: d.terminal_clock().map(|c| RawTerminalClock {
             from_tau: c.from_tau(),
-            duration_ratio: c.duration_ratio(),
         }),
     }
 }

@@ -14,12 +14,14 @@
 //! * [`mod@file`]: the TOML coefficients file (the form FROST-like optimizers export).
 //!
 //! Swing phase choice (details in [`phase`], [`terminal`] and [`normative`]): the thigh
-//! angle, normalised from its toe-off value to its heel-strike value, up to the knee's peak
-//! flexion; from there a clock ([`terminal`]) whose duration is set by how long this swing's
-//! first part took, so that the knee extends over the time the data give it and not in the
-//! ~0.1 s the thigh leaves (with a thigh-only phase the knee hit its extension stop at the
-//! end of every swing). A coefficients file without a `terminal_clock` keeps the thigh-only
-//! phase.
+//! angle, normalised from its toe-off value to its heel-strike value, saturated at 1 from the
+//! moment the thigh first reaches its heel-strike angle; the swing reference ends at the
+//! heel-strike posture there. It is a function of q only and never decreases over Winter's
+//! swing, at the price of extending the knee earlier than the data do. The experimental alternative (`[gait] terminal_clock`, off by default): a clock
+//! from the knee's peak ([`terminal`]) that ends when the next heel strike is due by the
+//! walker's stride, so that the knee extends over the time the data give it and not in the
+//! ~0.1 s the thigh leaves (with the thigh-only phase the knee hits its extension stop at
+//! the end of every swing in simulation).
 //!
 //! Coordinates: q = [x, z, pitch, knee, ankle, …], pitch the thigh angle from vertical
 //! (positive forward), knee flexion and ankle dorsiflexion positive, all in rad. Parsing

@@ -15,10 +15,9 @@
 //!   postures so that stance and swing references meet.
 //! * **swing** (toe-off → 100 %): thigh angle, θ⁺ = thigh(toe-off), θ⁻ = thigh(100 %), up to
 //!   peak swing knee flexion (72 % in Winter's data, τ ≈ 0.73); from there the phase runs on
-//!   the terminal clock ([`crate::terminal`], `from_tau` = τ at the knee peak,
-//!   `duration_ratio` = (100 − 72)/(72 − 60) for Winter's): every swing sample is fitted, the
-//!   early ones at the thigh's τ, the later ones at the clock's τ (linear in the stride
-//!   percentage from the knee peak to 100 %). The curve starts at the toe-off posture and ends
+//!   the terminal clock ([`crate::terminal`], `from_tau` = τ at the knee peak): the swing
+//!   samples up to 94 % are fitted, the early ones at the thigh's τ, the later ones at the
+//!   clock's τ (linear in the stride percentage from the knee peak to 100 %). The curve starts at the toe-off posture and ends
 //!   (τ = 1, zero slope) at the heel-strike posture of 0 %. With
 //!   [`BuildOptions::terminal_clock`] off, only the samples up to the knee peak are fitted and
 //!   the curve reaches the heel-strike posture when the thigh reaches its heel-strike angle
@@ -296,12 +295,11 @@ pub fn build_from_gait_data(
             percent: data.percent[swing_idx[k]],
         });
     }
-    let (s_to, s_pk) = (data.percent[i_to], data.percent[swing_idx[i_pk]]);
+    let s_pk = data.percent[swing_idx[i_pk]];
     let tau_pk = swing_tau[i_pk];
     let terminal = if opts.terminal_clock && i_pk > 0 && i_pk + 1 < swing_idx.len() {
-        let ratio = (100.0 - s_pk) / (s_pk - s_to);
         Some(
-            TerminalClock::new(tau_pk, ratio).map_err(|_| BuildError::NotMonotonic {
+            TerminalClock::new(tau_pk).map_err(|_| BuildError::NotMonotonic {
                 domain: Domain::Swing,
                 percent: s_pk,
             })?,

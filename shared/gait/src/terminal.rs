@@ -15,29 +15,35 @@
 //! reference's knee peak, where the knee's desired rate is zero, so the switch does not step
 //! the knee's desired velocity). From there τ runs on a clock to 1:
 //! τ(t) = τ_h + (1 − τ_h) (t − t_h) / T, with τ_h, t_h the phase and time of the handover.
-//! T is what is left until the next heel strike is due if the cadence holds (the last heel
-//! strike plus the last stride, minus t_h: the walker's rhythm, as the minimum-jerk
-//! controller above takes its duration from the previous strides); before two heel strikes
-//! have been seen, `duration_ratio` × the time this swing took from toe-off to the handover
-//! (the gait data's ratio between the two parts, 28 % / 12 % of the stride for Winter's).
-//! T is kept within [[`MIN_DURATION_S`], [`MAX_DURATION_S`]]. On the clock τ no longer
-//! depends on q: ∂τ/∂q = 0, τ̇ = (1 − τ_h)/T, and 0 once τ = 1.
+//! T is what is left until the next heel strike is due if the cadence holds: the last heel
+//! strike plus the last stride, minus t_h
+//! — the walker's rhythm, as the minimum-jerk controller above takes its duration from the
+//! previous strides — kept within [[`MIN_DURATION_S`], [`MAX_DURATION_S`]]. Until two heel
+//! strikes have given a stride, the swing stays on the thigh's phase to the end. On the
+//! clock τ no longer depends on q: ∂τ/∂q = 0, τ̇ = (1 − τ_h)/T, and 0 once τ = 1.
 //!
-//! **Status: experimental, off by default** (`[gait] terminal_clock`). Measured with
-//! `stance compare config/sim.toml --controllers pd,id-clf-qp,id-clf-qp-exact,
+//! **Status: experimental, off by default** (`[gait] terminal_clock`). Measured 2026-12-24
+//! with `stance compare config/sim.toml --controllers pd,id-clf-qp,id-clf-qp-exact,
 //! id-clf-qp-estimated,id-clf-qp-sensed --duration 12 --seeds 1,2,3 --set
-//! gait.reference=gait/winter_gait_angles.csv --set gait.terminal_clock=true` (2026-12-24):
-//! once the walk has settled, the QP controllers' knee touches its stop at 0.5–1 rad/s
-//! instead of slamming into it at 5 rad/s, and the swing knee tracks to 1.9° RMS instead of
-//! 3.3°; but the walk is less robust. Four to five stop entries a run remain, two in the
-//! first strides at 5–6 rad/s; the exact-force stance knee is 1.05° against 0.79°, F̂ 1.97 ±
-//! 1.43° against 0.93°, and PD falls into an irregular gait (17 ± 2 heel strikes for 9,
-//! early-swing scuffs, landings with the knee 18–40° flexed after a swing the human cut
-//! short). The knee now extends when the clock says, not when the human's thigh says, and
-//! the simulated human lands its foot when its own stride rhythm and the leg's length say:
-//! a long stance makes the human cut the next swing short, the foot lands before the clock
-//! has extended the knee, and the next stance is long again. The thigh-only phase extends
-//! the knee early and waits, which is robust; making the clock as robust is open.
+//! gait.reference=gait/winter_gait_angles.csv --set gait.terminal_clock=true`, against the
+//! same command without the two `--set`s:
+//! - once the walk has settled (from the fourth swing on), the QP controllers' knee touches
+//!   its stop 0–4 times a run at ≤ 1 rad/s instead of slamming into it at ~5 rad/s in every
+//!   swing; the swing knee tracks to 1.84–1.91° RMS instead of 3.26–3.41°;
+//! - the first three swings still hit it at 1.2–5.9 rad/s: the first is on the thigh (no
+//!   stride yet), the next two are timed by the start's short first stride;
+//! - stance knee RMS: exact force 1.01° (0.79° without the clock), F̂ 1.02° (0.93°), sensed
+//!   1.13° (1.06°), no force 3.58° (3.81°);
+//! - PD walks regularly on seeds 1 and 2 but not on 3 (11 ± 2 heel strikes for 9, stance
+//!   knee 3.35 ± 2.12° against 2.00°): its first stance is cut short when fusion switches to
+//!   swing at τ 0.69 on a dip of the ground force to 44 N, and the gait does not recover
+//!   (early-swing scuffs, landings with the knee 18–40° flexed after a swing the simulated
+//!   human cut short to keep its cadence).
+//!
+//! The knee extends when the clock says, not when the human's thigh says, while the
+//! simulated human lands its foot when its own rhythm and the leg's length say; the
+//! thigh-only phase extends the knee early and waits, which is robust. Making the clock as
+//! robust (and the fused domain immune to a mid-stance load dip) is open.
 //!
 //! Time comes in as an argument (the state's stamp); nothing here reads a clock.
 
@@ -54,7 +60,6 @@ pub const MAX_DURATION_S: f64 = 1.0;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TerminalClock {
     from_tau: f64,
-    duration_ratio: f64,
 }
 
 /// Why a terminal clock's parameters were rejected.
@@ -63,35 +68,20 @@ pub enum TerminalClockError {
     /// `from_tau` is not inside (0, 1).
     #[error("terminal_clock.from_tau = {0} must lie strictly between 0 and 1")]
     FromTau(f64),
-    /// `duration_ratio` is not a positive finite number.
-    #[error("terminal_clock.duration_ratio = {0} must be a positive finite number")]
-    Ratio(f64),
 }
 
 impl TerminalClock {
-    /// Hands over at thigh phase `from_tau` ∈ (0, 1); the clock part lasts `duration_ratio`
-    /// times the first part.
-    pub fn new(from_tau: f64, duration_ratio: f64) -> Result<Self, TerminalClockError> {
+    /// Hands over at thigh phase `from_tau` ∈ (0, 1).
+    pub fn new(from_tau: f64) -> Result<Self, TerminalClockError> {
         if !(from_tau > 0.0 && from_tau < 1.0) {
             return Err(TerminalClockError::FromTau(from_tau));
         }
-        if !(duration_ratio.is_finite() && duration_ratio > 0.0) {
-            return Err(TerminalClockError::Ratio(duration_ratio));
-        }
-        Ok(Self {
-            from_tau,
-            duration_ratio,
-        })
+        Ok(Self { from_tau })
     }
 
     /// The thigh phase at which the clock takes over.
     pub fn from_tau(&self) -> f64 {
         self.from_tau
-    }
-
-    /// The clock part's duration over the thigh part's.
-    pub fn duration_ratio(&self) -> f64 {
-        self.duration_ratio
     }
 }
 
@@ -100,12 +90,10 @@ pub const MIN_STRIDE_S: f64 = 0.3;
 /// A stride longer than this (s) is a pause, not a rhythm.
 pub const MAX_STRIDE_S: f64 = 3.0;
 
-/// One swing's clock (when it started and handed over) and the walker's last stride.
-/// `Copy`, allocation-free.
+/// One swing's clock (when it handed over) and the walker's stride. `Copy`,
+/// allocation-free.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct TerminalTimer {
-    /// Time (s) of the first cycle of this swing.
-    start_s: Option<f64>,
     /// Handover: (τ_h, t_h in s, T in s).
     handover: Option<(f64, f64, f64)>,
     /// The last heel strike (s) and the stride before it (s).
@@ -117,20 +105,22 @@ pub struct TerminalTimer {
 impl TerminalTimer {
     /// Forgets the swing, keeps the stride (the next swing starts afresh).
     pub fn reset(&mut self) {
-        self.start_s = None;
         self.handover = None;
     }
 
-    /// A stance cycle at `t_s`: the first after a swing is a heel strike.
+    /// A stance cycle at `t_s` (s): the first after a swing is a heel strike, and the time
+    /// since the previous one the stride (one outside [[`MIN_STRIDE_S`], [`MAX_STRIDE_S`]],
+    /// a bounce or a pause, is forgotten: the next swing then stays on the thigh).
     pub fn stance(&mut self, t_s: f64) {
         self.reset();
         if !self.in_stance {
             if let Some(prev) = self.last_hs {
                 let stride = t_s - prev;
-                self.stride =
-                    (stride.is_finite() && stride > 0.3 && stride < 3.0).then_some(stride);
+                self.stride = (MIN_STRIDE_S..=MAX_STRIDE_S)
+                    .contains(&stride)
+                    .then_some(stride);
             }
-            self.last_hs = Some(t_s);
+            self.last_hs = Some(t_s).filter(|t| t.is_finite());
         }
         self.in_stance = true;
     }
@@ -140,24 +130,19 @@ impl TerminalTimer {
         self.handover.is_some()
     }
 
-    /// The swing phase at time `t_s` (s) given the thigh's phase `thigh` of this cycle.
-    /// The first call after [`Self::reset`] starts the swing. A time that is not finite or
-    /// runs backwards leaves τ where the clock last put it (never ahead).
+    /// The swing phase at time `t_s` (s) given the thigh's phase `thigh` of this cycle. A
+    /// time that is not finite or runs backwards leaves τ where the clock last put it (never
+    /// ahead).
     pub fn phase(&mut self, clock: &TerminalClock, t_s: f64, thigh: Phase) -> Phase {
         self.in_stance = false;
-        let start = *self.start_s.get_or_insert(t_s);
-        if self.handover.is_none() && thigh.tau >= clock.from_tau {
-            let first = (t_s - start).max(0.0);
-            let by_rhythm = match (self.last_hs, self.stride) {
-                (Some(hs), Some(stride)) => Some(hs + stride - t_s),
-                _ => None,
-            };
-            let duration = match by_rhythm {
-                Some(d) if d.is_finite() => d.clamp(MIN_DURATION_S, MAX_DURATION_S),
-                _ if first.is_finite() => {
-                    (clock.duration_ratio * first).clamp(MIN_DURATION_S, MAX_DURATION_S)
-                }
-                _ => MAX_DURATION_S,
+        if let (None, Some(hs), Some(stride)) = (self.handover, self.last_hs, self.stride)
+            && thigh.tau >= clock.from_tau
+        {
+            let left = hs + stride - t_s;
+            let duration = if left.is_finite() {
+                left.clamp(MIN_DURATION_S, MAX_DURATION_S)
+            } else {
+                MAX_DURATION_S
             };
             self.handover = Some((thigh.tau, t_s, duration));
         }
@@ -203,54 +188,60 @@ mod tests {
         }
     }
 
-    #[test]
-    fn parameters_are_checked() {
-        assert!(TerminalClock::new(0.7, 2.0).is_ok());
-        for t in [0.0, 1.0, -0.1, f64::NAN] {
-            assert!(matches!(
-                TerminalClock::new(t, 2.0),
-                Err(TerminalClockError::FromTau(_))
-            ));
+    /// Heel strikes at `hs` (every stance cycle calls `stance`; only the first after a swing
+    /// is a heel strike), a swing cycle between each.
+    fn walked(hs: &[f64]) -> TerminalTimer {
+        let c = TerminalClock::new(0.7).unwrap();
+        let mut t = TerminalTimer::default();
+        for &h in hs {
+            t.stance(h);
+            t.stance(h + 0.001);
+            t.phase(&c, h + 0.7, thigh(0.1, 3.0));
         }
-        for r in [0.0, -1.0, f64::INFINITY, f64::NAN] {
-            assert!(matches!(
-                TerminalClock::new(0.7, r),
-                Err(TerminalClockError::Ratio(_))
-            ));
-        }
+        t
     }
 
     #[test]
-    fn before_the_handover_the_thigh_phase_passes_through() {
-        let c = TerminalClock::new(0.7, 2.0).unwrap();
-        let mut t = TerminalTimer::default();
-        for (k, tau) in [0.0, 0.2, 0.5, 0.69].into_iter().enumerate() {
+    fn the_handover_point_is_checked() {
+        assert!(TerminalClock::new(0.7).is_ok());
+        for t in [0.0, 1.0, -0.1] {
+            assert_eq!(TerminalClock::new(t), Err(TerminalClockError::FromTau(t)));
+        }
+        assert!(matches!(
+            TerminalClock::new(f64::NAN),
+            Err(TerminalClockError::FromTau(_))
+        ));
+    }
+
+    #[test]
+    fn without_a_stride_the_thigh_phase_passes_through_to_the_end() {
+        let c = TerminalClock::new(0.7).unwrap();
+        let mut t = walked(&[10.0]);
+        for (k, tau) in [0.0, 0.5, 0.8, 1.0].into_iter().enumerate() {
             let p = thigh(tau, 3.0);
-            assert_eq!(t.phase(&c, 10.0 + 0.05 * k as f64, p), p);
+            assert_eq!(t.phase(&c, 10.8 + 0.05 * k as f64, p), p);
         }
         assert!(!t.on_clock());
     }
 
     #[test]
-    fn after_the_handover_tau_is_linear_in_time_over_the_ratio_times_the_first_part() {
-        // Swing starts at t = 10 s; the thigh reaches 0.72 at 10.2 s: T = 2.5 × 0.2 = 0.5 s,
-        // τ = 0.72 + 0.28 (t − 10.2)/0.5, whatever the thigh does after.
-        let c = TerminalClock::new(0.7, 2.5).unwrap();
-        let mut t = TerminalTimer::default();
-        t.phase(&c, 10.0, thigh(0.0, 3.0));
-        let h = t.phase(&c, 10.2, thigh(0.72, 3.0));
+    fn after_the_handover_tau_runs_to_one_when_the_next_heel_strike_is_due() {
+        // Heel strikes at 10.0 and 11.2 s: stride 1.2 s. Handover at 12.0 s with τ_h = 0.72:
+        // T = 11.2 + 1.2 − 12.0 = 0.4 s, τ = 0.72 + 0.28 (t − 12.0)/0.4, whatever the thigh does.
+        let c = TerminalClock::new(0.7).unwrap();
+        let mut t = walked(&[10.0, 11.2]);
+        assert_eq!(t.phase(&c, 11.95, thigh(0.5, 3.0)).tau, 0.5);
+        let h = t.phase(&c, 12.0, thigh(0.72, 3.0));
         assert!(t.on_clock());
         assert_eq!(h.tau, 0.72);
-        assert!((h.tau_dot - 0.28 / 0.5).abs() < 1e-12);
+        assert!((h.tau_dot - 0.28 / 0.4).abs() < 1e-9);
         assert_eq!(h.dtau_dq, [0.0; PHASE_COORDS]);
-        // The thigh saturates and even turns back: the clock does not care.
-        let p = t.phase(&c, 10.45, thigh(1.0, 0.0));
-        assert!((p.tau - (0.72 + 0.28 * 0.25 / 0.5)).abs() < 1e-12);
+        let p = t.phase(&c, 12.1, thigh(1.0, 0.0));
+        assert!((p.tau - (0.72 + 0.28 * 0.25)).abs() < 1e-9);
         assert_eq!(p.saturation, Saturation::None);
-        let p = t.phase(&c, 10.6, thigh(0.9, -1.0));
-        assert!((p.tau - (0.72 + 0.28 * 0.4 / 0.5)).abs() < 1e-12);
-        // At T and after: τ = 1, no rate, saturated.
-        let p = t.phase(&c, 10.71, thigh(0.9, -1.0));
+        let p = t.phase(&c, 12.3, thigh(0.9, -1.0));
+        assert!((p.tau - (0.72 + 0.28 * 0.75)).abs() < 1e-9);
+        let p = t.phase(&c, 12.41, thigh(0.9, -1.0));
         assert_eq!(
             (p.tau, p.tau_dot, p.saturation),
             (1.0, 0.0, Saturation::High)
@@ -258,52 +249,37 @@ mod tests {
     }
 
     #[test]
-    fn the_duration_is_bounded_and_reset_starts_a_new_swing() {
-        let c = TerminalClock::new(0.5, 2.0).unwrap();
-        let mut t = TerminalTimer::default();
-        // Handover in the very first cycle: T is the shortest allowed.
-        let p = t.phase(&c, 1.0, thigh(0.6, 3.0));
-        assert!((p.tau_dot - 0.4 / MIN_DURATION_S).abs() < 1e-12);
-        t.reset();
-        assert!(!t.on_clock());
-        // A hesitant swing (5 s to the handover): the longest allowed.
-        t.phase(&c, 2.0, thigh(0.0, 0.0));
-        let p = t.phase(&c, 7.0, thigh(0.5, 0.1));
-        assert!((p.tau_dot - 0.5 / MAX_DURATION_S).abs() < 1e-12);
+    fn the_last_stride_sets_the_rhythm_and_implausible_strides_are_forgotten() {
+        // Strides 1.2 then 1.0 s: T = 12.2 + 1.0 − 12.9 = 0.3 s.
+        let c = TerminalClock::new(0.7).unwrap();
+        let mut t = walked(&[10.0, 11.2, 12.2]);
+        let p = t.phase(&c, 12.9, thigh(0.7, 3.0));
+        assert!((p.tau_dot - 0.3 / 0.3).abs() < 1e-9, "{p:?}");
+        // A pause (8 s to the next heel strike) is not a stride: back on the thigh.
+        let mut t = walked(&[10.0, 11.2, 20.0]);
+        let p = thigh(0.8, 3.0);
+        assert_eq!(t.phase(&c, 20.8, p), p);
     }
 
     #[test]
-    fn with_a_stride_seen_the_clock_ends_when_the_next_heel_strike_is_due() {
-        let c = TerminalClock::new(0.7, 2.0).unwrap();
-        let mut t = TerminalTimer::default();
-        // Heel strikes at 10.0 s and 11.2 s (every stance cycle calls `stance`; only the
-        // first after a swing is a heel strike), a swing in between.
-        for k in 0..5 {
-            t.stance(10.0 + 0.001 * k as f64);
-        }
-        t.phase(&c, 10.7, thigh(0.0, 3.0));
-        t.stance(11.2);
-        t.stance(11.201);
-        // Toe-off at 11.9 s, handover at 12.0 s: T = 11.2 + 1.2 − 12.0 = 0.4 s, not the
-        // ratio's 2 × 0.1 s.
-        t.phase(&c, 11.9, thigh(0.05, 3.0));
-        let p = t.phase(&c, 12.0, thigh(0.7, 3.0));
-        assert!((p.tau_dot - 0.3 / 0.4).abs() < 1e-9, "{p:?}");
-        // A stride outside the plausible range (a pause) is forgotten: the ratio again.
-        t.stance(20.0);
-        t.phase(&c, 20.5, thigh(0.0, 3.0));
-        let p = t.phase(&c, 20.7, thigh(0.7, 3.0));
-        assert!((p.tau_dot - 0.3 / 0.4).abs() < 1e-9, "{p:?}");
-        assert!(t.stride.is_none());
+    fn the_duration_is_bounded() {
+        let c = TerminalClock::new(0.5).unwrap();
+        // The next heel strike is already overdue: the shortest extension.
+        let mut t = walked(&[10.0, 11.0]);
+        let p = t.phase(&c, 12.5, thigh(0.6, 3.0));
+        assert!((p.tau_dot - 0.4 / MIN_DURATION_S).abs() < 1e-9);
+        // A slow walker (2.8 s strides) handing over early: the longest.
+        let mut t = walked(&[10.0, 12.8]);
+        let p = t.phase(&c, 13.0, thigh(0.5, 0.1));
+        assert!((p.tau_dot - 0.5 / MAX_DURATION_S).abs() < 1e-9);
     }
 
     #[test]
     fn a_time_running_backwards_or_broken_never_moves_tau_ahead() {
-        let c = TerminalClock::new(0.7, 2.0).unwrap();
-        let mut t = TerminalTimer::default();
-        t.phase(&c, 5.0, thigh(0.1, 1.0));
-        t.phase(&c, 5.1, thigh(0.75, 1.0));
-        let back = t.phase(&c, 5.0, thigh(0.8, 1.0));
+        let c = TerminalClock::new(0.7).unwrap();
+        let mut t = walked(&[10.0, 11.2]);
+        t.phase(&c, 12.0, thigh(0.75, 1.0));
+        let back = t.phase(&c, 11.9, thigh(0.8, 1.0));
         assert_eq!(back.tau, 0.75);
         let nan = t.phase(&c, f64::NAN, thigh(0.8, 1.0));
         assert_eq!(nan.tau, 0.75);

@@ -212,7 +212,7 @@ fn the_terminal_clock_round_trips_and_bad_clocks_are_refused() {
 
     let swing_clock = |from_tau: f64| {
         format!(
-            "{}[domain.terminal_clock]\nfrom_tau = {from_tau}\nduration_ratio = 2.0\n",
+            "{}[domain.terminal_clock]\nfrom_tau = {from_tau}\n",
             minimal(GOOD_STANCE)
         )
     };
@@ -236,7 +236,7 @@ fn the_terminal_clock_round_trips_and_bad_clocks_are_refused() {
     );
     assert!(err.to_string().contains("[domain.terminal_clock]"), "{err}");
     let on_stance = minimal(&format!(
-        "{GOOD_STANCE}\n[domain.terminal_clock]\nfrom_tau = 0.7\nduration_ratio = 2.0"
+        "{GOOD_STANCE}\n[domain.terminal_clock]\nfrom_tau = 0.7"
     ));
     assert!(matches!(
         load_gait_reference(&on_stance),

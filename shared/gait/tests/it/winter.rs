@@ -421,10 +421,9 @@ fn the_terminal_clock_fit_follows_the_data_in_time_through_terminal_swing() {
     let thigh = *r.swing.phase();
     let at = |p: f64| percent.iter().position(|&x| (x - p).abs() < 1e-9).unwrap();
     let (i_to, i_pk) = (at(60.0), at(72.0));
-    // The handover is the knee peak's thigh τ; the ratio is 28 % over 12 %.
+    // The handover is the knee peak's thigh τ.
     let tau_pk = thigh.evaluate(&q[i_pk], &[0.0; 5]).unwrap().tau;
     assert!((clock.from_tau() - tau_pk).abs() < 1e-12);
-    assert!((clock.duration_ratio() - 28.0 / 12.0).abs() < 1e-12);
     let tau_of = |i: usize| {
         if i <= i_pk {
             thigh.evaluate(&q[i], &[0.0; 5]).unwrap().tau
