@@ -312,6 +312,7 @@ impl ControlLaw {
             Some(Domain::Swing) => GaitDomain::Swing,
             _ => return self.safe(cmd, diag, SafeReason::DomainUnknown),
         };
+        self.track_swing_clock(domain, state);
         let q = SVector::<f64, N_DOF>::from(state.q);
         let qd = SVector::<f64, N_DOF>::from(state.qd);
         let offset = match domain {
@@ -382,9 +383,27 @@ impl ControlLaw {
         (cmd, diag)
     }
 
+    /// The terminal clock's bookkeeping, before anything else can answer the cycle: a stance
+    /// cycle may be a heel strike, a swing whose fused domain count starts over (or goes
+    /// back) is a new swing.
+    fn track_swing_clock(&mut self, domain: GaitDomain, state: &State) {
+        match domain {
+            GaitDomain::Stance => {
+                self.swing_clock.stance(state.header.stamp_ns as f64 * 1e-9);
+                self.swing_cycles = 0;
+            }
+            GaitDomain::Swing => {
+                if state.domain_cycles <= 1 || state.domain_cycles < self.swing_cycles {
+                    self.swing_clock.reset();
+                }
+                self.swing_clock.swing();
+                self.swing_cycles = state.domain_cycles;
+            }
+        }
+    }
+
     /// The outputs of the domain's reference. In swing with a terminal clock the phase is
-    /// the thigh's until the handover, then the clock's, timed by the state's stamp; a swing
-    /// starts afresh when the fused domain's cycle count starts over.
+    /// the thigh's until the handover, then the clock's, timed by the state's stamp.
     fn outputs(
         &mut self,
         domain: GaitDomain,
@@ -396,20 +415,8 @@ impl ControlLaw {
         let reference = self.reference.domain(domain);
         let clock = match (domain, reference.terminal_clock()) {
             (GaitDomain::Swing, Some(c)) => *c,
-            _ => {
-                if domain == GaitDomain::Stance {
-                    self.swing_clock.stance(state.header.stamp_ns as f64 * 1e-9);
-                } else {
-                    self.swing_clock.reset();
-                }
-                self.swing_cycles = 0;
-                return evaluate_outputs(reference, q, qd, offset);
-            }
+            _ => return evaluate_outputs(reference, q, qd, offset),
         };
-        if state.domain_cycles < self.swing_cycles {
-            self.swing_clock.reset();
-        }
-        self.swing_cycles = state.domain_cycles;
         let thigh = reference
             .phase()
             .evaluate(q.as_slice(), qd.as_slice())

@@ -171,6 +171,14 @@ pub enum BuildError {
     /// The domain reference was rejected.
     #[error(transparent)]
     Reference(#[from] ReferenceError),
+    /// The terminal clock needs the swing knee's peak strictly inside the swing.
+    #[error(
+        "terminal_clock needs the swing knee's peak flexion strictly between toe-off and the next heel strike; the data's is at {percent} % of the stride"
+    )]
+    NoTerminalSwing {
+        /// Where the peak is (%).
+        percent: f64,
+    },
     /// The thigh offset is not finite.
     #[error("thigh offset {value} rad is not finite")]
     ThighOffset {
@@ -297,15 +305,13 @@ pub fn build_from_gait_data(
     }
     let s_pk = data.percent[swing_idx[i_pk]];
     let tau_pk = swing_tau[i_pk];
-    let terminal = if opts.terminal_clock && i_pk > 0 && i_pk + 1 < swing_idx.len() {
-        Some(
-            TerminalClock::new(tau_pk).map_err(|_| BuildError::NotMonotonic {
-                domain: Domain::Swing,
-                percent: s_pk,
-            })?,
-        )
-    } else {
-        None
+    let terminal = match opts.terminal_clock {
+        false => None,
+        true if i_pk > 0 && i_pk + 1 < swing_idx.len() => Some(
+            TerminalClock::new(tau_pk)
+                .map_err(|_| BuildError::NoTerminalSwing { percent: s_pk })?,
+        ),
+        true => return Err(BuildError::NoTerminalSwing { percent: s_pk }),
     };
     // τ of every swing sample as the controller will see it along the data.
     let replay_tau: Vec<f64> = match terminal {

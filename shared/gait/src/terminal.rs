@@ -12,8 +12,9 @@
 //! EMBC 2014): the extension lasts a time set by the stride, not by the thigh.
 //!
 //! **What.** The swing phase is the thigh's τ(q) until it first reaches `from_tau` (the
-//! reference's knee peak, where the knee's desired rate is zero, so the switch does not step
-//! the knee's desired velocity). From there τ runs on a clock to 1:
+//! fit puts it at the data's knee peak, where the knee's slope in τ is small, so the switch
+//! from the thigh's τ̇ to the clock's barely steps the knee's desired velocity; nothing
+//! enforces that for a `from_tau` read from a file). From there τ runs on a clock to 1:
 //! τ(t) = τ_h + (1 − τ_h) (t − t_h) / T, with τ_h, t_h the phase and time of the handover.
 //! T is what is left until the next heel strike is due if the cadence holds: the last heel
 //! strike plus the last stride, minus t_h
@@ -96,6 +97,8 @@ pub const MAX_STRIDE_S: f64 = 3.0;
 pub struct TerminalTimer {
     /// Handover: (τ_h, t_h in s, T in s).
     handover: Option<(f64, f64, f64)>,
+    /// The furthest time on the clock so far (s after t_h): τ never goes back.
+    elapsed: f64,
     /// The last heel strike (s) and the stride before it (s).
     last_hs: Option<f64>,
     stride: Option<f64>,
@@ -106,6 +109,13 @@ impl TerminalTimer {
     /// Forgets the swing, keeps the stride (the next swing starts afresh).
     pub fn reset(&mut self) {
         self.handover = None;
+        self.elapsed = 0.0;
+    }
+
+    /// A swing cycle that could not be stepped (the law answered it with the safe command
+    /// before evaluating the outputs): the stance is over all the same.
+    pub fn swing(&mut self) {
+        self.in_stance = false;
     }
 
     /// A stance cycle at `t_s` (s): the first after a swing is a heel strike, and the time
@@ -131,12 +141,13 @@ impl TerminalTimer {
     }
 
     /// The swing phase at time `t_s` (s) given the thigh's phase `thigh` of this cycle. A
-    /// time that is not finite or runs backwards leaves τ where the clock last put it (never
-    /// ahead).
+    /// time that is not finite or runs backwards holds τ where the clock last put it, with
+    /// τ̇ = 0 (never ahead, never back).
     pub fn phase(&mut self, clock: &TerminalClock, t_s: f64, thigh: Phase) -> Phase {
-        self.in_stance = false;
+        self.swing();
         if let (None, Some(hs), Some(stride)) = (self.handover, self.last_hs, self.stride)
             && thigh.tau >= clock.from_tau
+            && t_s.is_finite()
         {
             let left = hs + stride - t_s;
             let duration = if left.is_finite() {
@@ -145,17 +156,22 @@ impl TerminalTimer {
                 MAX_DURATION_S
             };
             self.handover = Some((thigh.tau, t_s, duration));
+            self.elapsed = 0.0;
         }
         let Some((tau_h, t_h, duration)) = self.handover else {
             return thigh;
         };
-        let elapsed = if (t_s - t_h).is_finite() {
-            (t_s - t_h).max(0.0)
+        let now = t_s - t_h;
+        let moving = now.is_finite() && now >= self.elapsed;
+        if moving {
+            self.elapsed = now;
+        }
+        let tau_raw = tau_h + (1.0 - tau_h) * self.elapsed / duration;
+        let rate = if moving {
+            (1.0 - tau_h) / duration
         } else {
             0.0
         };
-        let tau_raw = tau_h + (1.0 - tau_h) * elapsed / duration;
-        let rate = (1.0 - tau_h) / duration;
         let done = tau_raw >= 1.0;
         Phase {
             tau: tau_raw.min(1.0),
@@ -275,14 +291,22 @@ mod tests {
     }
 
     #[test]
-    fn a_time_running_backwards_or_broken_never_moves_tau_ahead() {
+    fn a_time_running_backwards_or_broken_holds_tau() {
         let c = TerminalClock::new(0.7).unwrap();
         let mut t = walked(&[10.0, 11.2]);
         t.phase(&c, 12.0, thigh(0.75, 1.0));
-        let back = t.phase(&c, 11.9, thigh(0.8, 1.0));
-        assert_eq!(back.tau, 0.75);
-        let nan = t.phase(&c, f64::NAN, thigh(0.8, 1.0));
-        assert_eq!(nan.tau, 0.75);
-        assert!(nan.tau.is_finite() && nan.tau_dot.is_finite());
+        let ahead = t.phase(&c, 12.2, thigh(0.8, 1.0));
+        assert!((ahead.tau - (0.75 + 0.25 * 0.5)).abs() < 1e-9);
+        for bad in [12.1, 11.0, f64::NAN, f64::NEG_INFINITY] {
+            let p = t.phase(&c, bad, thigh(0.8, 1.0));
+            assert_eq!((p.tau, p.tau_dot), (ahead.tau, 0.0), "t = {bad}");
+        }
+        // Time resumes: the clock goes on from where it stood.
+        let p = t.phase(&c, 12.3, thigh(0.8, 1.0));
+        assert!((p.tau - (0.75 + 0.25 * 0.75)).abs() < 1e-9 && p.tau_dot > 0.0);
+        // No handover on a broken time: the thigh's phase passes through.
+        let mut t = walked(&[10.0, 11.2]);
+        let p = thigh(0.9, 1.0);
+        assert_eq!(t.phase(&c, f64::NAN, p), p);
     }
 }

@@ -157,11 +157,28 @@ proptest! {
         };
         let x_cond = e.full_solution(small_qp.solution()).unwrap();
         let f_a = f(&xa);
-        for (what, xc) in [("full", full_qp.solution()), ("condensed", &x_cond[..])] {
+        // Clarabel's gap test is relative to the objective it minimised. The condensed one
+        // differs from the full one by a constant (the eliminated q̈ terms) and on these
+        // problems is up to 125 times larger: a condensed solve met its 1e-8 gap with the
+        // full objective off by 2.5e-6 relative (f_small 122.6, f_full 0.845).
+        let (sp, xs) = (small_qp.problem(), small_qp.solution());
+        let mut f_small = 0.0;
+        for i in 0..xs.len() {
+            for j in 0..xs.len() {
+                f_small += 0.5 * xs[i] * sp.p(i, j).unwrap() * xs[j];
+            }
+            f_small += sp.q(i).unwrap() * xs[i];
+        }
+        let solved = [
+            ("full", full_qp.solution(), f_a.abs()),
+            ("condensed", &x_cond[..], f_a.abs().max(f_small.abs())),
+        ];
+        for (what, xc, minimised) in solved {
             let fc = f(xc);
             prop_assert!(
-                (fc - f_a).abs() <= 1e-6 * f_a.abs().max(1.0),
-                "{} Clarabel objective {} vs exact {}", what, fc, f_a
+                (fc - f_a).abs() <= 1e-6 * minimised.max(1.0),
+                "{} Clarabel objective {} vs exact {} (its own objective's scale {})",
+                what, fc, f_a, minimised
             );
         }
     }
