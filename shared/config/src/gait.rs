@@ -198,25 +198,13 @@ fn validate_raw(src: &Source<'_>, r: &RawGait) -> Result<GaitConfig, ConfigError
         }
         Some("toml") => {
             let fit_option = [
-                r.degree.as_ref().map(|v| (v.span(), "gait.degree")),
-                r.swing_degree
-                    .as_ref()
-                    .map(|v| (v.span(), "gait.swing_degree")),
-                r.terminal_clock
-                    .as_ref()
-                    .map(|v| (v.span(), "gait.terminal_clock")),
-                r.toe_off_percent
-                    .as_ref()
-                    .map(|v| (v.span(), "gait.toe_off_percent")),
-                r.thigh_length
-                    .as_ref()
-                    .map(|v| (v.span(), "gait.thigh_length")),
-                r.shank_length
-                    .as_ref()
-                    .map(|v| (v.span(), "gait.shank_length")),
-                r.thigh_offset_deg
-                    .as_ref()
-                    .map(|v| (v.span(), "gait.thigh_offset_deg")),
+                given(&r.degree, "gait.degree"),
+                given(&r.swing_degree, "gait.swing_degree"),
+                given(&r.terminal_clock, "gait.terminal_clock"),
+                given(&r.toe_off_percent, "gait.toe_off_percent"),
+                given(&r.thigh_length, "gait.thigh_length"),
+                given(&r.shank_length, "gait.shank_length"),
+                given(&r.thigh_offset_deg, "gait.thigh_offset_deg"),
             ];
             if let Some((span, field)) = fit_option.into_iter().flatten().next() {
                 return Err(src.error_at(
@@ -238,4 +226,12 @@ fn validate_raw(src: &Source<'_>, r: &RawGait) -> Result<GaitConfig, ConfigError
             ),
         )),
     }
+}
+
+/// Where an optional field was written, with its name.
+fn given<T>(
+    v: &Option<Spanned<T>>,
+    field: &'static str,
+) -> Option<(std::ops::Range<usize>, &'static str)> {
+    v.as_ref().map(|v| (v.span(), field))
 }

@@ -935,6 +935,14 @@ fn bad_estimation_fields_name_file_line_field_and_what_is_allowed() {
             "only allowed with a .csv",
         ),
         (
+            "swing fit option with coefficients",
+            "reference = \"gait/walk.csv\"\ndegree = 6\nswing_degree = 9\n",
+            "reference = \"gait/walk.toml\"\n",
+            "terminal_clock = ",
+            "gait.terminal_clock",
+            "only allowed with a .csv",
+        ),
+        (
             "fusion gap",
             "max_dt_s = 0.05",
             "max_dt_s = -1.0",
