@@ -3,7 +3,8 @@
 //! Stance runs the configured stance law (PD or one of the ID-CLF-QP variants); swing runs
 //! PD on the swing reference (with the configured ankle offset for toe clearance), in the
 //! thigh's phase or, when the reference has one, its terminal clock after the knee's peak
-//! (`stance_gait::terminal`, timed by the state's stamp); the switch is the fused domain. What the law does with bad input:
+//! (`stance_gait::terminal`, timed by the state's stamp); the switch is the fused domain.
+//! What the law does with bad input:
 //!
 //! | input | command |
 //! |---|---|
@@ -312,7 +313,8 @@ impl ControlLaw {
             Some(Domain::Swing) => GaitDomain::Swing,
             _ => return self.safe(cmd, diag, SafeReason::DomainUnknown),
         };
-        self.track_swing_clock(domain, state);
+        let t_s = state.header.stamp_ns as f64 * 1e-9;
+        self.track_swing_clock(domain, state.domain_cycles, t_s);
         let q = SVector::<f64, N_DOF>::from(state.q);
         let qd = SVector::<f64, N_DOF>::from(state.qd);
         let offset = match domain {
@@ -327,7 +329,7 @@ impl ControlLaw {
         if domain == GaitDomain::Stance {
             stance_gait::pitch_over_ground(q_phase.as_mut_slice(), state.ground_angle);
         }
-        let Ok(out) = self.outputs(domain, state, &q_phase, &qd, &offset) else {
+        let Ok(out) = self.outputs(domain, t_s, &q_phase, &qd, &offset) else {
             return self.safe(cmd, diag, SafeReason::Outputs);
         };
         fill_outputs(&mut diag, &out);
@@ -386,43 +388,40 @@ impl ControlLaw {
     /// The terminal clock's bookkeeping, before anything else can answer the cycle: a stance
     /// cycle may be a heel strike, a swing whose fused domain count starts over (or goes
     /// back) is a new swing.
-    fn track_swing_clock(&mut self, domain: GaitDomain, state: &State) {
+    fn track_swing_clock(&mut self, domain: GaitDomain, domain_cycles: u32, t_s: f64) {
         match domain {
             GaitDomain::Stance => {
-                self.swing_clock.stance(state.header.stamp_ns as f64 * 1e-9);
+                self.swing_clock.stance(t_s);
                 self.swing_cycles = 0;
             }
             GaitDomain::Swing => {
-                if state.domain_cycles <= 1 || state.domain_cycles < self.swing_cycles {
+                if domain_cycles <= 1 || domain_cycles < self.swing_cycles {
                     self.swing_clock.reset();
                 }
                 self.swing_clock.swing();
-                self.swing_cycles = state.domain_cycles;
+                self.swing_cycles = domain_cycles;
             }
         }
     }
 
-    /// The outputs of the domain's reference. In swing with a terminal clock the phase is
-    /// the thigh's until the handover, then the clock's, timed by the state's stamp.
+    /// The outputs of the domain's reference at time `t_s` (s). In swing with a terminal
+    /// clock the phase is the thigh's until the handover, then the clock's.
     fn outputs(
         &mut self,
         domain: GaitDomain,
-        state: &State,
+        t_s: f64,
         q: &SVector<f64, N_DOF>,
         qd: &SVector<f64, N_DOF>,
         offset: &[f64; N_OUT],
     ) -> Result<OutputState, OutputError> {
         let reference = self.reference.domain(domain);
-        let clock = match (domain, reference.terminal_clock()) {
-            (GaitDomain::Swing, Some(c)) => *c,
-            _ => return evaluate_outputs(reference, q, qd, offset),
-        };
-        let thigh = reference
+        let mut phase = reference
             .phase()
             .evaluate(q.as_slice(), qd.as_slice())
             .map_err(|e| OutputError::Reference(e.into()))?;
-        let t_s = state.header.stamp_ns as f64 * 1e-9;
-        let phase = self.swing_clock.phase(&clock, t_s, thigh);
+        if let (GaitDomain::Swing, Some(clock)) = (domain, reference.terminal_clock()) {
+            phase = self.swing_clock.phase(clock, t_s, phase);
+        }
         evaluate_outputs_at(reference, &phase, q, qd, offset)
     }
 

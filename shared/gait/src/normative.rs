@@ -17,8 +17,9 @@
 //!   peak swing knee flexion (72 % in Winter's data, τ ≈ 0.73); from there the phase runs on
 //!   the terminal clock ([`crate::terminal`], `from_tau` = τ at the knee peak): the swing
 //!   samples up to 94 % are fitted, the early ones at the thigh's τ, the later ones at the
-//!   clock's τ (linear in the stride percentage from the knee peak to 100 %). The curve starts at the toe-off posture and ends
-//!   (τ = 1, zero slope) at the heel-strike posture of 0 %. With
+//!   clock's τ (linear in the stride percentage from the knee peak to 100 %). The curve
+//!   starts at the toe-off posture and ends (τ = 1, zero slope) at the heel-strike posture
+//!   of 0 %. With
 //!   [`BuildOptions::terminal_clock`] off, only the samples up to the knee peak are fitted and
 //!   the curve reaches the heel-strike posture when the thigh reaches its heel-strike angle
 //!   (~80 % of the stride): the later samples cannot be resolved by any thigh-only τ (the
@@ -377,12 +378,12 @@ pub fn build_from_gait_data(
     }
 
     let full = (0.0, 1.0);
+    let swing = DomainReference::new(Domain::Swing, swing_phase, full, swing_out)?;
     let reference = GaitReference {
         stance: DomainReference::new(Domain::Stance, stance_phase, full, stance_out)?,
         swing: match terminal {
-            Some(clock) => DomainReference::new(Domain::Swing, swing_phase, full, swing_out)?
-                .with_terminal_clock(clock)?,
-            None => DomainReference::new(Domain::Swing, swing_phase, full, swing_out)?,
+            Some(clock) => swing.with_terminal_clock(clock)?,
+            None => swing,
         },
     };
     Ok((reference, report))
