@@ -56,6 +56,9 @@ pub struct BusCounters {
     pub malformed: u64,
     /// Sends that failed.
     pub send_errors: u64,
+    /// Receives that failed (an I/O error; the cycle's sensing ends there and a drive whose
+    /// reply was not read counts as missing).
+    pub receive_errors: u64,
     /// Cycles spent bus-off.
     pub bus_off_cycles: u64,
     /// Valid drive replies missing (one per drive and cycle; for CiA 402: TPDO1 and
@@ -196,7 +199,10 @@ impl<B: Bus> CanCycle<B> {
                     self.bus_off = true;
                     break;
                 }
-                Err(_) => break,
+                Err(_) => {
+                    self.counters.receive_errors += 1;
+                    break;
+                }
             }
         }
         // CiA 402: position (TPDO1) and velocity (TPDO2) are checked together, once both

@@ -14,12 +14,13 @@ pub fn log<B: Bus>(
 ) {
     let n = cycle.counters();
     tracing::info!(
-        "can-io: {k} cycles ({overruns} overruns), {} safe entries, {} transitions, {} rejected, {} limited (clamped or cut at a range end), {} error frames, {} unknown ids, {} malformed, {} missing replies, {} readings not believed, {} sensor values out of range",
+        "can-io: {k} cycles ({overruns} overruns), {} safe entries, {} transitions, {} rejected, {} limited (clamped or cut at a range end), {} error frames, {} receive errors, {} unknown ids, {} malformed, {} missing replies, {} readings not believed, {} sensor values out of range",
         cycle.authority().counters().safe_entries,
         cycle.authority().counters().transitions,
         cycle.authority().counters().rejected,
         cycle.authority().counters().limited,
         n.error_frames,
+        n.receive_errors,
         n.unknown_ids,
         n.malformed,
         n.missing_replies,

@@ -459,7 +459,7 @@ fn kill_the_controller(lockstep: bool) -> Option<serde_json::Value> {
         let (code, _, stderr) = finish(child);
         let states: Vec<&str> = stderr
             .lines()
-            .filter(|l| l.contains("can-io: cycle"))
+            .filter(|l| l.contains("can-io: cycle") || l.contains("receive errors"))
             .take(6)
             .collect();
         eprintln!(
@@ -1026,21 +1026,17 @@ fn sim_devices_is_validated_and_makes_can_io_the_cycle_owner() {
     );
 }
 
-/// Sends `frames` on `can/leg0` of run `run_id` as a second node, one every `gap`, and
+/// Sends `frames` on `bus` (`can/leg0` seen from a second node), one every `gap`, and
 /// returns when each went out (monotonic ns). Frames go in bursts of `burst`, so that a
 /// thread a loaded machine wakes late still sends its share. A forger's or a faulty node's
 /// view of the bus.
 fn inject(
-    run_id: &str,
+    bus: &mut stance_ipc::Publisher<stance_msgs::CanFrame>,
     gap: Duration,
     burst: u64,
     mut frames: impl FnMut(u64) -> stance_can::CanFrame,
     n: u64,
 ) -> Vec<u64> {
-    let ipc = Ipc::open(&RunId::new(run_id).unwrap(), "forger").unwrap();
-    let mut bus = ipc
-        .publisher_on::<stance_msgs::CanFrame>("can/leg0")
-        .unwrap();
     let mut sent = Vec::with_capacity(n as usize);
     for i in 0..n {
         // The virtual bus's wire form (shared/canbus/src/virtual_bus.rs): classic data
@@ -1082,7 +1078,12 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
         "record.enabled=false",
     ]);
     let mut o = Observer::open(&run_id);
-    o.for_a_while(Duration::from_secs(3));
+    // The forger's node and publisher are set up before the walk settles, so that what the
+    // clock below measures is can-io's detector and not iceoryx2 connecting a new
+    // publisher to can-io's subscriber (the forger is a normal-priority thread that a
+    // loaded machine holds back).
+    let (ready_tx, ready_rx) = std::sync::mpsc::channel::<()>();
+    let (go_tx, go_rx) = std::sync::mpsc::channel::<()>();
     // Forged knee replies on the drives' reply id: well formed, in range, fault 0, jumping
     // by 1 rad at the joint (2 rad at the drive) every frame, at about twice the cycle rate;
     // then garbage (any bytes) for both drives, and random load cell frames.
@@ -1091,8 +1092,14 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
     let forger = {
         let run_id = run_id.clone();
         std::thread::spawn(move || {
+            let ipc = Ipc::open(&RunId::new(&run_id).unwrap(), "forger").unwrap();
+            let mut bus = ipc
+                .publisher_on::<stance_msgs::CanFrame>("can/leg0")
+                .unwrap();
+            ready_tx.send(()).unwrap();
+            go_rx.recv().unwrap();
             let forged = inject(
-                &run_id,
+                &mut bus,
                 Duration::from_micros(800),
                 2,
                 |i| {
@@ -1110,7 +1117,7 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
             );
             let mut x: u64 = 0x2545_F491_4F6C_DD1D;
             let garbage = inject(
-                &run_id,
+                &mut bus,
                 Duration::from_micros(600),
                 4,
                 |i| {
@@ -1130,6 +1137,9 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
             (forged, garbage, stance_rt::MonotonicClock::now())
         })
     };
+    ready_rx.recv().unwrap();
+    o.for_a_while(Duration::from_secs(3));
+    go_tx.send(()).unwrap();
     while !forger.is_finished() {
         o.for_a_while(Duration::from_millis(50));
     }
@@ -1207,11 +1217,34 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
         .take(12)
         .map(|t| format!("{:.1}", (t - started_ns) as f64 * 1e-6))
         .collect();
+    // And what can-io said in between (its health, run by run, and its reports), to tell a
+    // detector that was slow from one that never got the frames.
+    let mut said: Vec<(String, usize)> = Vec::new();
+    for h in during.iter().filter(|h| {
+        h.header.publish_ns >= limit_ns && h.header.publish_ns <= first.header.publish_ns
+    }) {
+        let what = format!(
+            "{:?}/{:?}",
+            h.state(),
+            stance_msgs::HealthDetail::from_raw(h.detail)
+        );
+        match said.last_mut() {
+            Some((w, n)) if *w == what => *n += 1,
+            _ => said.push((what, 1)),
+        }
+    }
+    let said: Vec<String> = said.iter().map(|(w, n)| format!("{w} ×{n}")).collect();
+    let reports: Vec<&str> = stderr
+        .lines()
+        .filter(|l| l.contains("can-io: cycle"))
+        .collect();
     assert!(
         cycles <= 20,
-        "safe mode {cycles} cycles ({:.1} ms) after forged frame {reject_limit}; the first 12 went out at {} ms",
+        "safe mode {cycles} cycles ({:.1} ms) after forged frame {reject_limit}; the first 12 went out at {} ms; can-io's health in between: {}; its reports:\n{}",
         (first.header.publish_ns - limit_ns) as f64 * 1e-6,
-        first_sent.join(", ")
+        first_sent.join(", "),
+        said.join(", "),
+        reports.join("\n")
     );
     // Safe whenever the bus carried 8 or more forged replies over the last 95 ms (each is a
     // rejection, a duplicate or a jump; 5 within 100 cycles are the limit). A forger a

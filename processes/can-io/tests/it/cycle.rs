@@ -239,6 +239,36 @@ fn error_unknown_and_malformed_frames_are_counted_not_fatal() {
     );
 }
 
+/// A receive that fails ends the cycle's sensing: it is counted, the replies it kept from
+/// being read count as missing, and a bus that keeps failing loses the drives (safe mode).
+#[test]
+fn failed_receives_are_counted_and_a_bus_that_keeps_failing_loses_the_drives() {
+    let mut c = cycle_with(fake(), None);
+    for k in 0..5 {
+        c.sense(k, 0, 0);
+        c.act(k, Some(&cmd(k, [1.0, 1.0])));
+    }
+    let before = c.counters();
+    c.bus_mut().failing_receives = 1;
+    let raw = *c.sense(5, 0, 0);
+    c.act(5, Some(&cmd(5, [1.0, 1.0])));
+    let n = c.counters();
+    assert_eq!(n.receive_errors - before.receive_errors, 1);
+    assert_eq!(n.missing_replies - before.missing_replies, 2);
+    assert_eq!(raw.valid & sensor_valid::joint_all(0), 0);
+    c.bus_mut().failing_receives = u32::MAX;
+    let mut last = None;
+    for k in 6..12 {
+        c.sense(k, 0, 0);
+        last = Some(c.act(k, Some(&cmd(k, [1.0, 1.0]))));
+    }
+    assert_eq!(c.counters().receive_errors - before.receive_errors, 7);
+    assert_eq!(
+        c.authority().health_state(&last.unwrap()),
+        (ProcessState::Safe, HealthDetail::SafeDriveFault)
+    );
+}
+
 #[test]
 fn bus_off_enters_safe_mode() {
     let mut c = cycle_with(fake(), None);

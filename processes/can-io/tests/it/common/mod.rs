@@ -67,6 +67,8 @@ pub struct FakeBus {
     pub now: u64,
     pub sent: u64,
     pub bus_off: bool,
+    /// This many receives fail with an I/O error before frames come again.
+    pub failing_receives: u32,
 }
 
 impl FakeBus {
@@ -77,6 +79,7 @@ impl FakeBus {
             now: 0,
             sent: 0,
             bus_off: false,
+            failing_receives: 0,
         }
     }
 
@@ -125,6 +128,10 @@ impl Bus for FakeBus {
     fn recv_until(&mut self, deadline_ns: u64) -> Result<Option<CanFrame>, BusError> {
         if self.bus_off {
             return Err(BusError::BusOff);
+        }
+        if self.failing_receives > 0 {
+            self.failing_receives -= 1;
+            return Err(BusError::Io(5));
         }
         match self.rx.pop_front() {
             Some(f) => Ok(Some(f)),
