@@ -13,6 +13,14 @@
 //! kp = [250.0, 250.0]            # N·m/rad
 //! kd = [6.0, 4.0]                # N·m·s/rad
 //! [controller.swing_pd]
+//! kp = [400.0, 250.0]            # the knee stiffer than in stance: it brakes the shank that
+//! kd = [8.0, 4.0]                # the thigh throws forward at the end of swing
+//! [controller.swing_landing]     # the swing knee lands at rest (stance_control::swing_landing)
+//! enabled = true                 # false: the swing reference as it is (the study's): the
+//!                                # thigh phase ends at ~80 % of the stride and the knee
+//!                                # then hit its stop at ~5 rad/s in every simulated stride
+//! max_extension_rate = 6.0       # rad/s: the desired knee extends no faster (Winter: 5.9)
+//! max_deceleration = 60.0        # rad/s²: and brakes to the end posture at this
 //! [controller.qp]
 //! outputs = "knee"               # the study's: knee output, ankle PD toward its reference;
 //!                                # or "knee-ankle" (both in the QP and the CLF)
@@ -37,6 +45,7 @@ use serde::Deserialize;
 use stance_control::RateBound;
 use stance_control::idclf::{QpFormulation, QpMethod, StanceOutputs};
 use stance_control::law::{Fallback, JointPd, LawConfig};
+use stance_control::swing_landing::LandingConfig;
 use stance_msgs::ControllerKind;
 use stance_qp::QpSettings;
 use toml::Spanned;
@@ -67,6 +76,9 @@ pub struct RawController {
     /// Swing PD gains.
     #[serde(default)]
     pub swing_pd: RawPd,
+    /// The swing knee's landing.
+    #[serde(default)]
+    pub swing_landing: RawLanding,
     /// The ID-CLF-QP.
     #[serde(default)]
     pub qp: RawQp,
@@ -80,6 +92,16 @@ pub struct RawPd {
     pub kp: Option<Spanned<Vec<f64>>>,
     /// N·m·s/rad.
     pub kd: Option<Spanned<Vec<f64>>>,
+}
+
+/// `[controller.swing_landing]` as written.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(missing_docs)]
+pub struct RawLanding {
+    pub enabled: Option<bool>,
+    pub max_extension_rate: Option<Spanned<f64>>,
+    pub max_deceleration: Option<Spanned<f64>>,
 }
 
 /// `[controller.qp]` as written.
@@ -190,6 +212,30 @@ fn strictly_positive(
         )),
         _ => Ok(x),
     }
+}
+
+/// `[controller.swing_landing]`: `None` when disabled.
+fn landing(src: &Source<'_>, raw: &RawLanding) -> Result<Option<LandingConfig>, ConfigError> {
+    let d = LandingConfig::default();
+    let cfg = LandingConfig {
+        max_extension_rate: strictly_positive(
+            src,
+            &raw.max_extension_rate,
+            "controller.swing_landing.max_extension_rate",
+            100.0,
+            "rad/s",
+            d.max_extension_rate,
+        )?,
+        max_deceleration: strictly_positive(
+            src,
+            &raw.max_deceleration,
+            "controller.swing_landing.max_deceleration",
+            10_000.0,
+            "rad/s²",
+            d.max_deceleration,
+        )?,
+    };
+    Ok(raw.enabled.unwrap_or(true).then_some(cfg))
 }
 
 fn array<const N: usize>(
@@ -496,6 +542,7 @@ pub(crate) fn validate_controller(
         idclf,
         // Set by the loader from [force] source.
         ess_force: dl.ess_force,
+        swing_landing: landing(src, &raw.swing_landing)?,
     };
     let force_wait_us = opt_int(
         src,

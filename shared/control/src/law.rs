@@ -3,7 +3,9 @@
 //! Stance runs the configured stance law (PD or one of the ID-CLF-QP variants); swing runs
 //! PD on the swing reference (with the configured ankle offset for toe clearance), in the
 //! thigh's phase or, when the reference has one, its terminal clock after the knee's peak
-//! (`stance_gait::terminal`, timed by the state's stamp); the switch is the fused domain.
+//! (`stance_gait::terminal`, timed by the state's stamp), the knee through its landing
+//! ([`crate::swing_landing`]: rate-bounded extension, braking to the end posture) unless
+//! that is off; the switch is the fused domain.
 //! What the law does with bad input:
 //!
 //! | input | command |
@@ -29,6 +31,7 @@ use crate::idclf::{
     IdClfError, IdClfInput, IdClfQp, IdClfQpConfig, IdClfSetupError, IdClfSolution,
 };
 use crate::outputs::{OutputError, OutputState, evaluate_outputs, evaluate_outputs_at};
+use crate::swing_landing::{LandingConfig, SwingLanding};
 use crate::{N_DOF, N_OUT};
 
 /// What to publish when the QP gives no usable solution.
@@ -82,6 +85,10 @@ pub struct LawConfig {
     /// whichever force it is given (the study's ch. 6: the exact force plus an offset; on
     /// hardware F̂). The config loader sets it from `[force] source`.
     pub ess_force: ForceSource,
+    /// The swing knee's landing ([`crate::swing_landing`]): the desired knee angle extends
+    /// at a bounded rate and brakes to the reference's end posture; `None`: the reference
+    /// as it is (the study's).
+    pub swing_landing: Option<LandingConfig>,
 }
 
 impl Default for LawConfig {
@@ -92,9 +99,13 @@ impl Default for LawConfig {
                 kp: [250.0, 250.0],
                 kd: [6.0, 4.0],
             },
+            // The knee stiffer than in stance: at the end of swing the thigh's deceleration
+            // throws the shank forward, and with the stance gains the knee ran past the
+            // landing's end posture into its stop (9 of 9 strides at 1.5 rad/s; none at
+            // these, 2026-12-24, `stance compare`).
             swing_pd: JointPd {
-                kp: [250.0, 250.0],
-                kd: [6.0, 4.0],
+                kp: [400.0, 250.0],
+                kd: [8.0, 4.0],
             },
             swing_ankle_offset: 0.3,
             qp_after_cycles: 20,
@@ -102,6 +113,7 @@ impl Default for LawConfig {
             safe_damping: [2.0, 2.0],
             idclf: IdClfQpConfig::default(),
             ess_force: ForceSource::Estimated,
+            swing_landing: Some(LandingConfig::default()),
         }
     }
 }
@@ -180,6 +192,10 @@ pub struct ControlLaw {
     /// cycle count it last saw, to start afresh at every new swing.
     swing_clock: TerminalTimer,
     swing_cycles: u32,
+    /// The swing knee's landing and the knee angle it lands at (the swing reference at its
+    /// end, rad).
+    landing: SwingLanding,
+    landing_end: f64,
 }
 
 fn gains_ok(g: &JointPd) -> bool {
@@ -210,7 +226,11 @@ impl ControlLaw {
         {
             return Err(LawSetupError::Gain("swing_ankle_offset and safe_damping"));
         }
+        if cfg.swing_landing.is_some_and(|l| !l.is_valid()) {
+            return Err(LawSetupError::Gain("swing_landing"));
+        }
         cfg.idclf.validate()?;
+        let landing_end = swing_end_knee(&reference)?;
         let frames = TermFrames::lookup(model)?;
         let q = nalgebra::SMatrix::<f64, 4, 4>::from_diagonal(&SVector::from(cfg.idclf.clf_q));
         let clf = ResClf::new(&q, cfg.idclf.epsilon, cfg.idclf.rate_bound)
@@ -249,6 +269,8 @@ impl ControlLaw {
             last_torque: [0.0; N_OUT],
             swing_clock: TerminalTimer::default(),
             swing_cycles: 0,
+            landing: SwingLanding::default(),
+            landing_end,
             last_solution: None,
             counters: LawCounters::default(),
         })
@@ -393,10 +415,12 @@ impl ControlLaw {
             GaitDomain::Stance => {
                 self.swing_clock.stance(t_s);
                 self.swing_cycles = 0;
+                self.landing.reset();
             }
             GaitDomain::Swing => {
                 if domain_cycles <= 1 || domain_cycles < self.swing_cycles {
                     self.swing_clock.reset();
+                    self.landing.reset();
                 }
                 self.swing_clock.swing();
                 self.swing_cycles = domain_cycles;
@@ -422,7 +446,21 @@ impl ControlLaw {
         if let (GaitDomain::Swing, Some(clock)) = (domain, reference.terminal_clock()) {
             phase = self.swing_clock.phase(clock, t_s, phase);
         }
-        evaluate_outputs_at(reference, &phase, q, qd, offset)
+        let mut out = evaluate_outputs_at(reference, &phase, q, qd, offset)?;
+        if let (GaitDomain::Swing, Some(cfg)) = (domain, self.cfg.swing_landing) {
+            // The knee tracks the landing follower; y_d and ẏ_d stay the reference's (what
+            // the diagnostics and the comparison score against).
+            let (r, r_dot) = self.landing.step(
+                &cfg,
+                out.desired[0],
+                out.desired_dot[0],
+                self.landing_end,
+                t_s,
+            );
+            out.y[0] += out.desired[0] - r;
+            out.y_dot[0] += out.desired_dot[0] - r_dot;
+        }
+        Ok(out)
     }
 
     /// The safe command: joint damping, counted as a rejected state, with its reason.
@@ -534,6 +572,29 @@ fn wire_status(s: QpStatus) -> WireQpStatus {
 /// u = −K_p y − K_d ẏ.
 fn pd(g: &JointPd, out: &OutputState) -> [f64; N_OUT] {
     core::array::from_fn(|i| -g.kp[i] * out.y[i] - g.kd[i] * out.y_dot[i])
+}
+
+/// The swing reference's knee angle at the end of swing (rad): where the landing stops.
+fn swing_end_knee(reference: &GaitReference) -> Result<f64, LawSetupError> {
+    let swing = &reference.swing;
+    let end = swing.tau_range().1;
+    let phase = stance_gait::Phase {
+        tau: end,
+        tau_raw: end,
+        ..stance_gait::Phase::default()
+    };
+    let mut d = [stance_gait::DesiredOutput::default(); N_OUT];
+    swing
+        .evaluate_at(&phase, &mut d)
+        .map_err(|_| LawSetupError::SetupState("swing reference end"))?;
+    swing
+        .outputs()
+        .iter()
+        .zip(d.iter())
+        .find(|(o, _)| o.joint == stance_gait::Joint::Knee)
+        .map(|(_, d)| d.y)
+        .filter(|y| y.is_finite())
+        .ok_or(LawSetupError::SetupState("swing reference end"))
 }
 
 fn fill_outputs(diag: &mut ControllerDiag, out: &OutputState) {

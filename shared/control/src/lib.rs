@@ -26,6 +26,7 @@ mod idclf_config;
 pub mod law;
 pub mod outputs;
 pub mod pd;
+pub mod swing_landing;
 
 /// Model coordinates: base x, z, pitch, knee, ankle.
 pub const N_DOF: usize = stance_msgs::N_DOF;

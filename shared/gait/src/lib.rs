@@ -20,8 +20,9 @@
 //! swing, at the price of extending the knee earlier than the data do. The experimental alternative (`[gait] terminal_clock`, off by default): a clock
 //! from the knee's peak ([`terminal`]) that ends when the next heel strike is due by the
 //! walker's stride, so that the knee extends over the time the data give it and not in the
-//! ~0.1 s the thigh leaves (with the thigh-only phase the knee hits its extension stop at
-//! the end of every swing in simulation).
+//! ~0.1 s the thigh leaves (with the thigh-only phase and the reference as it is, the knee
+//! hit its extension stop at the end of every swing in simulation; the controller's swing
+//! landing, `stance_control::swing_landing`, is what the default walk uses against that).
 //!
 //! Coordinates: q = [x, z, pitch, knee, ankle, …], pitch the thigh angle from vertical
 //! (positive forward), knee flexion and ankle dorsiflexion positive, all in rad. Parsing

@@ -55,9 +55,10 @@ pub struct BuildOptions {
     /// module header).
     pub thigh_offset: Option<f64>,
     /// Terminal swing on a clock from the knee's peak ([`crate::terminal`]); `false` (the
-    /// default): the thigh-only swing phase to the end (the knee extends by ~80 % of the
-    /// stride and hits its stop in simulation; the clock makes the walk less robust, see
-    /// [`crate::terminal`]).
+    /// default): the thigh-only swing phase to the end (the reference extends the knee by
+    /// ~80 % of the stride; the controller's swing landing, `stance_control::swing_landing`,
+    /// spreads that over the time left before heel strike; the clock makes the walk less
+    /// robust, see [`crate::terminal`]).
     pub terminal_clock: bool,
 }
 

@@ -9,6 +9,7 @@
 //! - true stance share 55–65 % (level walking: ~60 %) on the rigid floor, 50–70 % elsewhere
 //!   (soft ground holds the foot longer or lets it go sooner);
 //! - no safe command and no torque at a limit on more than 1 % of cycles;
+//! - the knee never driven into its extension stop faster than 0.5 rad/s;
 //! - under 5 % of the true knee and ankle velocity's power above 40 Hz (no chatter);
 //! - fused joint velocities within 0.3 rad/s RMS of the truth; fused pitch within 0.02 rad
 //!   of it on every terrain (soft ground tilts the standing foot: fusion finds that tilt
@@ -103,6 +104,18 @@ fn check(name: &str, walk: &Value, terrain: &str) -> Vec<String> {
             format!("fused {joint} velocity {v:.3} rad/s RMS off"),
         );
     }
+    // The knee lands: at the end of swing it comes to rest near full extension and is not
+    // driven into its stop (with the thigh-only phase and the reference as it is, it was, at
+    // 4.6–5.5 rad/s in every stride).
+    let stop = &t["knee_past_extension"];
+    let entry = f(&stop["peak_entry_speed"]);
+    want(
+        entry <= 0.5,
+        format!(
+            "the true knee entered its extension stop at up to {entry:.2} rad/s ({} times; allowed 0.5 rad/s)",
+            stop["entries"]
+        ),
+    );
     let pitch = f(&t["fused_pitch_max"]);
     want(
         pitch < 0.02,

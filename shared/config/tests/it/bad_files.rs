@@ -118,6 +118,28 @@ fn a_good_file_validates_to_typed_values() {
     assert_eq!(cfg.cycle_owner().unwrap().name, "owner");
 }
 
+#[test]
+fn the_swing_landing_is_on_by_default_and_its_section_sets_or_turns_it_off() {
+    let d = stance_control::swing_landing::LandingConfig::default();
+    assert_eq!(check(GOOD).unwrap().controller.law.swing_landing, Some(d));
+    let set = check(&format!(
+        "{GOOD}\n[controller.swing_landing]\nmax_extension_rate = 4.5\nmax_deceleration = 80.0\n"
+    ))
+    .unwrap();
+    assert_eq!(
+        set.controller.law.swing_landing,
+        Some(stance_control::swing_landing::LandingConfig {
+            max_extension_rate: 4.5,
+            max_deceleration: 80.0,
+        })
+    );
+    let off = check(&format!(
+        "{GOOD}\n[controller.swing_landing]\nenabled = false\n"
+    ))
+    .unwrap();
+    assert_eq!(off.controller.law.swing_landing, None);
+}
+
 /// (what, file text, expected line, expected field, a fragment of the message)
 fn bad_cases() -> Vec<(
     &'static str,
@@ -313,6 +335,20 @@ fn bad_cases() -> Vec<(
             Some(30),
             "controller.qp.epsilon",
             "allowed 0..=1",
+        ),
+        (
+            "swing landing rate zero",
+            format!("{GOOD}\n[controller.swing_landing]\nmax_extension_rate = 0.0\n"),
+            Some(30),
+            "controller.swing_landing.max_extension_rate",
+            "must be > 0",
+        ),
+        (
+            "swing landing deceleration out of range",
+            format!("{GOOD}\n[controller.swing_landing]\nmax_deceleration = 1e9\n"),
+            Some(30),
+            "controller.swing_landing.max_deceleration",
+            "allowed 0..=10000",
         ),
         (
             "controller epsilon zero",

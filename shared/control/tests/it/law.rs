@@ -322,3 +322,96 @@ fn in_swing_the_terminal_clock_takes_over_from_the_thigh_at_the_knee_peak() {
         .1;
     assert!((fresh.tau - 0.2).abs() < 1e-12);
 }
+
+/// A swing phase that jumps to its end (the thigh thrown forward, or a forged pitch) moves
+/// the desired knee angle the swing PD tracks by at most v_max·dt per cycle: the torque is
+/// that of tracking the landing follower (computed here from the rule of
+/// `stance_control::swing_landing`), not of the reference's jump to full extension. With
+/// the landing off, the same states ask for the reference's full jump.
+#[test]
+fn in_swing_the_knee_lands_at_a_bounded_rate_whatever_the_phase_does() {
+    let model = Model::<5>::from_urdf_str(URDF).unwrap();
+    let (reference, _) = build_from_gait_csv(GAIT, &BuildOptions::default()).unwrap();
+    let thigh = *reference.swing.phase();
+    let pitch_at = |tau: f64| thigh.theta_start() + tau * (thigh.theta_end() - thigh.theta_start());
+    let cfg = LawConfig {
+        kind: ControllerKind::Pd,
+        ..LawConfig::default()
+    };
+    let landing = cfg.swing_landing.expect("the landing is on by default");
+    let (kp, kd) = (cfg.swing_pd.kp[0], cfg.swing_pd.kd[0]);
+    let limit = cfg.idclf.torque_limit[0];
+    let swing = |seq: u64, cycles: u32, pitch: f64, knee: f64| {
+        let mut s = stance_state(seq);
+        s.header.stamp_ns = 5_000_000_000 + seq * 1_000_000;
+        s.domain = Domain::Swing.to_raw();
+        s.domain_cycles = cycles;
+        s.q[2] = pitch;
+        s.qd[2] = 0.0;
+        s.q[3] = knee;
+        s.qd[3] = 0.0;
+        s
+    };
+    for on in [true, false] {
+        let mut law = ControlLaw::new(
+            &model,
+            reference.clone(),
+            LawConfig {
+                swing_landing: on.then_some(landing),
+                ..cfg
+            },
+        )
+        .unwrap();
+        // Mid-swing (τ = 0.5), the knee on its reference.
+        let first = law.step(&model, &swing(1, 1, pitch_at(0.5), 0.0), None).1;
+        let knee = first.desired[0];
+        let s0 = swing(1, 1, pitch_at(0.5), knee);
+        let mut law = ControlLaw::new(
+            &model,
+            reference.clone(),
+            LawConfig {
+                swing_landing: on.then_some(landing),
+                ..cfg
+            },
+        )
+        .unwrap();
+        let (c0, _) = law.step(&model, &s0, None);
+        assert!(
+            c0.torque[0].abs() < 1e-9,
+            "on the reference: {:?}",
+            c0.torque
+        );
+        // Then the thigh is at its end and beyond: τ = 1, the reference at the heel-strike
+        // posture, far below the knee.
+        let mut r = knee;
+        for k in 2..12u64 {
+            let (c, d) = law.step(&model, &swing(k, k as u32, pitch_at(1.2), knee), None);
+            assert_eq!(d.tau, 1.0);
+            let want = if on {
+                // The rule: at v_max, or at the braking bound towards the end posture (the
+                // reference at τ = 1), whichever is slower; not binding this far up.
+                let end = d.desired[0];
+                let rate = (-(2.0 * landing.max_deceleration * (r - end)).sqrt())
+                    .max(-landing.max_extension_rate);
+                r += rate * 0.001;
+                -kp * (knee - r) + kd * rate
+            } else {
+                -kp * (knee - d.desired[0]) + kd * d.desired_dot[0]
+            };
+            assert!(
+                (c.torque[0] - want.clamp(-limit, limit)).abs() < 1e-6,
+                "landing {on}, cycle {k}: {} N·m, want {want}",
+                c.torque[0]
+            );
+            if on {
+                let v = landing.max_extension_rate;
+                assert!(c.torque[0].abs() <= kp * v * 0.001 * (k - 1) as f64 + kd * v + 1e-9);
+            } else {
+                assert_eq!(
+                    c.torque[0], -limit,
+                    "the reference's jump, at the torque limit"
+                );
+            }
+        }
+    }
+}
