@@ -358,8 +358,9 @@ impl ForceStage {
         match self.residual.step(&self.model, &sample, &applied) {
             Ok(Some(e)) => (Some(e.force), e.count as u32),
             Ok(None) => (None, 1),
-            // The estimator restarted its history at this sample itself.
-            Err(stance_estimate::ResidualError::Gap) => {
+            // The estimator restarted its history at this sample itself (a gap), or kept the
+            // previous one (a stamp too close to it: not the next cycle).
+            Err(stance_estimate::ResidualError::Gap | stance_estimate::ResidualError::TooSoon) => {
                 self.counters.rejected += 1;
                 (None, 1)
             }

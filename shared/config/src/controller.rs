@@ -13,7 +13,7 @@
 //! kp = [250.0, 250.0]            # N·m/rad
 //! kd = [6.0, 4.0]                # N·m·s/rad
 //! [controller.swing_pd]
-//! kp = [400.0, 250.0]            # the knee stiffer than in stance: it brakes the shank that
+//! kp = [350.0, 250.0]            # the knee stiffer than in stance: it brakes the shank that
 //! kd = [8.0, 4.0]                # the thigh throws forward at the end of swing
 //! [controller.swing_landing]     # the swing knee lands at rest (stance_control::swing_landing)
 //! enabled = true                 # false: the swing reference as it is (the study's): the

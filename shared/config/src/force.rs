@@ -8,6 +8,7 @@
 //!                        # study's ESS experiment, ch. 6)
 //! window = 1             # N of the moving average, 1..=64 (1 in simulation, ~10 on hardware)
 //! max_dt_s = 0.02        # longest accepted gap between states (s); longer restarts the history
+//! min_dt_s = 0.00025     # shortest (s): closer stamps are refused (not two cycles)
 //! applied_cutoff_hz = 25 # low-pass on the model side (Hz; 0 = off); default: the fusion's
 //!                        # joint-velocity cut-off, so both sides of the residual lag alike
 //! offset = [-16.0, -62.0, -5.0, 0.0, 0.0]  # exact-offset only: added to the exact force,
@@ -39,6 +40,8 @@ pub struct RawForce {
     pub window: Option<Spanned<i64>>,
     /// Longest accepted gap (s).
     pub max_dt_s: Option<Spanned<f64>>,
+    /// Shortest accepted gap (s).
+    pub min_dt_s: Option<Spanned<f64>>,
     /// Model-side low-pass (Hz, 0 = off).
     pub applied_cutoff_hz: Option<Spanned<f64>>,
     /// Offset of `exact-offset`, per model DoF (N, N, N·m, N·m, N·m).
@@ -141,6 +144,10 @@ pub(crate) fn validate_force(
             .max_dt_s
             .as_ref()
             .map_or(d.residual.max_dt, |v| *v.get_ref()),
+        min_dt: raw
+            .min_dt_s
+            .as_ref()
+            .map_or(d.residual.min_dt, |v| *v.get_ref()),
         applied_cutoff_hz: None,
     };
     let (applied_cutoff_hz, cutoff_follows_fusion) = match &raw.applied_cutoff_hz {
@@ -161,16 +168,20 @@ pub(crate) fn validate_force(
         applied_cutoff_hz,
         ..residual
     };
-    if let Err(stance_estimate::ConfigError::OutOfRange { value, allowed, .. }) =
-        residual.validate()
+    if let Err(stance_estimate::ConfigError::OutOfRange {
+        field,
+        value,
+        allowed,
+    }) = residual.validate()
     {
-        // Only max_dt is left to fail: the window was checked above.
-        let span = raw.max_dt_s.as_ref().map_or(0..0, |v| v.span());
-        return Err(src.error_at(
-            span,
-            "force.max_dt_s",
-            format!("{value} is not allowed: {allowed}"),
-        ));
+        // Only the gaps are left to fail: the window and the cut-off were checked above.
+        let (v, name) = if field == "residual.min_dt" {
+            (&raw.min_dt_s, "force.min_dt_s")
+        } else {
+            (&raw.max_dt_s, "force.max_dt_s")
+        };
+        let span = v.as_ref().map_or(0..0, |v| v.span());
+        return Err(src.error_at(span, name, format!("{value} is not allowed: {allowed}")));
     }
     let offset = validate_offset(src, raw, source)?;
     Ok(ForceConfig {

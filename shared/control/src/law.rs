@@ -39,7 +39,7 @@ use crate::{N_DOF, N_OUT};
 pub enum Fallback {
     /// PD on the outputs with the stance gains.
     Pd,
-    /// The last torque published (for at most this one cycle each time).
+    /// The last torque published, for one cycle: a second failure in a row gets the PD.
     Hold,
     /// Joint damping (safe mode).
     Damping,
@@ -102,9 +102,10 @@ impl Default for LawConfig {
             // The knee stiffer than in stance: at the end of swing the thigh's deceleration
             // throws the shank forward, and with the stance gains the knee ran past the
             // landing's end posture into its stop (9 of 9 strides at 1.5 rad/s; none at
-            // these, 2026-12-24, `stance compare`).
+            // these on any terrain, 2026-12-24, `stance compare`, seeds 1–3). Stiffer (kp
+            // 400) pushed the recovery scenario's swing (10° × kp) into a toe strike.
             swing_pd: JointPd {
-                kp: [400.0, 250.0],
+                kp: [350.0, 250.0],
                 kd: [8.0, 4.0],
             },
             swing_ankle_offset: 0.3,
@@ -186,6 +187,9 @@ pub struct ControlLaw {
     clf: ResClf<N_OUT, { 2 * N_OUT }>,
     qp: Option<IdClfQp>,
     last_torque: [f64; N_OUT],
+    /// The last cycle published a held torque ([`Fallback::Hold`]): a second failure in a
+    /// row gets the PD.
+    held: bool,
     last_solution: Option<IdClfSolution>,
     counters: LawCounters,
     /// Swing's terminal clock (when the swing reference has one) and the fused domain
@@ -267,6 +271,7 @@ impl ControlLaw {
             clf,
             qp,
             last_torque: [0.0; N_OUT],
+            held: false,
             swing_clock: TerminalTimer::default(),
             swing_cycles: 0,
             landing: SwingLanding::default(),
@@ -325,6 +330,11 @@ impl ControlLaw {
             diag.missing_state = needed & !state.valid;
             return self.safe(cmd, diag, SafeReason::StateInvalid);
         }
+        // Fusion publishes no non-finite number (it clears the field's bit and zeroes it):
+        // one here is a broken or forged state, whichever bits it carries.
+        if !state.q.iter().chain(state.qd.iter()).all(|v| v.is_finite()) {
+            return self.safe(cmd, diag, SafeReason::StateInvalid);
+        }
         // The ground's angle moves the stance phase: one that fusion could not have published
         // (non-finite, beyond its ±0.5 rad bound) is a broken or forged state.
         if !(state.ground_angle.is_finite() && state.ground_angle.abs() <= MAX_GROUND_ANGLE) {
@@ -362,6 +372,7 @@ impl ControlLaw {
         let qp_now = domain == GaitDomain::Stance
             && self.qp.is_some()
             && state.domain_cycles >= self.cfg.qp_after_cycles;
+        let mut holding = false;
         let torque = if qp_now {
             diag.controller = self.cfg.kind.to_raw();
             match self.solve_stance(model, state, force, &q, &qd, &out, &mut diag) {
@@ -376,8 +387,12 @@ impl ControlLaw {
                     diag.fallback = 1;
                     diag.controller = ControllerKind::Fallback.to_raw();
                     match self.cfg.fallback {
-                        Fallback::Pd => pd(&self.cfg.stance_pd, &out),
-                        Fallback::Hold => self.last_torque,
+                        // One cycle: held again, it would repeat through the stance.
+                        Fallback::Hold if !self.held => {
+                            holding = true;
+                            self.last_torque
+                        }
+                        Fallback::Hold | Fallback::Pd => pd(&self.cfg.stance_pd, &out),
                         Fallback::Damping => {
                             return self.safe(cmd, diag, SafeReason::QpFallback);
                         }
@@ -404,6 +419,7 @@ impl ControlLaw {
             return self.safe(cmd, diag, SafeReason::NonFinite);
         }
         self.last_torque = cmd.torque;
+        self.held = holding;
         (cmd, diag)
     }
 
@@ -484,6 +500,7 @@ impl ControlLaw {
             diag.qp_status = WireQpStatus::InvalidInput.to_raw();
         }
         self.last_torque = [0.0; N_OUT];
+        self.held = false;
         (cmd, diag)
     }
 

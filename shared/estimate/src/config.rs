@@ -46,6 +46,10 @@ pub struct ResidualConfig {
     pub window: usize,
     /// Longest accepted t_k − t_k−1 (s); a longer gap restarts the history.
     pub max_dt: f64,
+    /// Shortest accepted t_k − t_k−1 (s, > 0, < `max_dt`): closer stamps are not two cycles
+    /// of the loop (a repeated, forged or broken stamp), and differencing velocities over
+    /// them would make F̂ as large as the noise over dt. Rejected, the previous sample kept.
+    pub min_dt: f64,
     /// Cut-off (Hz) of the first-order low-pass applied to the model side
     /// B τ + J_cᵀλ − H before it is subtracted, `None` for none. Set it to the cut-off of
     /// the velocity filter the state went through: the differenced velocities then lag as
@@ -55,11 +59,13 @@ pub struct ResidualConfig {
 }
 
 impl Default for ResidualConfig {
-    /// N = 1, gaps above 20 ms (20 missed 1 kHz cycles) restart, no model-side filter.
+    /// N = 1, gaps above 20 ms (20 missed 1 kHz cycles) restart, stamps closer than
+    /// 0.25 ms (a quarter of the 1 kHz cycle) are refused, no model-side filter.
     fn default() -> Self {
         Self {
             window: 1,
             max_dt: 0.02,
+            min_dt: 0.000_25,
             applied_cutoff_hz: None,
         }
     }
@@ -80,6 +86,12 @@ impl ResidualConfig {
             self.max_dt,
             |v| v > 0.0,
             "a positive time in s",
+        )?;
+        check(
+            "residual.min_dt",
+            self.min_dt,
+            |v| v > 0.0 && v < self.max_dt,
+            "a positive time in s below max_dt",
         )?;
         match self.applied_cutoff_hz {
             Some(hz) => check(

@@ -91,6 +91,10 @@ pub enum ResidualError {
     /// the previous one kept.
     #[error("time stamp not after the previous one")]
     TimeNotIncreasing,
+    /// t_k − t_k−1 is below the configured minimum: not the next cycle; the sample is
+    /// rejected and the previous one kept.
+    #[error("time stamp too close to the previous one")]
+    TooSoon,
     /// t_k − t_k−1 exceeds the configured maximum: the history is restarted from this sample.
     #[error("gap between samples longer than allowed")]
     Gap,
@@ -197,6 +201,9 @@ impl ResidualEstimator {
         let dt = sample.t - prev.t;
         if dt <= 0.0 {
             return Err(ResidualError::TimeNotIncreasing);
+        }
+        if dt < self.config.min_dt {
+            return Err(ResidualError::TooSoon);
         }
         if dt > self.config.max_dt {
             // Differencing across a gap would be wrong: restart from this sample.

@@ -114,7 +114,20 @@ fn non_finite_or_invalid_states_give_the_safe_command() {
                 "{kind} ground angle {ground}"
             );
         }
-        assert_eq!(law.counters().rejected_states, 7);
+        // A NaN where no output reads it (the ankle's rate, the base), with every bit set:
+        // fusion never publishes one, so the state is broken or forged; it used to reach the
+        // QP, fail there and be answered with the held torque.
+        for i in [0, 4] {
+            let mut forged = stance_state(5);
+            forged.qd[i] = f64::NAN;
+            let (cmd, diag) = law.step(&model, &forged, None);
+            assert_eq!(cmd.mode(), Some(CommandMode::Damping), "{kind} q̇[{i}] NaN");
+            assert_eq!(
+                diag.safe_reason,
+                stance_msgs::SafeReason::StateInvalid.to_raw()
+            );
+        }
+        assert_eq!(law.counters().rejected_states, 9);
     }
 }
 
@@ -130,6 +143,44 @@ fn a_missing_or_non_finite_force_runs_without_the_term_and_says_so() {
     let (_, diag) = law.step(&model, &stance_state(2), Some(&wrong_source));
     assert_eq!(diag.force_source, ForceSource::None.to_raw());
     assert_eq!(law.counters().force_missing, 2);
+}
+
+/// `fallback = "hold"` holds the last torque for one cycle: a QP that keeps failing gets
+/// the PD from the second cycle, not the same torque through the rest of the stance.
+#[test]
+fn the_held_fallback_holds_one_cycle_then_gives_the_pd() {
+    let model = Model::<5>::from_urdf_str(URDF).unwrap();
+    let (reference, _) = build_from_gait_csv(GAIT, &BuildOptions::default()).unwrap();
+    let cfg = LawConfig {
+        kind: ControllerKind::IdClfQpEstimated,
+        qp_after_cycles: 0,
+        fallback: stance_control::law::Fallback::Hold,
+        ..LawConfig::default()
+    };
+    let mut law = ControlLaw::new(&model, reference, cfg).unwrap();
+    let (good, _) = law.step(&model, &stance_state(1), Some(&force(1, [0.0; 5])));
+    assert_eq!(good.controller, ControllerKind::IdClfQpEstimated.to_raw());
+    let failing = |seq: u64| {
+        let mut s = stance_state(seq);
+        s.valid &= !state_valid::BASE_POSITION;
+        s
+    };
+    let (held, _) = law.step(&model, &failing(2), None);
+    assert_eq!(held.torque, good.torque, "held for one cycle");
+    // The PD of the stance gains on the outputs the diagnostics report.
+    for seq in 3..6 {
+        let (cmd, diag) = law.step(&model, &failing(seq), None);
+        let want: [f64; 2] = core::array::from_fn(|i| {
+            (-cfg.stance_pd.kp[i] * diag.y[i] - cfg.stance_pd.kd[i] * diag.y_dot[i])
+                .clamp(-cfg.idclf.torque_limit[i], cfg.idclf.torque_limit[i])
+        });
+        assert_eq!(cmd.torque, want, "cycle {seq}: the PD, not the held torque");
+        assert_eq!(diag.fallback, 1);
+    }
+    // A good cycle between failures arms the hold again.
+    let (good, _) = law.step(&model, &stance_state(6), Some(&force(6, [0.0; 5])));
+    let (held, _) = law.step(&model, &failing(7), None);
+    assert_eq!(held.torque, good.torque);
 }
 
 #[test]

@@ -238,11 +238,17 @@ fn bad_inputs_are_errors_and_counted() {
     let mut next = good;
     next.t = 1.001;
     assert_eq!(est.step(&m, &next, &bad_tau), Err(ResidualError::NonFinite));
+    // 1 µs after the previous sample, with a velocity jump that over 1 µs would be a
+    // force of ~10⁴ N: refused, the previous sample kept.
+    let mut soon = good;
+    soon.t = 1.000_001;
+    soon.qd[1] = 0.01;
+    assert_eq!(est.step(&m, &soon, &z), Err(ResidualError::TooSoon));
     assert!(est.step(&m, &next, &z).unwrap().is_some());
     let mut late = next;
     late.t = 2.0;
     assert_eq!(est.step(&m, &late, &z), Err(ResidualError::Gap));
-    assert_eq!(est.rejected(), 4);
+    assert_eq!(est.rejected(), 5);
     // After the gap the history restarts from the late sample.
     late.t = 2.001;
     let e = est.step(&m, &late, &z).unwrap().unwrap();
@@ -252,10 +258,18 @@ fn bad_inputs_are_errors_and_counted() {
 
 #[test]
 fn config_is_validated() {
-    for (window, max_dt) in [(0, 0.02), (65, 0.02), (10, 0.0), (10, f64::NAN)] {
+    for (window, max_dt, min_dt) in [
+        (0, 0.02, 0.000_25),
+        (65, 0.02, 0.000_25),
+        (10, 0.0, 0.000_25),
+        (10, f64::NAN, 0.000_25),
+        (10, 0.02, 0.0),
+        (10, 0.02, 0.02),
+    ] {
         let e = ResidualEstimator::new(ResidualConfig {
             window,
             max_dt,
+            min_dt,
             applied_cutoff_hz: None,
         })
         .unwrap_err();
