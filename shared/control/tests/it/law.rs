@@ -403,30 +403,20 @@ fn in_swing_the_knee_lands_at_a_bounded_rate_whatever_the_phase_does() {
         s.qd[3] = 0.0;
         s
     };
-    for on in [true, false] {
-        let mut law = ControlLaw::new(
-            &model,
-            reference.clone(),
-            LawConfig {
-                swing_landing: on.then_some(landing),
-                ..cfg
-            },
-        )
-        .unwrap();
-        // Mid-swing (τ = 0.5), the knee on its reference.
-        let first = law.step(&model, &swing(1, 1, pitch_at(0.5), 0.0), None).1;
-        let knee = first.desired[0];
-        let s0 = swing(1, 1, pitch_at(0.5), knee);
-        let mut law = ControlLaw::new(
-            &model,
-            reference.clone(),
-            LawConfig {
-                swing_landing: on.then_some(landing),
-                ..cfg
-            },
-        )
-        .unwrap();
-        let (c0, _) = law.step(&model, &s0, None);
+    let off = LawConfig {
+        swing_landing: None,
+        ..cfg
+    };
+    for law_cfg in [cfg, off] {
+        let on = law_cfg.swing_landing.is_some();
+        // Mid-swing (τ = 0.5), the knee on its reference (read from a first law).
+        let mut probe = ControlLaw::new(&model, reference.clone(), law_cfg).unwrap();
+        let knee = probe
+            .step(&model, &swing(1, 1, pitch_at(0.5), 0.0), None)
+            .1
+            .desired[0];
+        let mut law = ControlLaw::new(&model, reference.clone(), law_cfg).unwrap();
+        let (c0, _) = law.step(&model, &swing(1, 1, pitch_at(0.5), knee), None);
         assert!(
             c0.torque[0].abs() < 1e-9,
             "on the reference: {:?}",
