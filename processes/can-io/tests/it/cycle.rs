@@ -11,7 +11,9 @@ use stance_can::mit::{AkModel, MitCodec, MitFault, MitRanges};
 use stance_can_io::cycle::{CanCycle, CycleSettings};
 use stance_can_io::drive::MitDrive;
 use stance_can_io::drive::{StartupError, enter_motor_mode};
-use stance_can_io::safety::{Applied, JointLimits, SafeMode, SafetyAuthority, SafetyConfig};
+use stance_can_io::safety::{
+    Applied, JointLimits, SafeMode, SafetyAuthority, SafetyConfig, SafetyOutput,
+};
 use stance_can_io::sensors::{SensorField, SensorMapping, SensorSet};
 use stance_msgs::{Command, CommandMode, Header, HealthDetail, ProcessState, Role, sensor_valid};
 
@@ -103,6 +105,12 @@ fn cmd(k: u64, torque: [f64; 2]) -> Command {
     }
 }
 
+/// One cycle `k`: sense, then act on the controller's torque command.
+fn run_cycle(c: &mut CanCycle<FakeBus>, k: u64, torque: [f64; 2]) -> SafetyOutput {
+    c.sense(k, 0, 0);
+    c.act(k, Some(&cmd(k, torque)))
+}
+
 fn near(a: f64, b: f64, tol: f64) -> bool {
     (a - b).abs() <= tol
 }
@@ -128,8 +136,7 @@ fn startup_enters_motor_mode_and_readings_are_in_joint_coordinates() {
 fn commands_reach_the_drives_in_drive_coordinates_after_rearm() {
     let mut c = cycle_with(fake(), None);
     for k in 0..u64::from(R) {
-        c.sense(k, 0, 0);
-        let o = c.act(k, Some(&cmd(k, [10.0, 6.0])));
+        let o = run_cycle(&mut c, k, [10.0, 6.0]);
         if k + 1 < u64::from(R) {
             assert_eq!(o.applied, Applied::Safe);
         } else {
@@ -151,14 +158,12 @@ fn a_drive_that_stops_answering_enters_safe_mode_and_is_named() {
     let mut c = cycle_with(fake(), None);
     let mut k = 0;
     while c.authority().mode() != stance_can_io::safety::Mode::Armed {
-        c.sense(k, 0, 0);
-        c.act(k, Some(&cmd(k, [10.0, 6.0])));
+        run_cycle(&mut c, k, [10.0, 6.0]);
         k += 1;
     }
     c.bus_mut().drives[1].answering = false;
     // The reply to the last command sent before the silence is still read.
-    c.sense(k, 0, 0);
-    c.act(k, Some(&cmd(k, [10.0, 6.0])));
+    run_cycle(&mut c, k, [10.0, 6.0]);
     k += 1;
     // Cycle 1 without a reply: ankle reading invalid, its torque cut (range unknown).
     let raw = *c.sense(k, 0, 0);
@@ -168,8 +173,7 @@ fn a_drive_that_stops_answering_enters_safe_mode_and_is_named() {
     assert_eq!(o.torque, [10.0, 0.0]);
     k += 1;
     // Cycle LOST_AFTER: the drive is lost → safe mode, and the report names it.
-    c.sense(k, 0, 0);
-    let o = c.act(k, Some(&cmd(k, [10.0, 6.0])));
+    let o = run_cycle(&mut c, k, [10.0, 6.0]);
     assert_eq!(o.applied, Applied::Safe);
     assert_eq!(
         c.authority().health_state(&o),
@@ -187,12 +191,10 @@ fn a_drive_that_stops_answering_enters_safe_mode_and_is_named() {
 fn a_drive_fault_code_enters_safe_mode() {
     let mut c = cycle_with(fake(), None);
     for k in 0..10 {
-        c.sense(k, 0, 0);
-        c.act(k, Some(&cmd(k, [10.0, 6.0])));
+        run_cycle(&mut c, k, [10.0, 6.0]);
     }
     c.bus_mut().drives[0].fault = MitFault::OverCurrent;
-    c.sense(10, 0, 0); // reply to cycle 9's command still clean
-    c.act(10, Some(&cmd(10, [10.0, 6.0])));
+    run_cycle(&mut c, 10, [10.0, 6.0]); // reply to cycle 9's command still clean
     let raw = *c.sense(11, 0, 0);
     assert_eq!(raw.joints[0].fault_bits, 2);
     let o = c.act(11, Some(&cmd(11, [10.0, 6.0])));
@@ -245,8 +247,7 @@ fn error_unknown_and_malformed_frames_are_counted_not_fatal() {
 fn failed_receives_are_counted_and_a_bus_that_keeps_failing_loses_the_drives() {
     let mut c = cycle_with(fake(), None);
     for k in 0..5 {
-        c.sense(k, 0, 0);
-        c.act(k, Some(&cmd(k, [1.0, 1.0])));
+        run_cycle(&mut c, k, [1.0, 1.0]);
     }
     let before = c.counters();
     c.bus_mut().failing_receives = 1;
@@ -259,8 +260,7 @@ fn failed_receives_are_counted_and_a_bus_that_keeps_failing_loses_the_drives() {
     c.bus_mut().failing_receives = u32::MAX;
     let mut last = None;
     for k in 6..12 {
-        c.sense(k, 0, 0);
-        last = Some(c.act(k, Some(&cmd(k, [1.0, 1.0]))));
+        last = Some(run_cycle(&mut c, k, [1.0, 1.0]));
     }
     assert_eq!(c.counters().receive_errors - before.receive_errors, 7);
     assert_eq!(
@@ -273,13 +273,11 @@ fn failed_receives_are_counted_and_a_bus_that_keeps_failing_loses_the_drives() {
 fn bus_off_enters_safe_mode() {
     let mut c = cycle_with(fake(), None);
     for k in 0..5 {
-        c.sense(k, 0, 0);
-        c.act(k, Some(&cmd(k, [1.0, 1.0])));
+        run_cycle(&mut c, k, [1.0, 1.0]);
     }
     c.bus_mut()
         .inject(CanFrame::from_parts(0x040, false, false, true, false, &[0; 8]).unwrap());
-    c.sense(5, 0, 0);
-    let o = c.act(5, Some(&cmd(5, [1.0, 1.0])));
+    let o = run_cycle(&mut c, 5, [1.0, 1.0]);
     assert_eq!(
         c.authority().health_state(&o),
         (ProcessState::Safe, HealthDetail::SafeBusOff)
@@ -368,8 +366,7 @@ proptest::proptest! {
             let f = CanFrame::from_parts(*id, false, false, *error, false, data).unwrap();
             c.bus_mut().inject(f);
         }
-        c.sense(1, 0, 0);
-        let o = c.act(1, Some(&cmd(1, [1e9, -1e9])));
+        let o = run_cycle(&mut c, 1, [1e9, -1e9]);
         let a = c.counters();
         let counted = (a.error_frames - before.error_frames)
             + (a.unknown_ids - before.unknown_ids)
