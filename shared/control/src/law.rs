@@ -346,7 +346,7 @@ impl ControlLaw {
             _ => return self.safe(cmd, diag, SafeReason::DomainUnknown),
         };
         let t_s = state.header.stamp_ns as f64 * 1e-9;
-        self.track_swing_clock(domain, state.domain_cycles, t_s);
+        self.track_swing(domain, state.domain_cycles, t_s);
         let q = SVector::<f64, N_DOF>::from(state.q);
         let qd = SVector::<f64, N_DOF>::from(state.qd);
         let offset = match domain {
@@ -423,10 +423,10 @@ impl ControlLaw {
         (cmd, diag)
     }
 
-    /// The terminal clock's bookkeeping, before anything else can answer the cycle: a stance
-    /// cycle may be a heel strike, a swing whose fused domain count starts over (or goes
-    /// back) is a new swing.
-    fn track_swing_clock(&mut self, domain: GaitDomain, domain_cycles: u32, t_s: f64) {
+    /// The swing's bookkeeping (the terminal clock's and the landing's), before anything
+    /// else can answer the cycle: a stance cycle may be a heel strike, a swing whose fused
+    /// domain count starts over (or goes back) is a new swing.
+    fn track_swing(&mut self, domain: GaitDomain, domain_cycles: u32, t_s: f64) {
         match domain {
             GaitDomain::Stance => {
                 self.swing_clock.stance(t_s);
@@ -592,24 +592,18 @@ fn pd(g: &JointPd, out: &OutputState) -> [f64; N_OUT] {
 }
 
 /// The swing reference's knee angle at the end of swing (rad): where the landing stops.
+/// Evaluated as the cycle evaluates it (the knee is output row 0), without the ankle bump.
 fn swing_end_knee(reference: &GaitReference) -> Result<f64, LawSetupError> {
-    let swing = &reference.swing;
-    let end = swing.tau_range().1;
+    let end = reference.swing.tau_range().1;
     let phase = stance_gait::Phase {
         tau: end,
         tau_raw: end,
         ..stance_gait::Phase::default()
     };
-    let mut d = [stance_gait::DesiredOutput::default(); N_OUT];
-    swing
-        .evaluate_at(&phase, &mut d)
-        .map_err(|_| LawSetupError::SetupState("swing reference end"))?;
-    swing
-        .outputs()
-        .iter()
-        .zip(d.iter())
-        .find(|(o, _)| o.joint == stance_gait::Joint::Knee)
-        .map(|(_, d)| d.y)
+    let zero = SVector::<f64, N_DOF>::zeros();
+    evaluate_outputs_at(&reference.swing, &phase, &zero, &zero, &[0.0; N_OUT])
+        .ok()
+        .map(|out| out.desired[0])
         .filter(|y| y.is_finite())
         .ok_or(LawSetupError::SetupState("swing reference end"))
 }
