@@ -69,13 +69,18 @@ pub struct JointFeedback {
     /// The drive has not answered for too long (the cycle decides how long).
     pub lost: bool,
     /// While this cycle's reading is missing but the drive is not lost: its last valid
-    /// (position, velocity), at most a few cycles old. Only safe-mode damping uses it, so a
-    /// reply that was late (e.g. to a command sent at the deadline) does not turn damping
-    /// into zero torque; a command's torque still needs this cycle's position.
+    /// (position, velocity), at most a few cycles old. Only safe mode uses it (its position,
+    /// for the range limit), so a reply that was late (e.g. to a command sent at the
+    /// deadline) does not lose the limit; a command's torque still needs this cycle's
+    /// position.
     pub last_reading: Option<(f64, f64)>,
     /// The velocity safe-mode damping uses (rad/s): the rate of the believed positions
-    /// ([`crate::plausibility::ReplyChecker::damping_velocity`]); without it, the believed
-    /// drive velocity.
+    /// ([`crate::plausibility::ReplyChecker::damping_velocity`]); without it, no damping.
+    /// Never the drive's velocity field: the checks bound how far a believed position can
+    /// be off, not its velocity (a reading may change it by q̈_max·dt, 20 rad/s per cycle),
+    /// and a forged reply that got believed right after a re-anchor, when there is no rate
+    /// yet, had safe mode push the ankle at safe_torque_max on a velocity of its own
+    /// (1 in 5 runs of the forged-replies test, 2026-12-24).
     pub damping_velocity: Option<f64>,
     /// Too many of the drive's readings were not believed lately
     /// ([`crate::plausibility`]): a fault.
@@ -281,10 +286,7 @@ impl SafetyAuthority {
                 for j in 0..N_JOINTS {
                     // Only believed readings reach here (the cycle drops the others).
                     let fb = &joints[j];
-                    let v = fb
-                        .damping_velocity
-                        .or(fb.velocity)
-                        .or(fb.last_reading.map(|r| r.1));
+                    let v = fb.damping_velocity;
                     let m = self.cfg.safe_torque_max[j].max(0.0);
                     t[j] = v.map_or(0.0, |v| (-d[j] * v).clamp(-m, m));
                 }

@@ -429,12 +429,28 @@ fn can_io_runs_unchanged_against_the_emulated_devices() {
         assert!((a[1] - torque[1]).abs() <= 2.0 * 130.0 / 4095.0, "{a:?}");
     }
     // Before: can-io's safe damping −d q̇ (d = [2, 1] N·m·s/rad) from the drives' measured
-    // rate (noise 0.01 rad/s, half a count 0.012 rad/s), plus a torque count.
+    // rate (noise 0.01 rad/s, half a count 0.012 rad/s), plus a torque count; none while
+    // can-io has no rate of believed positions yet (cycles 0..MIN_RATE_SPAN, applied one
+    // step later): never the drives' own velocity field.
     let d = [2.0, 1.0];
-    for (a, v) in b.applied[1..rearm as usize].iter().zip(&b.rates[1..]) {
+    let first_rate = stance_can_io::plausibility::MIN_RATE_SPAN as usize + 1;
+    for (i, (a, v)) in b.applied[..rearm as usize]
+        .iter()
+        .zip(&b.rates)
+        .enumerate()
+        .skip(1)
+    {
         for j in 0..2 {
-            let want = -d[j] * v[j];
-            assert!((a[j] - want).abs() <= 0.2, "{a:?} vs damping of {v:?}");
+            let want = if i < first_rate { 0.0 } else { -d[j] * v[j] };
+            assert!(
+                (a[j] - want).abs() <= 0.2,
+                "step {i}: {a:?} vs damping of {v:?}"
+            );
+        }
+    }
+    for (i, a) in b.applied[1..first_rate].iter().enumerate() {
+        for t in a {
+            assert!(t.abs() <= 2.0 * 130.0 / 4095.0, "step {}: {a:?}", i + 1);
         }
     }
 }

@@ -48,11 +48,13 @@ fn joints() -> [JointFeedback; N_JOINTS] {
         JointFeedback {
             position: Some(0.5),
             velocity: Some(1.0),
+            damping_velocity: Some(1.0),
             ..Default::default()
         },
         JointFeedback {
             position: Some(0.0),
             velocity: Some(-2.0),
+            damping_velocity: Some(-2.0),
             ..Default::default()
         },
     ]
@@ -133,17 +135,20 @@ fn a_stopped_stream_is_held_m_cycles_then_safe_damping() {
 }
 
 /// A late reply (this cycle's reading missing, the drive not yet lost): safe-mode damping
-/// uses the drive's last reading instead of falling to zero torque, while a command's
-/// torque still needs this cycle's position (cut without it).
+/// goes on (on the rate of the believed positions) and the range limit uses the drive's
+/// last position, while a command's torque still needs this cycle's position (cut without
+/// it).
 #[test]
 fn late_replies_keep_safe_damping_but_cut_commands() {
     let late = [
         JointFeedback {
             last_reading: Some((0.5, 1.0)),
+            damping_velocity: Some(1.0),
             ..Default::default()
         },
         JointFeedback {
             last_reading: Some((0.0, -2.0)),
+            damping_velocity: Some(-2.0),
             ..Default::default()
         },
     ];
@@ -155,7 +160,7 @@ fn late_replies_keep_safe_damping_but_cut_commands() {
         bus_off: false,
     });
     assert_eq!(o.applied, Applied::Safe);
-    // τ = −d q̇ with the last q̇ = (1, −2), d = (2, 1.5).
+    // τ = −d q̇ with the rate of the believed positions q̇ = (1, −2), d = (2, 1.5).
     assert_eq!(o.torque, [-2.0, 3.0]);
     // Beyond a range end the last position still cuts damping that pushes further out.
     let mut out_of_range = late;
@@ -363,12 +368,13 @@ fn safe_damping_uses_the_position_rate_and_never_pushes_past_safe_torque_max() {
     input.joints[1].damping_velocity = Some(40.0);
     let o = a.on_cycle(&input);
     assert_eq!(o.torque, [10.0, -4.0]);
-    // Without a position rate, the believed drive velocity.
+    // Without a position rate, no damping: never the drive's velocity field (1.0 / −2.0
+    // rad/s here), which a believed reply may still carry forged.
     input.seq = 2;
     input.joints[0].damping_velocity = None;
     input.joints[1].damping_velocity = None;
     let o = a.on_cycle(&input);
-    assert_eq!(o.torque, [-2.0, 3.0]);
+    assert_eq!(o.torque, [0.0, 0.0]);
 }
 
 fn any_f64() -> impl Strategy<Value = f64> {
