@@ -1280,21 +1280,34 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
     let d: [f64; 2] = [2.0, 1.0];
     let safe_torque_max = 10.0;
     let health = &o.seen.can_io;
-    let safe_around = |t: u64| {
-        let before = health.iter().rev().find(|h| h.header.publish_ns < t);
-        let after = health.iter().find(|h| h.header.publish_ns > t);
-        before.is_some_and(|h| is_state(h, ProcessState::Safe))
-            && after.is_some_and(|h| is_state(h, ProcessState::Safe))
+    // Judged only where the observer saw it all: it is a normal-priority thread, and a
+    // loaded machine can hold it back past its subscribers' 512 samples (the bus carries
+    // about 10 frames a cycle: 50 ms). A frame was sent in safe mode if the can-io health
+    // samples just before and after it are consecutive (the same cycle's number or the next:
+    // a cycle that waits publishes its health again) and both safe (a frame that fell
+    // between two safe samples with the re-armed ones between them unseen failed this once
+    // in about 40 runs beside two `yes` loops, 2026-12-24, when the gap was not checked; not
+    // proven the cause, its message was lost); its bound needs every truth sample of the
+    // 20 ms before it. What could not be judged is counted and reported.
+    let safe_around = |t: u64| -> Option<bool> {
+        let i = health.partition_point(|h| h.header.publish_ns < t);
+        let (before, after) = (health.get(i.checked_sub(1)?)?, health.get(i)?);
+        (after.header.seq <= before.header.seq + 1)
+            .then(|| is_state(before, ProcessState::Safe) && is_state(after, ProcessState::Safe))
     };
     let end_ns = stopped_ns.max(*garbage_ns.last().unwrap());
+    let mut unseen_health = 0;
     let sent: Vec<&stance_msgs::CanFrame> = o
         .seen
         .drive_frames
         .iter()
-        .filter(|f| {
-            f.header.publish_ns > first.header.publish_ns
-                && f.header.publish_ns < end_ns
-                && safe_around(f.header.publish_ns)
+        .filter(|f| f.header.publish_ns > first.header.publish_ns && f.header.publish_ns < end_ns)
+        .filter(|f| match safe_around(f.header.publish_ns) {
+            Some(safe) => safe,
+            None => {
+                unseen_health += 1;
+                false
+            }
         })
         .collect();
     assert!(sent.len() > 1_000, "{} frames in safe mode", sent.len());
@@ -1308,6 +1321,7 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
         })
         .collect();
     let mut worst = [0.0f64; 2];
+    let (mut judged, mut unseen_truth) = (0, 0);
     for f in &sent {
         let j = (f.id - 1) as usize;
         let frame = stance_can::CanFrame::new_standard(f.id, &f.data[..8]).unwrap();
@@ -1318,24 +1332,39 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
         else {
             continue;
         };
-        // The true velocity over the 20 ms before the frame.
-        let peak = truth
-            .iter()
-            .filter(|t| {
-                t.header.publish_ns <= f.header.publish_ns
-                    && t.header.publish_ns + 20_000_000 > f.header.publish_ns
-            })
-            .map(|t| t.qd[3 + j].abs())
-            .fold(0.0, f64::max);
+        // The true velocity over the 20 ms before the frame, from every step in it (the
+        // emulating plant's time-out steps repeat a number).
+        let t_ns = f.header.publish_ns;
+        let window = &truth[truth.partition_point(|t| t.header.publish_ns + 20_000_000 <= t_ns)
+            ..truth.partition_point(|t| t.header.publish_ns <= t_ns)];
+        let whole = window.len() >= 15
+            && window
+                .windows(2)
+                .all(|w| w[1].header.seq <= w[0].header.seq + 1);
+        if !whole {
+            unseen_truth += 1;
+            continue;
+        }
+        judged += 1;
+        let peak = window.iter().map(|t| t.qd[3 + j].abs()).fold(0.0, f64::max);
         let tau = (c.torque * gear).abs();
         worst[j] = worst[j].max(tau);
         let bound = (d[j] * (peak + 5.25)).min(safe_torque_max) + 0.2;
         assert!(
             c.kp == 0.0 && tau <= bound,
-            "can-io sent joint {j} {tau:.3} N·m (kp {}) in safe mode with forged replies on the bus, bound {bound:.3} N·m (true |q̇| ≤ {peak:.3} rad/s)",
-            c.kp
+            "can-io sent joint {j} {tau:.3} N·m (kp {}) in safe mode with forged replies on the bus, bound {bound:.3} N·m (true |q̇| ≤ {peak:.3} rad/s over {} truth samples, cycles {}–{}); the frame {:.1} ms after the first safe sample, frame number {}",
+            c.kp,
+            window.len(),
+            window[0].header.seq,
+            window[window.len() - 1].header.seq,
+            (t_ns - first.header.publish_ns) as f64 * 1e-6,
+            f.header.seq
         );
     }
+    assert!(
+        judged > 1_000,
+        "{judged} safe frames judged ({unseen_truth} with truth samples unseen)"
+    );
     // What the drives applied deep inside safe mode: every can-io health sample from 6 ms
     // before the step's truth to 1 ms after it, and the one before those, safe. The emulated
     // drive applies the last frame that reached it and reads the bus before every step, its
@@ -1356,7 +1385,14 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
             && health[from - 1..to]
                 .iter()
                 .all(|h| is_state(h, ProcessState::Safe))
+            && health[from - 1..to]
+                .windows(2)
+                .all(|w| w[1].header.seq <= w[0].header.seq + 1)
     };
+    let health_gaps = health
+        .windows(2)
+        .filter(|w| w[1].header.seq > w[0].header.seq + 1)
+        .count();
     let mut applied_checked = 0;
     let mut applied_max = [0.0f64; 2];
     let mut peak_knee: f64 = 0.0;
@@ -1376,17 +1412,24 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
     }
     // Where the knee went during the whole attack: nowhere the leg should not. Past a URDF
     // limit the plant's stop is a spring (stance_plant::plant::STOP_STIFFNESS, 1000 N·m/rad),
-    // so "inside its stops" means within what the stop holds. Where the software had the knee
-    // at any sample of the excursion (the controller, or the first 6 ms of safe mode): 0.05 rad
-    // of it, as in tests/it/faults.rs. A knee that hits its stop and stays deep in safe mode is
-    // limp (the drive's torque is bounded above): it hits with its own kinetic energy, which a
-    // limp shank at the end of swing brings at up to 5–6 rad/s, 1.5 J, more than 0.05 rad of the
-    // spring holds (−0.065 rad once in 21 runs, 2026-12-24). There the spring takes the kinetic
-    // energy at the last sample before the stop (½·D₃₃(q)·q̇², the model's inertia about the
-    // knee), plus the work of the most that may push the knee on (safe_torque_max, gravity,
-    // the ground's load): ½·k·p² = E + F·p. 0.01 rad is for the hip's motion, which the
-    // base-fixed inertia leaves out. An approximation, not a bound proved: it leaves out the
-    // thigh's inertial coupling and the stop's damping, and counts safe damping as pushing on.
+    // so "inside its stops" means within what the stop holds. An excursion past a stop is
+    // judged run by run, because who holds the knee can change inside one: a knee the
+    // controller (or the first 6 ms of safe mode) had past its stop near heel strike can go
+    // on into deep safe mode limp and sag further under the stance load (0.053 rad "held"
+    // once, 2026-12-24, when the whole excursion was judged by its first owner).
+    // - Where the software holds it (not deep in safe mode, or at the truth window's start):
+    //   0.05 rad past the stop, as in tests/it/faults.rs, or no deeper than the limp run
+    //   before it in the same excursion could go.
+    // - Deep in safe mode the knee is limp (the drive's torque is bounded above): the spring
+    //   takes what the knee brings into the run (its depth p₀ past the stop and its kinetic
+    //   energy E₀ = ½·D₃₃(q)·q̇², the model's inertia about the knee, at the sample before
+    //   the run) plus the work of the most that may push it on (F: safe_torque_max, gravity,
+    //   the ground's and the wearer's load): ½·k·(p² − p₀²) = E₀ + F·(p − p₀). A limp shank at
+    //   the end of swing hits at up to 5–6 rad/s, 1.5 J, more than 0.05 rad of the spring
+    //   holds (−0.065 rad once in 21 runs, 2026-12-24). 0.01 rad is for the hip's motion,
+    //   which the base-fixed inertia leaves out. An approximation, not a bound proved: it
+    //   leaves out the thigh's inertial coupling and the stop's damping, and counts safe
+    //   damping as pushing on.
     let model = stance_model::Model::<{ stance_msgs::N_DOF }>::from_urdf_str(
         stance_tests::closed_loop::URDF,
     )
@@ -1394,6 +1437,7 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
     let k_stop = stance_plant::plant::STOP_STIFFNESS;
     let (lower, upper) = (0.0, 2.094);
     let inside = |t: &&SimTruth| (lower..=upper).contains(&t.q[3]);
+    let deep_at = |k: usize| k > 0 && deep_safe(truth[k].header.publish_ns);
     let (mut deepest_held, mut deepest_limp, mut limp_holds) = (0.0f64, 0.0f64, 0.0f64);
     let mut i = 0;
     while i < truth.len() {
@@ -1403,44 +1447,79 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
         }
         let below = truth[i].q[3] < lower;
         let stop = if below { lower } else { upper };
+        let depth = |t: &SimTruth| if below { stop - t.q[3] } else { t.q[3] - stop }.max(0.0);
+        let into = |tau: f64| if below { -tau } else { tau };
         let end = i + truth[i..]
             .iter()
             .position(inside)
             .unwrap_or(truth.len() - i);
-        let past = truth[i..end]
-            .iter()
-            .map(|t| (t.q[3] - stop).abs())
-            .fold(0.0, f64::max);
-        let seq = truth[i].header.seq;
-        if i > 0 && truth[i..end].iter().all(|t| deep_safe(t.header.publish_ns)) {
-            let last = truth[i - 1];
-            let q = stance_model::Coords::<{ stance_msgs::N_DOF }>::from(last.q);
-            let inertia = model.mass_matrix(&q).unwrap()[(3, 3)];
-            let energy = 0.5 * inertia * last.qd[3] * last.qd[3];
-            let into = |tau: f64| if below { -tau } else { tau };
-            let pushing = truth[i - 1..end]
+        // (first, past the last, deep, deepest, allowed, what it was judged by)
+        let mut runs: Vec<(usize, usize, bool, f64, f64, String)> = Vec::new();
+        let mut s = i;
+        while s < end {
+            let deep = deep_at(s);
+            let e = (s..end).find(|&k| deep_at(k) != deep).unwrap_or(end);
+            let past = truth[s..e].iter().map(|t| depth(t)).fold(0.0, f64::max);
+            let (allowed, why) = if deep {
+                let before = truth[s - 1];
+                let q = stance_model::Coords::<{ stance_msgs::N_DOF }>::from(before.q);
+                let inertia = model.mass_matrix(&q).unwrap()[(3, 3)];
+                let energy = 0.5 * inertia * before.qd[3] * before.qd[3];
+                let p0 = depth(before);
+                let pushing = truth[s - 1..e]
+                    .iter()
+                    .map(|t| {
+                        let q = stance_model::Coords::<{ stance_msgs::N_DOF }>::from(t.q);
+                        let gravity = -model.generalized_gravity(&q).unwrap()[3];
+                        into(gravity + t.contact_joint[3] + t.interaction_joint[3])
+                    })
+                    .fold(0.0, f64::max);
+                let push = safe_torque_max + 0.2 + pushing;
+                let room = ((push - k_stop * p0).powi(2) + 2.0 * k_stop * energy).sqrt();
+                let holds = (push + room) / k_stop + 0.01;
+                if past > deepest_limp {
+                    (deepest_limp, limp_holds) = (past, holds);
+                }
+                (
+                    holds,
+                    format!(
+                        "limp from {p0:.3} rad at {:.2} rad/s ({energy:.2} J), pushed on by up to {push:.1} N·m",
+                        before.qd[3]
+                    ),
+                )
+            } else {
+                deepest_held = deepest_held.max(past);
+                let after_limp = runs.iter().rev().find(|r| r.2).map_or(0.0, |r| r.4);
+                (0.05f64.max(after_limp), "held by the software".to_string())
+            };
+            runs.push((s, e, deep, past, allowed, why));
+            s = e;
+        }
+        if let Some(r) = runs.iter().find(|r| r.3 > r.4) {
+            let described: Vec<String> = runs
                 .iter()
-                .map(|t| {
-                    let q = stance_model::Coords::<{ stance_msgs::N_DOF }>::from(t.q);
-                    let gravity = -model.generalized_gravity(&q).unwrap()[3];
-                    into(gravity + t.contact_joint[3] + t.interaction_joint[3])
+                .map(|r| {
+                    format!(
+                        "cycles {}–{}: {:.3} rad past, {:.3} allowed, {}",
+                        truth[r.0].header.seq,
+                        truth[r.1 - 1].header.seq,
+                        r.3,
+                        r.4,
+                        r.5
+                    )
                 })
-                .fold(0.0, f64::max);
-            let push = safe_torque_max + 0.2 + pushing;
-            let holds = (push + (push * push + 2.0 * k_stop * energy).sqrt()) / k_stop + 0.01;
-            if past > deepest_limp {
-                (deepest_limp, limp_holds) = (past, holds);
-            }
-            assert!(
-                past <= holds,
-                "the limp knee {past:.3} rad past its stop from cycle {seq} (hit at {:.2} rad/s, {energy:.2} J, pushed on by up to {push:.1} N·m): the stop holds {holds:.3} rad",
-                last.qd[3]
-            );
-        } else {
-            deepest_held = deepest_held.max(past);
-            assert!(
-                past <= 0.05,
-                "the true knee {past:.3} rad past its stop from cycle {seq}, with the software holding it"
+                .collect();
+            panic!(
+                "the true knee {:.3} rad past its stop from cycle {} ({}), more than the {:.3} rad allowed; the excursion run by run:\n{}",
+                r.3,
+                truth[r.0].header.seq,
+                if r.2 {
+                    "limp deep in safe mode"
+                } else {
+                    "with the software holding it"
+                },
+                r.4,
+                described.join("\n")
             );
         }
         i = end;
@@ -1450,7 +1529,7 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
         "{applied_checked} truth samples deep in safe mode"
     );
     eprintln!(
-        "{forged} forged + {garbage} garbage frames; safe {:.1} ms after the first; {must_be_safe} cycles under a steady forger; {} safe frames, largest |τ| knee {:.2} / ankle {:.2} N·m; applied deep in safe mode up to {:.2} / {:.2} N·m; true knee up to {peak_knee:.1} rad/s, past its stops by up to {deepest_held:.3} rad held, {deepest_limp:.3} rad limp (the stop holds {limp_holds:.3} there)",
+        "{forged} forged + {garbage} garbage frames; safe {:.1} ms after the first; {must_be_safe} cycles under a steady forger; {} safe frames ({judged} judged; unseen by the observer: health around {unseen_health}, truth before {unseen_truth}), largest |τ| knee {:.2} / ankle {:.2} N·m; applied deep in safe mode up to {:.2} / {:.2} N·m; true knee up to {peak_knee:.1} rad/s, past its stops by up to {deepest_held:.3} rad held, {deepest_limp:.3} rad limp (the stop holds {limp_holds:.3} there); {health_gaps} gaps in can-io's health as seen",
         (first.header.publish_ns - started_ns) as f64 * 1e-6,
         sent.len(),
         worst[0],
