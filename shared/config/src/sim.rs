@@ -426,6 +426,7 @@ fn validate_fault(src: &Source<'_>, raw: &RawFault) -> Result<FaultConfig, Confi
     enum K {
         Dropout,
         Nan,
+        Zero,
         Stuck,
         Offset,
         Torque,
@@ -439,6 +440,7 @@ fn validate_fault(src: &Source<'_>, raw: &RawFault) -> Result<FaultConfig, Confi
         &[
             ("dropout", K::Dropout),
             ("nan-burst", K::Nan),
+            ("zero-reading", K::Zero),
             ("stuck-encoder", K::Stuck),
             ("load-cell-offset", K::Offset),
             ("torque-disturbance", K::Torque),
@@ -511,6 +513,7 @@ fn validate_fault(src: &Source<'_>, raw: &RawFault) -> Result<FaultConfig, Confi
     let kind = match k {
         K::Dropout => FaultKind::Dropout(sensor()?),
         K::Nan => FaultKind::NanBurst(sensor()?),
+        K::Zero => FaultKind::ZeroReading(sensor()?),
         K::Stuck => FaultKind::StuckEncoder(joint(&raw.joint)?),
         K::Offset => FaultKind::LoadCellOffset {
             fraction: value(-1.0, 1.0, "(fraction of the minimum)")?,

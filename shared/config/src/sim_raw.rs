@@ -114,14 +114,14 @@ pub struct RawSensor {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawFault {
-    /// `dropout`, `nan-burst`, `stuck-encoder`, `load-cell-offset`, `torque-disturbance`,
-    /// `drive-silent`, `swing-knee-push`.
+    /// `dropout`, `nan-burst`, `zero-reading`, `stuck-encoder`, `load-cell-offset`,
+    /// `torque-disturbance`, `drive-silent`, `swing-knee-push`.
     pub kind: Spanned<String>,
     /// Start (s of simulated time).
     pub start_s: Spanned<f64>,
     /// Duration (s).
     pub duration_s: Spanned<f64>,
-    /// Sensor group (dropout, nan-burst).
+    /// Sensor group (dropout, nan-burst, zero-reading).
     pub sensor: Option<Spanned<String>>,
     /// `knee` or `ankle` (stuck-encoder, torque-disturbance).
     pub joint: Option<Spanned<String>>,

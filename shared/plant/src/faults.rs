@@ -70,6 +70,7 @@ impl Faults {
                     r.valid &= !group_bits(g);
                 }
                 FaultKind::NanBurst(g) => fill_group(g, f64::NAN, r),
+                FaultKind::ZeroReading(g) => fill_group(g, 0.0, r),
                 FaultKind::StuckEncoder(j) => {
                     let j = j as usize;
                     if onset {

@@ -18,6 +18,9 @@ pub enum FaultKind {
     Dropout(SensorGroup),
     /// The group reads NaN (validity bits left as the sensor would: set).
     NanBurst(SensorGroup),
+    /// The group reads zero with its validity bits set: a dropped frame decoded as zeros,
+    /// which no range check can tell from a real zero (an unloaded insole reads 0 N).
+    ZeroReading(SensorGroup),
     /// The joint's encoder holds its last value.
     StuckEncoder(FaultJoint),
     /// The load cell reads an offset of `fraction` × |its minimum so far| on every axis.

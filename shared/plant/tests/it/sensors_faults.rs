@@ -158,6 +158,26 @@ fn a_nan_burst_reads_nan_in_its_window() {
 }
 
 #[test]
+fn a_zero_reading_reads_zero_and_stays_valid_in_its_window() {
+    let (rf, rc, _) = paired(FaultKind::ZeroReading(SensorGroup::Insole), 400);
+    for (k, (f, c)) in rf.iter().zip(&rc).enumerate() {
+        assert_eq!(f.valid, ALL_VALID, "cycle {k}: the bits are the sensor's");
+        if in_window(k) {
+            assert!(f.insole.cells.iter().all(|x| *x == 0.0), "cycle {k}");
+            assert_eq!(f.insole.total, 0.0, "cycle {k}");
+            assert_eq!(
+                f.load_cell, c.load_cell,
+                "cycle {k}: other groups untouched"
+            );
+        } else {
+            assert_eq!(f.insole, c.insole, "cycle {k}");
+        }
+    }
+    // The walk loads the insole in the window: the fault changed something.
+    assert!(rc[200..300].iter().any(|c| c.insole.total > 100.0));
+}
+
+#[test]
 fn a_stuck_encoder_holds_while_the_joint_moves() {
     let (rf, rc, qf) = paired(FaultKind::StuckEncoder(FaultJoint::Knee), 400);
     let held = rf[200].joints[0].position;
