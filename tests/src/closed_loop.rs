@@ -195,6 +195,11 @@ impl Chain {
         &self.law
     }
 
+    /// What fusion refused or ignored so far.
+    pub fn fusion_counters(&self) -> stance_estimate::FusionCounters {
+        self.fusion.counters()
+    }
+
     /// The controller's model (its frame handles belong to the law).
     pub fn model(&self) -> &Model<N_DOF> {
         &self.model

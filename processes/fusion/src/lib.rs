@@ -122,6 +122,7 @@ fn add(a: FusionCounters, b: FusionCounters) -> FusionCounters {
         invalid_insole: a.invalid_insole + b.invalid_insole,
         flat_foot: a.flat_foot + b.flat_foot,
         joint_disagreements: a.joint_disagreements + b.joint_disagreements,
+        domain_flickers: a.domain_flickers + b.domain_flickers,
     }
 }
 

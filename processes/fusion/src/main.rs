@@ -60,7 +60,7 @@ fn run(args: &Args) -> anyhow::Result<()> {
     ctx.stopping();
     let c = stage.counters();
     tracing::info!(
-        "fusion: {} cycles, {} unusable states, {} dropped samples; rejected: {} time, {} joints ({} with encoder and velocity disagreeing: a stuck encoder?), {} pitch, {} contact",
+        "fusion: {} cycles, {} unusable states, {} dropped samples; rejected: {} time, {} joints ({} with encoder and velocity disagreeing: a stuck encoder?), {} pitch, {} contact; {} contact load flickers not taken for a heel strike or toe-off",
         stats.cycles(),
         stage.unusable(),
         raw_sub.stats().seq_gaps,
@@ -68,7 +68,8 @@ fn run(args: &Args) -> anyhow::Result<()> {
         c.invalid_joints,
         c.joint_disagreements,
         c.invalid_pitch,
-        c.invalid_contact
+        c.invalid_contact,
+        c.domain_flickers
     );
     let (tilt, (used, refused)) = stage.sole_tilt();
     tracing::info!(

@@ -36,6 +36,8 @@
 //! stance_on = 60.0                # N
 //! swing_off = 30.0                # N
 //! min_dwell = 0.08                # s
+//! stance_confirm = 0.004          # s: a load that jumped over the band stays above stance_on this long
+//! swing_confirm = 0.01            # s: ... stays below swing_off this long (one zero sample is not toe-off)
 //! [fusion.insole]
 //! cell_x = [-0.0646, ..., 0.1938] # 8 cell centres, m, heel to toe
 //! sole_depth = 0.0663
@@ -154,6 +156,10 @@ pub struct RawDomain {
     pub swing_off: Real,
     /// s.
     pub min_dwell: Real,
+    /// s.
+    pub stance_confirm: Real,
+    /// s.
+    pub swing_confirm: Real,
 }
 
 /// `[fusion.insole]`.
@@ -369,6 +375,16 @@ pub(crate) fn validate_fusion(
         stance_on: w.real(&dm.stance_on, "domain.stance_on", d.domain.stance_on),
         swing_off: w.real(&dm.swing_off, "domain.swing_off", d.domain.swing_off),
         min_dwell: w.real(&dm.min_dwell, "domain.min_dwell", d.domain.min_dwell),
+        stance_confirm: w.real(
+            &dm.stance_confirm,
+            "domain.stance_confirm",
+            d.domain.stance_confirm,
+        ),
+        swing_confirm: w.real(
+            &dm.swing_confirm,
+            "domain.swing_confirm",
+            d.domain.swing_confirm,
+        ),
     };
     let i = &raw.insole;
     let di = d.insole;

@@ -232,16 +232,29 @@ pub struct DomainConfig {
     pub swing_off: f64,
     /// Minimum time in a domain before it may switch (s).
     pub min_dwell: f64,
+    /// How long a load that jumped from below `swing_off` to above `stance_on` in one
+    /// sample (or came after `Unknown`) must stay above before it counts as stance (s); a
+    /// shorter spike in swing is a flicker, counted and ignored.
+    pub stance_confirm: f64,
+    /// How long a load that jumped from above `stance_on` to below `swing_off` in one
+    /// sample (or came after `Unknown`) must stay below before it counts as swing (s); a
+    /// shorter drop (one zero sample of a loaded leg) is a flicker, counted and ignored. A
+    /// load that comes down through the band is swing at once.
+    pub swing_confirm: f64,
 }
 
 impl Default for DomainConfig {
     /// On at 60 N, off at 30 N (≈ 10 % and 5 % of a 62 kg body weight), 80 ms dwell
-    /// (shorter than the ~0.4 s swing and ~0.6 s stance of level walking).
+    /// (shorter than the ~0.4 s swing and ~0.6 s stance of level walking). A jump across
+    /// the band is stance after 4 ms above 60 N (a late stance costs little) and swing after
+    /// 10 ms below 30 N (a false swing flexes a loaded knee at the torque limit).
     fn default() -> Self {
         Self {
             stance_on: 60.0,
             swing_off: 30.0,
             min_dwell: 0.08,
+            stance_confirm: 0.004,
+            swing_confirm: 0.01,
         }
     }
 }
@@ -479,6 +492,18 @@ impl FusionConfig {
             d.min_dwell,
             |v| v >= 0.0,
             "a time ≥ 0 in s",
+        )?;
+        check(
+            "domain.stance_confirm",
+            d.stance_confirm,
+            |v| (0.0..=0.1).contains(&v),
+            "a time from 0 to 0.1 s (longer would swallow a step)",
+        )?;
+        check(
+            "domain.swing_confirm",
+            d.swing_confirm,
+            |v| (0.0..=0.1).contains(&v),
+            "a time from 0 to 0.1 s (longer would swallow a step)",
         )?;
         let i = &self.insole;
         for w in i.cell_x.windows(2) {

@@ -1,14 +1,31 @@
-//! Stance / swing from the contact load with hysteresis and a minimum dwell.
+//! Stance / swing from the contact load with hysteresis, confirmation and a minimum dwell.
 //!
 //! Swing → stance when the load exceeds `stance_on`, stance → swing when it falls below
 //! `swing_off` (< `stance_on`), and neither before `min_dwell` has passed in the current
-//! domain. From `Unknown` (start-up or after invalid contact sensing) the first load
-//! outside the band decides at once. Noise smaller than the band cannot make it chatter;
-//! larger noise can switch it at most once per `min_dwell`.
+//! domain. A load that jumps across the whole band in one sample (from below `swing_off`
+//! to above `stance_on`, or back) must stay there for `stance_confirm` / `swing_confirm`
+//! before it counts; so must the first load after `Unknown` (start-up, or after invalid
+//! contact sensing). Noise smaller than the band cannot make it chatter; larger noise can
+//! switch it at most once per `min_dwell`.
+//!
+//! Why the confirmation: one sample of a loaded leg reading near zero (a dropped insole
+//! frame decoded as zeros, a load cell glitch) would otherwise end stance, and the swing
+//! law flexes the knee at its torque limit on a leg that carries the body; one spike in
+//! swing would start the stance law, which extends the knee. A crossing the load takes
+//! back before it is confirmed is counted (`DomainStep::flicker`), never acted on.
+//! Why only for a jump: a real toe-off unloads the leg through the band, and there the
+//! switch must not wait. In the simulated walk 1 ms of delay at every toe-off (the load
+//! wavers around `swing_off` as the toe rolls off, and each return restarts the wait)
+//! already made the foot scuff and land again (10 true heel strikes where the cadence
+//! implies 8.3, rubber, exact-force ID-CLF-QP, 2026-12-24).
 
 use stance_msgs::Domain;
 
 use crate::config::DomainConfig;
+
+/// Slack on the confirmation and dwell times (s): sample times are sums of floating-point
+/// steps, and "4 ms after" must not become 5 cycles at 1 kHz by a rounding error.
+const TIME_SLACK: f64 = 1e-9;
 
 /// The detector's state.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -16,6 +33,11 @@ pub struct DomainDetector {
     domain: Domain,
     since: f64,
     cycles: u32,
+    /// The domain the load has pointed to without a break, since when (s), and whether it
+    /// must stay there for its confirmation time (it jumped there, or came from `Unknown`).
+    pending: Option<(Domain, f64, bool)>,
+    /// The last valid load (N), `None` after an invalid one.
+    last: Option<f64>,
 }
 
 impl Default for DomainDetector {
@@ -24,6 +46,8 @@ impl Default for DomainDetector {
             domain: Domain::Unknown,
             since: f64::NEG_INFINITY,
             cycles: 0,
+            pending: None,
+            last: None,
         }
     }
 }
@@ -37,6 +61,9 @@ pub struct DomainStep {
     pub switched: bool,
     /// Cycles spent in the current domain (1 on the cycle it was entered).
     pub cycles: u32,
+    /// The load went back inside the band (or to the current domain) before a crossing
+    /// was confirmed: a flicker, ignored.
+    pub flicker: bool,
 }
 
 impl DomainDetector {
@@ -46,31 +73,68 @@ impl DomainDetector {
     }
 
     /// Advances with the contact load (N) at time `t` (s), or `None` if no valid contact
-    /// reading exists (the domain becomes `Unknown`).
+    /// reading exists (the domain becomes `Unknown` at once).
     pub fn step(&mut self, cfg: &DomainConfig, load: Option<f64>, t: f64) -> DomainStep {
-        let next = match (load.filter(|l| l.is_finite()), self.domain) {
-            (None, _) => Domain::Unknown,
-            (Some(l), Domain::Unknown) if l > cfg.stance_on => Domain::Stance,
-            (Some(l), Domain::Unknown) if l < cfg.swing_off => Domain::Swing,
-            (Some(l), Domain::Swing) if l > cfg.stance_on && t - self.since >= cfg.min_dwell => {
-                Domain::Stance
-            }
-            (Some(l), Domain::Stance) if l < cfg.swing_off && t - self.since >= cfg.min_dwell => {
-                Domain::Swing
-            }
-            (Some(_), d) => d,
+        let load = load.filter(|l| l.is_finite());
+        // Where the load points on its own, apart from the current domain.
+        let pointed = match load {
+            None => Some(Domain::Unknown),
+            Some(l) if l > cfg.stance_on => Some(Domain::Stance),
+            Some(l) if l < cfg.swing_off => Some(Domain::Swing),
+            Some(_) => None,
         };
+        let mut flicker = false;
+        let next = match pointed {
+            Some(Domain::Unknown) => {
+                self.pending = None;
+                Domain::Unknown
+            }
+            Some(d) if d != self.domain => {
+                let (from, jumped) = match self.pending {
+                    Some((p, from, jumped)) if p == d => (from, jumped),
+                    _ => {
+                        let jumped = match (self.last, d) {
+                            _ if self.domain == Domain::Unknown => true,
+                            (None, _) => true,
+                            (Some(p), Domain::Swing) => p > cfg.stance_on,
+                            (Some(p), _) => p < cfg.swing_off,
+                        };
+                        (t, jumped)
+                    }
+                };
+                self.pending = Some((d, from, jumped));
+                let confirm = match (jumped, d) {
+                    (false, _) => 0.0,
+                    (true, Domain::Stance) => cfg.stance_confirm,
+                    (true, _) => cfg.swing_confirm,
+                };
+                let dwelt =
+                    self.domain == Domain::Unknown || t - self.since >= cfg.min_dwell - TIME_SLACK;
+                if t - from >= confirm - TIME_SLACK && dwelt {
+                    d
+                } else {
+                    self.domain
+                }
+            }
+            _ => {
+                flicker = self.pending.take().is_some();
+                self.domain
+            }
+        };
+        self.last = load;
         let switched = next != self.domain;
         if switched {
             self.domain = next;
             self.since = t;
             self.cycles = 0;
+            self.pending = None;
         }
         self.cycles = self.cycles.saturating_add(1);
         DomainStep {
             domain: self.domain,
             switched,
             cycles: self.cycles,
+            flicker,
         }
     }
 }

@@ -62,6 +62,9 @@ pub struct FusionCounters {
     /// Samples on which a joint's encoder and drive velocity disagreed (a stuck encoder, a
     /// lying velocity); counted in `invalid_joints` too.
     pub joint_disagreements: u64,
+    /// Contact loads that crossed a domain threshold and came back before the crossing was
+    /// confirmed (`domain.stance_confirm`, `domain.swing_confirm`): ignored, not switched on.
+    pub domain_flickers: u64,
 }
 
 /// The fusion stage: filters and their state.
@@ -208,6 +211,9 @@ impl Fusion {
             self.counters.invalid_contact += 1;
         }
         let d = self.domain.step(&cfg.domain, load, t);
+        if d.flicker {
+            self.counters.domain_flickers += 1;
+        }
         s.domain = d.domain.to_raw();
         s.domain_cycles = d.cycles;
         if d.domain != Domain::Unknown {

@@ -120,6 +120,75 @@ fn the_walk_without_faults_never_has_encoder_and_velocity_disagree() {
     }
 }
 
+/// One insole sample that reads zero with its bits set (a dropped frame decoded as zeros;
+/// no range check tells it from an unloaded foot), 30 times 123 ms apart over the walk:
+/// where the leg truly stands, fused stance holds through the sample and the next 12 (a
+/// false toe-off would start the swing law, which flexes a loaded knee at its torque
+/// limit), each is counted as a flicker, and the walk takes as many steps as without them.
+#[test]
+fn a_zero_insole_sample_of_a_standing_leg_is_not_taken_for_toe_off() {
+    let _machine = stance_tests::machine::shared();
+    let starts: Vec<u64> = (0..30).map(|i| 2_000 + 123 * i).collect();
+    let faults: String = starts
+        .iter()
+        .map(|ms| {
+            format!(
+                "[[sim.fault]]\nkind = \"zero-reading\"\nsensor = \"insole\"\nstart_s = {:.3}\nduration_s = 0.001\n",
+                *ms as f64 * 1e-3
+            )
+        })
+        .collect();
+    let stance = stance_msgs::Domain::Stance.to_raw();
+    let toe_offs = |extra: &str| {
+        let mut chain = Chain::new(&ChainOptions::from_run(&shipped_with(extra)).unwrap());
+        let (mut domains, mut truth, mut toe_offs) = (Vec::new(), Vec::new(), 0);
+        for k in 0..7_000usize {
+            let c = chain.step();
+            if k > 0 && domains[k - 1] == stance && c.state.domain != stance {
+                toe_offs += 1;
+            }
+            domains.push(c.state.domain);
+            truth.push(c.truth);
+        }
+        (domains, truth, toe_offs, chain.fusion_counters())
+    };
+    let (domains, truth, steps, counters) = toe_offs(&faults);
+    let (_, _, clean_steps, clean_counters) = toe_offs("");
+    let mut tested = 0;
+    for &k in &starts {
+        let k = k as usize;
+        // The leg truly stands from 20 ms before the sample to 20 ms after, and fusion had
+        // it in stance before.
+        let standing = truth[k - 20..k + 20].iter().all(|t| t.domain == stance);
+        if !(standing && domains[k - 1] == stance) {
+            continue;
+        }
+        tested += 1;
+        for (j, d) in domains[k..k + 13].iter().enumerate() {
+            assert_eq!(
+                *d,
+                stance,
+                "cycle {}: one zero insole sample at cycle {k} ended fused stance on a standing leg",
+                k + j
+            );
+        }
+    }
+    assert!(tested >= 10, "only {tested} samples fell in a true stance");
+    assert!(
+        counters.domain_flickers >= tested as u64,
+        "{} flickers counted for {tested} zero samples in stance",
+        counters.domain_flickers
+    );
+    assert_eq!(
+        steps, clean_steps,
+        "toe-offs with the zero samples and without"
+    );
+    eprintln!(
+        "{tested} zero samples in a true stance, {} flickers counted ({} without the faults), {steps} toe-offs as without them",
+        counters.domain_flickers, clean_counters.domain_flickers
+    );
+}
+
 /// Every other sensor and actuator fault kind of `[[sim.fault]]`, 0.5 s from 3.0 s in the
 /// shipped walk: a faulted joint reading is refused in the cycle it arrives (no torque
 /// command on it), other faults are ridden through, no command is non-finite or past a

@@ -778,6 +778,7 @@ kp = 3.0
 [fusion.domain]
 stance_on = 80.0
 swing_off = 40.0
+swing_confirm = 0.02
 [fusion.insole]
 cell_x = [-0.06, -0.02, 0.02, 0.06, 0.1, 0.12, 0.15, 0.19]
 
@@ -819,6 +820,10 @@ fn good_estimation_sections_validate_to_typed_values() {
     assert_eq!(f.joints.position_range[1], d.joints.position_range[1]);
     assert_eq!((f.pitch.kp, f.pitch.ki), (3.0, d.pitch.ki));
     assert_eq!((f.domain.stance_on, f.domain.swing_off), (80.0, 40.0));
+    assert_eq!(
+        (f.domain.swing_confirm, f.domain.stance_confirm),
+        (0.02, d.domain.stance_confirm)
+    );
     assert_eq!(f.insole.cell_x[7], 0.19);
     assert_eq!(f.base, d.base);
     assert_eq!(cfg.force.source, ForceSource::Sensed);
@@ -1057,6 +1062,22 @@ fn bad_estimation_fields_name_file_line_field_and_what_is_allowed() {
             "stance_on = ",
             "fusion.domain.stance_on",
             "above `domain.swing_off`",
+        ),
+        (
+            "swing confirmation longer than a step",
+            "swing_confirm = 0.02",
+            "swing_confirm = 0.5",
+            "swing_confirm = ",
+            "fusion.domain.swing_confirm",
+            "from 0 to 0.1 s",
+        ),
+        (
+            "stance confirmation negative",
+            "swing_confirm = 0.02",
+            "swing_confirm = 0.02\nstance_confirm = -0.001",
+            "stance_confirm = ",
+            "fusion.domain.stance_confirm",
+            "from 0 to 0.1 s",
         ),
         (
             "fusion insole cell count",

@@ -1,4 +1,4 @@
-//! Domain hysteresis and dwell.
+//! Domain hysteresis, confirmation and dwell.
 
 use stance_estimate::DomainConfig;
 use stance_estimate::domain::DomainDetector;
@@ -45,7 +45,12 @@ fn noisy_load_around_a_threshold_does_not_chatter() {
 
 #[test]
 fn noise_wider_than_the_band_switches_at_most_once_per_dwell() {
-    let cfg = DomainConfig::default();
+    // Without confirmation: the dwell alone bounds the switching.
+    let cfg = DomainConfig {
+        stance_confirm: 0.0,
+        swing_confirm: 0.0,
+        ..DomainConfig::default()
+    };
     let mut d = DomainDetector::default();
     let mut rng = 42;
     let mut last_switch = f64::NEG_INFINITY;
@@ -75,9 +80,11 @@ fn switches_after_the_configured_dwell() {
         stance_on: 100.0,
         swing_off: 50.0,
         min_dwell: 0.1,
+        stance_confirm: 0.0,
+        swing_confirm: 0.0,
     };
     let mut d = DomainDetector::default();
-    // Unknown → stance at once on a clear load.
+    // Unknown → stance at once on a clear load (no confirmation asked).
     let s = d.step(&cfg, Some(600.0), 0.0);
     assert_eq!((s.domain, s.switched, s.cycles), (Domain::Stance, true, 1));
     // Unloaded at 20 ms: held in stance until 100 ms after the switch.
@@ -99,4 +106,153 @@ fn switches_after_the_configured_dwell() {
     assert_eq!(d.step(&cfg, Some(f64::NAN), 0.201).domain, Domain::Unknown);
     // In the band from unknown: stays unknown.
     assert_eq!(d.step(&cfg, Some(75.0), 0.202).domain, Domain::Unknown);
+}
+
+/// The default thresholds (on 60 N, off 30 N, 80 ms dwell) with a confirmation of 4 ms into
+/// stance and 10 ms into swing, stepped at 1 kHz from `from_ms`; returns the time of the
+/// first switch after `from_ms` and the flickers counted.
+fn run(
+    d: &mut DomainDetector,
+    load: impl Fn(u32) -> f64,
+    from_ms: u32,
+    to_ms: u32,
+) -> (Option<u32>, u32) {
+    let cfg = DomainConfig {
+        stance_confirm: 0.004,
+        swing_confirm: 0.01,
+        ..DomainConfig::default()
+    };
+    let mut flickers = 0;
+    for k in from_ms..to_ms {
+        let s = d.step(&cfg, Some(load(k)), k as f64 * 1e-3);
+        flickers += u32::from(s.flicker);
+        if s.switched {
+            return (Some(k), flickers);
+        }
+    }
+    (None, flickers)
+}
+
+/// A detector in stance since t = 0 (confirmed at 4 ms).
+fn in_stance() -> DomainDetector {
+    let mut d = DomainDetector::default();
+    assert_eq!(run(&mut d, |_| 600.0, 0, 20), (Some(4), 0));
+    assert_eq!(d.domain(), Domain::Stance);
+    d
+}
+
+#[test]
+fn one_zero_sample_of_a_loaded_leg_is_not_toe_off() {
+    // Long after the dwell, a loaded leg reads 0 N once (a dropped frame decoded as zeros),
+    // then once a second later for 9 samples: both are flickers, stance holds.
+    let mut d = in_stance();
+    let load = |k: u32| match k {
+        500 | 1500..=1508 => 0.0,
+        _ => 600.0,
+    };
+    assert_eq!(run(&mut d, load, 20, 3000), (None, 2));
+    assert_eq!(d.domain(), Domain::Stance);
+}
+
+#[test]
+fn a_load_that_jumps_low_and_stays_is_swing_exactly_the_confirmation_later() {
+    // The leg's load drops from 600 N to 5 N in one sample at 500 ms: swing is confirmed 10
+    // samples on, at 510 ms; a dip to 20 N before (at 300 ms) and back is a flicker and does
+    // not start the confirmation clock.
+    let mut d = in_stance();
+    let load = |k: u32| match k {
+        300 => 20.0,
+        k if k >= 500 => 5.0,
+        _ => 600.0,
+    };
+    assert_eq!(run(&mut d, load, 20, 1000), (Some(510), 1));
+    assert_eq!(d.domain(), Domain::Swing);
+}
+
+#[test]
+fn a_load_that_comes_down_through_the_band_is_swing_at_once() {
+    // A toe-off: the load passes 45 N on its way down and is below 30 N at 502 ms: swing
+    // then, without waiting (a real unloading must not be delayed).
+    let mut d = in_stance();
+    let load = |k: u32| match k {
+        500 => 100.0,
+        501 => 45.0,
+        k if k >= 502 => 20.0,
+        _ => 600.0,
+    };
+    assert_eq!(run(&mut d, load, 20, 1000), (Some(502), 0));
+    // A jump broken by a sample in the band: the jump is a flicker, and the next low sample
+    // comes from the band.
+    let mut d = in_stance();
+    let load = |k: u32| match k {
+        500..=505 => 5.0,
+        506 => 40.0,
+        k if k >= 507 => 5.0,
+        _ => 600.0,
+    };
+    assert_eq!(run(&mut d, load, 20, 1000), (Some(507), 1));
+}
+
+#[test]
+fn a_spike_in_swing_is_not_a_heel_strike() {
+    let mut d = in_stance();
+    // Unloaded from 20 ms: confirmed at 30 ms, switched when stance has lasted 80 ms.
+    assert_eq!(run(&mut d, |_| 0.0, 20, 200), (Some(84), 0));
+    assert_eq!(d.domain(), Domain::Swing);
+    // Spikes of 1–3 samples over 60 N in swing: ignored and counted; then a real heel
+    // strike at 700 ms is stance 4 ms later.
+    let load = |k: u32| match k {
+        300 => 900.0,
+        400..=401 => 200.0,
+        450..=452 => 70.0,
+        k if k >= 700 => 600.0,
+        _ => 0.0,
+    };
+    assert_eq!(run(&mut d, load, 85, 1000), (Some(704), 3));
+    assert_eq!(d.domain(), Domain::Stance);
+}
+
+#[test]
+fn a_confirmed_crossing_still_waits_for_the_dwell() {
+    // Unloaded 16 ms into stance: confirmed at 30 ms, but stance (entered at 4 ms) lasts its
+    // 80 ms dwell.
+    let mut d = in_stance();
+    let load = |k: u32| if k >= 20 { 0.0 } else { 600.0 };
+    assert_eq!(run(&mut d, load, 20, 200), (Some(84), 0));
+}
+
+#[test]
+fn without_confirmation_one_sample_switches_as_before() {
+    let cfg = DomainConfig {
+        stance_confirm: 0.0,
+        swing_confirm: 0.0,
+        ..DomainConfig::default()
+    };
+    let mut d = DomainDetector::default();
+    assert!(d.step(&cfg, Some(600.0), 0.0).switched);
+    let s = d.step(&cfg, Some(0.0), 0.5);
+    assert_eq!(
+        (s.domain, s.switched, s.flicker),
+        (Domain::Swing, true, false)
+    );
+}
+
+#[test]
+fn invalid_contact_is_unknown_at_once_and_drops_a_pending_crossing() {
+    let mut d = in_stance();
+    let cfg = DomainConfig {
+        stance_confirm: 0.004,
+        swing_confirm: 0.01,
+        ..DomainConfig::default()
+    };
+    for k in 200..205 {
+        assert_eq!(
+            d.step(&cfg, Some(0.0), k as f64 * 1e-3).domain,
+            Domain::Stance
+        );
+    }
+    assert_eq!(d.step(&cfg, None, 0.205).domain, Domain::Unknown);
+    // From unknown a low load is confirmed afresh: 10 ms from 206 ms.
+    assert_eq!(run(&mut d, |_| 0.0, 206, 300), (Some(216), 0));
+    assert_eq!(d.domain(), Domain::Swing);
 }
