@@ -60,10 +60,11 @@ fn run(args: &Args) -> anyhow::Result<()> {
     ctx.stopping();
     let c = stage.counters();
     tracing::info!(
-        "fusion: {} cycles, {} unusable states, {} dropped samples; rejected: {} time, {} joints ({} with encoder and velocity disagreeing: a stuck encoder?), {} pitch, {} contact; {} contact load flickers not taken for a heel strike or toe-off",
+        "fusion: {} cycles, {} unusable states, {} dropped samples, {} gaps over max_dt (filters restarted); rejected: {} time, {} joints ({} with encoder and velocity disagreeing: a stuck encoder?), {} pitch, {} contact; {} contact load flickers not taken for a heel strike or toe-off",
         stats.cycles(),
         stage.unusable(),
         raw_sub.stats().seq_gaps,
+        c.gaps,
         c.rejected_time,
         c.invalid_joints,
         c.joint_disagreements,

@@ -98,10 +98,15 @@ fn state_and_force_samples_arrive_for_the_same_cycles() {
     assert!(matched * 10 >= got.len() * 9, "{matched} of {}", got.len());
     // Once fusion has anchored the base, force-est estimates nearly every cycle, and the
     // plant's truth of the cycle referred to is beside it.
+    // When it fails, what fusion said at exit (its gaps over max_dt restart the filters,
+    // and the base waits for the next flat foot: seen once in a full test run, 2026-12-24,
+    // 1 270 of 2 000 valid; 1 750 in each of 8 runs alone, beside a `yes` loop or a walk).
+    let fusion_said: Vec<&str> = stderr.lines().filter(|l| l.contains("fusion:")).collect();
     assert!(
         valid * 10 >= got.len() * 8,
-        "{valid} of {} valid",
-        got.len()
+        "{valid} of {} valid; fusion said:\n{}",
+        got.len(),
+        fusion_said.join("\n")
     );
     assert!(
         truth * 10 >= got.len() * 8,
