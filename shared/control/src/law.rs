@@ -543,8 +543,11 @@ impl ControlLaw {
         .to_raw();
         let qp = self.qp.as_mut().ok_or(WireQpStatus::NotRun)?;
         // The ankle PD toward the stance reference's varying set point: the ankle torque of
-        // the knee-only formulation (unused when the ankle is an output).
-        let ankle_pd = pd(&self.cfg.stance_pd, out)[1];
+        // the knee-only formulation (unused when the ankle is an output), clamped to the
+        // ankle's limit as the command will be, so that the QP plans the knee for the ankle
+        // torque the drive applies, not for one it never gets.
+        let ankle_limit = self.cfg.idclf.torque_limit[1];
+        let ankle_pd = pd(&self.cfg.stance_pd, out)[1].clamp(-ankle_limit, ankle_limit);
         let r = qp.solve(IdClfInput {
             terms: &terms,
             outputs: out,

@@ -456,3 +456,45 @@ fn in_swing_the_knee_lands_at_a_bounded_rate_whatever_the_phase_does() {
         }
     }
 }
+
+/// With the knee as the only stance output the ankle torque is the ankle PD's, a known input
+/// of the QP's dynamics. The drive gets it clamped to the ankle's limit, so the QP must plan
+/// the knee for the clamped torque: however far past the limit the PD asks, the knee command
+/// is the same.
+#[test]
+fn the_knee_only_qp_plans_for_the_ankle_torque_the_drive_gets() {
+    let (a, fa, limit) = knee_only_torque_with_ankle_kp(1.0e5);
+    let (b, fb, _) = knee_only_torque_with_ankle_kp(3.0e5);
+    assert_eq!(a[1].abs(), limit, "the ankle PD asks past its limit: {a:?}");
+    assert_eq!(a[1], b[1]);
+    // Planned for the unclamped PD torque, the constraint force came out 22.6 kN against
+    // 68.4 kN on the first row (2026-12-24); the knee sat at its own limit in both.
+    for (x, y) in a.iter().chain(&fa).zip(b.iter().chain(&fb)) {
+        assert!(
+            (x - y).abs() <= 1e-6 * (1.0 + x.abs()),
+            "torque {a:?} vs {b:?}, constraint force {fa:?} vs {fb:?}: the QP planned for an ankle torque the drive never gets"
+        );
+    }
+}
+
+/// One mid-stance cycle of the knee-only exact-force QP with the stance ankle PD's K_p set
+/// to `ankle_kp`: the commanded torques, the constraint force the QP assumed (passed on to
+/// the next residual estimate) and the ankle's limit.
+fn knee_only_torque_with_ankle_kp(ankle_kp: f64) -> ([f64; 2], [f64; 5], f64) {
+    let model = Model::<5>::from_urdf_str(URDF).unwrap();
+    let (reference, _) = build_from_gait_csv(GAIT, &BuildOptions::default()).unwrap();
+    let mut cfg = LawConfig {
+        kind: ControllerKind::IdClfQpExact,
+        qp_after_cycles: 0,
+        ..LawConfig::default()
+    };
+    cfg.idclf.outputs = stance_control::idclf::StanceOutputs::Knee;
+    cfg.stance_pd.kp[1] = ankle_kp;
+    let limit = cfg.idclf.torque_limit[1];
+    let mut law = ControlLaw::new(&model, reference, cfg).unwrap();
+    let mut f = force(1, [0.0, -400.0, 5.0, 0.0, 0.0]);
+    f.source = ForceSource::Exact.to_raw();
+    let (cmd, diag) = law.step(&model, &stance_state(1), Some(&f));
+    assert_eq!(diag.qp_status, QpStatus::Solved.to_raw(), "{diag:?}");
+    (cmd.torque, cmd.constraint_force, limit)
+}
