@@ -1193,17 +1193,28 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
         .iter()
         .find(|h| implausible(h))
         .expect("can-io never entered safe mode on the forged replies");
+    // Safe in time is what the leg needs; the health detail says which check spoke first. A
+    // can-io already in safe mode for another reason when the forgery reaches its 5th frame
+    // (drives that missed 3 replies in a row on a slow host: the CI of 13ac52a, 2026-12-24,
+    // Safe/SafeDriveFault for the 21 cycles before the detail named the forgery) is safe in
+    // time: the cycles count to the start of the safe run that the naming ends.
+    let all = &o.seen.can_io;
+    let named_at = all
+        .iter()
+        .position(|h| h.header.publish_ns == first.header.publish_ns)
+        .unwrap();
+    let safe_from = all[..=named_at]
+        .iter()
+        .rposition(|h| !is_state(h, ProcessState::Safe))
+        .map_or(0, |i| i + 1);
+    let safe_ns = all[safe_from].header.publish_ns;
     // can-io numbers every frame it puts on the bus (two drive commands a cycle), so the
     // numbers count the cycles even where the observer missed frames.
     let numbers: Vec<u64> = o
         .seen
         .drive_frames
         .iter()
-        .filter(|f| {
-            f.id == 1
-                && f.header.publish_ns >= limit_ns
-                && f.header.publish_ns < first.header.publish_ns
-        })
+        .filter(|f| f.id == 1 && f.header.publish_ns >= limit_ns && f.header.publish_ns < safe_ns)
         .map(|f| f.header.seq)
         .collect();
     let cycles = match (numbers.iter().min(), numbers.iter().max()) {
@@ -1240,7 +1251,8 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
         .collect();
     assert!(
         cycles <= 20,
-        "safe mode {cycles} cycles ({:.1} ms) after forged frame {reject_limit}; the first 12 went out at {} ms; can-io's health in between: {}; its reports:\n{}",
+        "safe mode {cycles} cycles ({:.1} ms) after forged frame {reject_limit} (the forgery named {:.1} ms after it); the first 12 went out at {} ms; can-io's health in between: {}; its reports:\n{}",
+        safe_ns.saturating_sub(limit_ns) as f64 * 1e-6,
         (first.header.publish_ns - limit_ns) as f64 * 1e-6,
         first_sent.join(", "),
         said.join(", "),
