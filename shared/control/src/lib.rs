@@ -9,6 +9,7 @@
 //!   `stance-qp`, built once and updated in place.
 //! - [`law`]: one cycle of the controller: fused state (+ force) → command + diagnostics,
 //!   stance law / swing PD / fallback / safe command.
+//! - [`law_config`]: the law's parameters ([`law::LawConfig`]), fallback and set-up errors.
 //!
 //! Set-up (`new`, `solve_care`) may allocate and fails with a `thiserror` enum; the
 //! per-cycle functions take fixed-size nalgebra values, never allocate or panic, and
@@ -24,6 +25,7 @@ mod contact;
 pub mod idclf;
 mod idclf_config;
 pub mod law;
+pub mod law_config;
 pub mod outputs;
 pub mod pd;
 pub mod swing_landing;
