@@ -14,7 +14,11 @@ use stance_tests::bin;
 
 #[test]
 fn state_and_force_samples_arrive_for_the_same_cycles() {
-    let _machine = stance_tests::machine::shared();
+    // Alone: the chain runs on the wall clock and the test counts valid cycles. Beside two
+    // lockstep walks (which run flat out at SCHED_FIFO) the real-time plant fell behind:
+    // 463 cycles in 6 s, 70 gaps over max_dt, too few samples (2026-12-24, reproduced twice
+    // of two; the 1 270-of-2 000 failure of a full test run was one such neighbour).
+    let _machine = stance_tests::machine::alone();
     let cfg = Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/estimate-only.toml");
     let run_id = format!("estit{}", std::process::id());
     // The chain's binaries are looked up beside `stance`.
@@ -99,8 +103,8 @@ fn state_and_force_samples_arrive_for_the_same_cycles() {
     // Once fusion has anchored the base, force-est estimates nearly every cycle, and the
     // plant's truth of the cycle referred to is beside it.
     // When it fails, what fusion said at exit (its gaps over max_dt restart the filters,
-    // and the base waits for the next flat foot: seen once in a full test run, 2026-12-24,
-    // 1 270 of 2 000 valid; 1 750 in each of 8 runs alone, beside a `yes` loop or a walk).
+    // and the base waits for the next flat foot). 1 750 of 2 000 valid in every run alone,
+    // beside four `yes` loops or beside one lockstep walk.
     let fusion_said: Vec<&str> = stderr.lines().filter(|l| l.contains("fusion:")).collect();
     assert!(
         valid * 10 >= got.len() * 8,
