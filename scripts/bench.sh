@@ -2,6 +2,7 @@
 # Every latency figure of the README's "Latest figures", in one go, each table under the
 # command that made it, headed by the machine and the date:
 #
+#   the machine alone: a 1 kHz SCHED_FIFO thread per CPU, its wake-up latency and stalls;
 #   ipc round trip (raw iceoryx2 spin/event, stance spin/event/hybrid, Unix datagram socket);
 #   the 1 kHz pipeline of stand-in relays, per wait strategy;
 #   the main job (`stance run config/sim.toml`), per wait strategy, and with the live view off;
@@ -46,6 +47,11 @@ section() { # title: a heading in all.txt and on stdout
     echo "user: $(id -un); load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
 } | tee "$out/machine.txt" >> "$all"
 cat "$out/machine.txt"
+
+# The machine alone first: the stalls it gives a 1 kHz SCHED_FIFO thread bound every
+# real-time figure below (a VM's host may stop a CPU for milliseconds).
+section "stance-host-bench --duration $duration"
+"$bin/stance-host-bench" --duration "$duration" --json "$out/host.json" | tee "$out/host.txt" | tee -a "$all"
 
 section "stance-ipc-bench --samples $samples"
 "$bin/stance-ipc-bench" --samples "$samples" --json "$out/ipc.json" | tee "$out/ipc.txt" | tee -a "$all"
