@@ -1,7 +1,6 @@
 //! Helpers for the integration tests: where the workspace binaries are, scratch
 //! directories, and reading what the test processes recorded.
 
-pub mod closed_loop;
 pub mod machine;
 
 use std::path::{Path, PathBuf};

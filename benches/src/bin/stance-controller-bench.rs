@@ -9,6 +9,7 @@
 
 use clap::Parser;
 use stance_benches::report::{CHAIN_ROW, Row, print_table};
+use stance_chain::{Chain, ChainOptions, reference};
 use stance_control::idclf::{QpFormulation, QpMethod};
 use stance_control::law::{ControlLaw, LawConfig};
 use stance_estimate::{
@@ -18,7 +19,6 @@ use stance_model::Coords;
 use stance_msgs::{ControllerKind, Domain, QpStatus as WireQpStatus};
 use stance_qp::QpSettings;
 use stance_rt::{LatencyStats, MonotonicClock};
-use stance_tests::closed_loop::{Chain, ChainOptions, reference};
 
 #[derive(Debug, Parser)]
 struct Args {

@@ -26,7 +26,7 @@ use std::time::Duration;
 
 use crossbeam::queue::ArrayQueue;
 use stance_can::CanFrame;
-use stance_config::CanConfig;
+use stance_can::config::CanConfig;
 
 use crate::bus::{Bus, BusError};
 use crate::candump::write_line;

@@ -1,11 +1,11 @@
 //! The estimation and control chain closed around the pure plant in one thread: every
 //! controller walks the simulated leg with finite, bounded commands.
 
+use stance_chain::{Chain, ChainOptions, CycleRecord};
 use stance_config::{SimClock, SimConfig};
 use stance_control::law::LawConfig;
 use stance_msgs::{CommandMode, ControllerKind, Domain, ForceSource};
 use stance_qp::QpSettings;
-use stance_tests::closed_loop::{Chain, ChainOptions, CycleRecord};
 
 fn options(kind: ControllerKind, source: ForceSource) -> ChainOptions {
     let mut law = LawConfig {

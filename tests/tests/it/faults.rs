@@ -3,15 +3,15 @@
 //! reading is far from the truth, the controller then sends no torque command while it
 //! stays stuck, and the true knee stays inside its stops; every other kind is refused or
 //! ridden through. First in the in-process chain (plant → fusion → force term → law,
-//! `stance_tests::closed_loop`), then with the real process set (`stance run`, lockstep,
+//! `stance_chain`), then with the real process set (`stance run`, lockstep,
 //! recorded), read back from the recording.
 
 use std::collections::BTreeMap;
 use std::process::Command as Proc;
 
+use stance_chain::{Chain, ChainOptions};
 use stance_msgs::{Command, CommandMode, SimTruth, State, state_valid};
 use stance_record::Recording;
-use stance_tests::closed_loop::{Chain, ChainOptions};
 use stance_tests::{bin, scratch_dir};
 
 fn shipped_with(extra: &str) -> stance_config::RunConfig {

@@ -17,12 +17,12 @@
 //! without their wall-clock limit so that the run is deterministic.
 
 use serde_json::{Value, json};
+use stance_chain::{Chain, ChainOptions};
 use stance_config::{SimClock, SimConfig};
 use stance_control::idclf::IdClfQpConfig;
 use stance_control::law::LawConfig;
 use stance_msgs::{ControllerKind, ForceSource};
 use stance_qp::{QpProblem, QpSettings, TUNED_MAX_ITER};
-use stance_tests::closed_loop::{Chain, ChainOptions};
 
 /// Walking time per variant (s): the loop settles into its gait after ~1 s.
 const SECONDS: f64 = 8.0;

@@ -1442,10 +1442,8 @@ fn forged_and_garbage_replies_are_named_and_never_make_safe_mode_push_past_its_b
     //   which the base-fixed inertia leaves out. An approximation, not a bound proved: it
     //   leaves out the thigh's inertial coupling and the stop's damping, and counts safe
     //   damping as pushing on.
-    let model = stance_model::Model::<{ stance_msgs::N_DOF }>::from_urdf_str(
-        stance_tests::closed_loop::URDF,
-    )
-    .unwrap();
+    let model =
+        stance_model::Model::<{ stance_msgs::N_DOF }>::from_urdf_str(stance_chain::URDF).unwrap();
     let k_stop = stance_plant::plant::STOP_STIFFNESS;
     let (lower, upper) = (0.0, 2.094);
     let inside = |t: &&SimTruth| (lower..=upper).contains(&t.q[3]);

@@ -1,7 +1,10 @@
 //! The whole estimation and control chain in one thread, in lockstep with the pure plant:
 //! plant → sensors → fusion → force term → control law → plant. No processes, no clock:
 //! what the process set computes, cycle for cycle, for tests that check behaviour (force
-//! estimate against the truth, tracking per controller) quickly and deterministically.
+//! estimate against the truth, tracking per controller) quickly and deterministically, and
+//! for the benches that time the chain's steps (`stance-controller-bench`). A library of its
+//! own (it was `stance_tests::closed_loop`) so that the benches need not depend on the tests
+//! crate (issue 15).
 
 use stance_config::{FusionSettings, GaitSource, RunConfig, SimConfig};
 use stance_control::law::{ControlLaw, LawConfig};
@@ -16,9 +19,9 @@ use stance_msgs::{
 use stance_plant::Plant;
 
 /// The shipped leg.
-pub const URDF: &str = include_str!("../../config/model/prosthesis.urdf");
+pub const URDF: &str = include_str!("../../../config/model/prosthesis.urdf");
 /// The shipped gait data.
-pub const GAIT: &str = include_str!("../../config/gait/winter_gait_angles.csv");
+pub const GAIT: &str = include_str!("../../../config/gait/winter_gait_angles.csv");
 /// 1 kHz.
 pub const PERIOD_NS: u64 = 1_000_000;
 
