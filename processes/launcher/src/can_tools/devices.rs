@@ -6,10 +6,9 @@
 use std::path::Path;
 
 use anyhow::Context;
-use can_dbc::{Dbc, MultiplexIndicator};
 use stance_can::CanFrame;
 use stance_can::config::DriveSpec;
-use stance_can::dbc::{Binding, SensorCodec};
+use stance_can::dbc::SensorCodec;
 use stance_can::joint::JointMap;
 use stance_can::mit::MitCodec;
 use stance_config::{BinarySearch, CanConfig};
@@ -75,43 +74,31 @@ fn decimals_for(factor: f64) -> usize {
 }
 
 impl DbcDevices {
-    /// Binds every plain integer signal of `text`; `can` gives the run's mapping.
+    /// Binds every plain integer signal of `text` (`stance_can`'s parse, the only one);
+    /// `can` gives the run's mapping.
     pub fn from_text(text: &str, can: Option<&CanConfig>) -> anyhow::Result<Self> {
-        let dbc = Dbc::try_from(text).map_err(|e| anyhow::anyhow!("DBC does not parse: {e}"))?;
-        let mut bindings = Vec::new();
-        let mut signals = Vec::new();
-        let mut skipped = Vec::new();
-        for m in &dbc.messages {
-            for s in &m.signals {
-                let b = Binding::by_name(&m.name, &s.name, signals.len() as u16);
-                let plain = s.multiplexer_indicator == MultiplexIndicator::Plain;
-                // One signal at a time first: an unsupported one is skipped, not fatal.
-                if !plain || SensorCodec::from_dbc(&dbc, std::slice::from_ref(&b)).is_err() {
-                    skipped.push(format!("{}.{}", m.name, s.name));
-                    continue;
-                }
-                let field = can
+        let every = SensorCodec::every_signal(text)?;
+        let signals = every
+            .signals
+            .iter()
+            .map(|s| SignalInfo {
+                name: s.name.clone(),
+                unit: s.unit.clone(),
+                decimals: decimals_for(s.factor),
+                field: can
                     .and_then(|c| c.sensors.as_ref())
                     .and_then(|cs| {
                         cs.signals
                             .iter()
-                            .find(|x| x.message == m.name && x.signal == s.name)
+                            .find(|x| x.message == s.message && x.signal == s.name)
                     })
-                    .map(|x| (x.field.clone(), x.scale));
-                signals.push(SignalInfo {
-                    name: s.name.clone(),
-                    unit: s.unit.clone(),
-                    decimals: decimals_for(s.factor),
-                    field,
-                });
-                bindings.push(b);
-            }
-        }
-        let codec = SensorCodec::from_dbc(&dbc, &bindings)?;
+                    .map(|x| (x.field.clone(), x.scale)),
+            })
+            .collect();
         Ok(Self {
-            codec,
+            codec: every.codec,
             signals,
-            skipped,
+            skipped: every.skipped,
         })
     }
 

@@ -13,7 +13,7 @@ mod setup;
 
 pub use bits::{Order, Placement};
 pub use codec::{DecodedFrame, EncodedFrame, SignalValue};
-pub use setup::{Binding, DbcSetupError, MessageRef};
+pub use setup::{Binding, DbcSetupError, DbcSignal, EverySignal, MessageRef};
 
 /// Most signals one message may bind (the decoded array's capacity).
 pub const MAX_SIGNALS_PER_MESSAGE: usize = 32;

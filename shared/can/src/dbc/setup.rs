@@ -139,6 +139,65 @@ fn id_parts(id: MessageId) -> (u32, bool) {
     }
 }
 
+/// One signal of a DBC file, as a log decoder describes it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DbcSignal {
+    /// Its message's name.
+    pub message: String,
+    /// The signal's name.
+    pub name: String,
+    /// Its unit, as the DBC gives it (may be empty).
+    pub unit: String,
+    /// The DBC's factor (physical = raw × factor + offset).
+    pub factor: f64,
+}
+
+/// Every plain integer signal of a DBC file, each decodable ([`SensorCodec::every_signal`]).
+#[derive(Debug)]
+pub struct EverySignal {
+    /// The decoder; a signal's field is its index into `signals`.
+    pub codec: SensorCodec<u16>,
+    /// The signals, by index.
+    pub signals: Vec<DbcSignal>,
+    /// The signals left out (multiplexed, or a kind this codec does not decode), as
+    /// `Message.Signal`.
+    pub skipped: Vec<String>,
+}
+
+impl SensorCodec<u16> {
+    /// Parses `dbc_text` once and binds every signal this codec can decode, field = index,
+    /// so that a log shows all a sensor sends (`stance can decode`), not only the signals
+    /// mapped into `sensors/raw`. A signal it cannot decode is skipped and named, not fatal.
+    pub fn every_signal(dbc_text: &str) -> Result<EverySignal, DbcSetupError> {
+        let dbc = Dbc::try_from(dbc_text).map_err(|e| DbcSetupError::Parse(e.to_string()))?;
+        let mut bindings = Vec::new();
+        let mut signals = Vec::new();
+        let mut skipped = Vec::new();
+        for m in &dbc.messages {
+            for s in &m.signals {
+                let b = Binding::by_name(&m.name, &s.name, signals.len() as u16);
+                let plain = s.multiplexer_indicator == MultiplexIndicator::Plain;
+                if !plain || Self::from_dbc(&dbc, std::slice::from_ref(&b)).is_err() {
+                    skipped.push(format!("{}.{}", m.name, s.name));
+                    continue;
+                }
+                signals.push(DbcSignal {
+                    message: m.name.clone(),
+                    name: s.name.clone(),
+                    unit: s.unit.clone(),
+                    factor: s.factor,
+                });
+                bindings.push(b);
+            }
+        }
+        Ok(EverySignal {
+            codec: Self::from_dbc(&dbc, &bindings)?,
+            signals,
+            skipped,
+        })
+    }
+}
+
 impl<F: Copy + PartialEq + fmt::Debug> SensorCodec<F> {
     /// Parses `dbc_text` and resolves every binding. Only the bound signals are decoded;
     /// other messages and signals of the DBC are ignored.

@@ -466,3 +466,31 @@ proptest! {
         let _ = sensors().decode(&f);
     }
 }
+
+/// `stance can decode`'s view of a DBC: every plain signal bound and decodable, the
+/// multiplexed ones named as skipped, the parse error named.
+#[test]
+fn every_signal_binds_the_plain_signals_and_names_the_rest() {
+    let t = "VERSION \"\"\n\nNS_ :\n\nBS_:\n\nBU_: N\n\nBO_ 1 M: 8 N\n SG_ Sel M : 0|8@1+ (1,0) [0|0] \"\" N\n SG_ S m1 : 8|8@1+ (1,0) [0|0] \"\" N\n SG_ P : 16|8@1+ (0.5,0) [0|0] \"N\" N\n";
+    let e = SensorCodec::every_signal(t).unwrap();
+    let names: Vec<(&str, &str)> = e
+        .signals
+        .iter()
+        .map(|s| (s.message.as_str(), s.name.as_str()))
+        .collect();
+    // `Sel` is the multiplexer itself, not a plain signal; `S` is multiplexed.
+    assert_eq!(names, [("M", "P")]);
+    assert_eq!(e.skipped, ["M.Sel", "M.S"]);
+    assert_eq!(e.signals[0].unit, "N");
+    assert_eq!(e.signals[0].factor, 0.5);
+    // P = raw 40 × 0.5 in byte 2, decoded under its index.
+    let f = CanFrame::new_standard(1, &[0, 0, 40, 0, 0, 0, 0, 0]).unwrap();
+    let d = e.codec.decode(&f).unwrap();
+    assert_eq!(d.get(0).map(|v| v.value), Some(20.0));
+    // The shipped DBC: every signal of it is plain and decodable.
+    let shipped = SensorCodec::every_signal(SENSORS).unwrap();
+    assert!(shipped.skipped.is_empty(), "{:?}", shipped.skipped);
+    assert!(shipped.signals.len() >= 5, "{}", shipped.signals.len());
+    let bad = SensorCodec::every_signal("not a dbc").unwrap_err();
+    assert!(matches!(bad, DbcSetupError::Parse(_)), "{bad}");
+}
