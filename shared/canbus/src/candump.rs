@@ -4,6 +4,13 @@
 //! flags nibble, and error frames carry `CAN_ERR_FLAG` (0x20000000) in an 8-digit id.
 //! A line may end in a direction, ` T` (sent) or ` R` (received), as `candump -l -x` and
 //! python-can's `CanutilsLogWriter` write; [`write_line`] writes none (plain `-l`).
+//!
+//! Written here beside the socketcan crate's `dump` module, which the tests use as the
+//! independent reference (`tests/it/candump_socketcan.rs`: each reads what the other writes):
+//! its reader yields socketcan's own frame types and an owned interface name per record, and
+//! its writer formats socketcan frames; these parse into `stance_can::CanFrame` without
+//! allocating (the frame log formats every frame off the cycle thread, `stance can decode`
+//! and replay read whole files) and name what was wrong and what is allowed.
 
 use core::fmt::{self, Write};
 

@@ -2,3 +2,4 @@
 
 mod candump;
 mod candump_fixture;
+mod candump_socketcan;
