@@ -5,7 +5,7 @@ use stance_can::canopen::NmtState;
 use stance_can::cia402::DriveState;
 use stance_msgs::N_JOINTS;
 
-use crate::cycle::{CycleSettings, DriveStatus};
+use crate::cycle_state::{CycleSettings, DriveStatus};
 use crate::drive::{Cia402Drive, Drive, MitDrive};
 use crate::plausibility::ReplyRejection;
 use stance_can::joint::JOINT_NAMES;

@@ -11,6 +11,7 @@
 //! over a scripted bus in tests.
 
 pub mod cycle;
+mod cycle_state;
 pub mod drive;
 mod drive_report;
 pub mod host_watch;
