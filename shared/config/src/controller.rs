@@ -1,5 +1,8 @@
 //! `[controller]`: which control law runs and its gains, weights and limits. Every field is
-//! optional; the defaults are `stance_control::law::LawConfig::default()` (one source).
+//! optional; the defaults are `stance_control::law::LawConfig::default()` and what each number
+//! may be is `stance_control::limits` (one source each: the law applies the same rules to a
+//! law built in code). This file reads the section, checks its types, list lengths and
+//! choices, and reports a breach of the law's rules at the field's line.
 //!
 //! ```toml
 //! [controller]
@@ -50,8 +53,13 @@ use stance_msgs::ControllerKind;
 use stance_qp::QpSettings;
 use toml::Spanned;
 
+use core::ops::Range;
+
+use stance_control::N_OUT;
+use stance_control::limits::{self, Limit, LimitError};
+
 use crate::ConfigError;
-use crate::ranges::{opt_int, opt_real as real};
+use crate::ranges::opt_int;
 use crate::source::Source;
 
 /// `[controller]` as written.
@@ -173,120 +181,170 @@ pub fn controller_kind(name: &str) -> Option<ControllerKind> {
     KINDS.iter().copied().find(|k| k.name() == name)
 }
 
-/// ε̄ of the ESS margin: a number in (0, 1e9] or `"none"` (no margin); default 1.
-fn eps_bar(src: &Source<'_>, v: &Option<Spanned<EpsBar>>) -> Result<Option<f64>, ConfigError> {
-    const FIELD: &str = "controller.qp.ess_eps_bar";
-    let Some(v) = v else { return Ok(Some(1.0)) };
-    match v.get_ref() {
-        EpsBar::Value(x) if x.is_finite() && *x > 0.0 && *x <= 1e9 => Ok(Some(*x)),
-        EpsBar::Word(w) if w == "none" => Ok(None),
-        EpsBar::Value(x) => Err(src.error_at(
-            v.span(),
-            FIELD,
+/// The fields of `[controller]` as written: their spans and written values, so that a
+/// breach of `stance_control::limits` (the one rule set, which the law checks too) is
+/// reported at its line with the value as the file wrote it.
+struct Written(Vec<(&'static str, Range<usize>, String)>);
+
+impl Written {
+    /// A number: as written, or `default`.
+    fn real(&mut self, v: &Option<Spanned<f64>>, field: &'static str, default: f64) -> f64 {
+        match v {
+            Some(s) => {
+                self.0.push((field, s.span(), s.get_ref().to_string()));
+                *s.get_ref()
+            }
+            None => default,
+        }
+    }
+
+    /// An integer that must fit `T` (a count): as written, or `default`; one that does not fit
+    /// is refused with the field's limit.
+    fn int<T: TryFrom<i64>>(
+        &mut self,
+        src: &Source<'_>,
+        v: &Option<Spanned<i64>>,
+        (field, limit): (&'static str, Limit),
+        default: T,
+    ) -> Result<T, ConfigError> {
+        let Some(s) = v else { return Ok(default) };
+        self.0.push((field, s.span(), s.get_ref().to_string()));
+        T::try_from(*s.get_ref()).map_err(|_| {
+            src.error_at(
+                s.span(),
+                key(field),
+                breach(&s.get_ref().to_string(), &limit),
+            )
+        })
+    }
+
+    /// `N` numbers: as written, or `default`; a list of another length is refused here.
+    fn array<const N: usize>(
+        &mut self,
+        src: &Source<'_>,
+        v: &Option<Spanned<Vec<f64>>>,
+        (field, limit): (&'static str, Limit),
+        default: [f64; N],
+    ) -> Result<[f64; N], ConfigError> {
+        let Some(s) = v else { return Ok(default) };
+        let text = format!("{:?}", s.get_ref());
+        if s.get_ref().len() != N {
+            return Err(src.error_at(s.span(), key(field), list_breach::<N>(&text, &limit)));
+        }
+        self.0.push((field, s.span(), text));
+        Ok(core::array::from_fn(|i| s.get_ref()[i]))
+    }
+
+    /// The error for a breach the law's rules found.
+    fn report(&self, src: &Source<'_>, e: LimitError) -> ConfigError {
+        let name = key(e.field);
+        let Some((_, span, text)) = self.0.iter().find(|(f, _, _)| *f == e.field) else {
+            // A default breaching a rule (not expected): no line of its own.
+            return src.error(
+                name,
+                format!("{} (default value)", breach(&e.value.to_string(), &e.limit)),
+            );
+        };
+        let message = if e.field == "qp.ess_eps_bar" {
             format!(
-                "{x} is out of range: allowed a number in (0, 1e9], or \"none\" for no ESS margin"
-            ),
-        )),
-        EpsBar::Word(w) => Err(src.error_at(
-            v.span(),
-            FIELD,
-            format!("{w:?} is not allowed: a number in (0, 1e9], or \"none\" for no ESS margin"),
-        )),
+                "{text} is out of range: allowed a number in (0, 1e9], or \"none\" for no ESS margin"
+            )
+        } else if text.starts_with('[') {
+            match e.field {
+                "qp.clf_q" => list_breach::<{ 2 * N_OUT }>(text, &e.limit),
+                _ => list_breach::<N_OUT>(text, &e.limit),
+            }
+        } else {
+            breach(text, &e.limit)
+        };
+        src.error_at(span.clone(), name, message)
     }
 }
 
-fn strictly_positive(
+/// The field's name in the file.
+fn key(field: &str) -> String {
+    format!("controller.{field}")
+}
+
+/// A number outside its limit: `must be > lo` at an open bound, else out of range.
+fn breach(text: &str, limit: &Limit) -> String {
+    let unit = if limit.unit.is_empty() {
+        String::new()
+    } else {
+        format!(" {}", limit.unit)
+    };
+    let at_open_bound = limit.lo_open && text.parse::<f64>().is_ok_and(|x| x == limit.lo);
+    if at_open_bound {
+        format!(
+            "{text} is not allowed: must be > {} and ≤ {}{unit}",
+            limit.lo, limit.hi
+        )
+    } else {
+        format!(
+            "{text} is out of range: allowed {}..={}{unit}",
+            limit.lo, limit.hi
+        )
+    }
+}
+
+fn list_breach<const N: usize>(text: &str, limit: &Limit) -> String {
+    format!(
+        "{text} is not allowed: expected {N} numbers ({}), each in {}..={}",
+        limit.unit, limit.lo, limit.hi
+    )
+}
+
+/// ε̄ of the ESS margin: a number (its range is the law's rule) or `"none"` (no margin);
+/// default 1.
+fn eps_bar(
     src: &Source<'_>,
-    v: &Option<Spanned<f64>>,
-    field: &str,
-    hi: f64,
-    unit: &str,
-    default: f64,
-) -> Result<f64, ConfigError> {
-    let x = real(src, v, field, (0.0, hi), unit, default)?;
-    match v {
-        Some(s) if x <= 0.0 => Err(src.error_at(
-            s.span(),
-            field,
-            format!("{x} is not allowed: must be > 0 and ≤ {hi} {unit}"),
+    w: &mut Written,
+    v: &Option<Spanned<EpsBar>>,
+) -> Result<Option<f64>, ConfigError> {
+    const FIELD: &str = "qp.ess_eps_bar";
+    let Some(v) = v else { return Ok(Some(1.0)) };
+    match v.get_ref() {
+        EpsBar::Value(x) => {
+            w.0.push((FIELD, v.span(), x.to_string()));
+            Ok(Some(*x))
+        }
+        EpsBar::Word(word) if word == "none" => Ok(None),
+        EpsBar::Word(word) => Err(src.error_at(
+            v.span(),
+            key(FIELD),
+            format!("{word:?} is not allowed: a number in (0, 1e9], or \"none\" for no ESS margin"),
         )),
-        _ => Ok(x),
     }
 }
 
 /// `[controller.swing_landing]`: `None` when disabled.
-fn landing(src: &Source<'_>, raw: &RawLanding) -> Result<Option<LandingConfig>, ConfigError> {
+fn landing(w: &mut Written, raw: &RawLanding) -> Option<LandingConfig> {
     let d = LandingConfig::default();
     let cfg = LandingConfig {
-        max_extension_rate: strictly_positive(
-            src,
+        max_extension_rate: w.real(
             &raw.max_extension_rate,
-            "controller.swing_landing.max_extension_rate",
-            100.0,
-            "rad/s",
+            "swing_landing.max_extension_rate",
             d.max_extension_rate,
-        )?,
-        max_deceleration: strictly_positive(
-            src,
+        ),
+        max_deceleration: w.real(
             &raw.max_deceleration,
-            "controller.swing_landing.max_deceleration",
-            10_000.0,
-            "rad/s²",
+            "swing_landing.max_deceleration",
             d.max_deceleration,
-        )?,
+        ),
     };
-    Ok(raw.enabled.unwrap_or(true).then_some(cfg))
-}
-
-fn array<const N: usize>(
-    src: &Source<'_>,
-    v: &Option<Spanned<Vec<f64>>>,
-    field: &str,
-    (lo, hi): (f64, f64),
-    what: &str,
-    default: [f64; N],
-) -> Result<[f64; N], ConfigError> {
-    let Some(v) = v else { return Ok(default) };
-    let ok = v.get_ref().len() == N
-        && v.get_ref()
-            .iter()
-            .all(|x| x.is_finite() && *x >= lo && *x <= hi);
-    if !ok {
-        return Err(src.error_at(
-            v.span(),
-            field,
-            format!(
-                "{:?} is not allowed: expected {N} numbers ({what}), each in {lo}..={hi}",
-                v.get_ref()
-            ),
-        ));
-    }
-    Ok(core::array::from_fn(|i| v.get_ref()[i]))
+    raw.enabled.unwrap_or(true).then_some(cfg)
 }
 
 fn pd(
     src: &Source<'_>,
+    w: &mut Written,
     raw: &RawPd,
-    prefix: &str,
+    (kp, kd): (&'static str, &'static str),
     default: JointPd,
 ) -> Result<JointPd, ConfigError> {
     Ok(JointPd {
-        kp: array(
-            src,
-            &raw.kp,
-            &format!("{prefix}.kp"),
-            (0.0, 1e4),
-            "knee, ankle in N·m/rad",
-            default.kp,
-        )?,
-        kd: array(
-            src,
-            &raw.kd,
-            &format!("{prefix}.kd"),
-            (0.0, 1e3),
-            "knee, ankle in N·m·s/rad",
-            default.kd,
-        )?,
+        kp: w.array(src, &raw.kp, (kp, limits::PD_KP), default.kp)?,
+        kd: w.array(src, &raw.kd, (kd, limits::PD_KD), default.kd)?,
     })
 }
 
@@ -329,30 +387,27 @@ pub(crate) fn validate_controller(
         )?,
         None => dq.rate_bound,
     };
+    let mut w = Written(Vec::new());
     let (default_iter, default_limit_us) = match dq.settings {
         QpSettings::Tuned {
             max_iter,
             time_limit_s,
-        } => (i64::from(max_iter), (time_limit_s * 1e6) as i64),
+        } => (max_iter, (time_limit_s * 1e6) as u32),
         QpSettings::ClarabelDefaults => (200, 500),
     };
-    let max_iter = opt_int(
+    let max_iter: u32 = w.int(
         src,
         &q.max_iter,
-        "controller.qp.max_iter",
-        (1, 1000),
+        ("qp.max_iter", limits::MAX_ITER),
         default_iter,
-        "",
     )?;
-    let time_limit_us = opt_int(
+    let time_limit_us: u32 = w.int(
         src,
         &q.time_limit_us,
-        "controller.qp.time_limit_us",
-        (10, 1_000_000),
+        ("qp.time_limit_us", limits::TIME_LIMIT_US),
         default_limit_us,
-        "",
     )?;
-    let settings = match &q.solver {
+    let tuned = match &q.solver {
         Some(s) => src.choice(
             s.get_ref(),
             s.span(),
@@ -361,10 +416,29 @@ pub(crate) fn validate_controller(
         )?,
         None => true,
     };
-    let settings = if settings {
+    // Under Clarabel's defaults the two are unused, but a value written is still held to
+    // the rule (a file is never half-checked).
+    if !tuned {
+        for (field, limit, v) in [
+            ("qp.max_iter", limits::MAX_ITER, max_iter),
+            ("qp.time_limit_us", limits::TIME_LIMIT_US, time_limit_us),
+        ] {
+            if !limit.allows(f64::from(v)) {
+                return Err(w.report(
+                    src,
+                    LimitError {
+                        field,
+                        value: f64::from(v),
+                        limit,
+                    },
+                ));
+            }
+        }
+    }
+    let settings = if tuned {
         QpSettings::Tuned {
-            max_iter: max_iter as u32,
-            time_limit_s: time_limit_us as f64 * 1e-6,
+            max_iter,
+            time_limit_s: f64::from(time_limit_us) * 1e-6,
         }
     } else {
         QpSettings::ClarabelDefaults
@@ -393,7 +467,7 @@ pub(crate) fn validate_controller(
         )?,
         None => dq.method,
     };
-    let ess = eps_bar(src, &q.ess_eps_bar)?;
+    let ess = eps_bar(src, &mut w, &q.ess_eps_bar)?;
     let outputs = match &q.outputs {
         Some(o) => src.choice(
             o.get_ref(),
@@ -408,101 +482,42 @@ pub(crate) fn validate_controller(
     };
     let idclf = stance_control::idclf::IdClfQpConfig {
         outputs,
-        epsilon: strictly_positive(
-            src,
-            &q.epsilon,
-            "controller.qp.epsilon",
-            1.0,
-            "(unitless)",
-            dq.epsilon,
-        )?,
-        clf_q: array(
-            src,
-            &q.clf_q,
-            "controller.qp.clf_q",
-            (1e-9, 1e9),
-            "CARE weight diagonal, > 0",
-            dq.clf_q,
-        )?,
+        epsilon: w.real(&q.epsilon, "qp.epsilon", dq.epsilon),
+        clf_q: w.array(src, &q.clf_q, ("qp.clf_q", limits::CLF_Q), dq.clf_q)?,
         rate_bound,
-        kp: array(
-            src,
-            &q.kp,
-            "controller.qp.kp",
-            (1e-9, 1e7),
-            "knee, ankle in 1/s²",
-            dq.kp,
-        )?,
-        kd: array(
-            src,
-            &q.kd,
-            "controller.qp.kd",
-            (1e-9, 1e5),
-            "knee, ankle in 1/s",
-            dq.kd,
-        )?,
-        output_weight: strictly_positive(
-            src,
-            &q.output_weight,
-            "controller.qp.output_weight",
-            1e9,
-            "",
-            dq.output_weight,
-        )?,
-        contact_weight: real(
-            src,
-            &q.contact_weight,
-            "controller.qp.contact_weight",
-            (0.0, 1e9),
-            "",
-            dq.contact_weight,
-        )?,
-        qdd_regularization: strictly_positive(
-            src,
+        kp: w.array(src, &q.kp, ("qp.kp", limits::QP_KP), dq.kp)?,
+        kd: w.array(src, &q.kd, ("qp.kd", limits::QP_KD), dq.kd)?,
+        output_weight: w.real(&q.output_weight, "qp.output_weight", dq.output_weight),
+        contact_weight: w.real(&q.contact_weight, "qp.contact_weight", dq.contact_weight),
+        qdd_regularization: w.real(
             &q.qdd_regularization,
-            "controller.qp.qdd_regularization",
-            1e9,
-            "",
+            "qp.qdd_regularization",
             dq.qdd_regularization,
-        )?,
-        torque_regularization: strictly_positive(
-            src,
+        ),
+        torque_regularization: w.real(
             &q.torque_regularization,
-            "controller.qp.torque_regularization",
-            1e9,
-            "",
+            "qp.torque_regularization",
             dq.torque_regularization,
-        )?,
-        lambda_regularization: strictly_positive(
-            src,
+        ),
+        lambda_regularization: w.real(
             &q.lambda_regularization,
-            "controller.qp.lambda_regularization",
-            1e9,
-            "",
+            "qp.lambda_regularization",
             dq.lambda_regularization,
-        )?,
-        relaxation_penalty: real(
-            src,
+        ),
+        relaxation_penalty: w.real(
             &q.relaxation_penalty,
-            "controller.qp.relaxation_penalty",
-            (0.0, 1e12),
-            "",
+            "qp.relaxation_penalty",
             dq.relaxation_penalty,
-        )?,
-        relaxation_quadratic: strictly_positive(
-            src,
+        ),
+        relaxation_quadratic: w.real(
             &q.relaxation_quadratic,
-            "controller.qp.relaxation_quadratic",
-            1e9,
-            "",
+            "qp.relaxation_quadratic",
             dq.relaxation_quadratic,
-        )?,
-        torque_limit: array(
+        ),
+        torque_limit: w.array(
             src,
             &q.torque_limit,
-            "controller.qp.torque_limit",
-            (1e-3, 1e3),
-            "knee, ankle in N·m, > 0",
+            ("qp.torque_limit", limits::TORQUE_LIMIT),
             dq.torque_limit,
         )?,
         ess_eps_bar: ess,
@@ -512,38 +527,45 @@ pub(crate) fn validate_controller(
     };
     let law = LawConfig {
         kind,
-        stance_pd: pd(src, &raw.stance_pd, "controller.stance_pd", dl.stance_pd)?,
-        swing_pd: pd(src, &raw.swing_pd, "controller.swing_pd", dl.swing_pd)?,
-        swing_ankle_offset: real(
+        stance_pd: pd(
             src,
-            &raw.swing_ankle_offset_rad,
-            "controller.swing_ankle_offset_rad",
-            (-0.5, 0.5),
-            "rad",
-            dl.swing_ankle_offset,
+            &mut w,
+            &raw.stance_pd,
+            ("stance_pd.kp", "stance_pd.kd"),
+            dl.stance_pd,
         )?,
-        qp_after_cycles: opt_int(
+        swing_pd: pd(
+            src,
+            &mut w,
+            &raw.swing_pd,
+            ("swing_pd.kp", "swing_pd.kd"),
+            dl.swing_pd,
+        )?,
+        swing_ankle_offset: w.real(
+            &raw.swing_ankle_offset_rad,
+            "swing_ankle_offset_rad",
+            dl.swing_ankle_offset,
+        ),
+        qp_after_cycles: w.int(
             src,
             &raw.qp_after_cycles,
-            "controller.qp_after_cycles",
-            (0, 10_000),
-            i64::from(dl.qp_after_cycles),
-            "",
-        )? as u32,
+            ("qp_after_cycles", limits::QP_AFTER_CYCLES),
+            dl.qp_after_cycles,
+        )?,
         fallback,
-        safe_damping: array(
+        safe_damping: w.array(
             src,
             &raw.safe_damping,
-            "controller.safe_damping",
-            (0.0, 100.0),
-            "knee, ankle in N·m·s/rad",
+            ("safe_damping", limits::SAFE_DAMPING),
             dl.safe_damping,
         )?,
         idclf,
         // Set by the loader from [force] source.
         ess_force: dl.ess_force,
-        swing_landing: landing(src, &raw.swing_landing)?,
+        swing_landing: landing(&mut w, &raw.swing_landing),
     };
+    // The law's own rules, the ones ControlLaw::new applies again to a law built in code.
+    law.check_limits().map_err(|e| w.report(src, e))?;
     let force_wait_us = opt_int(
         src,
         &raw.force_wait_us,

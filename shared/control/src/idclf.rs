@@ -46,14 +46,9 @@ const ZETA: usize = N_VARS - 1;
 /// Why the ID-CLF-QP could not be built.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum IdClfSetupError {
-    /// A weight, gain or limit is not finite and positive (names the field).
-    #[error("ID-CLF-QP: {field} must be finite and > 0 (got {value})")]
-    BadParameter {
-        /// Field name.
-        field: &'static str,
-        /// Its value.
-        value: f64,
-    },
+    /// A weight, gain or limit outside what [`crate::limits`] allows (names the field).
+    #[error("ID-CLF-QP: {0}")]
+    Limit(#[from] crate::limits::LimitError),
     /// The RES-CLF could not be built.
     #[error("ID-CLF-QP: {0}")]
     Clf(#[from] ResClfError),

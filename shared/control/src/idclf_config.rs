@@ -116,48 +116,9 @@ impl Default for IdClfQpConfig {
     }
 }
 
-fn positive(field: &'static str, value: f64) -> Result<(), IdClfSetupError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(IdClfSetupError::BadParameter { field, value })
-    }
-}
-
-fn non_negative(field: &'static str, value: f64) -> Result<(), IdClfSetupError> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(())
-    } else {
-        Err(IdClfSetupError::BadParameter { field, value })
-    }
-}
-
 impl IdClfQpConfig {
-    /// Checks every number (names the field).
+    /// Checks every number against [`crate::limits`] (names the field of `[controller]`).
     pub fn validate(&self) -> Result<(), IdClfSetupError> {
-        positive("epsilon", self.epsilon)?;
-        for v in self.clf_q {
-            positive("clf_q", v)?;
-        }
-        for v in self.kp {
-            positive("kp", v)?;
-        }
-        for v in self.kd {
-            positive("kd", v)?;
-        }
-        positive("output_weight", self.output_weight)?;
-        non_negative("contact_weight", self.contact_weight)?;
-        positive("qdd_regularization", self.qdd_regularization)?;
-        positive("torque_regularization", self.torque_regularization)?;
-        positive("lambda_regularization", self.lambda_regularization)?;
-        non_negative("relaxation_penalty", self.relaxation_penalty)?;
-        positive("relaxation_quadratic", self.relaxation_quadratic)?;
-        for v in self.torque_limit {
-            positive("torque_limit", v)?;
-        }
-        if let Some(e) = self.ess_eps_bar {
-            positive("ess_eps_bar", e)?;
-        }
-        Ok(())
+        Ok(self.check_limits()?)
     }
 }

@@ -70,12 +70,6 @@ pub struct ControlLaw {
     landing_end: f64,
 }
 
-fn gains_ok(g: &JointPd) -> bool {
-    g.kp.iter()
-        .chain(g.kd.iter())
-        .all(|v| v.is_finite() && *v >= 0.0)
-}
-
 impl ControlLaw {
     /// Builds the law. The QP (if the kind uses one) is set up at a mid-stance posture of the
     /// stance reference so Clarabel's scaling fits the cycles to come.
@@ -87,21 +81,7 @@ impl ControlLaw {
         if !(cfg.uses_qp() || cfg.kind == ControllerKind::Pd) {
             return Err(LawSetupError::Kind(cfg.kind));
         }
-        if !gains_ok(&cfg.stance_pd) {
-            return Err(LawSetupError::Gain("stance PD gains"));
-        }
-        if !gains_ok(&cfg.swing_pd) {
-            return Err(LawSetupError::Gain("swing PD gains"));
-        }
-        if !(cfg.swing_ankle_offset.is_finite()
-            && cfg.safe_damping.iter().all(|d| d.is_finite() && *d >= 0.0))
-        {
-            return Err(LawSetupError::Gain("swing_ankle_offset and safe_damping"));
-        }
-        if cfg.swing_landing.is_some_and(|l| !l.is_valid()) {
-            return Err(LawSetupError::Gain("swing_landing"));
-        }
-        cfg.idclf.validate()?;
+        cfg.check_limits()?;
         let landing_end = swing_end_knee(&reference)?;
         let frames = TermFrames::lookup(model)?;
         let q = nalgebra::SMatrix::<f64, 4, 4>::from_diagonal(&SVector::from(cfg.idclf.clf_q));

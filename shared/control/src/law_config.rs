@@ -126,9 +126,9 @@ pub enum LawSetupError {
         "controller kind {0} cannot run in stance (allowed: pd, id-clf-qp, id-clf-qp-exact, id-clf-qp-estimated, id-clf-qp-sensed, id-clf-qp-ess)"
     )]
     Kind(ControllerKind),
-    /// A gain is not finite and non-negative.
-    #[error("{0} must be finite and ≥ 0")]
-    Gain(&'static str),
+    /// A number outside what [`crate::limits`] allows.
+    #[error("{0}")]
+    Limit(#[from] crate::limits::LimitError),
     /// The model lacks the heel, toe or socket frame.
     #[error("model: {0}")]
     Frame(#[from] stance_model::FrameNotFound),

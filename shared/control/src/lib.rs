@@ -10,6 +10,8 @@
 //! - [`law`]: one cycle of the controller: fused state (+ force) → command + diagnostics,
 //!   stance law / swing PD / fallback / safe command.
 //! - [`law_config`]: the law's parameters ([`law::LawConfig`]), fallback and set-up errors.
+//! - [`limits`]: what every number of the law's parameters may be, one rule set for the
+//!   config loader and for laws built in code.
 //!
 //! Set-up (`new`, `solve_care`) may allocate and fails with a `thiserror` enum; the
 //! per-cycle functions take fixed-size nalgebra values, never allocate or panic, and
@@ -26,6 +28,7 @@ pub mod idclf;
 mod idclf_config;
 pub mod law;
 pub mod law_config;
+pub mod limits;
 pub mod outputs;
 pub mod pd;
 pub mod swing_landing;

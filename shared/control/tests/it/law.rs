@@ -463,12 +463,14 @@ fn in_swing_the_knee_lands_at_a_bounded_rate_whatever_the_phase_does() {
 /// is the same.
 #[test]
 fn the_knee_only_qp_plans_for_the_ankle_torque_the_drive_gets() {
-    let (a, fa, limit) = knee_only_torque_with_ankle_kp(1.0e5);
-    let (b, fb, _) = knee_only_torque_with_ankle_kp(3.0e5);
+    let (a, fa, limit) = knee_only_torque_with_ankle_kp(5.0e3);
+    let (b, fb, _) = knee_only_torque_with_ankle_kp(1.0e4);
     assert_eq!(a[1].abs(), limit, "the ankle PD asks past its limit: {a:?}");
     assert_eq!(a[1], b[1]);
     // Planned for the unclamped PD torque, the constraint force came out 22.6 kN against
-    // 68.4 kN on the first row (2026-12-24); the knee sat at its own limit in both.
+    // 68.4 kN on the first row with K_p 1e5 and 3e5 (2026-12-24); with these, the largest
+    // [controller.stance_pd] allows, 0.78 kN against 1.93 kN; the knee sat at its own
+    // limit in both.
     for (x, y) in a.iter().chain(&fa).zip(b.iter().chain(&fb)) {
         assert!(
             (x - y).abs() <= 1e-6 * (1.0 + x.abs()),
@@ -497,4 +499,30 @@ fn knee_only_torque_with_ankle_kp(ankle_kp: f64) -> ([f64; 2], [f64; 5], f64) {
     let (cmd, diag) = law.step(&model, &stance_state(1), Some(&f));
     assert_eq!(diag.qp_status, QpStatus::Solved.to_raw(), "{diag:?}");
     (cmd.torque, cmd.constraint_force, limit)
+}
+
+/// A law built in code is held to the rules a file is held to (`stance_control::limits`):
+/// ε = 2 passed the QP's old "positive" check and broke the RES-CLF's ε ∈ (0, 1]; a stance
+/// K_p past its limit passed "finite and ≥ 0". Both are refused, naming the field.
+#[test]
+fn a_law_built_in_code_is_held_to_the_files_limits() {
+    let model = Model::<5>::from_urdf_str(URDF).unwrap();
+    let (reference, _) = build_from_gait_csv(GAIT, &BuildOptions::default()).unwrap();
+    let build = |cfg: LawConfig| match ControlLaw::new(&model, reference.clone(), cfg) {
+        Ok(_) => None,
+        Err(e) => Some(e.to_string()),
+    };
+    let mut cfg = LawConfig::default();
+    cfg.idclf.epsilon = 2.0;
+    let e = build(cfg).expect("ε = 2 refused");
+    assert!(e.contains("controller.qp.epsilon = 2"), "{e}");
+    let mut cfg = LawConfig::default();
+    cfg.stance_pd.kp[0] = 2e4;
+    let e = build(cfg).expect("K_p 2e4 refused");
+    assert!(e.contains("controller.stance_pd.kp = 20000"), "{e}");
+    let mut cfg = LawConfig::default();
+    cfg.safe_damping[1] = f64::NAN;
+    let e = build(cfg).expect("NaN damping refused");
+    assert!(e.contains("controller.safe_damping = NaN"), "{e}");
+    assert!(build(LawConfig::default()).is_none());
 }
