@@ -15,6 +15,10 @@
 //! thigh_offset_deg = 4.9  # thigh pitch = data hip + this; default: the foot-flat offset
 //! ```
 //!
+//! The fit options' ranges are the gait crate's (`stance_gait::BuildOptions::check`, which
+//! the fit applies to options built in code too); this file checks the types and the file's
+//! extension and reports a breach at the written field.
+//!
 //! Without `[gait]`, a file with `[sim]` fits the plant's stride table (`sim.gait`) with the
 //! default options. A file with neither has no reference; that is an error only when the
 //! set has a fusion process (it needs the phase variables).
@@ -22,12 +26,11 @@
 use std::path::PathBuf;
 
 use serde::Deserialize;
-use stance_gait::{BuildOptions, MAX_DEGREE};
+use stance_gait::BuildOptions;
 use stance_msgs::Role;
 use toml::Spanned;
 
 use crate::model::{first_with, relative_path};
-use crate::ranges::opt_real;
 use crate::source::Source;
 use crate::{ConfigError, ProcessConfig, SimConfig};
 
@@ -128,70 +131,53 @@ fn validate_raw(src: &Source<'_>, r: &RawGait) -> Result<GaitConfig, ConfigError
     match ext.as_deref() {
         Some("csv") => {
             let d = BuildOptions::default();
-            let degree = |v: &Spanned<i64>, field: &'static str| {
-                let x = *v.get_ref();
-                if (3..=MAX_DEGREE as i64).contains(&x) {
-                    Ok(x as usize)
-                } else {
-                    Err(src.error_at(
-                        v.span(),
-                        field,
-                        format!("{x} is out of range: allowed 3..={MAX_DEGREE}"),
-                    ))
-                }
+            // Types here; the ranges are the gait crate's (`BuildOptions::check`, which the
+            // fit applies to options built in code too), reported at the written field.
+            let mut written: Vec<(&'static str, std::ops::Range<usize>, String)> = Vec::new();
+            let mut int = |v: &Option<Spanned<i64>>, field: &'static str| -> Option<usize> {
+                v.as_ref().map(|v| {
+                    written.push((field, v.span(), v.get_ref().to_string()));
+                    // A negative degree becomes one past the largest, which the rule refuses.
+                    usize::try_from(*v.get_ref()).unwrap_or(usize::MAX)
+                })
+            };
+            let degree = int(&r.degree, "degree");
+            let swing_degree = int(&r.swing_degree, "swing_degree");
+            let mut real = |v: &Option<Spanned<f64>>, field: &'static str| -> Option<f64> {
+                v.as_ref().map(|v| {
+                    written.push((field, v.span(), v.get_ref().to_string()));
+                    *v.get_ref()
+                })
             };
             let options = BuildOptions {
-                degree: match &r.degree {
-                    Some(v) => degree(v, "gait.degree")?,
-                    None => d.degree,
-                },
-                swing_degree: match &r.swing_degree {
-                    Some(v) => Some(degree(v, "gait.swing_degree")?),
-                    None => d.swing_degree,
-                },
+                degree: degree.unwrap_or(d.degree),
+                swing_degree: swing_degree.or(d.swing_degree),
                 terminal_clock: r
                     .terminal_clock
                     .as_ref()
                     .map_or(d.terminal_clock, |v| *v.get_ref()),
-                toe_off_percent: opt_real(
-                    src,
-                    &r.toe_off_percent,
-                    "gait.toe_off_percent",
-                    (1.0, 99.0),
-                    "% of the stride",
-                    d.toe_off_percent,
-                )?,
-                thigh_length: opt_real(
-                    src,
-                    &r.thigh_length,
-                    "gait.thigh_length",
-                    (0.05, 1.0),
-                    "m",
-                    d.thigh_length,
-                )?,
-                shank_length: opt_real(
-                    src,
-                    &r.shank_length,
-                    "gait.shank_length",
-                    (0.05, 1.0),
-                    "m",
-                    d.shank_length,
-                )?,
-                thigh_offset: match &r.thigh_offset_deg {
-                    Some(_) => Some(
-                        opt_real(
-                            src,
-                            &r.thigh_offset_deg,
-                            "gait.thigh_offset_deg",
-                            (-30.0, 30.0),
-                            "degrees",
-                            0.0,
-                        )?
-                        .to_radians(),
-                    ),
-                    None => None,
-                },
+                toe_off_percent: real(&r.toe_off_percent, "toe_off_percent")
+                    .unwrap_or(d.toe_off_percent),
+                thigh_length: real(&r.thigh_length, "thigh_length").unwrap_or(d.thigh_length),
+                shank_length: real(&r.shank_length, "shank_length").unwrap_or(d.shank_length),
+                thigh_offset: real(&r.thigh_offset_deg, "thigh_offset_deg").map(f64::to_radians),
             };
+            if let Err(e) = options.check() {
+                let field = format!("gait.{}", e.field);
+                let allowed = if e.unit.is_empty() {
+                    format!("allowed {}..={}", e.lo, e.hi)
+                } else {
+                    format!("allowed {}..={} {}", e.lo, e.hi, e.unit)
+                };
+                return Err(match written.iter().find(|(f, _, _)| *f == e.field) {
+                    Some((_, span, text)) => src.error_at(
+                        span.clone(),
+                        field,
+                        format!("{text} is out of range: {allowed}"),
+                    ),
+                    None => src.error(field, format!("{} is out of range: {allowed} (default value)", e.value)),
+                });
+            }
             Ok(GaitConfig {
                 source: GaitSource::StrideTable { path, options },
             })

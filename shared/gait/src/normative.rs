@@ -62,6 +62,80 @@ pub struct BuildOptions {
     pub terminal_clock: bool,
 }
 
+/// A fit option outside what [`BuildOptions::check`] allows. Field names and units are those
+/// of a run file's `[gait]` section (`thigh_offset_deg` in degrees), so that the config loader
+/// reports the breach at the field's line.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("gait.{field} = {value} is out of range: allowed {lo}..={hi} {unit}")]
+pub struct FitOptionError {
+    /// The option, as `[gait]` names it.
+    pub field: &'static str,
+    /// The value refused, in the file's unit.
+    pub value: f64,
+    /// Lowest value allowed.
+    pub lo: f64,
+    /// Highest value allowed.
+    pub hi: f64,
+    /// The unit (may be empty).
+    pub unit: &'static str,
+}
+
+/// The Bézier degrees a fit may have.
+pub const DEGREES: (usize, usize) = (3, crate::bezier::MAX_DEGREE);
+
+fn within(
+    field: &'static str,
+    value: f64,
+    (lo, hi): (f64, f64),
+    unit: &'static str,
+) -> Result<(), FitOptionError> {
+    if value.is_finite() && value >= lo && value <= hi {
+        Ok(())
+    } else {
+        Err(FitOptionError {
+            field,
+            value,
+            lo,
+            hi,
+            unit,
+        })
+    }
+}
+
+impl BuildOptions {
+    /// Every option within what a fit can use, the one rule set for a run file's `[gait]` and
+    /// for options built in code ([`build_from_gait_data`] checks them first).
+    pub fn check(&self) -> Result<(), FitOptionError> {
+        let degrees = (DEGREES.0 as f64, DEGREES.1 as f64);
+        within("degree", self.degree as f64, degrees, "")?;
+        if let Some(d) = self.swing_degree {
+            within("swing_degree", d as f64, degrees, "")?;
+        }
+        within(
+            "toe_off_percent",
+            self.toe_off_percent,
+            (1.0, 99.0),
+            "% of the stride",
+        )?;
+        within("thigh_length", self.thigh_length, (0.05, 1.0), "m")?;
+        within("shank_length", self.shank_length, (0.05, 1.0), "m")?;
+        // ±30°, compared in radians (what is stored) so that a file's 30 is not refused by the
+        // round trip through radians; reported in degrees.
+        if let Some(c) = self.thigh_offset
+            && !(c.is_finite() && c.abs() <= 30f64.to_radians())
+        {
+            return Err(FitOptionError {
+                field: "thigh_offset_deg",
+                value: c.to_degrees(),
+                lo: -30.0,
+                hi: 30.0,
+                unit: "degrees",
+            });
+        }
+        Ok(())
+    }
+}
+
 /// The swing degree with the terminal clock unless one is given.
 pub const CLOCK_SWING_DEGREE: usize = 10;
 
@@ -181,12 +255,9 @@ pub enum BuildError {
         /// Where the peak is (%).
         percent: f64,
     },
-    /// The thigh offset is not finite.
-    #[error("thigh offset {value} rad is not finite")]
-    ThighOffset {
-        /// The value given.
-        value: f64,
-    },
+    /// A fit option outside what [`BuildOptions::check`] allows.
+    #[error(transparent)]
+    Option(#[from] FitOptionError),
 }
 
 /// Builds stance and swing references from the gait CSV text (see [`crate::data`]).
@@ -202,6 +273,7 @@ pub fn build_from_gait_data(
     data: &GaitData,
     opts: &BuildOptions,
 ) -> Result<(GaitReference, FitReport), BuildError> {
+    opts.check()?;
     let find = |percent: f64, what| {
         data.percent
             .iter()
@@ -212,8 +284,7 @@ pub fn build_from_gait_data(
     let i_to = find(opts.toe_off_percent, "toe-off")?;
     let i_end = find(100.0, "next heel strike")?;
     let offset = match opts.thigh_offset {
-        Some(c) if c.is_finite() => c,
-        Some(c) => return Err(BuildError::ThighOffset { value: c }),
+        Some(c) => c,
         None => foot_flat_offset(data)?,
     };
     let pitch = |i: usize| data.hip[i] + offset;

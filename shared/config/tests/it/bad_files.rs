@@ -995,6 +995,22 @@ fn bad_estimation_fields_name_file_line_field_and_what_is_allowed() {
             "-30..=30 degrees",
         ),
         (
+            "negative gait degree",
+            "degree = 6",
+            "degree = -1",
+            "degree = ",
+            "gait.degree",
+            "-1 is out of range: allowed 3..=12",
+        ),
+        (
+            "thigh offset just past its limit",
+            "degree = 6",
+            "degree = 6\nthigh_offset_deg = -30.01",
+            "thigh_offset_deg = ",
+            "gait.thigh_offset_deg",
+            "-30.01 is out of range: allowed -30..=30 degrees",
+        ),
+        (
             "toe-off",
             "toe_off_percent = 62.0",
             "toe_off_percent = 100.0",
@@ -1868,5 +1884,29 @@ fn a_zenoh_bridge_publishes_the_chosen_topics_and_bad_fields_are_named() {
         assert!(err.message.contains(fragment), "{line}: {err}");
         assert_eq!(err.file, Path::new("cfg/run.toml"));
         assert!(err.line.is_some(), "{line}: no line in {err}");
+    }
+}
+
+/// The `[gait]` limits are the gait crate's, and its ends are allowed: a file's ±30° thigh
+/// offset survives the round trip through radians, the toe-off at 1 % and 99 % is taken.
+#[test]
+fn the_gait_fit_options_ends_are_allowed() {
+    use stance_config::GaitSource;
+    for (written, toe_off) in [("30.0", "99.0"), ("-30.0", "1.0")] {
+        let text = format!("{GOOD}{EST}").replace(
+            "degree = 6",
+            &format!("degree = 6\nthigh_offset_deg = {written}"),
+        );
+        let text = text.replace(
+            "toe_off_percent = 62.0",
+            &format!("toe_off_percent = {toe_off}"),
+        );
+        let cfg = check(&text).unwrap();
+        let GaitSource::StrideTable { options, .. } = cfg.gait.unwrap().source else {
+            panic!("a .csv is a stride table");
+        };
+        let deg: f64 = written.parse().unwrap();
+        assert_eq!(options.thigh_offset, Some(deg.to_radians()));
+        assert_eq!(options.check(), Ok(()));
     }
 }

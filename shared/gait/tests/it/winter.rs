@@ -5,7 +5,6 @@
 use proptest::prelude::*;
 use stance_gait::data::parse_gait_csv;
 use stance_gait::normative::BuildError;
-use stance_gait::phase::PhaseSetupError;
 use stance_gait::{
     BuildOptions, DesiredOutput, Domain, Joint, PhaseKind, PhaseVariable, Saturation,
     build_from_gait_csv,
@@ -259,6 +258,8 @@ fn fit_error_decreases_with_degree_and_rejects_impossible_degrees() {
         },
     );
     assert!(matches!(e, Err(BuildError::MissingSample { .. })));
+    // A segment length outside the fit options' rule is refused before any fit, naming
+    // the `[gait]` field (the phase variable's own check, a length ≤ 0, is behind it).
     let e = build_from_gait_csv(
         CSV,
         &BuildOptions {
@@ -266,13 +267,27 @@ fn fit_error_decreases_with_degree_and_rejects_impossible_degrees() {
             ..Default::default()
         },
     );
-    assert!(matches!(
-        e,
-        Err(BuildError::Phase {
-            source: PhaseSetupError::NonPositiveLength { .. },
-            ..
-        })
-    ));
+    assert!(
+        matches!(
+            e,
+            Err(BuildError::Option(stance_gait::FitOptionError {
+                field: "thigh_length",
+                ..
+            }))
+        ),
+        "{e:?}"
+    );
+    let e = build_from_gait_csv(
+        CSV,
+        &BuildOptions {
+            degree: 13,
+            ..Default::default()
+        },
+    );
+    assert!(
+        matches!(e, Err(BuildError::Option(ref o)) if o.field == "degree" && o.hi == 12.0),
+        "{e:?}"
+    );
 }
 
 /// A smooth synthetic walking-like trajectory and its exact derivatives.
