@@ -317,8 +317,13 @@ fn eps_bar(
     }
 }
 
-/// `[controller.swing_landing]`: `None` when disabled.
-fn landing(w: &mut Written, raw: &RawLanding) -> Option<LandingConfig> {
+/// `[controller.swing_landing]`: `None` when disabled; its numbers are held to the law's
+/// rules either way (a file is never half-checked).
+fn landing(
+    src: &Source<'_>,
+    w: &mut Written,
+    raw: &RawLanding,
+) -> Result<Option<LandingConfig>, ConfigError> {
     let d = LandingConfig::default();
     let cfg = LandingConfig {
         max_extension_rate: w.real(
@@ -332,7 +337,8 @@ fn landing(w: &mut Written, raw: &RawLanding) -> Option<LandingConfig> {
             d.max_deceleration,
         ),
     };
-    raw.enabled.unwrap_or(true).then_some(cfg)
+    cfg.check_limits().map_err(|e| w.report(src, e))?;
+    Ok(raw.enabled.unwrap_or(true).then_some(cfg))
 }
 
 fn pd(
@@ -562,7 +568,7 @@ pub(crate) fn validate_controller(
         idclf,
         // Set by the loader from [force] source.
         ess_force: dl.ess_force,
-        swing_landing: landing(&mut w, &raw.swing_landing),
+        swing_landing: landing(src, &mut w, &raw.swing_landing)?,
     };
     // The law's own rules, the ones ControlLaw::new applies again to a law built in code.
     law.check_limits().map_err(|e| w.report(src, e))?;

@@ -8,6 +8,7 @@ use core::fmt;
 
 use crate::idclf::IdClfQpConfig;
 use crate::law_config::LawConfig;
+use crate::swing_landing::LandingConfig;
 use stance_qp::QpSettings;
 
 /// The allowed values of one number (or of each element of an array): finite, in
@@ -183,6 +184,23 @@ impl IdClfQpConfig {
     }
 }
 
+impl LandingConfig {
+    /// Both numbers of the swing knee's landing within their [`Limit`]s (the config loader
+    /// checks them also when the landing is disabled: a file is never half-checked).
+    pub fn check_limits(&self) -> Result<(), LimitError> {
+        check(
+            "swing_landing.max_extension_rate",
+            LANDING_RATE,
+            self.max_extension_rate,
+        )?;
+        check(
+            "swing_landing.max_deceleration",
+            LANDING_DECELERATION,
+            self.max_deceleration,
+        )
+    }
+}
+
 impl LawConfig {
     /// Every number of the law's parameters within its [`Limit`] (the QP's included).
     pub fn check_limits(&self) -> Result<(), LimitError> {
@@ -202,16 +220,7 @@ impl LawConfig {
         )?;
         check_all("safe_damping", SAFE_DAMPING, &self.safe_damping)?;
         if let Some(l) = self.swing_landing {
-            check(
-                "swing_landing.max_extension_rate",
-                LANDING_RATE,
-                l.max_extension_rate,
-            )?;
-            check(
-                "swing_landing.max_deceleration",
-                LANDING_DECELERATION,
-                l.max_deceleration,
-            )?;
+            l.check_limits()?;
         }
         self.idclf.check_limits()
     }

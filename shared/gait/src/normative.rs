@@ -66,7 +66,7 @@ pub struct BuildOptions {
 /// of a run file's `[gait]` section (`thigh_offset_deg` in degrees), so that the config loader
 /// reports the breach at the field's line.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
-#[error("gait.{field} = {value} is out of range: allowed {lo}..={hi} {unit}")]
+#[error("gait.{field} = {value} is out of range: allowed {lo}..={hi}{}", if unit.is_empty() { String::new() } else { format!(" {unit}") })]
 pub struct FitOptionError {
     /// The option, as `[gait]` names it.
     pub field: &'static str,

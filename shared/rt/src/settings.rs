@@ -59,6 +59,15 @@ pub enum RtError {
         /// OS error.
         source: std::io::Error,
     },
+    /// The memlock limit is finite and the process cannot exceed it: `mlockall` with
+    /// `MCL_FUTURE` would succeed now and make a later allocation fail (the process aborts).
+    #[error(
+        "not locking memory: RLIMIT_MEMLOCK is {limit_kib} KiB without CAP_IPC_LOCK, so every later allocation past it would fail (run as root, or raise it: `ulimit -l unlimited`, memlock in /etc/security/limits.conf)"
+    )]
+    MemlockLimit {
+        /// The soft limit (KiB).
+        limit_kib: u64,
+    },
     /// `/dev/cpu_dma_latency` could not be held.
     #[error("cannot hold /dev/cpu_dma_latency at 0: {source}")]
     DmaLatency {
@@ -189,7 +198,48 @@ fn set_affinity(cpu: usize) -> Result<(), RtError> {
     Ok(())
 }
 
+/// Whether `mlockall(MCL_FUTURE)` leaves later allocations free to grow: the memlock limit is
+/// unlimited, or the process has CAP_IPC_LOCK (root has it), which ignores the limit.
+fn memlock_unbounded(limit_bytes: u64, cap_ipc_lock: bool) -> bool {
+    cap_ipc_lock || limit_bytes == libc::RLIM_INFINITY
+}
+
+/// CAP_IPC_LOCK (bit 14) in the effective set, from `/proc/self/status` (start-up only).
+fn has_cap_ipc_lock() -> bool {
+    const CAP_IPC_LOCK: u32 = 14;
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find_map(|l| l.strip_prefix("CapEff:"))
+                .and_then(|v| u64::from_str_radix(v.trim(), 16).ok())
+        })
+        .is_some_and(|caps| caps & (1 << CAP_IPC_LOCK) != 0)
+}
+
+fn memlock_limit() -> u64 {
+    let mut r = libc::rlimit {
+        rlim_cur: 0,
+        rlim_max: 0,
+    };
+    // SAFETY: `r` is a valid, writable rlimit.
+    if unsafe { libc::getrlimit(libc::RLIMIT_MEMLOCK, &mut r) } != 0 {
+        return 0;
+    }
+    r.rlim_cur
+}
+
 fn lock_memory() -> Result<(), RtError> {
+    // A finite limit without the capability: mlockall(MCL_FUTURE) would succeed while the
+    // process is small and turn a later allocation past the limit into an abort (seen with
+    // stance-host-bench run as an unprivileged user, 2026-12-24: "memory allocation of
+    // 204800 bytes failed"). Refuse instead; the caller warns or fails as `required` says.
+    let limit = memlock_limit();
+    if !memlock_unbounded(limit, has_cap_ipc_lock()) {
+        return Err(RtError::MemlockLimit {
+            limit_kib: limit / 1024,
+        });
+    }
     // SAFETY: mlockall has no memory-safety preconditions.
     let rc = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
     if rc != 0 {
@@ -221,4 +271,34 @@ fn hold_dma_latency() -> Result<File, RtError> {
     f.write_all(&0i32.to_ne_bytes())
         .map_err(|source| RtError::DmaLatency { source })?;
     Ok(f)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn memory_is_locked_only_where_later_allocations_stay_free() {
+        // An unprivileged process under the usual 8 MiB limit: refused.
+        assert!(!memlock_unbounded(8 << 20, false));
+        // Unlimited, or the capability (root): locked.
+        assert!(memlock_unbounded(libc::RLIM_INFINITY, false));
+        assert!(memlock_unbounded(8 << 20, true));
+        let e = RtError::MemlockLimit { limit_kib: 8192 }.to_string();
+        assert!(
+            e.contains("8192 KiB") && e.contains("ulimit -l unlimited"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn the_capability_is_read_from_this_process() {
+        // Root has every capability in its effective set; anyone else here has none of them
+        // unless granted, so the answer must match the euid on a plain machine.
+        // SAFETY: geteuid has no preconditions.
+        let root = unsafe { libc::geteuid() } == 0;
+        if root {
+            assert!(has_cap_ipc_lock());
+        }
+    }
 }

@@ -351,6 +351,15 @@ fn bad_cases() -> Vec<(
             "allowed 0..=10000",
         ),
         (
+            "a disabled swing landing's numbers are still checked",
+            format!(
+                "{GOOD}\n[controller.swing_landing]\nenabled = false\nmax_extension_rate = -1.0\n"
+            ),
+            Some(31),
+            "controller.swing_landing.max_extension_rate",
+            "-1 is out of range: allowed 0..=100 rad/s",
+        ),
+        (
             "controller epsilon zero",
             format!("{GOOD}\n[controller.qp]\nepsilon = 0.0\n"),
             Some(30),
