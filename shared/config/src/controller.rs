@@ -55,7 +55,6 @@ use toml::Spanned;
 
 use core::ops::Range;
 
-use stance_control::N_OUT;
 use stance_control::limits::{self, Limit, LimitError};
 
 use crate::ConfigError;
@@ -184,14 +183,24 @@ pub fn controller_kind(name: &str) -> Option<ControllerKind> {
 /// The fields of `[controller]` as written: their spans and written values, so that a
 /// breach of `stance_control::limits` (the one rule set, which the law checks too) is
 /// reported at its line with the value as the file wrote it.
-struct Written(Vec<(&'static str, Range<usize>, String)>);
+struct Written(Vec<Entry>);
+
+/// One field as written.
+struct Entry {
+    field: &'static str,
+    span: Range<usize>,
+    /// The value as the file wrote it.
+    text: String,
+    /// How many numbers, for a list.
+    list: Option<usize>,
+}
 
 impl Written {
     /// A number: as written, or `default`.
     fn real(&mut self, v: &Option<Spanned<f64>>, field: &'static str, default: f64) -> f64 {
         match v {
             Some(s) => {
-                self.0.push((field, s.span(), s.get_ref().to_string()));
+                self.push(field, s.span(), s.get_ref().to_string(), None);
                 *s.get_ref()
             }
             None => default,
@@ -208,12 +217,13 @@ impl Written {
         default: T,
     ) -> Result<T, ConfigError> {
         let Some(s) = v else { return Ok(default) };
-        self.0.push((field, s.span(), s.get_ref().to_string()));
-        T::try_from(*s.get_ref()).map_err(|_| {
+        let x = *s.get_ref();
+        self.push(field, s.span(), x.to_string(), None);
+        T::try_from(x).map_err(|_| {
             src.error_at(
                 s.span(),
                 key(field),
-                breach(&s.get_ref().to_string(), &limit),
+                breach(&x.to_string(), x as f64, &limit),
             )
         })
     }
@@ -229,35 +239,43 @@ impl Written {
         let Some(s) = v else { return Ok(default) };
         let text = format!("{:?}", s.get_ref());
         if s.get_ref().len() != N {
-            return Err(src.error_at(s.span(), key(field), list_breach::<N>(&text, &limit)));
+            return Err(src.error_at(s.span(), key(field), list_breach(&text, N, &limit)));
         }
-        self.0.push((field, s.span(), text));
+        self.push(field, s.span(), text, Some(N));
         Ok(core::array::from_fn(|i| s.get_ref()[i]))
+    }
+
+    fn push(&mut self, field: &'static str, span: Range<usize>, text: String, list: Option<usize>) {
+        self.0.push(Entry {
+            field,
+            span,
+            text,
+            list,
+        });
     }
 
     /// The error for a breach the law's rules found.
     fn report(&self, src: &Source<'_>, e: LimitError) -> ConfigError {
         let name = key(e.field);
-        let Some((_, span, text)) = self.0.iter().find(|(f, _, _)| *f == e.field) else {
+        let Some(w) = self.0.iter().find(|w| w.field == e.field) else {
             // A default breaching a rule (not expected): no line of its own.
             return src.error(
                 name,
-                format!("{} (default value)", breach(&e.value.to_string(), &e.limit)),
+                format!(
+                    "{} (default value)",
+                    breach(&e.value.to_string(), e.value, &e.limit)
+                ),
             );
         };
-        let message = if e.field == "qp.ess_eps_bar" {
-            format!(
-                "{text} is out of range: allowed a number in (0, 1e9], or \"none\" for no ESS margin"
-            )
-        } else if text.starts_with('[') {
-            match e.field {
-                "qp.clf_q" => list_breach::<{ 2 * N_OUT }>(text, &e.limit),
-                _ => list_breach::<N_OUT>(text, &e.limit),
-            }
-        } else {
-            breach(text, &e.limit)
+        let message = match w.list {
+            _ if e.field == "qp.ess_eps_bar" => format!(
+                "{} is out of range: allowed a number in (0, 1e9], or \"none\" for no ESS margin",
+                w.text
+            ),
+            Some(n) => list_breach(&w.text, n, &e.limit),
+            None => breach(&w.text, e.value, &e.limit),
         };
-        src.error_at(span.clone(), name, message)
+        src.error_at(w.span.clone(), name, message)
     }
 }
 
@@ -266,15 +284,15 @@ fn key(field: &str) -> String {
     format!("controller.{field}")
 }
 
-/// A number outside its limit: `must be > lo` at an open bound, else out of range.
-fn breach(text: &str, limit: &Limit) -> String {
+/// A number (`x`, written as `text`) outside its limit: `must be > lo` at an open bound, else
+/// out of range.
+fn breach(text: &str, x: f64, limit: &Limit) -> String {
     let unit = if limit.unit.is_empty() {
         String::new()
     } else {
         format!(" {}", limit.unit)
     };
-    let at_open_bound = limit.lo_open && text.parse::<f64>().is_ok_and(|x| x == limit.lo);
-    if at_open_bound {
+    if limit.lo_open && x == limit.lo {
         format!(
             "{text} is not allowed: must be > {} and ≤ {}{unit}",
             limit.lo, limit.hi
@@ -287,9 +305,9 @@ fn breach(text: &str, limit: &Limit) -> String {
     }
 }
 
-fn list_breach<const N: usize>(text: &str, limit: &Limit) -> String {
+fn list_breach(text: &str, n: usize, limit: &Limit) -> String {
     format!(
-        "{text} is not allowed: expected {N} numbers ({}), each in {}..={}",
+        "{text} is not allowed: expected {n} numbers ({}), each in {}..={}",
         limit.unit, limit.lo, limit.hi
     )
 }
@@ -305,7 +323,7 @@ fn eps_bar(
     let Some(v) = v else { return Ok(Some(1.0)) };
     match v.get_ref() {
         EpsBar::Value(x) => {
-            w.0.push((FIELD, v.span(), x.to_string()));
+            w.push(FIELD, v.span(), x.to_string(), None);
             Ok(Some(*x))
         }
         EpsBar::Word(word) if word == "none" => Ok(None),

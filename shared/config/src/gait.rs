@@ -137,7 +137,8 @@ fn validate_raw(src: &Source<'_>, r: &RawGait) -> Result<GaitConfig, ConfigError
             let mut int = |v: &Option<Spanned<i64>>, field: &'static str| -> Option<usize> {
                 v.as_ref().map(|v| {
                     written.push((field, v.span(), v.get_ref().to_string()));
-                    // A negative degree becomes one past the largest, which the rule refuses.
+                    // A negative degree becomes usize::MAX, which the rule refuses; the
+                    // message shows the value as written.
                     usize::try_from(*v.get_ref()).unwrap_or(usize::MAX)
                 })
             };
@@ -164,11 +165,7 @@ fn validate_raw(src: &Source<'_>, r: &RawGait) -> Result<GaitConfig, ConfigError
             };
             if let Err(e) = options.check() {
                 let field = format!("gait.{}", e.field);
-                let allowed = if e.unit.is_empty() {
-                    format!("allowed {}..={}", e.lo, e.hi)
-                } else {
-                    format!("allowed {}..={} {}", e.lo, e.hi, e.unit)
-                };
+                let allowed = e.allowed();
                 return Err(match written.iter().find(|(f, _, _)| *f == e.field) {
                     Some((_, span, text)) => src.error_at(
                         span.clone(),

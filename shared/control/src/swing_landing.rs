@@ -46,15 +46,6 @@ impl Default for LandingConfig {
     }
 }
 
-impl LandingConfig {
-    /// Every field finite and positive.
-    pub fn is_valid(&self) -> bool {
-        [self.max_extension_rate, self.max_deceleration]
-            .iter()
-            .all(|v| v.is_finite() && *v > 0.0)
-    }
-}
-
 /// Longest cycle the follower integrates over (s): a longer gap (a stalled loop) is
 /// integrated as this, so a late cycle cannot move r far.
 pub const MAX_STEP_S: f64 = 0.005;

@@ -65,8 +65,7 @@ pub struct BuildOptions {
 /// A fit option outside what [`BuildOptions::check`] allows. Field names and units are those
 /// of a run file's `[gait]` section (`thigh_offset_deg` in degrees), so that the config loader
 /// reports the breach at the field's line.
-#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
-#[error("gait.{field} = {value} is out of range: allowed {lo}..={hi}{}", if unit.is_empty() { String::new() } else { format!(" {unit}") })]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FitOptionError {
     /// The option, as `[gait]` names it.
     pub field: &'static str,
@@ -79,6 +78,31 @@ pub struct FitOptionError {
     /// The unit (may be empty).
     pub unit: &'static str,
 }
+
+impl FitOptionError {
+    /// What is allowed, as the messages say it: `allowed lo..=hi unit`.
+    pub fn allowed(&self) -> String {
+        let (lo, hi) = (self.lo, self.hi);
+        if self.unit.is_empty() {
+            format!("allowed {lo}..={hi}")
+        } else {
+            format!("allowed {lo}..={hi} {}", self.unit)
+        }
+    }
+}
+
+impl core::fmt::Display for FitOptionError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let (field, value) = (self.field, self.value);
+        write!(
+            f,
+            "gait.{field} = {value} is out of range: {}",
+            self.allowed()
+        )
+    }
+}
+
+impl std::error::Error for FitOptionError {}
 
 /// The Bézier degrees a fit may have.
 pub const DEGREES: (usize, usize) = (3, crate::bezier::MAX_DEGREE);
