@@ -53,13 +53,12 @@ use stance_msgs::ControllerKind;
 use stance_qp::QpSettings;
 use toml::Spanned;
 
-use core::ops::Range;
-
-use stance_control::limits::{self, Limit, LimitError};
+use stance_control::limits::{self, LimitError};
 
 use crate::ConfigError;
 use crate::ranges::opt_int;
 use crate::source::Source;
+use crate::written::Written;
 
 /// `[controller]` as written.
 #[derive(Debug, Default, Deserialize)]
@@ -180,136 +179,18 @@ pub fn controller_kind(name: &str) -> Option<ControllerKind> {
     KINDS.iter().copied().find(|k| k.name() == name)
 }
 
-/// The fields of `[controller]` as written: their spans and written values, so that a
-/// breach of `stance_control::limits` (the one rule set, which the law checks too) is
-/// reported at its line with the value as the file wrote it.
-struct Written(Vec<Entry>);
-
-/// One field as written.
-struct Entry {
-    field: &'static str,
-    span: Range<usize>,
-    /// The value as the file wrote it.
-    text: String,
-    /// How many numbers, for a list.
-    list: Option<usize>,
-}
-
-impl Written {
-    /// A number: as written, or `default`.
-    fn real(&mut self, v: &Option<Spanned<f64>>, field: &'static str, default: f64) -> f64 {
-        match v {
-            Some(s) => {
-                self.push(field, s.span(), s.get_ref().to_string(), None);
-                *s.get_ref()
-            }
-            None => default,
-        }
-    }
-
-    /// An integer that must fit `T` (a count): as written, or `default`; one that does not fit
-    /// is refused with the field's limit.
-    fn int<T: TryFrom<i64>>(
-        &mut self,
-        src: &Source<'_>,
-        v: &Option<Spanned<i64>>,
-        (field, limit): (&'static str, Limit),
-        default: T,
-    ) -> Result<T, ConfigError> {
-        let Some(s) = v else { return Ok(default) };
-        let x = *s.get_ref();
-        self.push(field, s.span(), x.to_string(), None);
-        T::try_from(x).map_err(|_| {
-            src.error_at(
-                s.span(),
-                key(field),
-                breach(&x.to_string(), x as f64, &limit),
-            )
-        })
-    }
-
-    /// `N` numbers: as written, or `default`; a list of another length is refused here.
-    fn array<const N: usize>(
-        &mut self,
-        src: &Source<'_>,
-        v: &Option<Spanned<Vec<f64>>>,
-        (field, limit): (&'static str, Limit),
-        default: [f64; N],
-    ) -> Result<[f64; N], ConfigError> {
-        let Some(s) = v else { return Ok(default) };
-        let text = format!("{:?}", s.get_ref());
-        if s.get_ref().len() != N {
-            return Err(src.error_at(s.span(), key(field), list_breach(&text, N, &limit)));
-        }
-        self.push(field, s.span(), text, Some(N));
-        Ok(core::array::from_fn(|i| s.get_ref()[i]))
-    }
-
-    fn push(&mut self, field: &'static str, span: Range<usize>, text: String, list: Option<usize>) {
-        self.0.push(Entry {
-            field,
+/// A breach of the law's rules, at its line; ε̄'s message also says that "none" is allowed.
+fn report(w: &Written, src: &Source<'_>, e: LimitError) -> ConfigError {
+    match w.written(e.field) {
+        Some((span, text)) if e.field == "qp.ess_eps_bar" => src.error_at(
             span,
-            text,
-            list,
-        });
-    }
-
-    /// The error for a breach the law's rules found.
-    fn report(&self, src: &Source<'_>, e: LimitError) -> ConfigError {
-        let name = key(e.field);
-        let Some(w) = self.0.iter().find(|w| w.field == e.field) else {
-            // A default breaching a rule (not expected): no line of its own.
-            return src.error(
-                name,
-                format!(
-                    "{} (default value)",
-                    breach(&e.value.to_string(), e.value, &e.limit)
-                ),
-            );
-        };
-        let message = match w.list {
-            _ if e.field == "qp.ess_eps_bar" => format!(
-                "{} is out of range: allowed a number in (0, 1e9], or \"none\" for no ESS margin",
-                w.text
+            w.key(e.field),
+            format!(
+                "{text} is out of range: allowed a number in (0, 1e9], or \"none\" for no ESS margin"
             ),
-            Some(n) => list_breach(&w.text, n, &e.limit),
-            None => breach(&w.text, e.value, &e.limit),
-        };
-        src.error_at(w.span.clone(), name, message)
+        ),
+        _ => w.report(src, e),
     }
-}
-
-/// The field's name in the file.
-fn key(field: &str) -> String {
-    format!("controller.{field}")
-}
-
-/// A number (`x`, written as `text`) outside its limit: `must be > lo` at an open bound, else
-/// out of range.
-fn breach(text: &str, x: f64, limit: &Limit) -> String {
-    let unit = if limit.unit.is_empty() {
-        String::new()
-    } else {
-        format!(" {}", limit.unit)
-    };
-    if limit.lo_open && x == limit.lo {
-        format!(
-            "{text} is not allowed: must be > {} and ≤ {}{unit}",
-            limit.lo, limit.hi
-        )
-    } else {
-        format!(
-            "{text} is out of range: allowed {}..={}{unit}",
-            limit.lo, limit.hi
-        )
-    }
-}
-
-fn list_breach(text: &str, n: usize, limit: &Limit) -> String {
-    format!(
-        "{text} is not allowed: expected {n} numbers ({}), each in {}..={}",
-        limit.unit, limit.lo, limit.hi
-    )
 }
 
 /// ε̄ of the ESS margin: a number (its range is the law's rule) or `"none"` (no margin);
@@ -329,7 +210,7 @@ fn eps_bar(
         EpsBar::Word(word) if word == "none" => Ok(None),
         EpsBar::Word(word) => Err(src.error_at(
             v.span(),
-            key(FIELD),
+            w.key(FIELD),
             format!("{word:?} is not allowed: a number in (0, 1e9], or \"none\" for no ESS margin"),
         )),
     }
@@ -355,7 +236,7 @@ fn landing(
             d.max_deceleration,
         ),
     };
-    cfg.check_limits().map_err(|e| w.report(src, e))?;
+    cfg.check_limits().map_err(|e| report(w, src, e))?;
     Ok(raw.enabled.unwrap_or(true).then_some(cfg))
 }
 
@@ -411,7 +292,7 @@ pub(crate) fn validate_controller(
         )?,
         None => dq.rate_bound,
     };
-    let mut w = Written(Vec::new());
+    let mut w = Written::new("controller");
     let (default_iter, default_limit_us) = match dq.settings {
         QpSettings::Tuned {
             max_iter,
@@ -448,7 +329,8 @@ pub(crate) fn validate_controller(
             ("qp.time_limit_us", limits::TIME_LIMIT_US, time_limit_us),
         ] {
             if !limit.allows(f64::from(v)) {
-                return Err(w.report(
+                return Err(report(
+                    &w,
                     src,
                     LimitError {
                         field,
@@ -589,7 +471,7 @@ pub(crate) fn validate_controller(
         swing_landing: landing(src, &mut w, &raw.swing_landing)?,
     };
     // The law's own rules, the ones ControlLaw::new applies again to a law built in code.
-    law.check_limits().map_err(|e| w.report(src, e))?;
+    law.check_limits().map_err(|e| report(&w, src, e))?;
     let force_wait_us = opt_int(
         src,
         &raw.force_wait_us,

@@ -33,6 +33,7 @@ mod run;
 pub mod sim;
 mod sim_raw;
 mod source;
+mod written;
 
 pub use bridge::{BridgeConfig, ZenohConfig, ZenohMode};
 pub use can::{

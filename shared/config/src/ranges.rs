@@ -63,33 +63,3 @@ pub(crate) fn opt_int(
         None => Ok(default),
     }
 }
-
-/// A finite real in `lo..=hi` (`unit` for the message, may be empty).
-pub(crate) fn real_in(
-    src: &Source<'_>,
-    v: &Spanned<f64>,
-    field: &str,
-    (lo, hi): (f64, f64),
-    unit: &str,
-) -> Result<f64, ConfigError> {
-    let x = *v.get_ref();
-    if !(x.is_finite() && x >= lo && x <= hi) {
-        return Err(src.error_at(v.span(), field, out_of_range(x, lo, hi, unit)));
-    }
-    Ok(x)
-}
-
-/// [`real_in`] for an optional field: `default` when it is absent.
-pub(crate) fn opt_real(
-    src: &Source<'_>,
-    v: &Option<Spanned<f64>>,
-    field: &str,
-    range: (f64, f64),
-    unit: &str,
-    default: f64,
-) -> Result<f64, ConfigError> {
-    match v {
-        Some(v) => real_in(src, v, field, range, unit),
-        None => Ok(default),
-    }
-}

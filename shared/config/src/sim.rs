@@ -1,7 +1,9 @@
 //! `[sim]`: the simulated plant — clock, seed, model and gait files, terrain presets, the
 //! human, sensor imperfections and fault injection. The raw form (stage one) is in
-//! `sim_raw.rs`, the validated types are the plant's own (`stance_plant::config`); this file
-//! checks the one and builds the other (`run.rs` calls [`validate_sim`]).
+//! `sim_raw.rs`, the validated types and their rules are the plant's own
+//! (`stance_plant::config`, `…::config::limits`); this file checks the shape and choices of
+//! the one, builds the other, and reports a breach of the plant's rules at the field's line
+//! (`run.rs` calls [`validate_sim`]).
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -10,35 +12,13 @@ use toml::Spanned;
 
 pub use stance_plant::config::*;
 
+use stance_plant::config::limits::{Limit, SimLimitError, SimTable};
+
 use crate::ConfigError;
-use crate::ranges::{opt_real, real_in};
 use crate::run::one_of;
 pub use crate::sim_raw::{RawEmulation, RawFault, RawHuman, RawSensor, RawSim, RawTerrain};
 use crate::source::Source;
-
-fn triple(
-    src: &Source<'_>,
-    v: &Option<Spanned<Vec<f64>>>,
-    field: &str,
-    hi: f64,
-    default: [f64; 3],
-) -> Result<[f64; 3], ConfigError> {
-    let Some(v) = v else { return Ok(default) };
-    match v.get_ref().as_slice() {
-        [a, b, c]
-            if [a, b, c]
-                .iter()
-                .all(|x| x.is_finite() && **x >= 0.0 && **x <= hi) =>
-        {
-            Ok([*a, *b, *c])
-        }
-        other => Err(src.error_at(
-            v.span(),
-            field,
-            format!("{other:?} is not allowed: expected 3 numbers [x, z, pitch], each in 0..={hi}"),
-        )),
-    }
-}
+use crate::written::Written;
 
 fn terrain_names() -> Vec<(&'static str, TerrainKind)> {
     TerrainKind::ALL.iter().map(|t| (t.name(), *t)).collect()
@@ -82,8 +62,9 @@ pub(crate) fn validate_sim(src: &Source<'_>, raw: &RawSim) -> Result<SimConfig, 
         )?,
         None => d.devices,
     };
+    let mut written = SimWritten::new();
     let emulation = match &raw.emulation {
-        Some(e) => validate_emulation(src, e.get_ref())?,
+        Some(e) => validate_emulation(src, &mut written.emulation, e.get_ref())?,
         None => d.emulation,
     };
     if raw.emulation.is_some() && devices != SimDevices::Can {
@@ -123,67 +104,37 @@ pub(crate) fn validate_sim(src: &Source<'_>, raw: &RawSim) -> Result<SimConfig, 
         Some(t) => one_of(src, t, "sim.terrain", &terrain_names())?,
         None => d.terrain,
     };
-    let substeps = match &raw.substeps {
-        Some(s) => {
-            let x = *s.get_ref();
-            if !(1..=1000).contains(&x) {
-                return Err(src.error_at(
-                    s.span(),
-                    "sim.substeps",
-                    format!("{x} is out of range: allowed 1..=1000 sub-steps per cycle"),
-                ));
-            }
-            x as u32
-        }
-        None => d.substeps,
-    };
-    let stop_after_s = match &raw.stop_after_s {
-        Some(s) => Some(real_in(src, s, "sim.stop_after_s", (0.001, 1.0e6), "s")?),
-        None => None,
-    };
+    let w = &mut written.sim;
+    let substeps = w.int(
+        src,
+        &raw.substeps,
+        ("substeps", limits::SUBSTEPS),
+        d.substeps,
+    )?;
+    let stop_after_s = raw
+        .stop_after_s
+        .as_ref()
+        .map(|s| w.required_real(s, "stop_after_s"));
     let mut terrains = d.terrains;
     for (key, t) in &raw.terrains {
         let kind = key_of(src, key, t.span(), "sim.terrains", &terrain_names())?;
-        let f = |name: &str| format!("sim.terrains.{key}.{name}");
+        let mut w = Written::new(format!("sim.terrains.{key}"));
         let p = &mut terrains[kind.index()];
         let r = t.get_ref();
-        p.stiffness = opt_real(
-            src,
-            &r.stiffness,
-            &f("stiffness"),
-            (1.0e3, 1.0e10),
-            "N/m^n",
-            p.stiffness,
-        )?;
-        p.exponent = opt_real(src, &r.exponent, &f("exponent"), (1.0, 3.0), "", p.exponent)?;
-        p.dissipation = opt_real(
-            src,
-            &r.dissipation,
-            &f("dissipation"),
-            (0.0, 20.0),
-            "s/m",
-            p.dissipation,
-        )?;
-        p.friction = opt_real(src, &r.friction, &f("friction"), (0.0, 3.0), "", p.friction)?;
-        p.friction_velocity = opt_real(
-            src,
+        p.stiffness = w.real(&r.stiffness, "stiffness", p.stiffness);
+        p.exponent = w.real(&r.exponent, "exponent", p.exponent);
+        p.dissipation = w.real(&r.dissipation, "dissipation", p.dissipation);
+        p.friction = w.real(&r.friction, "friction", p.friction);
+        p.friction_velocity = w.real(
             &r.friction_velocity,
-            &f("friction_velocity"),
-            (1.0e-4, 1.0),
-            "m/s",
+            "friction_velocity",
             p.friction_velocity,
-        )?;
-        p.recovery = opt_real(
-            src,
-            &r.recovery,
-            &f("recovery"),
-            (0.05, 1.0),
-            "(share of the sinkage)",
-            p.recovery,
-        )?;
+        );
+        p.recovery = w.real(&r.recovery, "recovery", p.recovery);
+        written.tables.push((SimTable::Terrain(kind), w));
     }
-    let human = validate_human(src, &raw.human)?;
-    let sensors = validate_sensors(src, &raw.sensors)?;
+    let human = validate_human(src, &mut written.human, &raw.human)?;
+    let sensors = validate_sensors(src, &mut written, &raw.sensors)?;
     if raw.fault.len() > MAX_FAULTS {
         return Err(src.error_at(
             raw.fault[MAX_FAULTS].kind.span(),
@@ -194,11 +145,12 @@ pub(crate) fn validate_sim(src: &Source<'_>, raw: &RawSim) -> Result<SimConfig, 
             ),
         ));
     }
-    let faults = raw
-        .fault
-        .iter()
-        .map(|f| validate_fault(src, f))
-        .collect::<Result<Vec<_>, _>>()?;
+    let mut faults = Vec::with_capacity(raw.fault.len());
+    for (i, f) in raw.fault.iter().enumerate() {
+        let mut w = Written::new("sim.fault");
+        faults.push(validate_fault(src, &mut w, f)?);
+        written.tables.push((SimTable::Fault(i), w));
+    }
     if devices == SimDevices::Direct
         && let Some(f) = raw
             .fault
@@ -211,7 +163,7 @@ pub(crate) fn validate_sim(src: &Source<'_>, raw: &RawSim) -> Result<SimConfig, 
             "\"drive-silent\" silences an emulated drive: it needs sim.devices = \"can\"",
         ));
     }
-    Ok(SimConfig {
+    let sim = SimConfig {
         clock,
         devices,
         emulation,
@@ -225,61 +177,110 @@ pub(crate) fn validate_sim(src: &Source<'_>, raw: &RawSim) -> Result<SimConfig, 
         human,
         sensors,
         faults,
-    })
+    };
+    sim.check_limits().map_err(|e| written.report(src, e))?;
+    Ok(sim)
+}
+
+/// The numbers `[sim]` wrote, table by table, for reporting a breach of the plant's rules.
+struct SimWritten {
+    sim: Written,
+    emulation: Written,
+    human: Written,
+    /// Terrain presets, sensor groups and faults, as written.
+    tables: Vec<(SimTable, Written)>,
+}
+
+impl SimWritten {
+    fn new() -> Self {
+        Self {
+            sim: Written::new("sim"),
+            emulation: Written::new("sim.emulation"),
+            human: Written::new("sim.human"),
+            tables: Vec::new(),
+        }
+    }
+
+    fn report(&self, src: &Source<'_>, e: SimLimitError) -> ConfigError {
+        let w = match e.table {
+            SimTable::Sim => Some(&self.sim),
+            SimTable::Emulation => Some(&self.emulation),
+            SimTable::Human => Some(&self.human),
+            table => self
+                .tables
+                .iter()
+                .find(|(t, _)| *t == table)
+                .map(|(_, w)| w),
+        };
+        match w {
+            Some(w) => w.report(src, e.error),
+            // A table the file did not write breaching a rule (a default; not expected).
+            None => src.error(e.table.to_string(), format!("{} (default value)", e.error)),
+        }
+    }
 }
 
 fn validate_emulation(
     src: &Source<'_>,
+    w: &mut Written,
     raw: &RawEmulation,
 ) -> Result<EmulationConfig, ConfigError> {
     let d = EmulationConfig::default();
-    let us = |v: &Option<Spanned<i64>>, field: &str, lo: i64, hi: i64, default: u64| match v {
-        None => Ok(default),
-        Some(x) if (lo..=hi).contains(x.get_ref()) => Ok(*x.get_ref() as u64 * 1000),
-        Some(x) => Err(src.error_at(
-            x.span(),
-            field,
-            format!("{} is out of range: allowed {lo}..={hi} µs", x.get_ref()),
-        )),
-    };
     let reply_delay_ns = match &raw.reply_delay_us {
         None => d.reply_delay_ns,
         Some(v) => match v.get_ref().as_slice() {
-            [lo, hi] if 0 <= *lo && lo <= hi && *hi <= 100_000 => {
-                (*lo as u64 * 1000, *hi as u64 * 1000)
+            [lo, hi] if 0 <= *lo && lo <= hi => {
+                w.push(
+                    "reply_delay_us",
+                    v.span(),
+                    format!("{:?}", v.get_ref()),
+                    Some(2),
+                );
+                (us_to_ns(*lo), us_to_ns(*hi))
             }
             other => {
                 return Err(src.error_at(
                     v.span(),
-                    "sim.emulation.reply_delay_us",
-                    format!("{other:?} is not allowed: give [min, max] µs with 0 <= min <= max <= 100000"),
+                    w.key("reply_delay_us"),
+                    format!(
+                        "{other:?} is not allowed: give [min, max] µs with 0 <= min <= max <= {}",
+                        limits::REPLY_DELAY_US.hi
+                    ),
                 ));
             }
         },
     };
-    let step_timeout_ns = us(
+    let step_timeout_us: u64 = w.int(
+        src,
         &raw.step_timeout_us,
-        "sim.emulation.step_timeout_us",
-        100,
-        1_000_000,
-        d.step_timeout_ns,
+        ("step_timeout_us", limits::STEP_TIMEOUT_US),
+        d.step_timeout_ns / 1000,
     )?;
-    let drive_watchdog_ns = us(
+    let drive_watchdog_us: u64 = w.int(
+        src,
         &raw.drive_watchdog_us,
-        "sim.emulation.drive_watchdog_us",
-        100,
-        10_000_000,
-        d.drive_watchdog_ns,
+        ("drive_watchdog_us", limits::DRIVE_WATCHDOG_US),
+        d.drive_watchdog_ns / 1000,
     )?;
     Ok(EmulationConfig {
         reply_delay_ns,
-        step_timeout_ns,
-        drive_watchdog_ns,
+        step_timeout_ns: step_timeout_us.saturating_mul(1000),
+        drive_watchdog_ns: drive_watchdog_us.saturating_mul(1000),
         deadline_floor_ns: d.deadline_floor_ns,
     })
 }
 
-fn validate_human(src: &Source<'_>, raw: &RawHuman) -> Result<HumanConfig, ConfigError> {
+/// µs as written (≥ 0) in ns; one too large to hold is held as the largest, which the rules
+/// refuse.
+fn us_to_ns(us: i64) -> u64 {
+    us.unsigned_abs().saturating_mul(1000)
+}
+
+fn validate_human(
+    src: &Source<'_>,
+    w: &mut Written,
+    raw: &RawHuman,
+) -> Result<HumanConfig, ConfigError> {
     let d = HumanConfig::default();
     let mode = match &raw.mode {
         Some(m) => one_of(
@@ -297,131 +298,76 @@ fn validate_human(src: &Source<'_>, raw: &RawHuman) -> Result<HumanConfig, Confi
     if let (HumanMode::Walk, Some(v)) = (mode, &raw.speed_mps) {
         return Err(src.error_at(
             v.span(),
-            "sim.human.speed_mps",
+            w.key("speed_mps"),
             "is not used by mode = \"walk\": the walking human's speed follows from the reference's stride and cadence_spm (remove it, or set mode = \"walk-clock\")",
         ));
     }
     Ok(HumanConfig {
         mode,
-        speed_mps: opt_real(
-            src,
-            &raw.speed_mps,
-            "sim.human.speed_mps",
-            (0.1, 3.0),
-            "m/s",
-            d.speed_mps,
-        )?,
-        cadence_spm: opt_real(
-            src,
-            &raw.cadence_spm,
-            "sim.human.cadence_spm",
-            (40.0, 180.0),
-            "steps/min",
-            d.cadence_spm,
-        )?,
-        hip_height_m: opt_real(
-            src,
-            &raw.hip_height_m,
-            "sim.human.hip_height_m",
-            (0.5, 1.2),
-            "m",
-            d.hip_height_m,
-        )?,
-        vertical_excursion_m: opt_real(
-            src,
+        speed_mps: w.real(&raw.speed_mps, "speed_mps", d.speed_mps),
+        cadence_spm: w.real(&raw.cadence_spm, "cadence_spm", d.cadence_spm),
+        hip_height_m: w.real(&raw.hip_height_m, "hip_height_m", d.hip_height_m),
+        vertical_excursion_m: w.real(
             &raw.vertical_excursion_m,
-            "sim.human.vertical_excursion_m",
-            (0.0, 0.15),
-            "m",
+            "vertical_excursion_m",
             d.vertical_excursion_m,
-        )?,
-        stiffness: triple(
+        ),
+        stiffness: w.array(
             src,
             &raw.stiffness,
-            "sim.human.stiffness",
-            1.0e6,
+            ("stiffness", limits::HUMAN_STIFFNESS),
             d.stiffness,
         )?,
-        damping: triple(src, &raw.damping, "sim.human.damping", 1.0e5, d.damping)?,
-        body_mass_kg: opt_real(
+        damping: w.array(
             src,
-            &raw.body_mass_kg,
-            "sim.human.body_mass_kg",
-            (20.0, 200.0),
-            "kg",
-            d.body_mass_kg,
+            &raw.damping,
+            ("damping", limits::HUMAN_DAMPING),
+            d.damping,
         )?,
-        weight_share: opt_real(
-            src,
-            &raw.weight_share,
-            "sim.human.weight_share",
-            (0.0, 1.5),
-            "(of body weight)",
-            d.weight_share,
-        )?,
+        body_mass_kg: w.real(&raw.body_mass_kg, "body_mass_kg", d.body_mass_kg),
+        weight_share: w.real(&raw.weight_share, "weight_share", d.weight_share),
     })
 }
 
 fn validate_sensors(
     src: &Source<'_>,
+    written: &mut SimWritten,
     raw: &BTreeMap<String, Spanned<RawSensor>>,
 ) -> Result<SensorsConfig, ConfigError> {
     let mut out = SensorsConfig::default();
     for (key, s) in raw {
         let group = key_of(src, key, s.span(), "sim.sensors", &sensor_names())?;
-        let f = |name: &str| format!("sim.sensors.{key}.{name}");
+        let mut w = Written::new(format!("sim.sensors.{key}"));
         let r = s.get_ref();
         let g = &mut out.groups[group.index()];
-        g.noise = opt_real(
+        g.noise = w.real(&r.noise, "noise", 0.0);
+        g.bias = w.real(&r.bias, "bias", 0.0);
+        g.delay_cycles = w.int(
             src,
-            &r.noise,
-            &f("noise"),
-            (0.0, 1.0e4),
-            "(standard deviation, unit of the reading)",
-            0.0,
+            &r.delay_cycles,
+            ("delay_cycles", limits::SENSOR_DELAY),
+            0,
         )?;
-        g.bias = opt_real(
-            src,
-            &r.bias,
-            &f("bias"),
-            (-1.0e4, 1.0e4),
-            "(unit of the reading)",
-            0.0,
-        )?;
-        if let Some(dl) = &r.delay_cycles {
-            let x = *dl.get_ref();
-            if !(0..=i64::from(MAX_SENSOR_DELAY)).contains(&x) {
-                return Err(src.error_at(
-                    dl.span(),
-                    f("delay_cycles"),
-                    format!("{x} is out of range: allowed 0..={MAX_SENSOR_DELAY} cycles"),
-                ));
-            }
-            g.delay_cycles = x as u32;
-        }
         if let Some(b) = &r.resolution_bits {
-            let x = *b.get_ref();
             if group != SensorGroup::Encoder {
                 return Err(src.error_at(
                     b.span(),
-                    f("resolution_bits"),
+                    w.key("resolution_bits"),
                     "resolution_bits is only allowed in [sim.sensors.encoder]",
                 ));
             }
-            if !(4..=32).contains(&x) {
-                return Err(src.error_at(
-                    b.span(),
-                    f("resolution_bits"),
-                    format!("{x} is out of range: allowed 4..=32 bits per revolution"),
-                ));
-            }
-            out.encoder_bits = x as u32;
+            out.encoder_bits = w.required_int(src, b, ("resolution_bits", limits::ENCODER_BITS))?;
         }
+        written.tables.push((SimTable::Sensor(group), w));
     }
     Ok(out)
 }
 
-fn validate_fault(src: &Source<'_>, raw: &RawFault) -> Result<FaultConfig, ConfigError> {
+fn validate_fault(
+    src: &Source<'_>,
+    w: &mut Written,
+    raw: &RawFault,
+) -> Result<FaultConfig, ConfigError> {
     #[derive(Clone, Copy)]
     enum K {
         Dropout,
@@ -448,14 +394,8 @@ fn validate_fault(src: &Source<'_>, raw: &RawFault) -> Result<FaultConfig, Confi
             ("swing-knee-push", K::SwingPush),
         ],
     )?;
-    let start_s = real_in(src, &raw.start_s, "sim.fault.start_s", (0.0, 1.0e6), "s")?;
-    let duration_s = real_in(
-        src,
-        &raw.duration_s,
-        "sim.fault.duration_s",
-        (0.0, 1.0e6),
-        "s",
-    )?;
+    let start_s = w.required_real(&raw.start_s, "start_s");
+    let duration_s = w.required_real(&raw.duration_s, "duration_s");
     let kind_span = raw.kind.span();
     fn need<'a>(
         src: &Source<'_>,
@@ -487,14 +427,14 @@ fn validate_fault(src: &Source<'_>, raw: &RawFault) -> Result<FaultConfig, Confi
             &[("knee", FaultJoint::Knee), ("ankle", FaultJoint::Ankle)],
         )
     };
-    let value = |lo: f64, hi: f64, unit: &str| -> Result<f64, ConfigError> {
+    let mut value = |limit: Limit| -> Result<f64, ConfigError> {
         match &raw.value {
-            Some(v) => real_in(src, v, "sim.fault.value", (lo, hi), unit),
+            Some(v) => Ok(w.required_real(v, "value")),
             None => Err(src.error_at(
                 kind_span.clone(),
                 "sim.fault.value",
                 format!(
-                    "fault kind {:?} needs `value` ({lo}..={hi} {unit})",
+                    "fault kind {:?} needs `value` ({limit})",
                     raw.kind.get_ref()
                 ),
             )),
@@ -516,15 +456,15 @@ fn validate_fault(src: &Source<'_>, raw: &RawFault) -> Result<FaultConfig, Confi
         K::Zero => FaultKind::ZeroReading(sensor()?),
         K::Stuck => FaultKind::StuckEncoder(joint(&raw.joint)?),
         K::Offset => FaultKind::LoadCellOffset {
-            fraction: value(-1.0, 1.0, "(fraction of the minimum)")?,
+            fraction: value(limits::LOAD_CELL_OFFSET)?,
         },
         K::Torque => FaultKind::TorqueDisturbance {
             joint: joint(&raw.joint)?,
-            torque: value(-500.0, 500.0, "N·m")?,
+            torque: value(limits::FAULT_TORQUE)?,
         },
         K::Silent => FaultKind::DriveSilent(joint(&raw.joint)?),
         K::SwingPush => FaultKind::SwingKneePush {
-            torque: value(-500.0, 500.0, "N·m")?,
+            torque: value(limits::FAULT_TORQUE)?,
         },
     };
     Ok(FaultConfig {

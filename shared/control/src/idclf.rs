@@ -47,7 +47,7 @@ const ZETA: usize = N_VARS - 1;
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum IdClfSetupError {
     /// A weight, gain or limit outside what [`crate::limits`] allows (names the field).
-    #[error("ID-CLF-QP: {0}")]
+    #[error("ID-CLF-QP: controller.{0}")]
     Limit(#[from] crate::limits::LimitError),
     /// The RES-CLF could not be built.
     #[error("ID-CLF-QP: {0}")]

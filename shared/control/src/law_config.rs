@@ -127,7 +127,7 @@ pub enum LawSetupError {
     )]
     Kind(ControllerKind),
     /// A number outside what [`crate::limits`] allows.
-    #[error("{0}")]
+    #[error("controller.{0}")]
     Limit(#[from] crate::limits::LimitError),
     /// The model lacks the heel, toe or socket frame.
     #[error("model: {0}")]

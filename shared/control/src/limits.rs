@@ -4,85 +4,13 @@
 //! code (benches, tests) by the same rules. Field names are those of `[controller]`, limits
 //! in the file's units.
 
-use core::fmt;
-
 use crate::idclf::IdClfQpConfig;
 use crate::law_config::LawConfig;
 use crate::swing_landing::LandingConfig;
 use stance_qp::QpSettings;
 
-/// The allowed values of one number (or of each element of an array): finite, in
-/// `lo..=hi`, and above `lo` when `lo_open`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Limit {
-    /// Lowest value.
-    pub lo: f64,
-    /// Highest value.
-    pub hi: f64,
-    /// `lo` itself is not allowed.
-    pub lo_open: bool,
-    /// The unit, or for an array what its elements are and their unit (may be empty).
-    pub unit: &'static str,
-}
-
-impl Limit {
-    const fn closed(lo: f64, hi: f64, unit: &'static str) -> Self {
-        Self {
-            lo,
-            hi,
-            lo_open: false,
-            unit,
-        }
-    }
-
-    const fn above(lo: f64, hi: f64, unit: &'static str) -> Self {
-        Self {
-            lo,
-            hi,
-            lo_open: true,
-            unit,
-        }
-    }
-
-    /// Whether `x` is allowed.
-    pub fn allows(&self, x: f64) -> bool {
-        x.is_finite()
-            && x <= self.hi
-            && if self.lo_open {
-                x > self.lo
-            } else {
-                x >= self.lo
-            }
-    }
-}
-
-impl fmt::Display for Limit {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let (lo, hi) = (self.lo, self.hi);
-        if self.lo_open {
-            write!(f, "> {lo} and ≤ {hi}")?;
-        } else {
-            write!(f, "{lo}..={hi}")?;
-        }
-        if self.unit.is_empty() {
-            Ok(())
-        } else {
-            write!(f, " {}", self.unit)
-        }
-    }
-}
-
-/// A number of the law's parameters outside its [`Limit`].
-#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
-#[error("controller.{field} = {value} is not allowed: {limit}")]
-pub struct LimitError {
-    /// The field, as `[controller]` names it (`qp.epsilon`, `stance_pd.kp`, …).
-    pub field: &'static str,
-    /// The value refused (for an array, the first element refused).
-    pub value: f64,
-    /// What is allowed.
-    pub limit: Limit,
-}
+pub use stance_limits::{Limit, LimitError};
+use stance_limits::{check, check_all};
 
 /// `stance_pd.kp`, `swing_pd.kp`.
 pub const PD_KP: Limit = Limit::closed(0.0, 1e4, "knee, ankle in N·m/rad");
@@ -121,22 +49,6 @@ pub const ESS_EPS_BAR: Limit = Limit::above(0.0, 1e9, "");
 pub const MAX_ITER: Limit = Limit::closed(1.0, 1000.0, "");
 /// `qp.time_limit_us` (tuned solver settings; +∞ s in code: no limit).
 pub const TIME_LIMIT_US: Limit = Limit::closed(10.0, 1_000_000.0, "");
-
-fn check(field: &'static str, limit: Limit, value: f64) -> Result<(), LimitError> {
-    if limit.allows(value) {
-        Ok(())
-    } else {
-        Err(LimitError {
-            field,
-            value,
-            limit,
-        })
-    }
-}
-
-fn check_all(field: &'static str, limit: Limit, values: &[f64]) -> Result<(), LimitError> {
-    values.iter().try_for_each(|v| check(field, limit, *v))
-}
 
 impl IdClfQpConfig {
     /// Every number of the QP's parameters within its [`Limit`].
@@ -260,7 +172,8 @@ mod tests {
         };
         let e = c.check_limits().unwrap_err();
         assert_eq!(e.field, "qp.time_limit_us");
-        let text = e.to_string();
+        // The law's set-up error names the field as the file does.
+        let text = crate::law_config::LawSetupError::from(e).to_string();
         assert!(
             text.starts_with("controller.qp.time_limit_us = ")
                 && text.ends_with(" is not allowed: 10..=1000000"),

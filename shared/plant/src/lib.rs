@@ -64,6 +64,9 @@ pub enum SetupError {
     /// The period is zero.
     #[error("the cycle period must be > 0 ns")]
     Period,
+    /// A number of `[sim]` outside what [`config::limits`] allows (names the table and field).
+    #[error("{0}")]
+    Limit(#[from] config::limits::SimLimitError),
     /// The initial posture could not be evaluated (non-finite gait data).
     #[error("the initial posture from the gait data is not finite")]
     InitialState,

@@ -104,6 +104,7 @@ impl Plant {
         if period_ns == 0 {
             return Err(SetupError::Period);
         }
+        cfg.check_limits()?;
         let frames = Frames {
             contacts: [model.frame("heel")?, model.frame("toe")?],
             socket: model.frame("socket")?,

@@ -1,12 +1,13 @@
 //! The validated `[sim]` section: clock, devices, emulation timing, terrain presets, the
-//! human, sensor imperfections and faults. These are the plant's own types; `stance-config`
-//! reads them from TOML, checks every field once with its file, line and allowed values,
-//! and builds them.
+//! human, sensor imperfections and faults. These are the plant's own types, and [`limits`]
+//! their rules; `stance-config` reads them from TOML, checks them by those rules with the
+//! file, line and allowed values, and builds them.
 
 use std::path::PathBuf;
 
 mod faults;
 mod human;
+pub mod limits;
 mod sensors;
 mod terrain;
 

@@ -273,3 +273,23 @@ fn the_interaction_force_is_the_socket_wrench_through_the_socket_jacobian() {
         assert_eq!(t.interaction_joint[4], 0.0);
     }
 }
+
+#[test]
+fn a_plant_built_in_code_is_held_to_the_rules_of_the_file() {
+    use stance_plant::SetupError;
+    use stance_plant::config::limits::SimTable;
+    // A frictionless floor is a file's value away (friction 0 is allowed); a negative one is
+    // not, from a file or from code.
+    let mut cfg = common::walking();
+    cfg.terrains[TerrainKind::Rigid.index()].friction = -0.1;
+    match Plant::from_texts(common::URDF, common::GAIT, &cfg, common::PERIOD_NS) {
+        Err(SetupError::Limit(e)) => {
+            assert_eq!(e.table, SimTable::Terrain(TerrainKind::Rigid));
+            assert_eq!(e.error.field, "friction");
+        }
+        Err(other) => panic!("refused for another reason: {other}"),
+        Ok(_) => panic!("a negative friction coefficient was accepted"),
+    }
+    cfg.terrains[TerrainKind::Rigid.index()].friction = 0.0;
+    assert!(Plant::from_texts(common::URDF, common::GAIT, &cfg, common::PERIOD_NS).is_ok());
+}
