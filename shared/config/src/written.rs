@@ -89,13 +89,8 @@ impl Written {
     ) -> Result<T, ConfigError> {
         let x = *s.get_ref();
         self.push(field, s.span(), x.to_string(), None);
-        T::try_from(x).map_err(|_| {
-            src.error_at(
-                s.span(),
-                self.key(field),
-                breach(&x.to_string(), x as f64, &limit),
-            )
-        })
+        T::try_from(x)
+            .map_err(|_| src.error_at(s.span(), self.key(field), breach(&x.to_string(), &limit)))
     }
 
     /// `N` numbers: as written, or `default`; a list of another length is refused here.
@@ -146,45 +141,36 @@ impl Written {
             // A default breaching a rule (not expected): no line of its own.
             return src.error(
                 name,
-                format!(
-                    "{} (default value)",
-                    breach(&e.value.to_string(), e.value, &e.limit)
-                ),
+                format!("{} (default value)", breach(&e.value.to_string(), &e.limit)),
             );
         };
         let message = match w.list {
             Some(n) => list_breach(&w.text, n, &e.limit),
-            None => breach(&w.text, e.value, &e.limit),
+            None => breach(&w.text, &e.limit),
         };
         src.error_at(w.span.clone(), name, message)
     }
 }
 
-/// A number (`x`, written as `text`) outside its limit: `must be > lo` at an open bound, else
-/// out of range.
-pub(crate) fn breach(text: &str, x: f64, limit: &Limit) -> String {
-    let unit = if limit.unit.is_empty() {
-        String::new()
+/// A number (written as `text`) outside its limit: out of range of a plain range, else what
+/// it must be.
+pub(crate) fn breach(text: &str, limit: &Limit) -> String {
+    if limit.is_closed_range() {
+        format!("{text} is out of range: allowed {limit}")
     } else {
-        format!(" {}", limit.unit)
-    };
-    if limit.lo_open && x == limit.lo {
-        format!(
-            "{text} is not allowed: must be > {} and ≤ {}{unit}",
-            limit.lo, limit.hi
-        )
-    } else {
-        format!(
-            "{text} is out of range: allowed {}..={}{unit}",
-            limit.lo, limit.hi
-        )
+        format!("{text} is not allowed: must be {limit}")
     }
 }
 
 /// A list (written as `text`) of the wrong length or with an element outside its limit.
 pub(crate) fn list_breach(text: &str, n: usize, limit: &Limit) -> String {
+    let each = if limit.is_closed_range() {
+        format!("in {}", limit.bounds())
+    } else {
+        limit.bounds()
+    };
     format!(
-        "{text} is not allowed: expected {n} numbers ({}), each in {}..={}",
-        limit.unit, limit.lo, limit.hi
+        "{text} is not allowed: expected {n} numbers ({}), each {each}",
+        limit.unit
     )
 }

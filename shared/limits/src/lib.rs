@@ -42,6 +42,32 @@ impl Limit {
         }
     }
 
+    /// `≥ lo`, no upper bound.
+    pub const fn at_least(lo: f64, unit: &'static str) -> Self {
+        Self::closed(lo, f64::INFINITY, unit)
+    }
+
+    /// `> 0`, no upper bound.
+    pub const fn positive(unit: &'static str) -> Self {
+        Self::above(0.0, f64::INFINITY, unit)
+    }
+
+    /// Whether the limit is `lo..=hi` with both ends finite (the plain range).
+    pub fn is_closed_range(&self) -> bool {
+        !self.lo_open && self.hi.is_finite()
+    }
+
+    /// The bounds without the unit: `lo..=hi`, `> lo and ≤ hi`, `> lo` or `≥ lo`.
+    pub fn bounds(&self) -> String {
+        let (lo, hi) = (self.lo, self.hi);
+        match (self.lo_open, hi.is_finite()) {
+            (false, true) => format!("{lo}..={hi}"),
+            (true, true) => format!("> {lo} and ≤ {hi}"),
+            (true, false) => format!("> {lo}"),
+            (false, false) => format!("≥ {lo}"),
+        }
+    }
+
     /// Whether `x` is allowed.
     pub fn allows(&self, x: f64) -> bool {
         x.is_finite()
@@ -56,12 +82,7 @@ impl Limit {
 
 impl fmt::Display for Limit {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let (lo, hi) = (self.lo, self.hi);
-        if self.lo_open {
-            write!(f, "> {lo} and ≤ {hi}")?;
-        } else {
-            write!(f, "{lo}..={hi}")?;
-        }
+        f.write_str(&self.bounds())?;
         if self.unit.is_empty() {
             Ok(())
         } else {
@@ -118,6 +139,17 @@ mod tests {
         assert!(!closed.allows(f64::NEG_INFINITY));
         assert_eq!(open.to_string(), "> 0 and ≤ 1 (unitless)");
         assert_eq!(Limit::closed(0.0, 10_000.0, "").to_string(), "0..=10000");
+    }
+
+    #[test]
+    fn a_limit_without_an_upper_bound_takes_any_finite_value_above_it() {
+        let ratio = Limit::positive("");
+        assert!(ratio.allows(1e300) && !ratio.allows(0.0) && !ratio.allows(f64::INFINITY));
+        assert_eq!(ratio.to_string(), "> 0");
+        let margin = Limit::at_least(0.0, "rad");
+        assert!(margin.allows(0.0) && !margin.allows(-1e-300));
+        assert_eq!(margin.to_string(), "≥ 0 rad");
+        assert!(!margin.is_closed_range() && Limit::closed(0.0, 1.0, "").is_closed_range());
     }
 
     #[test]

@@ -334,7 +334,7 @@ fn bad_cases() -> Vec<(
             format!("{GOOD}\n[controller.qp]\nepsilon = 2.0\n"),
             Some(30),
             "controller.qp.epsilon",
-            "allowed 0..=1",
+            "2 is not allowed: must be > 0 and ≤ 1",
         ),
         (
             "swing landing rate zero",
@@ -348,7 +348,7 @@ fn bad_cases() -> Vec<(
             format!("{GOOD}\n[controller.swing_landing]\nmax_deceleration = 1e9\n"),
             Some(30),
             "controller.swing_landing.max_deceleration",
-            "allowed 0..=10000",
+            "must be > 0 and ≤ 10000 rad/s²",
         ),
         (
             "a disabled swing landing's numbers are still checked",
@@ -357,7 +357,7 @@ fn bad_cases() -> Vec<(
             ),
             Some(31),
             "controller.swing_landing.max_extension_rate",
-            "-1 is out of range: allowed 0..=100 rad/s",
+            "-1 is not allowed: must be > 0 and ≤ 100 rad/s",
         ),
         (
             "controller epsilon zero",
