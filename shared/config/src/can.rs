@@ -53,12 +53,13 @@ pub use stance_can::config::*;
 
 use crate::ConfigError;
 pub use crate::can_checks::RawReplyChecks;
-use crate::can_checks::{pair, validate_checks};
+use crate::can_checks::validate_checks;
 pub use crate::can_watchdog::RawWatchdog;
 use crate::can_watchdog::validate_watchdog;
-use crate::ranges::opt_int;
 use crate::run::one_of;
 use crate::source::Source;
+use crate::can_written::{CanWritten, pair};
+use crate::written::Written;
 
 /// `[can]` as written.
 #[derive(Debug, Deserialize)]
@@ -151,6 +152,7 @@ pub struct RawSignal {
     pub range: Option<Spanned<Vec<f64>>>,
 }
 
+/// A real that must be finite and satisfy `ok` (a rule of the file's shape, not a limit).
 pub(crate) fn real(
     src: &Source<'_>,
     v: &Spanned<f64>,
@@ -171,6 +173,8 @@ pub(crate) fn validate_can(
     loop_period_ns: u64,
 ) -> Result<Option<CanConfig>, ConfigError> {
     let Some(raw) = raw else { return Ok(None) };
+    let mut written = CanWritten::new();
+    let w = &mut written.can;
     let backend = one_of(
         src,
         &raw.backend,
@@ -193,39 +197,26 @@ pub(crate) fn validate_can(
             format!("{bus:?} is not allowed: 1-15 characters of a-z, A-Z, 0-9, '_' or '-' (e.g. \"can0\", \"vcan0\", \"leg0\")"),
         ));
     }
-    let reply_id = opt_int(
-        src,
-        &raw.reply_id,
-        "can.reply_id",
-        (0, 0x7FF),
-        0,
-        "(11-bit CAN id)",
-    )? as u32;
-    let startup_timeout_ms = opt_int(
+    let reply_id: u32 = w.int(src, &raw.reply_id, ("reply_id", limits::REPLY_ID), 0)?;
+    let startup_timeout_ms: u64 = w.int(
         src,
         &raw.startup_timeout_ms,
-        "can.startup_timeout_ms",
-        (1, 60_000),
+        ("startup_timeout_ms", limits::STARTUP_TIMEOUT_MS),
         100,
-        "ms",
-    )? as u64;
-    let period_us = (loop_period_ns / 1000) as i64;
-    let reply_window_us = opt_int(
+    )?;
+    let window = limits::reply_window_us(loop_period_ns);
+    let reply_window_us: u64 = w.int(
         src,
         &raw.reply_window_us,
-        "can.reply_window_us",
-        (1, (period_us - 1).max(1)),
-        (period_us * 3 / 10).max(1),
-        "µs (less than the loop period)",
+        ("reply_window_us", window),
+        ((loop_period_ns / 1000) * 3 / 10).max(1),
     )?;
-    let lost_after_cycles = opt_int(
+    let lost_after_cycles: u32 = w.int(
         src,
         &raw.lost_after_cycles,
-        "can.lost_after_cycles",
-        (1, 1000),
+        ("lost_after_cycles", limits::LOST_AFTER_CYCLES),
         3,
-        "cycles",
-    )? as u32;
+    )?;
     let mode = one_of(
         src,
         &raw.safe_mode,
@@ -235,11 +226,10 @@ pub(crate) fn validate_can(
     let safe_mode = match (mode, &raw.safe_damping) {
         (true, Some(_)) => CanSafeMode::Damping(pair(
             src,
+            w,
             &raw.safe_damping,
-            "can.safe_damping",
+            ("safe_damping", limits::SAFE_DAMPING),
             [0.0; N_JOINTS],
-            |_, x| x >= 0.0,
-            "each finite and >= 0 N·m·s/rad",
         )?),
         (true, None) => {
             return Err(src.error_at(
@@ -257,8 +247,9 @@ pub(crate) fn validate_can(
         }
         (false, None) => CanSafeMode::ZeroTorque,
     };
-    let knee = validate_joint(src, raw.knee.as_ref(), "knee", reply_id)?;
-    let ankle = validate_joint(src, raw.ankle.as_ref(), "ankle", reply_id)?;
+    let [wk, wa] = &mut written.joints;
+    let knee = validate_joint(src, wk, raw.knee.as_ref(), "knee", reply_id)?;
+    let ankle = validate_joint(src, wa, raw.ankle.as_ref(), "ankle", reply_id)?;
     if knee.node_id == ankle.node_id
         && let Some(a) = &raw.ankle
     {
@@ -271,37 +262,38 @@ pub(crate) fn validate_can(
             ),
         ));
     }
-    let limits = [knee.torque_limit, ankle.torque_limit];
+    let torque = [knee.torque_limit, ankle.torque_limit];
     let safe_torque_max = pair(
         src,
+        &mut written.can,
         &raw.safe_torque_max,
-        "can.safe_torque_max",
-        limits.map(|l| l.min(DEFAULT_SAFE_TORQUE_MAX)),
-        |j, x| x >= 0.0 && x <= limits[j],
-        &format!(
-            "each >= 0 N·m and at most the joint's torque_limit ({} / {} N·m)",
-            limits[0], limits[1]
-        ),
+        ("safe_torque_max", limits::safe_torque_max(torque[0])),
+        torque.map(|l| l.min(DEFAULT_SAFE_TORQUE_MAX)),
     )?;
-    let checks = validate_checks(src, raw.checks.as_ref())?;
+    let checks = validate_checks(src, &mut written.checks, raw.checks.as_ref())?;
     let cia402_nodes: Vec<u8> = [&knee, &ankle]
         .iter()
         .filter(|j| j.protocol == DriveProtocol::Cia402)
         .map(|j| j.node_id)
         .collect();
-    let watchdog = validate_watchdog(src, raw.watchdog.as_ref(), &cia402_nodes)?;
+    let watchdog = validate_watchdog(
+        src,
+        &mut written.watchdog,
+        raw.watchdog.as_ref(),
+        &cia402_nodes,
+    )?;
     let sensors = raw
         .sensors
         .as_ref()
         .map(|s| validate_sensors(src, s))
         .transpose()?;
-    let log = validate_log(src, raw)?;
-    Ok(Some(CanConfig {
+    let log = validate_log(src, &mut written.can, raw)?;
+    let can = CanConfig {
         backend,
         bus,
         reply_id,
         startup_timeout_ms,
-        reply_window_ns: reply_window_us as u64 * 1000,
+        reply_window_ns: reply_window_us.saturating_mul(1000),
         lost_after_cycles,
         safe_mode,
         safe_torque_max,
@@ -310,10 +302,17 @@ pub(crate) fn validate_can(
         joints: [knee, ankle],
         sensors,
         log,
-    }))
+    };
+    can.check_limits(loop_period_ns)
+        .map_err(|e| written.report(src, &can, e))?;
+    Ok(Some(can))
 }
 
-fn validate_log(src: &Source<'_>, raw: &RawCan) -> Result<Option<CanLogConfig>, ConfigError> {
+fn validate_log(
+    src: &Source<'_>,
+    w: &mut Written,
+    raw: &RawCan,
+) -> Result<Option<CanLogConfig>, ConfigError> {
     let Some(p) = &raw.log else {
         if let Some(q) = &raw.log_queue {
             return Err(src.error_at(
@@ -336,14 +335,12 @@ fn validate_log(src: &Source<'_>, raw: &RawCan) -> Result<Option<CanLogConfig>, 
             ),
         ));
     }
-    let queue = opt_int(
+    let queue: usize = w.int(
         src,
         &raw.log_queue,
-        "can.log_queue",
-        (16, 1 << 20),
-        DEFAULT_LOG_QUEUE as i64,
-        "frames",
-    )? as usize;
+        ("log_queue", limits::LOG_QUEUE),
+        DEFAULT_LOG_QUEUE,
+    )?;
     Ok(Some(CanLogConfig {
         path: path.clone(),
         queue,
@@ -352,6 +349,7 @@ fn validate_log(src: &Source<'_>, raw: &RawCan) -> Result<Option<CanLogConfig>, 
 
 fn validate_joint(
     src: &Source<'_>,
+    w: &mut Written,
     raw: Option<&RawJoint>,
     name: &str,
     reply_id: u32,
@@ -372,19 +370,11 @@ fn validate_joint(
             ("cia402", DriveProtocol::Cia402),
         ],
     )?;
-    let max_id = if protocol == DriveProtocol::Mit {
-        255
-    } else {
-        127
+    let id_limit = match protocol {
+        DriveProtocol::Mit => limits::MIT_NODE_ID,
+        DriveProtocol::Cia402 => limits::CANOPEN_NODE_ID,
     };
-    let node_id = opt_int(
-        src,
-        &Some(raw.node_id.clone()),
-        &f("node_id"),
-        (1, max_id),
-        1,
-        "",
-    )? as u8;
+    let node_id: u8 = w.required_int_within(src, &raw.node_id, ("node_id", id_limit))?;
     if protocol == DriveProtocol::Mit && u32::from(node_id) == reply_id {
         return Err(src.error_at(
             raw.node_id.span(),
@@ -394,17 +384,8 @@ fn validate_joint(
             ),
         ));
     }
-    let gear_ratio = match &raw.gear_ratio {
-        Some(g) => real(
-            src,
-            g,
-            &f("gear_ratio"),
-            |x| x > 0.0,
-            "the gear ratio must be > 0",
-        )?,
-        None => 1.0,
-    };
-    let (model, model_torque) = match (protocol, &raw.model) {
+    let gear_ratio = w.real(&raw.gear_ratio, "gear_ratio", 1.0);
+    let model = match (protocol, &raw.model) {
         (DriveProtocol::Mit, Some(m)) => {
             // The table is shared/can's (PROTOCOLS.md): one list of names and ranges.
             let Ok(model) = AkModel::from_name(m.get_ref()) else {
@@ -419,7 +400,7 @@ fn validate_joint(
                     ),
                 ));
             };
-            (Some(model.name().to_string()), Some(model.torque_span()))
+            Some(model.name().to_string())
         }
         (DriveProtocol::Mit, None) => {
             return Err(src.error_at(
@@ -435,17 +416,12 @@ fn validate_joint(
                 "model names MIT ranges and is not used with protocol \"cia402\": remove it",
             ));
         }
-        (DriveProtocol::Cia402, None) => (None, None),
+        (DriveProtocol::Cia402, None) => None,
     };
     let counts_per_rev = match (protocol, &raw.counts_per_rev) {
-        (DriveProtocol::Cia402, Some(c)) => Some(opt_int(
-            src,
-            &Some(c.clone()),
-            &f("counts_per_rev"),
-            (1, 1 << 30),
-            1,
-            "increments per drive shaft revolution",
-        )? as u32),
+        (DriveProtocol::Cia402, Some(c)) => {
+            Some(w.required_int(src, c, ("counts_per_rev", limits::COUNTS_PER_REV))?)
+        }
         (DriveProtocol::Cia402, None) => {
             return Err(src.error_at(
                 raw.protocol.span(),
@@ -473,29 +449,8 @@ fn validate_joint(
         }
         None => 1.0,
     };
-    let zero_offset = match &raw.zero_offset {
-        Some(z) => real(
-            src,
-            z,
-            &f("zero_offset"),
-            |x| x.abs() <= 2.0 * std::f64::consts::PI,
-            "|zero_offset| <= 2π rad",
-        )?,
-        None => 0.0,
-    };
-    let max_joint = model_torque.map(|t| t * gear_ratio);
-    let torque_limit = real(
-        src,
-        &raw.torque_limit,
-        &f("torque_limit"),
-        |x| x > 0.0 && max_joint.is_none_or(|m| x <= m),
-        &match max_joint {
-            Some(m) => {
-                format!("> 0 and <= {m} N·m (the model's torque range times the gear ratio)")
-            }
-            None => "> 0 N·m".to_string(),
-        },
-    )?;
+    let zero_offset = w.real(&raw.zero_offset, "zero_offset", 0.0);
+    let torque_limit = w.required_real(&raw.torque_limit, "torque_limit");
     let r = raw.range.get_ref();
     let range_ok = r.len() == 2 && r.iter().all(|x| x.is_finite()) && r[0] < r[1];
     if !range_ok {
@@ -505,16 +460,7 @@ fn validate_joint(
             format!("{r:?} is not allowed: give [min, max] in rad, finite, min < max"),
         ));
     }
-    let max_temperature_c = match &raw.max_temperature_c {
-        Some(t) => real(
-            src,
-            t,
-            &f("max_temperature_c"),
-            |x| (20.0..=150.0).contains(&x),
-            "20..=150 °C",
-        )?,
-        None => 80.0,
-    };
+    let max_temperature_c = w.real(&raw.max_temperature_c, "max_temperature_c", 80.0);
     Ok(CanJoint {
         protocol,
         node_id,

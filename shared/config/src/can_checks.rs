@@ -18,16 +18,13 @@
 //! ```
 
 use serde::Deserialize;
-use stance_msgs::N_JOINTS;
 use toml::Spanned;
 
 use crate::ConfigError;
-use crate::can::{ReplyChecks, real};
-use crate::ranges::opt_int;
+use crate::can::{ReplyChecks, limits};
+use crate::can_written::pair;
 use crate::source::Source;
-
-/// Largest `reject_limit` (can-io keeps that many recent rejections per drive).
-const MAX_REJECT_LIMIT: i64 = 64;
+use crate::written::Written;
 
 /// `[can.checks]` as written.
 #[derive(Debug, Default, Deserialize)]
@@ -49,47 +46,10 @@ pub struct RawReplyChecks {
     pub reject_window_cycles: Option<Spanned<i64>>,
 }
 
-/// `[knee, ankle]`, each finite and allowed by `ok`.
-pub(crate) fn pair(
-    src: &Source<'_>,
-    v: &Option<Spanned<Vec<f64>>>,
-    field: &str,
-    default: [f64; N_JOINTS],
-    ok: impl Fn(usize, f64) -> bool,
-    allowed: &str,
-) -> Result<[f64; N_JOINTS], ConfigError> {
-    let Some(v) = v else { return Ok(default) };
-    let x = v.get_ref();
-    let good = x.len() == N_JOINTS
-        && x.iter()
-            .enumerate()
-            .all(|(j, x)| x.is_finite() && ok(j, *x));
-    if !good {
-        return Err(src.error_at(
-            v.span(),
-            field,
-            format!("{x:?} is not allowed: give [knee, ankle], {allowed}"),
-        ));
-    }
-    Ok([x[0], x[1]])
-}
-
-/// An optional real, checked by `can.rs`'s rule when given.
-fn real_or(
-    src: &Source<'_>,
-    v: &Option<Spanned<f64>>,
-    field: &str,
-    default: f64,
-    ok: impl Fn(f64) -> bool,
-    allowed: &str,
-) -> Result<f64, ConfigError> {
-    v.as_ref()
-        .map_or(Ok(default), |v| real(src, v, field, ok, allowed))
-}
-
-/// Validates `[can.checks]` (absent: the defaults).
+/// Validates `[can.checks]` (absent: the defaults); the CAN crate's rules check the numbers.
 pub(crate) fn validate_checks(
     src: &Source<'_>,
+    w: &mut Written,
     raw: Option<&RawReplyChecks>,
 ) -> Result<ReplyChecks, ConfigError> {
     let d = ReplyChecks::default();
@@ -97,59 +57,40 @@ pub(crate) fn validate_checks(
     Ok(ReplyChecks {
         max_velocity: pair(
             src,
+            w,
             &raw.max_velocity,
-            "can.checks.max_velocity",
+            ("max_velocity", limits::MAX_VELOCITY),
             d.max_velocity,
-            |_, x| x > 0.0,
-            "each > 0 rad/s",
         )?,
         max_acceleration: pair(
             src,
+            w,
             &raw.max_acceleration,
-            "can.checks.max_acceleration",
+            ("max_acceleration", limits::MAX_ACCELERATION),
             d.max_acceleration,
-            |_, x| x > 0.0,
-            "each > 0 rad/s²",
         )?,
-        range_margin: real_or(
-            src,
-            &raw.range_margin,
-            "can.checks.range_margin",
-            d.range_margin,
-            |x| x >= 0.0,
-            "give a margin >= 0 rad",
-        )?,
-        position_tolerance: real_or(
-            src,
+        range_margin: w.real(&raw.range_margin, "range_margin", d.range_margin),
+        position_tolerance: w.real(
             &raw.position_tolerance,
-            "can.checks.position_tolerance",
+            "position_tolerance",
             d.position_tolerance,
-            |x| x >= 0.0,
-            "give a tolerance >= 0 rad",
-        )?,
-        velocity_tolerance: real_or(
-            src,
+        ),
+        velocity_tolerance: w.real(
             &raw.velocity_tolerance,
-            "can.checks.velocity_tolerance",
+            "velocity_tolerance",
             d.velocity_tolerance,
-            |x| x >= 0.0,
-            "give a tolerance >= 0 rad/s",
-        )?,
-        reject_limit: opt_int(
+        ),
+        reject_limit: w.int(
             src,
             &raw.reject_limit,
-            "can.checks.reject_limit",
-            (1, MAX_REJECT_LIMIT),
-            i64::from(d.reject_limit),
-            "rejections",
-        )? as u32,
-        reject_window_cycles: opt_int(
+            ("reject_limit", limits::REJECT_LIMIT),
+            d.reject_limit,
+        )?,
+        reject_window_cycles: w.int(
             src,
             &raw.reject_window_cycles,
-            "can.checks.reject_window_cycles",
-            (1, 100_000),
-            i64::from(d.reject_window_cycles),
-            "cycles",
-        )? as u32,
+            ("reject_window_cycles", limits::REJECT_WINDOW_CYCLES),
+            d.reject_window_cycles,
+        )?,
     })
 }

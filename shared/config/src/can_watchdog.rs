@@ -19,9 +19,10 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use crate::ConfigError;
+use crate::can::limits;
 use crate::can::{DriveTimeoutReaction, DriveWatchdog};
-use crate::ranges::opt_int;
 use crate::source::Source;
+use crate::written::Written;
 
 /// `[can.watchdog]` as written.
 #[derive(Debug, Default, Deserialize)]
@@ -43,6 +44,7 @@ pub struct RawWatchdog {
 /// joints' node ids, which can-io's heartbeat id must not take.
 pub(crate) fn validate_watchdog(
     src: &Source<'_>,
+    w: &mut Written,
     raw: Option<&RawWatchdog>,
     drive_nodes: &[u8],
 ) -> Result<DriveWatchdog, ConfigError> {
@@ -59,38 +61,33 @@ pub(crate) fn validate_watchdog(
         }
         return Ok(d);
     };
-    let rpdo_timeout_ms = opt_int(
+    let rpdo_timeout_ms: u16 = w.int(
         src,
         &raw.rpdo_timeout_ms,
-        "can.watchdog.rpdo_timeout_ms",
-        (1, 1000),
-        i64::from(d.rpdo_timeout_ms),
-        "ms",
+        ("rpdo_timeout_ms", limits::RPDO_TIMEOUT_MS),
+        d.rpdo_timeout_ms,
     )?;
-    let heartbeat_ms = opt_int(
+    let heartbeat_ms: u16 = w.int(
         src,
         &raw.heartbeat_ms,
-        "can.watchdog.heartbeat_ms",
-        (1, 1000),
-        i64::from(d.heartbeat_ms),
-        "ms",
+        ("heartbeat_ms", limits::HEARTBEAT_MS),
+        d.heartbeat_ms,
     )?;
-    let heartbeat_timeout_ms = opt_int(
+    let heartbeat_timeout_ms: u16 = w.int(
         src,
         &raw.heartbeat_timeout_ms,
-        "can.watchdog.heartbeat_timeout_ms",
-        (2 * heartbeat_ms, 10_000),
-        i64::from(d.heartbeat_timeout_ms).max(2 * heartbeat_ms),
-        "ms (at least two of can-io's heartbeats, can.watchdog.heartbeat_ms)",
+        (
+            "heartbeat_timeout_ms",
+            limits::heartbeat_timeout_ms(heartbeat_ms),
+        ),
+        d.heartbeat_timeout_ms.max(heartbeat_ms.saturating_mul(2)),
     )?;
-    let host_node_id = opt_int(
+    let host_node_id: u8 = w.int(
         src,
         &raw.host_node_id,
-        "can.watchdog.host_node_id",
-        (1, 127),
-        i64::from(d.host_node_id),
-        "(a CANopen node id)",
-    )? as u8;
+        ("host_node_id", limits::CANOPEN_NODE_ID),
+        d.host_node_id,
+    )?;
     if drive_nodes.contains(&host_node_id) {
         let span = raw.host_node_id.as_ref().map(Spanned::span);
         let msg = format!(
@@ -117,9 +114,9 @@ pub(crate) fn validate_watchdog(
         },
     };
     Ok(DriveWatchdog {
-        rpdo_timeout_ms: rpdo_timeout_ms as u16,
-        heartbeat_ms: heartbeat_ms as u16,
-        heartbeat_timeout_ms: heartbeat_timeout_ms as u16,
+        rpdo_timeout_ms,
+        heartbeat_ms,
+        heartbeat_timeout_ms,
         host_node_id,
         on_timeout,
     })

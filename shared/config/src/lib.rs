@@ -17,6 +17,7 @@ pub mod bridge;
 pub mod can;
 mod can_checks;
 mod can_watchdog;
+mod can_written;
 pub mod controller;
 mod error;
 pub mod force;

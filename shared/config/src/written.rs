@@ -93,6 +93,25 @@ impl Written {
             .map_err(|_| src.error_at(s.span(), self.key(field), breach(&x.to_string(), &limit)))
     }
 
+    /// [`Self::required_int`], held to `limit` at once: for a number the loader compares
+    /// before the domain's check (a node id with the reply id and the other drive's).
+    pub(crate) fn required_int_within<T: TryFrom<i64>>(
+        &mut self,
+        src: &Source<'_>,
+        s: &Spanned<i64>,
+        (field, limit): (&'static str, Limit),
+    ) -> Result<T, ConfigError> {
+        let x = self.required_int(src, s, (field, limit))?;
+        if !limit.allows(*s.get_ref() as f64) {
+            return Err(src.error_at(
+                s.span(),
+                self.key(field),
+                breach(&s.get_ref().to_string(), &limit),
+            ));
+        }
+        Ok(x)
+    }
+
     /// `N` numbers: as written, or `default`; a list of another length is refused here.
     pub(crate) fn array<const N: usize>(
         &mut self,
@@ -136,6 +155,17 @@ impl Written {
 
     /// The error for a breach the domain's rules found.
     pub(crate) fn report(&self, src: &Source<'_>, e: LimitError) -> ConfigError {
+        self.report_lists_as(src, e, list_breach)
+    }
+
+    /// [`Self::report`], with a section's own message for a list (`text`, its length, the
+    /// limit of each element).
+    pub(crate) fn report_lists_as(
+        &self,
+        src: &Source<'_>,
+        e: LimitError,
+        list_message: impl Fn(&str, usize, &Limit) -> String,
+    ) -> ConfigError {
         let name = self.key(e.field);
         let Some(w) = self.entries.iter().find(|w| w.field == e.field) else {
             // A default breaching a rule (not expected): no line of its own.
@@ -145,7 +175,7 @@ impl Written {
             );
         };
         let message = match w.list {
-            Some(n) => list_breach(&w.text, n, &e.limit),
+            Some(n) => list_message(&w.text, n, &e.limit),
             None => breach(&w.text, &e.limit),
         };
         src.error_at(w.span.clone(), name, message)

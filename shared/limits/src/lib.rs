@@ -52,6 +52,11 @@ impl Limit {
         Self::above(0.0, f64::INFINITY, unit)
     }
 
+    /// Any finite number.
+    pub const fn finite(unit: &'static str) -> Self {
+        Self::closed(f64::NEG_INFINITY, f64::INFINITY, unit)
+    }
+
     /// Whether the limit is `lo..=hi` with both ends finite (the plain range).
     pub fn is_closed_range(&self) -> bool {
         !self.lo_open && self.hi.is_finite()
@@ -60,6 +65,9 @@ impl Limit {
     /// The bounds without the unit: `lo..=hi`, `> lo and ≤ hi`, `> lo` or `≥ lo`.
     pub fn bounds(&self) -> String {
         let (lo, hi) = (self.lo, self.hi);
+        if lo == f64::NEG_INFINITY {
+            return "finite".to_string();
+        }
         match (self.lo_open, hi.is_finite()) {
             (false, true) => format!("{lo}..={hi}"),
             (true, true) => format!("> {lo} and ≤ {hi}"),
@@ -150,6 +158,9 @@ mod tests {
         assert!(margin.allows(0.0) && !margin.allows(-1e-300));
         assert_eq!(margin.to_string(), "≥ 0 rad");
         assert!(!margin.is_closed_range() && Limit::closed(0.0, 1.0, "").is_closed_range());
+        let any = Limit::finite("rad");
+        assert!(any.allows(-1e300) && !any.allows(f64::NAN) && !any.allows(f64::NEG_INFINITY));
+        assert_eq!(any.to_string(), "finite rad");
     }
 
     #[test]

@@ -56,6 +56,14 @@ pub enum DriveSpecError {
         /// The codec's error.
         source: CodecError,
     },
+    /// A number of the section outside [`super::limits`].
+    #[error("can.{joint}.{error}")]
+    Limit {
+        /// Joint name.
+        joint: &'static str,
+        /// The breach.
+        error: stance_limits::LimitError,
+    },
     /// A CiA 402 drive without its encoder scaling.
     #[error(
         "can.{joint}.counts_per_rev is missing (position increments per drive shaft revolution)"
@@ -78,6 +86,8 @@ impl CanJoint {
 
     /// The drive of this section, named `joint` in errors.
     pub fn drive(&self, joint: &'static str) -> Result<JointDrive, DriveSpecError> {
+        self.check_limits()
+            .map_err(|error| DriveSpecError::Limit { joint, error })?;
         let spec = match self.protocol {
             DriveProtocol::Mit => {
                 let ranges = MitRanges::for_model_name(self.model.as_deref().unwrap_or(""))
@@ -167,10 +177,27 @@ mod tests {
             e.to_string()
                 .starts_with("can.knee.model: unknown AK motor model")
         );
+        // A CANopen node id past 127 breaks the rule of the file.
         let e = joint(DriveProtocol::Cia402, 200)
             .drive("ankle")
             .unwrap_err();
-        assert!(matches!(e, DriveSpecError::NodeId { joint: "ankle", .. }));
+        assert!(
+            matches!(e, DriveSpecError::Limit { joint: "ankle", error } if error.field == "node_id"),
+            "{e}"
+        );
+        assert_eq!(
+            e.to_string(),
+            "can.ankle.node_id = 200 is not allowed: 1..=127"
+        );
+        // More torque than the model gives through the gear ratio (65 N·m · 2).
+        let mut j = joint(DriveProtocol::Mit, 3);
+        j.torque_limit = 131.0;
+        assert!(matches!(
+            j.drive("knee").unwrap_err(),
+            DriveSpecError::Limit { joint: "knee", error } if error.field == "torque_limit"
+        ));
+        j.torque_limit = 130.0;
+        assert!(j.drive("knee").is_ok());
         let mut j = joint(DriveProtocol::Cia402, 5);
         j.counts_per_rev = None;
         assert_eq!(

@@ -1,7 +1,8 @@
 //! The validated `[can]` section: the hardware set of `can-io` (back end, bus, one drive per
 //! joint, safe mode, the reply checks, the drives' own watchdog, DBC sensors and the frame
-//! log). These are the types the CAN side works with; `stance-config` reads them from TOML,
-//! checks every field once with its file, line and allowed values, and builds them.
+//! log). These are the types the CAN side works with, and [`limits`] their rules;
+//! `stance-config` reads them from TOML, checks them by those rules with the file, line and
+//! allowed values, and builds them.
 
 use std::path::PathBuf;
 
@@ -9,6 +10,7 @@ use stance_msgs::N_JOINTS;
 
 mod checks;
 mod drive;
+pub mod limits;
 mod sensors;
 mod watchdog;
 
