@@ -56,9 +56,9 @@ pub use crate::can_checks::RawReplyChecks;
 use crate::can_checks::validate_checks;
 pub use crate::can_watchdog::RawWatchdog;
 use crate::can_watchdog::validate_watchdog;
+use crate::can_written::{CanWritten, pair};
 use crate::run::one_of;
 use crate::source::Source;
-use crate::can_written::{CanWritten, pair};
 use crate::written::Written;
 
 /// `[can]` as written.

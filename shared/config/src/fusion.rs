@@ -50,8 +50,6 @@
 //! swing_velocity_tau = 0.1
 //! ```
 
-use core::ops::Range;
-
 use serde::Deserialize;
 use stance_estimate::{
     BaseConfig, DomainConfig, FusionConfig, InsoleConfig, JointConfig, PitchConfig,
@@ -62,6 +60,7 @@ use toml::Spanned;
 
 use crate::ConfigError;
 use crate::source::Source;
+use crate::written::Written;
 
 type Real = Option<Spanned<f64>>;
 
@@ -249,28 +248,6 @@ fn placeholder_phase() -> PhaseVariable {
     }
 }
 
-/// Spans of the written fields, keyed by the estimate crate's field names.
-struct Written(Vec<(&'static str, Range<usize>)>);
-
-impl Written {
-    fn real(&mut self, v: &Real, field: &'static str, default: f64) -> f64 {
-        match v {
-            Some(s) => {
-                self.0.push((field, s.span()));
-                *s.get_ref()
-            }
-            None => default,
-        }
-    }
-
-    fn span_of(&self, field: &str) -> Option<Range<usize>> {
-        self.0
-            .iter()
-            .find(|(f, _)| *f == field)
-            .map(|(_, s)| s.clone())
-    }
-}
-
 /// A `[min, max]` field (`field` in the file, `key` in the estimate crate's complaints).
 fn pair(
     src: &Source<'_>,
@@ -282,7 +259,7 @@ fn pair(
     let Some(v) = v else { return Ok(default) };
     match v.get_ref().as_slice() {
         [lo, hi] => {
-            w.0.push((key, v.span()));
+            w.push(key, v.span(), format!("{:?}", v.get_ref()), Some(2));
             Ok((*lo, *hi))
         }
         other => Err(src.error_at(
@@ -299,7 +276,8 @@ pub(crate) fn validate_fusion(
 ) -> Result<FusionSettings, ConfigError> {
     let d = FusionSettings::default();
     let Some(raw) = raw else { return Ok(d) };
-    let mut w = Written(Vec::new());
+    // Keyed by the estimate crate's field names (its complaints name them).
+    let mut w = Written::new("fusion");
     let j = &raw.joints;
     let joints = JointConfig {
         velocity_cutoff_hz: w.real(
@@ -391,7 +369,12 @@ pub(crate) fn validate_fusion(
     let cell_x = match &i.cell_x {
         Some(v) => match <[f64; INSOLE_CELLS]>::try_from(v.get_ref().as_slice()) {
             Ok(a) => {
-                w.0.push(("insole.cell_x", v.span()));
+                w.push(
+                    "insole.cell_x",
+                    v.span(),
+                    format!("{:?}", v.get_ref()),
+                    Some(INSOLE_CELLS),
+                );
                 a
             }
             Err(_) => {
@@ -455,8 +438,8 @@ pub(crate) fn validate_fusion(
     let written = if field == "max_dt" { "max_dt_s" } else { field };
     let name = format!("fusion.{written}");
     let message = format!("{value} is not allowed: {allowed}");
-    Err(match w.span_of(field) {
-        Some(span) => src.error_at(span, name, message),
+    Err(match w.written(field) {
+        Some((span, _)) => src.error_at(span, name, message),
         // A default clashing with a written neighbour (e.g. stance_on left at its default
         // below a written swing_off): no line of its own.
         None => src.error(name, format!("{message} (default value)")),
