@@ -167,13 +167,15 @@ pub struct EverySignal {
 impl SensorCodec<u16> {
     /// Parses `dbc_text` once and binds every signal this codec can decode, field = index,
     /// so that a log shows all a sensor sends (`stance can decode`), not only the signals
-    /// mapped into `sensors/raw`. A signal it cannot decode is skipped and named, not fatal.
+    /// mapped into `sensors/raw`. A signal it cannot decode, or one past the
+    /// [`MAX_SIGNALS_PER_MESSAGE`] of its message, is skipped and named, not fatal.
     pub fn every_signal(dbc_text: &str) -> Result<EverySignal, DbcSetupError> {
         let dbc = Dbc::try_from(dbc_text).map_err(|e| DbcSetupError::Parse(e.to_string()))?;
         let mut bindings = Vec::new();
         let mut signals = Vec::new();
         let mut skipped = Vec::new();
         for m in &dbc.messages {
+            let mut bound_here = 0;
             for s in &m.signals {
                 let b = Binding::by_name(&m.name, &s.name, signals.len() as u16);
                 let plain = s.multiplexer_indicator == MultiplexIndicator::Plain;
@@ -181,6 +183,17 @@ impl SensorCodec<u16> {
                     skipped.push(format!("{}.{}", m.name, s.name));
                     continue;
                 }
+                // A message of more signals than one decode holds (a 64-byte FD frame of
+                // 1-bit flags): its first ones are shown, the rest named, the file still
+                // decodes.
+                if bound_here == MAX_SIGNALS_PER_MESSAGE {
+                    skipped.push(format!(
+                        "{}.{} (past the {MAX_SIGNALS_PER_MESSAGE} signals one message decodes)",
+                        m.name, s.name
+                    ));
+                    continue;
+                }
+                bound_here += 1;
                 signals.push(DbcSignal {
                     message: m.name.clone(),
                     name: s.name.clone(),

@@ -3,7 +3,7 @@
 //! extractor written from the DBC definition of both byte orders.
 
 use proptest::prelude::*;
-use stance_can::dbc::{Binding, DbcSetupError, MessageRef, SensorCodec};
+use stance_can::dbc::{Binding, DbcSetupError, MAX_SIGNALS_PER_MESSAGE, MessageRef, SensorCodec};
 use stance_can::{CanFrame, CodecError};
 
 const SENSORS: &str = include_str!("../../../../config/can/sensors.dbc");
@@ -493,4 +493,35 @@ fn every_signal_binds_the_plain_signals_and_names_the_rest() {
     assert!(shipped.signals.len() >= 5, "{}", shipped.signals.len());
     let bad = SensorCodec::every_signal("not a dbc").unwrap_err();
     assert!(matches!(bad, DbcSetupError::Parse(_)), "{bad}");
+}
+
+/// A message of 40 one-bit flags (more than one decode holds) beside a plain one: the other
+/// message and the first 32 flags decode, the last 8 are named; before, the whole file
+/// failed to decode.
+#[test]
+fn every_signal_names_the_signals_past_a_messages_capacity() {
+    let mut t = String::from("VERSION \"\"\n\nNS_ :\n\nBS_:\n\nBU_: N\n\nBO_ 1 Flags: 8 N\n");
+    for i in 0..40 {
+        t.push_str(&format!(" SG_ F{i} : {i}|1@1+ (1,0) [0|1] \"\" N\n"));
+    }
+    t.push_str("\nBO_ 2 Force: 8 N\n SG_ Fz : 0|16@1- (0.1,0) [0|0] \"N\" N\n");
+    let e = SensorCodec::every_signal(&t).unwrap();
+    let flags = e.signals.iter().filter(|s| s.message == "Flags").count();
+    assert_eq!(flags, MAX_SIGNALS_PER_MESSAGE);
+    assert!(
+        e.signals
+            .iter()
+            .any(|s| s.message == "Force" && s.name == "Fz")
+    );
+    assert_eq!(e.skipped.len(), 40 - MAX_SIGNALS_PER_MESSAGE);
+    assert!(
+        e.skipped[0].starts_with("Flags.F32 (past the 32 signals"),
+        "{:?}",
+        e.skipped
+    );
+    // Flag 31 is set: decoded under its index.
+    let f = CanFrame::new_standard(1, &[0, 0, 0, 0x80, 0, 0, 0, 0]).unwrap();
+    let d = e.codec.decode(&f).unwrap();
+    let i31 = e.signals.iter().position(|s| s.name == "F31").unwrap() as u16;
+    assert_eq!(d.get(i31).map(|v| v.value), Some(1.0));
 }
