@@ -168,15 +168,40 @@ impl SensorCodec<u16> {
     /// Parses `dbc_text` once and binds every signal this codec can decode, field = index,
     /// so that a log shows all a sensor sends (`stance can decode`), not only the signals
     /// mapped into `sensors/raw`. A signal it cannot decode, or one past the
-    /// [`MAX_SIGNALS_PER_MESSAGE`] of its message, is skipped and named, not fatal.
+    /// [`MAX_SIGNALS_PER_MESSAGE`] of its message, or of a second message of an earlier
+    /// one's name or id, or a second signal of one name in a message, is skipped and named,
+    /// not fatal.
     pub fn every_signal(dbc_text: &str) -> Result<EverySignal, DbcSetupError> {
         let dbc = Dbc::try_from(dbc_text).map_err(|e| DbcSetupError::Parse(e.to_string()))?;
         let mut bindings = Vec::new();
         let mut signals = Vec::new();
         let mut skipped = Vec::new();
+        let mut earlier: Vec<(&str, (u32, bool))> = Vec::new();
         for m in &dbc.messages {
+            // A message whose name or id an earlier one has: bindings by name would resolve to
+            // the earlier one, and one id cannot decode as two messages. Named, not fatal.
+            let id = id_parts(m.id);
+            if let Some((other, _)) = earlier.iter().find(|(n, i)| *n == m.name || *i == id) {
+                let why = format!("(its name or id {:#x} is also `{other}`'s)", id.0);
+                skipped.extend(
+                    m.signals
+                        .iter()
+                        .map(|s| format!("{}.{} {why}", m.name, s.name)),
+                );
+                continue;
+            }
+            earlier.push((&m.name, id));
             let mut bound_here = 0;
+            let mut names: Vec<&str> = Vec::new();
             for s in &m.signals {
+                if names.contains(&s.name.as_str()) {
+                    skipped.push(format!(
+                        "{}.{} (a second signal of this name in its message)",
+                        m.name, s.name
+                    ));
+                    continue;
+                }
+                names.push(&s.name);
                 let b = Binding::by_name(&m.name, &s.name, signals.len() as u16);
                 let plain = s.multiplexer_indicator == MultiplexIndicator::Plain;
                 if !plain || Self::from_dbc(&dbc, std::slice::from_ref(&b)).is_err() {

@@ -525,3 +525,42 @@ fn every_signal_names_the_signals_past_a_messages_capacity() {
     let i31 = e.signals.iter().position(|s| s.name == "F31").unwrap() as u16;
     assert_eq!(d.get(i31).map(|v| v.value), Some(1.0));
 }
+
+/// A second message on an id already taken, and a signal name given twice in one message:
+/// both named as not decoded, the rest of the file decodes (before, the whole file failed).
+#[test]
+fn every_signal_names_a_reused_id_and_a_repeated_signal_name() {
+    let t = "VERSION \"\"\n\nNS_ :\n\nBS_:\n\nBU_: N\n\n\
+BO_ 1 A: 8 N\n SG_ X : 0|8@1+ (1,0) [0|0] \"\" N\n SG_ X : 8|8@1+ (1,0) [0|0] \"\" N\n\n\
+BO_ 1 B: 8 N\n SG_ Y : 0|8@1+ (1,0) [0|0] \"\" N\n\n\
+BO_ 2 C: 8 N\n SG_ Z : 0|8@1+ (2,0) [0|0] \"\" N\n";
+    let e = SensorCodec::every_signal(t).unwrap();
+    let names: Vec<(&str, &str)> = e
+        .signals
+        .iter()
+        .map(|s| (s.message.as_str(), s.name.as_str()))
+        .collect();
+    assert_eq!(names, [("A", "X"), ("C", "Z")]);
+    assert_eq!(e.skipped.len(), 2, "{:?}", e.skipped);
+    assert!(
+        e.skipped[0].starts_with("A.X (a second signal"),
+        "{:?}",
+        e.skipped
+    );
+    assert!(
+        e.skipped[1].starts_with("B.Y (its name or id 0x1 is also `A`'s)"),
+        "{:?}",
+        e.skipped
+    );
+    // Id 1 decodes as A (X from byte 0), id 2 as C.
+    let a = e
+        .codec
+        .decode(&CanFrame::new_standard(1, &[7, 9, 0, 0, 0, 0, 0, 0]).unwrap())
+        .unwrap();
+    assert_eq!(a.get(0).map(|v| v.value), Some(7.0));
+    let c = e
+        .codec
+        .decode(&CanFrame::new_standard(2, &[4, 0, 0, 0, 0, 0, 0, 0]).unwrap())
+        .unwrap();
+    assert_eq!(c.get(1).map(|v| v.value), Some(8.0));
+}
