@@ -56,7 +56,7 @@ pub use crate::can_checks::RawReplyChecks;
 use crate::can_checks::validate_checks;
 pub use crate::can_watchdog::RawWatchdog;
 use crate::can_watchdog::validate_watchdog;
-use crate::can_written::{CanWritten, pair};
+use crate::can_written::{CanWritten, pair, pair_breach, safe_torque_breach};
 use crate::run::one_of;
 use crate::source::Source;
 use crate::written::Written;
@@ -228,7 +228,8 @@ pub(crate) fn validate_can(
             src,
             w,
             &raw.safe_damping,
-            ("safe_damping", limits::SAFE_DAMPING),
+            "safe_damping",
+            |t| pair_breach(t, &limits::SAFE_DAMPING),
             [0.0; N_JOINTS],
         )?),
         (true, None) => {
@@ -267,7 +268,8 @@ pub(crate) fn validate_can(
         src,
         &mut written.can,
         &raw.safe_torque_max,
-        ("safe_torque_max", limits::safe_torque_max(torque[0])),
+        "safe_torque_max",
+        |t| safe_torque_breach(t, torque),
         torque.map(|l| l.min(DEFAULT_SAFE_TORQUE_MAX)),
     )?;
     let checks = validate_checks(src, &mut written.checks, raw.checks.as_ref())?;

@@ -22,7 +22,7 @@ use toml::Spanned;
 
 use crate::ConfigError;
 use crate::can::{ReplyChecks, limits};
-use crate::can_written::pair;
+use crate::can_written::{pair, pair_breach};
 use crate::source::Source;
 use crate::written::Written;
 
@@ -59,14 +59,16 @@ pub(crate) fn validate_checks(
             src,
             w,
             &raw.max_velocity,
-            ("max_velocity", limits::MAX_VELOCITY),
+            "max_velocity",
+            |t| pair_breach(t, &limits::MAX_VELOCITY),
             d.max_velocity,
         )?,
         max_acceleration: pair(
             src,
             w,
             &raw.max_acceleration,
-            ("max_acceleration", limits::MAX_ACCELERATION),
+            "max_acceleration",
+            |t| pair_breach(t, &limits::MAX_ACCELERATION),
             d.max_acceleration,
         )?,
         range_margin: w.real(&raw.range_margin, "range_margin", d.range_margin),

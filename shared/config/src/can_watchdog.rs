@@ -67,7 +67,8 @@ pub(crate) fn validate_watchdog(
         ("rpdo_timeout_ms", limits::RPDO_TIMEOUT_MS),
         d.rpdo_timeout_ms,
     )?;
-    let heartbeat_ms: u16 = w.int(
+    // Checked at once: the time-out's limit follows from it.
+    let heartbeat_ms: u16 = w.int_within(
         src,
         &raw.heartbeat_ms,
         ("heartbeat_ms", limits::HEARTBEAT_MS),
@@ -85,7 +86,7 @@ pub(crate) fn validate_watchdog(
     let host_node_id: u8 = w.int(
         src,
         &raw.host_node_id,
-        ("host_node_id", limits::CANOPEN_NODE_ID),
+        ("host_node_id", limits::HOST_NODE_ID),
         d.host_node_id,
     )?;
     if drive_nodes.contains(&host_node_id) {

@@ -45,10 +45,7 @@ impl CanWritten {
         let torque = cfg.joints.each_ref().map(|j| j.torque_limit);
         w.report_lists_as(src, e.error, |text, _, limit| {
             if e.error.field == "safe_torque_max" {
-                format!(
-                    "{text} is not allowed: give [knee, ankle], each >= 0 N·m and at most the joint's torque_limit ({} / {} N·m)",
-                    torque[0], torque[1]
-                )
+                safe_torque_breach(text, torque)
             } else {
                 pair_breach(text, limit)
             }
@@ -61,18 +58,29 @@ pub(crate) fn pair_breach(text: &str, limit: &Limit) -> String {
     format!("{text} is not allowed: give [knee, ankle], each {limit}")
 }
 
-/// `[knee, ankle]` as written (`limit` for the message of a wrong length), or `default`.
+/// `safe_torque_max` (written as `text`) of the wrong length or past a joint's torque limit
+/// (`torque`, knee and ankle).
+pub(crate) fn safe_torque_breach(text: &str, torque: [f64; N_JOINTS]) -> String {
+    format!(
+        "{text} is not allowed: give [knee, ankle], each ≥ 0 N·m and at most the joint's torque_limit ({} / {} N·m)",
+        torque[0], torque[1]
+    )
+}
+
+/// `[knee, ankle]` as written, or `default`; a list of another length is refused with
+/// `message` (of the text as written).
 pub(crate) fn pair(
     src: &Source<'_>,
     w: &mut Written,
     v: &Option<Spanned<Vec<f64>>>,
-    (field, limit): (&'static str, Limit),
+    field: &'static str,
+    message: impl Fn(&str) -> String,
     default: [f64; N_JOINTS],
 ) -> Result<[f64; N_JOINTS], ConfigError> {
     let Some(v) = v else { return Ok(default) };
     let text = format!("{:?}", v.get_ref());
     let [knee, ankle] = v.get_ref().as_slice() else {
-        return Err(src.error_at(v.span(), w.key(field), pair_breach(&text, &limit)));
+        return Err(src.error_at(v.span(), w.key(field), message(&text)));
     };
     w.push(field, v.span(), text, Some(N_JOINTS));
     Ok([*knee, *ankle])

@@ -2,7 +2,9 @@
 //! of the domain's rules (`stance_limits::Limit`, stated and checked in the domain crate, which
 //! refuses a value built in code by the same rules) is reported at the field's line with the
 //! value as written. Each section or table keeps one [`Written`], named by its prefix in the
-//! file (`controller`, `sim.human`, `can.knee`, …).
+//! file (`controller`, `sim.human`, `can.knee`, …). A section's numbers are checked after its
+//! shape (types, lengths, choices), so of a file with several errors the shape's is reported
+//! first, wherever it stands.
 
 use core::ops::Range;
 
@@ -93,8 +95,23 @@ impl Written {
             .map_err(|_| src.error_at(s.span(), self.key(field), breach(&x.to_string(), &limit)))
     }
 
+    /// [`Self::int`], held to `limit` at once (see [`Self::required_int_within`]).
+    pub(crate) fn int_within<T: TryFrom<i64>>(
+        &mut self,
+        src: &Source<'_>,
+        v: &Option<Spanned<i64>>,
+        (field, limit): (&'static str, Limit),
+        default: T,
+    ) -> Result<T, ConfigError> {
+        match v {
+            Some(s) => self.required_int_within(src, s, (field, limit)),
+            None => Ok(default),
+        }
+    }
+
     /// [`Self::required_int`], held to `limit` at once: for a number the loader compares
-    /// before the domain's check (a node id with the reply id and the other drive's).
+    /// before the domain's check (a node id with the reply id and the other drive's), or that
+    /// another field's limit follows from (the heartbeat, for its time-out).
     pub(crate) fn required_int_within<T: TryFrom<i64>>(
         &mut self,
         src: &Source<'_>,

@@ -29,10 +29,12 @@ pub const SAFE_DAMPING: Limit = Limit::at_least(0.0, "N·m·s/rad");
 pub const LOG_QUEUE: Limit = Limit::closed(16.0, (1u32 << 20) as f64, "frames");
 /// `[can.<joint>] node_id` of an MIT drive (its motor id).
 pub const MIT_NODE_ID: Limit = Limit::closed(1.0, 255.0, "");
-/// `[can.<joint>] node_id` of a CiA 402 drive, and `[can.watchdog] host_node_id`.
+/// `[can.<joint>] node_id` of a CiA 402 drive.
 pub const CANOPEN_NODE_ID: Limit = Limit::closed(1.0, 127.0, "");
+/// `[can.watchdog] host_node_id`: can-io's own node id for its heartbeat.
+pub const HOST_NODE_ID: Limit = Limit::closed(1.0, 127.0, "(a CANopen node id)");
 /// `[can.<joint>] gear_ratio` (drive shaft : joint).
-pub const GEAR_RATIO: Limit = Limit::positive("");
+pub const GEAR_RATIO: Limit = Limit::positive("(the gear ratio, drive shaft : joint)");
 /// `[can.<joint>] zero_offset`: within a turn either way.
 pub const ZERO_OFFSET: Limit = Limit::closed(
     -core::f64::consts::TAU,
@@ -212,11 +214,7 @@ impl DriveWatchdog {
             heartbeat_timeout_ms(self.heartbeat_ms),
             f64::from(self.heartbeat_timeout_ms),
         )?;
-        check(
-            "host_node_id",
-            CANOPEN_NODE_ID,
-            f64::from(self.host_node_id),
-        )
+        check("host_node_id", HOST_NODE_ID, f64::from(self.host_node_id))
     }
 }
 

@@ -45,9 +45,9 @@ pub const HUMAN_HIP_HEIGHT: Limit = Limit::closed(0.5, 1.2, "m");
 /// `[sim.human] vertical_excursion_m`.
 pub const HUMAN_VERTICAL_EXCURSION: Limit = Limit::closed(0.0, 0.15, "m");
 /// `[sim.human] stiffness`: x, z (N/m), pitch (N·m/rad).
-pub const HUMAN_STIFFNESS: Limit = Limit::closed(0.0, 1.0e6, "[x, z, pitch]");
+pub const HUMAN_STIFFNESS: Limit = Limit::closed(0.0, 1.0e6, "x, z, pitch");
 /// `[sim.human] damping`: x, z (N·s/m), pitch (N·m·s/rad).
-pub const HUMAN_DAMPING: Limit = Limit::closed(0.0, 1.0e5, "[x, z, pitch]");
+pub const HUMAN_DAMPING: Limit = Limit::closed(0.0, 1.0e5, "x, z, pitch");
 /// `[sim.human] body_mass_kg`.
 pub const HUMAN_BODY_MASS: Limit = Limit::closed(20.0, 200.0, "kg");
 /// `[sim.human] weight_share`.
