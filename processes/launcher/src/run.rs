@@ -284,7 +284,10 @@ impl Launcher {
             let deadline = Instant::now() + timeout;
             loop {
                 self.drain_health();
-                if self.processes[i].is_running() {
+                // Latched: in lockstep the last process started (the cycle owner) can run its
+                // whole run and report `stopping` before a launcher starved by the real-time
+                // set looks again; it did start, and `supervise` takes its exit.
+                if self.processes[i].has_reported_running() {
                     break;
                 }
                 if self.term.is_raised() {

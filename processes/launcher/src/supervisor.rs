@@ -18,6 +18,9 @@ pub struct Managed {
     pub started: Option<Instant>,
     /// The last health sample of the live child.
     pub health: Option<Health>,
+    /// The live child has reported a working state at least once (latched: a lockstep
+    /// owner can run its whole run and report `stopping` before a starved launcher looks).
+    pub reported_running: bool,
     /// The last health sample of the incarnation that ended last.
     pub last_ended_health: Option<Health>,
     /// When that sample arrived.
@@ -71,6 +74,7 @@ impl Managed {
             pid: None,
             started: None,
             health: None,
+            reported_running: false,
             last_ended_health: None,
             last_beat: None,
             beat_lost: false,
@@ -88,18 +92,15 @@ impl Managed {
         self.pid = Some(pid);
         self.started = Some(Instant::now());
         self.health = None;
+        self.reported_running = false;
         self.last_beat = None;
         self.beat_lost = false;
     }
 
-    /// The live child reported `running`.
-    pub fn is_running(&self) -> bool {
-        self.health.and_then(|h| h.state()).is_some_and(|s| {
-            matches!(
-                s,
-                ProcessState::Running | ProcessState::Degraded | ProcessState::Safe
-            )
-        })
+    /// The live child has reported `running` (or `degraded`, `safe`): it finished its
+    /// start-up, whatever it reported since.
+    pub fn has_reported_running(&self) -> bool {
+        self.reported_running
     }
 
     /// Takes a health sample if it is the live child's.
@@ -108,6 +109,12 @@ impl Managed {
             return false;
         }
         self.health = Some(*h);
+        self.reported_running |= h.state().is_some_and(|s| {
+            matches!(
+                s,
+                ProcessState::Running | ProcessState::Degraded | ProcessState::Safe
+            )
+        });
         self.last_beat = Some(now);
         if self.beat_lost {
             self.beat_lost = false;
@@ -135,5 +142,49 @@ impl Managed {
         self.pid = None;
         self.started = None;
         self.health = None;
+        self.reported_running = false;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cfg() -> ProcessConfig {
+        let text = "[run]\nname = \"t\"\n[loop]\nperiod_us = 1000\n[[process]]\nname = \"plant\"\nrole = \"bench-cycle\"\nbinary = \"/bin/sh\"\n";
+        let bins = stance_config::BinarySearch { dirs: vec![] };
+        stance_config::load_str(std::path::Path::new("t.toml"), text, &bins)
+            .expect("a one-process file")
+            .processes
+            .remove(0)
+    }
+
+    fn beat(pid: u32, state: ProcessState) -> Health {
+        Health {
+            pid,
+            state: state as u32,
+            ..Health::default()
+        }
+    }
+
+    /// A lockstep owner that ran its whole run while the launcher was starved: its queued
+    /// samples end in `stopping`, and it has still finished its start-up (before, the
+    /// launcher looked at the last sample only and called that a start-up failure).
+    #[test]
+    fn a_child_that_reported_running_once_has_started_whatever_it_reports_since() {
+        let mut m = Managed::new(cfg());
+        m.started(42);
+        let now = Instant::now();
+        assert!(m.offer(&beat(42, ProcessState::Starting), now));
+        assert!(!m.has_reported_running());
+        assert!(m.offer(&beat(42, ProcessState::Running), now));
+        assert!(m.offer(&beat(42, ProcessState::Stopping), now));
+        assert!(m.has_reported_running());
+        // Another pid's sample is not this child's; a restart starts over.
+        assert!(!m.offer(&beat(7, ProcessState::Running), now));
+        m.started(43);
+        assert!(!m.has_reported_running());
+        assert!(m.offer(&beat(43, ProcessState::Safe), now));
+        assert!(m.has_reported_running());
     }
 }
