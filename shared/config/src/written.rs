@@ -103,10 +103,10 @@ impl Written {
         (field, limit): (&'static str, Limit),
         default: T,
     ) -> Result<T, ConfigError> {
-        match v {
-            Some(s) => self.required_int_within(src, s, (field, limit)),
-            None => Ok(default),
-        }
+        let x = self.int(src, v, (field, limit), default)?;
+        v.as_ref()
+            .map_or(Ok(()), |s| self.refuse_outside(src, s, (field, limit)))?;
+        Ok(x)
     }
 
     /// [`Self::required_int`], held to `limit` at once: for a number the loader compares
@@ -119,14 +119,26 @@ impl Written {
         (field, limit): (&'static str, Limit),
     ) -> Result<T, ConfigError> {
         let x = self.required_int(src, s, (field, limit))?;
-        if !limit.allows(*s.get_ref() as f64) {
-            return Err(src.error_at(
+        self.refuse_outside(src, s, (field, limit))?;
+        Ok(x)
+    }
+
+    /// The breach of `limit` by a written integer, at its line.
+    fn refuse_outside(
+        &self,
+        src: &Source<'_>,
+        s: &Spanned<i64>,
+        (field, limit): (&'static str, Limit),
+    ) -> Result<(), ConfigError> {
+        if limit.allows(*s.get_ref() as f64) {
+            Ok(())
+        } else {
+            Err(src.error_at(
                 s.span(),
                 self.key(field),
                 breach(&s.get_ref().to_string(), &limit),
-            ));
+            ))
         }
-        Ok(x)
     }
 
     /// `N` numbers: as written, or `default`; a list of another length is refused here.
