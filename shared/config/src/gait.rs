@@ -26,12 +26,13 @@
 use std::path::PathBuf;
 
 use serde::Deserialize;
-use stance_gait::BuildOptions;
+use stance_gait::{BuildOptions, normative};
 use stance_msgs::Role;
 use toml::Spanned;
 
 use crate::model::{first_with, relative_path};
 use crate::source::Source;
+use crate::written::Written;
 use crate::{ConfigError, ProcessConfig, SimConfig};
 
 /// `[gait]` as written.
@@ -133,48 +134,28 @@ fn validate_raw(src: &Source<'_>, r: &RawGait) -> Result<GaitConfig, ConfigError
             let d = BuildOptions::default();
             // Types here; the ranges are the gait crate's (`BuildOptions::check`, which the
             // fit applies to options built in code too), reported at the written field.
-            let mut written: Vec<(&'static str, std::ops::Range<usize>, String)> = Vec::new();
-            let mut int = |v: &Option<Spanned<i64>>, field: &'static str| -> Option<usize> {
-                v.as_ref().map(|v| {
-                    written.push((field, v.span(), v.get_ref().to_string()));
-                    // A negative degree becomes usize::MAX, which the rule refuses; the
-                    // message shows the value as written.
-                    usize::try_from(*v.get_ref()).unwrap_or(usize::MAX)
-                })
-            };
-            let degree = int(&r.degree, "degree");
-            let swing_degree = int(&r.swing_degree, "swing_degree");
-            let mut real = |v: &Option<Spanned<f64>>, field: &'static str| -> Option<f64> {
-                v.as_ref().map(|v| {
-                    written.push((field, v.span(), v.get_ref().to_string()));
-                    *v.get_ref()
-                })
-            };
+            let mut w = Written::new("gait");
             let options = BuildOptions {
-                degree: degree.unwrap_or(d.degree),
-                swing_degree: swing_degree.or(d.swing_degree),
+                degree: w.int(src, &r.degree, ("degree", normative::DEGREE), d.degree)?,
+                swing_degree: r
+                    .swing_degree
+                    .as_ref()
+                    .map(|v| w.required_int(src, v, ("swing_degree", normative::DEGREE)))
+                    .transpose()?
+                    .or(d.swing_degree),
                 terminal_clock: r
                     .terminal_clock
                     .as_ref()
                     .map_or(d.terminal_clock, |v| *v.get_ref()),
-                toe_off_percent: real(&r.toe_off_percent, "toe_off_percent")
-                    .unwrap_or(d.toe_off_percent),
-                thigh_length: real(&r.thigh_length, "thigh_length").unwrap_or(d.thigh_length),
-                shank_length: real(&r.shank_length, "shank_length").unwrap_or(d.shank_length),
-                thigh_offset: real(&r.thigh_offset_deg, "thigh_offset_deg").map(f64::to_radians),
+                toe_off_percent: w.real(&r.toe_off_percent, "toe_off_percent", d.toe_off_percent),
+                thigh_length: w.real(&r.thigh_length, "thigh_length", d.thigh_length),
+                shank_length: w.real(&r.shank_length, "shank_length", d.shank_length),
+                thigh_offset: r
+                    .thigh_offset_deg
+                    .as_ref()
+                    .map(|v| w.required_real(v, "thigh_offset_deg").to_radians()),
             };
-            if let Err(e) = options.check() {
-                let field = format!("gait.{}", e.field);
-                let allowed = e.allowed();
-                return Err(match written.iter().find(|(f, _, _)| *f == e.field) {
-                    Some((_, span, text)) => src.error_at(
-                        span.clone(),
-                        field,
-                        format!("{text} is out of range: {allowed}"),
-                    ),
-                    None => src.error(field, format!("{} is out of range: {allowed} (default value)", e.value)),
-                });
-            }
+            options.check().map_err(|e| w.report(src, e))?;
             Ok(GaitConfig {
                 source: GaitSource::StrideTable { path, options },
             })

@@ -40,8 +40,8 @@ pub mod terminal;
 pub use bezier::{Bezier, BezierPoint, MAX_DEGREE, NonFiniteParameter};
 pub use fit::{Endpoint, Fit, fit_bezier};
 pub use normative::{
-    BuildOptions, DEGREES, FOOT_FLAT_PERCENT, FitOptionError, FitReport, OutputFit,
-    build_from_gait_csv, foot_flat_offset,
+    BuildOptions, FOOT_FLAT_PERCENT, FitOptionError, FitReport, OutputFit, build_from_gait_csv,
+    foot_flat_offset,
 };
 pub use phase::{Phase, PhaseError, PhaseKind, PhaseVariable, Saturation, pitch_over_ground};
 pub use reference::{DesiredOutput, Domain, DomainReference, EvalError, GaitReference, Joint};

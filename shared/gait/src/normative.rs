@@ -33,6 +33,7 @@ use crate::fit::{Endpoint, FitError, fit_bezier, fit_errors};
 use crate::phase::{PhaseKind, PhaseSetupError, PhaseVariable};
 use crate::reference::{Domain, DomainReference, GaitReference, Joint, Output, ReferenceError};
 use crate::terminal::TerminalClock;
+use stance_limits::{Limit, check};
 use thiserror::Error;
 
 /// How to build references from gait data.
@@ -62,98 +63,40 @@ pub struct BuildOptions {
     pub terminal_clock: bool,
 }
 
-/// A fit option outside what [`BuildOptions::check`] allows. Field names and units are those
+/// A fit option outside what [`BuildOptions::check`] allows: field names and units are those
 /// of a run file's `[gait]` section (`thigh_offset_deg` in degrees), so that the config loader
 /// reports the breach at the field's line.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FitOptionError {
-    /// The option, as `[gait]` names it.
-    pub field: &'static str,
-    /// The value refused, in the file's unit.
-    pub value: f64,
-    /// Lowest value allowed.
-    pub lo: f64,
-    /// Highest value allowed.
-    pub hi: f64,
-    /// The unit (may be empty).
-    pub unit: &'static str,
-}
+pub use stance_limits::LimitError as FitOptionError;
 
-impl FitOptionError {
-    /// What is allowed, as the messages say it: `allowed lo..=hi unit`.
-    pub fn allowed(&self) -> String {
-        let (lo, hi) = (self.lo, self.hi);
-        if self.unit.is_empty() {
-            format!("allowed {lo}..={hi}")
-        } else {
-            format!("allowed {lo}..={hi} {}", self.unit)
-        }
-    }
-}
-
-impl core::fmt::Display for FitOptionError {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        let (field, value) = (self.field, self.value);
-        write!(
-            f,
-            "gait.{field} = {value} is out of range: {}",
-            self.allowed()
-        )
-    }
-}
-
-impl std::error::Error for FitOptionError {}
-
-/// The Bézier degrees a fit may have.
-pub const DEGREES: (usize, usize) = (3, crate::bezier::MAX_DEGREE);
-
-fn within(
-    field: &'static str,
-    value: f64,
-    (lo, hi): (f64, f64),
-    unit: &'static str,
-) -> Result<(), FitOptionError> {
-    if value.is_finite() && value >= lo && value <= hi {
-        Ok(())
-    } else {
-        Err(FitOptionError {
-            field,
-            value,
-            lo,
-            hi,
-            unit,
-        })
-    }
-}
+/// `degree`, `swing_degree`: the Bézier degrees a fit may have.
+pub const DEGREE: Limit = Limit::closed(3.0, crate::bezier::MAX_DEGREE as f64, "");
+/// `toe_off_percent`.
+pub const TOE_OFF_PERCENT: Limit = Limit::closed(1.0, 99.0, "% of the stride");
+/// `thigh_length`, `shank_length`.
+pub const SEGMENT_LENGTH: Limit = Limit::closed(0.05, 1.0, "m");
+/// `thigh_offset_deg` (stored in radians, compared there: see [`BuildOptions::check`]).
+pub const THIGH_OFFSET_DEG: Limit = Limit::closed(-30.0, 30.0, "degrees");
 
 impl BuildOptions {
     /// Every option within what a fit can use, the one rule set for a run file's `[gait]` and
     /// for options built in code ([`build_from_gait_data`] checks them first).
     pub fn check(&self) -> Result<(), FitOptionError> {
-        let degrees = (DEGREES.0 as f64, DEGREES.1 as f64);
-        within("degree", self.degree as f64, degrees, "")?;
+        check("degree", DEGREE, self.degree as f64)?;
         if let Some(d) = self.swing_degree {
-            within("swing_degree", d as f64, degrees, "")?;
+            check("swing_degree", DEGREE, d as f64)?;
         }
-        within(
-            "toe_off_percent",
-            self.toe_off_percent,
-            (1.0, 99.0),
-            "% of the stride",
-        )?;
-        within("thigh_length", self.thigh_length, (0.05, 1.0), "m")?;
-        within("shank_length", self.shank_length, (0.05, 1.0), "m")?;
+        check("toe_off_percent", TOE_OFF_PERCENT, self.toe_off_percent)?;
+        check("thigh_length", SEGMENT_LENGTH, self.thigh_length)?;
+        check("shank_length", SEGMENT_LENGTH, self.shank_length)?;
         // ±30°, compared in radians (what is stored) so that a file's 30 is not refused by the
         // round trip through radians; reported in degrees.
         if let Some(c) = self.thigh_offset
-            && !(c.is_finite() && c.abs() <= 30f64.to_radians())
+            && !(c.is_finite() && c.abs() <= THIGH_OFFSET_DEG.hi.to_radians())
         {
             return Err(FitOptionError {
                 field: "thigh_offset_deg",
                 value: c.to_degrees(),
-                lo: -30.0,
-                hi: 30.0,
-                unit: "degrees",
+                limit: THIGH_OFFSET_DEG,
             });
         }
         Ok(())
@@ -280,7 +223,7 @@ pub enum BuildError {
         percent: f64,
     },
     /// A fit option outside what [`BuildOptions::check`] allows.
-    #[error(transparent)]
+    #[error("gait.{0}")]
     Option(#[from] FitOptionError),
 }
 

@@ -1,5 +1,6 @@
 //! What a configured number may be, as one type that every domain crate states its rules in
-//! (`stance_control::limits`, `stance_plant::config::limits`, `stance_can::config::limits`).
+//! (`stance_control::limits`, `stance_plant::config::limits`, `stance_can::config::limits`,
+//! `stance_gait::normative`).
 //! The domain checks its validated types by these rules — so a value built in code is refused
 //! like one read from a file — and the config loader reports a breach at the field's line,
 //! with the value as written. Field names are those of the file, relative to the domain's

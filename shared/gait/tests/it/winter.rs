@@ -285,7 +285,7 @@ fn fit_error_decreases_with_degree_and_rejects_impossible_degrees() {
         },
     );
     assert!(
-        matches!(e, Err(BuildError::Option(ref o)) if o.field == "degree" && o.hi == 12.0),
+        matches!(e, Err(BuildError::Option(ref o)) if o.field == "degree" && o.limit.hi == 12.0),
         "{e:?}"
     );
 }
