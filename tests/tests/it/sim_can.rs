@@ -928,9 +928,46 @@ fn a_panic_in_the_can_io_cycle_still_sends_every_drive_its_shutdown_frames() {
         .iter()
         .filter(|t| sim_s(t) > panic_s - 0.1 && sim_s(t) < panic_s - 0.0005)
         .collect();
+    // What the observer saw, for a failure to say why: how many of the window's 100 steps
+    // it holds, the largest torque among them, and the longest gap in the truth's sequence
+    // (samples the observer lost when it was starved longer than its buffer).
+    let max_torque = before
+        .iter()
+        .flat_map(|t| t.applied_torque)
+        .fold(0.0f64, |m, x| m.max(x.abs()));
+    let longest_gap = o
+        .seen
+        .truth
+        .windows(2)
+        .map(|w| w[1].header.seq.saturating_sub(w[0].header.seq))
+        .max()
+        .unwrap_or(0);
+    let seen_span = o
+        .seen
+        .truth
+        .first()
+        .zip(o.seen.truth.last())
+        .map(|(a, b)| (sim_s(a), sim_s(b)));
+    eprintln!(
+        "{} truth samples in the 100 ms before the panic, largest |torque| {max_torque:.2} N·m; \
+         {} seen in all, spanning {seen_span:?} s, longest sequence gap {longest_gap}",
+        before.len(),
+        o.seen.truth.len()
+    );
     assert!(
         before.iter().any(|t| t.applied_torque != [0.0, 0.0]),
-        "the leg was under torque before the panic"
+        "the leg was under torque before the panic: {} truth samples in the 100 ms before it, \
+         largest |torque| {max_torque} N·m; {} truth samples seen in all, spanning {seen_span:?} s, \
+         longest sequence gap {longest_gap}; can-io's last states: {:?}",
+        before.len(),
+        o.seen.truth.len(),
+        o.seen
+            .can_io
+            .iter()
+            .rev()
+            .take(3)
+            .map(|h| h.state())
+            .collect::<Vec<_>>()
     );
     let after: Vec<&SimTruth> = o
         .seen
