@@ -920,17 +920,22 @@ fn a_panic_in_the_can_io_cycle_still_sends_every_drive_its_shutdown_frames() {
     // out (its clock: `origin_ns` of a step without can-io's cycle is when it stepped)
     // applies zero. Before they arrive a drive holds its last command, as it would for any
     // late cycle: on a loaded machine that is a time-out step or two.
+    // The windows are by can-io's cycle (the truth's number: cycle k's step and its repeats
+    // on the plant's time-out), not by simulated time: a cycle can-io skips (a stall of the
+    // host) costs the plant one time-out step per 2 ms instead of one step per cycle, so the
+    // simulated time at cycle 2500 falls behind 2.5 s — by more than 0.1 s after a long stall,
+    // and then a window in simulated time before 2.5 s held the zero torques after the
+    // shutdown frames (its precondition failed once in CI, 2026-12-25 02:39).
     let sim_s = |t: &SimTruth| t.header.stamp_ns as f64 * 1e-9;
-    let panic_s = PANIC_AT as f64 * 1e-3;
     let before: Vec<&SimTruth> = o
         .seen
         .truth
         .iter()
-        .filter(|t| sim_s(t) > panic_s - 0.1 && sim_s(t) < panic_s - 0.0005)
+        .filter(|t| (PANIC_AT - 100..PANIC_AT - 1).contains(&t.header.seq))
         .collect();
-    // What the observer saw, for a failure to say why: how many of the window's 100 steps
-    // it holds, the largest torque among them, and the longest gap in the truth's sequence
-    // (samples the observer lost when it was starved longer than its buffer).
+    // What the observer saw, for a failure to say why: how many steps of the window's 99
+    // cycles it holds, the largest torque among them, and the longest gap in the truth's
+    // numbers (cycles can-io skipped, or samples the observer lost).
     let max_torque = before
         .iter()
         .flat_map(|t| t.applied_torque)
@@ -942,25 +947,23 @@ fn a_panic_in_the_can_io_cycle_still_sends_every_drive_its_shutdown_frames() {
         .map(|w| w[1].header.seq.saturating_sub(w[0].header.seq))
         .max()
         .unwrap_or(0);
-    let seen_span = o
+    let panic_sim_s = o
         .seen
         .truth
-        .first()
-        .zip(o.seen.truth.last())
-        .map(|(a, b)| (sim_s(a), sim_s(b)));
-    eprintln!(
-        "{} truth samples in the 100 ms before the panic, largest |torque| {max_torque:.2} N·m; \
-         {} seen in all, spanning {seen_span:?} s, longest sequence gap {longest_gap}",
+        .iter()
+        .find(|t| t.header.seq >= PANIC_AT - 1)
+        .map(sim_s);
+    let report = format!(
+        "{} truth samples in the 99 cycles before the panic, largest |torque| {max_torque:.2} N·m; \
+         {} seen in all, the last regular cycle's at {panic_sim_s:?} s simulated, longest gap \
+         in the numbers {longest_gap}",
         before.len(),
         o.seen.truth.len()
     );
+    eprintln!("{report}");
     assert!(
         before.iter().any(|t| t.applied_torque != [0.0, 0.0]),
-        "the leg was under torque before the panic: {} truth samples in the 100 ms before it, \
-         largest |torque| {max_torque} N·m; {} truth samples seen in all, spanning {seen_span:?} s, \
-         longest sequence gap {longest_gap}; can-io's last states: {:?}",
-        before.len(),
-        o.seen.truth.len(),
+        "the leg was under torque before the panic: {report}; can-io's last states: {:?}",
         o.seen
             .can_io
             .iter()
@@ -969,11 +972,12 @@ fn a_panic_in_the_can_io_cycle_still_sends_every_drive_its_shutdown_frames() {
             .map(|h| h.state())
             .collect::<Vec<_>>()
     );
+    // From the last regular cycle on: its step, and the plant's time-out steps after it.
     let after: Vec<&SimTruth> = o
         .seen
         .truth
         .iter()
-        .filter(|t| sim_s(t) >= panic_s - 0.0005)
+        .filter(|t| t.header.seq >= PANIC_AT - 1)
         .collect();
     let held = after
         .iter()
@@ -984,7 +988,7 @@ fn a_panic_in_the_can_io_cycle_still_sends_every_drive_its_shutdown_frames() {
         .filter(|t| t.header.origin_ns > shutdown_sent_ns)
         .collect();
     eprintln!(
-        "plant steps after the panic: {held} before the shutdown frames, {} after",
+        "plant steps from the last regular cycle on: {held} before the shutdown frames, {} after",
         late.len()
     );
     assert!(
