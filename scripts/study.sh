@@ -24,7 +24,7 @@ run() { # name, then compare arguments
 run rigid --controllers pd,id-clf-qp,id-clf-qp-exact,id-clf-qp-estimated,id-clf-qp-sensed,id-clf-qp-ess "${common[@]}"
 run ess-eps --controllers id-clf-qp-ess "${common[@]}" --sweep controller.qp.ess_eps_bar=none,10,3,1,0.3
 run ess-offset --controllers id-clf-qp-ess "${common[@]}" --sweep controller.qp.ess_eps_bar=none,10 --sweep force.offset_scale=1,5,10
-run ess-offset5-seed1 --controllers id-clf-qp-ess --duration 12 --seeds 1 --sweep controller.qp.ess_eps_bar=1,0.3,0.1 --sweep force.offset_scale=5
+run ess-offset-small-eps --controllers id-clf-qp-ess "${common[@]}" --sweep controller.qp.ess_eps_bar=1,0.3,0.1 --sweep force.offset_scale=5,10
 run recovery --controllers pd,id-clf-qp,id-clf-qp-exact,id-clf-qp-estimated,id-clf-qp-sensed "${common[@]}" --recovery 10
 for t in rubber grass sand; do
     run "$t" --controllers pd,id-clf-qp,id-clf-qp-exact,id-clf-qp-estimated "${common[@]}" --set sim.terrain=$t
