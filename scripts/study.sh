@@ -25,6 +25,12 @@ run rigid --controllers pd,id-clf-qp,id-clf-qp-exact,id-clf-qp-estimated,id-clf-
 run ess-eps --controllers id-clf-qp-ess "${common[@]}" --sweep controller.qp.ess_eps_bar=none,10,3,1,0.3
 run ess-offset --controllers id-clf-qp-ess "${common[@]}" --sweep controller.qp.ess_eps_bar=none,10 --sweep force.offset_scale=1,5,10
 run ess-offset-small-eps --controllers id-clf-qp-ess "${common[@]}" --sweep controller.qp.ess_eps_bar=1,0.3,0.1 --sweep force.offset_scale=5,10
+# The study's formulation where the defaults depart from it (README, "The study's formulation,
+# tried as the default"): the QP from heel strike, F̂ without averaging, both.
+study=(--controllers id-clf-qp-exact,id-clf-qp-estimated "${common[@]}")
+run study-qp-from-heel-strike "${study[@]}" --set controller.qp_after_cycles=0
+run study-window-1 "${study[@]}" --set force.window=1
+run study-both "${study[@]}" --set controller.qp_after_cycles=0 --set force.window=1
 run recovery --controllers pd,id-clf-qp,id-clf-qp-exact,id-clf-qp-estimated,id-clf-qp-sensed "${common[@]}" --recovery 10
 for t in rubber grass sand; do
     run "$t" --controllers pd,id-clf-qp,id-clf-qp-exact,id-clf-qp-estimated "${common[@]}" --set sim.terrain=$t

@@ -46,7 +46,9 @@ pub struct LawConfig {
     /// at the end of swing.
     pub swing_ankle_offset: f64,
     /// Stance runs the QP only from this many cycles after the fused heel strike (the PD
-    /// before): at heel strike the foot is not yet flat, which the QP's contact assumes.
+    /// before). From heel strike (0, the study's) the knee lags its reference through the
+    /// loading response under the QP's softer output law (stance knee 1.85° against 0.87° with
+    /// the exact force, README "The study's formulation, tried as the default").
     pub qp_after_cycles: u32,
     /// Fallback after a failed QP.
     pub fallback: Fallback,
