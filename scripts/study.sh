@@ -31,6 +31,10 @@ study=(--controllers id-clf-qp-exact,id-clf-qp-estimated "${common[@]}")
 run study-qp-from-heel-strike "${study[@]}" --set controller.qp_after_cycles=0
 run study-window-1 "${study[@]}" --set force.window=1
 run study-both "${study[@]}" --set controller.qp_after_cycles=0 --set force.window=1
+# Stiffer output gains ν_pd than the defaults (100 s⁻², 20 s⁻¹), the rest as shipped.
+gains=(--controllers id-clf-qp,id-clf-qp-exact,id-clf-qp-estimated "${common[@]}")
+run gains-400-40 "${gains[@]}" --set "controller.qp.kp=[400.0,400.0]" --set "controller.qp.kd=[40.0,40.0]"
+run gains-900-60 "${gains[@]}" --set "controller.qp.kp=[900.0,900.0]" --set "controller.qp.kd=[60.0,60.0]"
 run recovery --controllers pd,id-clf-qp,id-clf-qp-exact,id-clf-qp-estimated,id-clf-qp-sensed "${common[@]}" --recovery 10
 for t in rubber grass sand; do
     run "$t" --controllers pd,id-clf-qp,id-clf-qp-exact,id-clf-qp-estimated "${common[@]}" --set sim.terrain=$t
