@@ -123,6 +123,7 @@ fn add(a: FusionCounters, b: FusionCounters) -> FusionCounters {
         flat_foot: a.flat_foot + b.flat_foot,
         joint_disagreements: a.joint_disagreements + b.joint_disagreements,
         domain_flickers: a.domain_flickers + b.domain_flickers,
+        domain_held: a.domain_held + b.domain_held,
     }
 }
 

@@ -60,7 +60,7 @@ fn run(args: &Args) -> anyhow::Result<()> {
     ctx.stopping();
     let c = stage.counters();
     tracing::info!(
-        "fusion: {} cycles, {} unusable states, {} dropped samples, {} gaps over max_dt (filters restarted); rejected: {} time, {} joints ({} with encoder and velocity disagreeing: a stuck encoder?), {} pitch, {} contact; {} contact load flickers not taken for a heel strike or toe-off",
+        "fusion: {} cycles, {} unusable states, {} dropped samples, {} gaps over max_dt (filters restarted); rejected: {} time, {} joints ({} with encoder and velocity disagreeing: a stuck encoder?), {} pitch, {} contact ({} with the domain held over); {} contact load flickers not taken for a heel strike or toe-off",
         stats.cycles(),
         stage.unusable(),
         raw_sub.stats().seq_gaps,
@@ -70,6 +70,7 @@ fn run(args: &Args) -> anyhow::Result<()> {
         c.joint_disagreements,
         c.invalid_pitch,
         c.invalid_contact,
+        c.domain_held,
         c.domain_flickers
     );
     let (tilt, (used, refused)) = stage.sole_tilt();

@@ -38,6 +38,7 @@
 //! min_dwell = 0.08                # s
 //! stance_confirm = 0.004          # s: a load that jumped over the band stays above stance_on this long
 //! swing_confirm = 0.01            # s: ... stays below swing_off this long (one zero sample is not toe-off)
+//! invalid_hold = 0.005            # s: the domain held through invalid contact sensing, then unknown
 //! [fusion.insole]
 //! cell_x = [-0.0646, ..., 0.1938] # 8 cell centres, m, heel to toe
 //! sole_depth = 0.0663
@@ -159,6 +160,8 @@ pub struct RawDomain {
     pub stance_confirm: Real,
     /// s.
     pub swing_confirm: Real,
+    /// s.
+    pub invalid_hold: Real,
 }
 
 /// `[fusion.insole]`.
@@ -362,6 +365,11 @@ pub(crate) fn validate_fusion(
             &dm.swing_confirm,
             "domain.swing_confirm",
             d.domain.swing_confirm,
+        ),
+        invalid_hold: w.real(
+            &dm.invalid_hold,
+            "domain.invalid_hold",
+            d.domain.invalid_hold,
         ),
     };
     let i = &raw.insole;

@@ -241,13 +241,20 @@ pub struct DomainConfig {
     /// shorter drop (one zero sample of a loaded leg) is a flicker, counted and ignored. A
     /// load that comes down through the band is swing at once.
     pub swing_confirm: f64,
+    /// How long the domain is held through invalid contact sensing (s) before it becomes
+    /// `Unknown` (and the controller sends its safe command). One lost sample of the insole
+    /// and the load cell in late stance made `Unknown`, then a stance started afresh from the
+    /// load band: 40 ms of safe damping at toe-off and 12 true heel strikes for 9 in the
+    /// simulated walk (PD, seed 1, 2026-12-25). No crossing is taken on an invalid sample.
+    pub invalid_hold: f64,
 }
 
 impl Default for DomainConfig {
     /// On at 60 N, off at 30 N (≈ 10 % and 5 % of a 62 kg body weight), 80 ms dwell
     /// (shorter than the ~0.4 s swing and ~0.6 s stance of level walking). A jump across
     /// the band is stance after 4 ms above 60 N (a late stance costs little) and swing after
-    /// 10 ms below 30 N (a false swing flexes a loaded knee at the torque limit).
+    /// 10 ms below 30 N (a false swing flexes a loaded knee at the torque limit). Invalid
+    /// contact sensing is held over for 5 ms (a few lost frames); a longer loss is `Unknown`.
     fn default() -> Self {
         Self {
             stance_on: 60.0,
@@ -255,6 +262,7 @@ impl Default for DomainConfig {
             min_dwell: 0.08,
             stance_confirm: 0.004,
             swing_confirm: 0.01,
+            invalid_hold: 0.005,
         }
     }
 }
@@ -504,6 +512,12 @@ impl FusionConfig {
             d.swing_confirm,
             |v| (0.0..=0.1).contains(&v),
             "a time from 0 to 0.1 s (longer would swallow a step)",
+        )?;
+        check(
+            "domain.invalid_hold",
+            d.invalid_hold,
+            |v| (0.0..=0.02).contains(&v),
+            "a time from 0 to 0.02 s (longer runs a law on a domain no sensor has seen)",
         )?;
         let i = &self.insole;
         for w in i.cell_x.windows(2) {

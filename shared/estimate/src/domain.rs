@@ -6,7 +6,10 @@
 //! to above `stance_on`, or back) must stay there for `stance_confirm` / `swing_confirm`
 //! before it counts; so must the first load after `Unknown` (start-up, or after invalid
 //! contact sensing). Noise smaller than the band cannot make it chatter; larger noise can
-//! switch it at most once per `min_dwell`.
+//! switch it at most once per `min_dwell`. Invalid contact sensing holds the domain for
+//! `invalid_hold` after the last valid load (no crossing is taken meanwhile), then makes it
+//! `Unknown`; a load that returns inside the hold is judged against the last valid one, and
+//! a crossing pending before the gap keeps its start.
 //!
 //! Why the confirmation: one sample of a loaded leg reading near zero (a dropped insole
 //! frame decoded as zeros, a load cell glitch) would otherwise end stance, and the swing
@@ -36,8 +39,10 @@ pub struct DomainDetector {
     /// The domain the load has pointed to without a break, since when (s), and whether it
     /// must stay there for its confirmation time (it jumped there, or came from `Unknown`).
     pending: Option<(Domain, f64, bool)>,
-    /// The last valid load (N), `None` after an invalid one.
+    /// The last valid load (N), `None` after an invalid one past the hold.
     last: Option<f64>,
+    /// When the last valid load came (s).
+    last_valid_t: f64,
 }
 
 impl Default for DomainDetector {
@@ -48,6 +53,7 @@ impl Default for DomainDetector {
             cycles: 0,
             pending: None,
             last: None,
+            last_valid_t: f64::NEG_INFINITY,
         }
     }
 }
@@ -64,6 +70,8 @@ pub struct DomainStep {
     /// The load went back inside the band (or to the current domain) before a crossing
     /// was confirmed: a flicker, ignored.
     pub flicker: bool,
+    /// The contact reading was invalid and the domain is held over (`invalid_hold`).
+    pub held: bool,
 }
 
 impl DomainDetector {
@@ -76,6 +84,23 @@ impl DomainDetector {
     /// reading exists (the domain becomes `Unknown` at once).
     pub fn step(&mut self, cfg: &DomainConfig, load: Option<f64>, t: f64) -> DomainStep {
         let load = load.filter(|l| l.is_finite());
+        if load.is_none()
+            && self.domain != Domain::Unknown
+            && t - self.last_valid_t <= cfg.invalid_hold + TIME_SLACK
+        {
+            // No news either way: nothing switches, a pending crossing keeps its start.
+            self.cycles = self.cycles.saturating_add(1);
+            return DomainStep {
+                domain: self.domain,
+                switched: false,
+                cycles: self.cycles,
+                flicker: false,
+                held: true,
+            };
+        }
+        if load.is_some() {
+            self.last_valid_t = t;
+        }
         // Where the load points on its own, apart from the current domain.
         let pointed = match load {
             None => Some(Domain::Unknown),
@@ -135,6 +160,7 @@ impl DomainDetector {
             switched,
             cycles: self.cycles,
             flicker,
+            held: false,
         }
     }
 }

@@ -65,6 +65,9 @@ pub struct FusionCounters {
     /// Contact loads that crossed a domain threshold and came back before the crossing was
     /// confirmed (`domain.stance_confirm`, `domain.swing_confirm`): ignored, not switched on.
     pub domain_flickers: u64,
+    /// Samples whose domain was held over invalid contact sensing (`domain.invalid_hold`);
+    /// counted in `invalid_contact` too.
+    pub domain_held: u64,
 }
 
 /// The fusion stage: filters and their state.
@@ -213,6 +216,9 @@ impl Fusion {
         let d = self.domain.step(&cfg.domain, load, t);
         if d.flicker {
             self.counters.domain_flickers += 1;
+        }
+        if d.held {
+            self.counters.domain_held += 1;
         }
         s.domain = d.domain.to_raw();
         s.domain_cycles = d.cycles;

@@ -189,6 +189,101 @@ fn a_zero_insole_sample_of_a_standing_leg_is_not_taken_for_toe_off() {
     );
 }
 
+/// One lost sample of all contact sensing (insole and load cell together), 16 times 263 ms
+/// apart over the walk, at every phase of the stride: fusion holds the domain over it
+/// (`[fusion.domain] invalid_hold`, 5 ms), never publishes `Unknown`, and the true walk takes
+/// the same heel strikes as without the faults. Without the hold (`invalid_hold = 0`) the
+/// same samples make `Unknown` (the controller's safe command) and a stance restarted from
+/// the load band; one in late stance cost 40 ms of safe damping at toe-off and 3 extra true
+/// heel strikes in the seed-1 walk (2026-12-25). A loss longer than the hold is `Unknown`.
+#[test]
+fn a_lost_contact_sample_is_held_over_and_a_longer_loss_is_unknown() {
+    let _machine = stance_tests::machine::shared();
+    // 16 (the fault list holds 32, two per loss), 263 ms apart: every phase of the stride.
+    let starts: Vec<u64> = (0..16).map(|i| 2_000 + 263 * i).collect();
+    let dropouts = |dur_s: f64| -> String {
+        starts
+            .iter()
+            .flat_map(|ms| {
+                ["insole", "load-cell"].map(|sensor| {
+                    format!(
+                        "[[sim.fault]]\nkind = \"dropout\"\nsensor = \"{sensor}\"\nstart_s = {:.3}\nduration_s = {dur_s}\n",
+                        *ms as f64 * 1e-3
+                    )
+                })
+            })
+            .collect()
+    };
+    let unknown = stance_msgs::Domain::Unknown.to_raw();
+    let stance = stance_msgs::Domain::Stance.to_raw();
+    let walk = |extra: &str| {
+        let mut chain = Chain::new(&ChainOptions::from_run(&shipped_with(extra)).unwrap());
+        let (mut domains, mut heel_strikes, mut last_true) = (Vec::new(), 0, None);
+        for _ in 0..7_000usize {
+            let c = chain.step();
+            if last_true.is_some_and(|d| d != stance) && c.truth.domain == stance {
+                heel_strikes += 1;
+            }
+            last_true = Some(c.truth.domain);
+            domains.push(c.state.domain);
+        }
+        (domains, heel_strikes, chain.fusion_counters())
+    };
+    let (clean_domains, clean_strikes, _) = walk("");
+    let first_known = clean_domains.iter().position(|d| *d != unknown).unwrap();
+    let (domains, strikes, counters) = walk(&dropouts(0.001));
+    let unknown_after_start = |ds: &[u32]| {
+        ds.iter()
+            .enumerate()
+            .skip(first_known + 1)
+            .filter(|(_, d)| **d == unknown)
+            .map(|(k, _)| k)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(
+        unknown_after_start(&domains),
+        Vec::<usize>::new(),
+        "cycles published Unknown over one lost contact sample"
+    );
+    assert_eq!(counters.domain_held, 16, "{counters:?}");
+    assert_eq!(
+        strikes, clean_strikes,
+        "true heel strikes with the lost samples and without"
+    );
+    // Without the hold: Unknown at every lost sample, and the walk is not the same.
+    let (domains, strikes_no_hold, _) = walk(&format!(
+        "{}[fusion.domain]\ninvalid_hold = 0.0\n",
+        dropouts(0.001)
+    ));
+    let no_hold_unknown = unknown_after_start(&domains);
+    assert!(
+        starts
+            .iter()
+            .all(|k| no_hold_unknown.contains(&(*k as usize))),
+        "without the hold a lost sample is Unknown at once"
+    );
+    // A loss past the hold: Unknown from the first sample after it (5 ms after the last
+    // valid one), for as long as it lasts.
+    let (domains, _, _) = walk(&dropouts(0.02));
+    for &k in &starts {
+        let k = k as usize;
+        assert!(
+            domains[k..k + 5].iter().all(|d| *d != unknown),
+            "cycle {k}: Unknown inside the hold"
+        );
+        assert!(
+            domains[k + 6..k + 20].iter().all(|d| *d == unknown),
+            "cycle {k}: a 20 ms loss not Unknown past the hold: {:?}",
+            &domains[k..k + 20]
+        );
+    }
+    eprintln!(
+        "true heel strikes: {clean_strikes} clean, {strikes} with 16 lost contact samples held \
+         over, {strikes_no_hold} without the hold; {} Unknown cycles without it",
+        no_hold_unknown.len()
+    );
+}
+
 /// Every other sensor and actuator fault kind of `[[sim.fault]]`, 0.5 s from 3.0 s in the
 /// shipped walk: a faulted joint reading is refused in the cycle it arrives (no torque
 /// command on it), other faults are ridden through, no command is non-finite or past a

@@ -903,6 +903,7 @@ kp = 3.0
 stance_on = 80.0
 swing_off = 40.0
 swing_confirm = 0.02
+invalid_hold = 0.01
 [fusion.insole]
 cell_x = [-0.06, -0.02, 0.02, 0.06, 0.1, 0.12, 0.15, 0.19]
 
@@ -947,6 +948,10 @@ fn good_estimation_sections_validate_to_typed_values() {
     assert_eq!(
         (f.domain.swing_confirm, f.domain.stance_confirm),
         (0.02, d.domain.stance_confirm)
+    );
+    assert_eq!(
+        (f.domain.invalid_hold, d.domain.invalid_hold),
+        (0.01, 0.005)
     );
     assert_eq!(f.insole.cell_x[7], 0.19);
     assert_eq!(f.base, d.base);
@@ -1218,6 +1223,14 @@ fn bad_estimation_fields_name_file_line_field_and_what_is_allowed() {
             "stance_confirm = ",
             "fusion.domain.stance_confirm",
             "from 0 to 0.1 s",
+        ),
+        (
+            "domain hold over invalid contact longer than 20 ms",
+            "invalid_hold = 0.01",
+            "invalid_hold = 0.05",
+            "invalid_hold = ",
+            "fusion.domain.invalid_hold",
+            "from 0 to 0.02 s",
         ),
         (
             "fusion insole cell count",

@@ -82,6 +82,7 @@ fn switches_after_the_configured_dwell() {
         min_dwell: 0.1,
         stance_confirm: 0.0,
         swing_confirm: 0.0,
+        invalid_hold: 0.0,
     };
     let mut d = DomainDetector::default();
     // Unknown → stance at once on a clear load (no confirmation asked).
@@ -238,11 +239,12 @@ fn without_confirmation_one_sample_switches_as_before() {
 }
 
 #[test]
-fn invalid_contact_is_unknown_at_once_and_drops_a_pending_crossing() {
+fn without_the_hold_invalid_contact_is_unknown_at_once_and_drops_a_pending_crossing() {
     let mut d = in_stance();
     let cfg = DomainConfig {
         stance_confirm: 0.004,
         swing_confirm: 0.01,
+        invalid_hold: 0.0,
         ..DomainConfig::default()
     };
     for k in 200..205 {
@@ -255,4 +257,93 @@ fn invalid_contact_is_unknown_at_once_and_drops_a_pending_crossing() {
     // From unknown a low load is confirmed afresh: 10 ms from 206 ms.
     assert_eq!(run(&mut d, |_| 0.0, 206, 300), (Some(216), 0));
     assert_eq!(d.domain(), Domain::Swing);
+}
+
+#[test]
+fn invalid_contact_holds_the_domain_for_the_hold_then_is_unknown() {
+    let cfg = DomainConfig::default(); // hold 5 ms
+    let mut d = in_stance(); // 600 N up to 19 ms
+    for k in 20..200 {
+        d.step(&cfg, Some(600.0), k as f64 * 1e-3);
+    }
+    let before = d.step(&cfg, Some(600.0), 0.2).cycles;
+    // 201..=205 ms: invalid, within 5 ms of the last valid load: held, counted on.
+    for (i, k) in (201..=205).enumerate() {
+        let s = d.step(&cfg, None, k as f64 * 1e-3);
+        assert_eq!(
+            (s.domain, s.switched, s.held, s.cycles),
+            (Domain::Stance, false, true, before + 1 + i as u32),
+            "{k} ms"
+        );
+    }
+    // 206 ms: 6 ms after it, Unknown.
+    let s = d.step(&cfg, None, 0.206);
+    assert_eq!(
+        (s.domain, s.switched, s.held),
+        (Domain::Unknown, true, false)
+    );
+}
+
+#[test]
+fn a_load_back_inside_the_hold_goes_on_as_if_nothing_was_lost() {
+    let cfg = DomainConfig::default();
+    let mut d = in_stance();
+    for k in 20..300 {
+        d.step(&cfg, Some(600.0), k as f64 * 1e-3);
+    }
+    assert!(d.step(&cfg, None, 0.3).held);
+    // The load came back: the stance goes on, with no confirmation to wait for and the
+    // cycle count unbroken.
+    let s = d.step(&cfg, Some(600.0), 0.301);
+    assert_eq!(
+        (s.domain, s.switched, s.held, s.cycles),
+        (Domain::Stance, false, false, 302 - 19)
+    );
+    // A toe-off through the band right after is swing at once, as without the gap.
+    let s = d.step(&cfg, Some(45.0), 0.302);
+    assert_eq!(s.domain, Domain::Stance);
+    let s = d.step(&cfg, Some(20.0), 0.303);
+    assert_eq!((s.domain, s.switched), (Domain::Swing, true));
+}
+
+#[test]
+fn a_crossing_waits_its_confirmation_across_the_hold() {
+    let cfg = DomainConfig::default(); // swing confirmation 10 ms
+    let mut d = in_stance();
+    for k in 20..300 {
+        d.step(&cfg, Some(600.0), k as f64 * 1e-3);
+    }
+    // A load that jumped to 0 N at 300 ms (a pending swing), then invalid at 301 ms: the
+    // gap takes nothing and drops nothing; the crossing is confirmed 10 ms after 300 ms.
+    assert_eq!(d.step(&cfg, Some(0.0), 0.300).domain, Domain::Stance);
+    assert!(d.step(&cfg, None, 0.301).held);
+    for k in 302..310 {
+        let s = d.step(&cfg, Some(0.0), k as f64 * 1e-3);
+        assert_eq!(s.domain, Domain::Stance, "{k} ms");
+    }
+    let s = d.step(&cfg, Some(0.0), 0.310);
+    assert_eq!((s.domain, s.switched), (Domain::Swing, true));
+    // A load that is low after a gap in a loaded stance jumped from the last valid one:
+    // confirmed 10 ms after it came back, never at once.
+    let mut d = in_stance();
+    for k in 20..300 {
+        d.step(&cfg, Some(600.0), k as f64 * 1e-3);
+    }
+    assert!(d.step(&cfg, None, 0.300).held);
+    for k in 301..311 {
+        assert_eq!(
+            d.step(&cfg, Some(20.0), k as f64 * 1e-3).domain,
+            Domain::Stance,
+            "{k} ms"
+        );
+    }
+    assert_eq!(d.step(&cfg, Some(20.0), 0.311).domain, Domain::Swing);
+}
+
+#[test]
+fn at_start_up_invalid_contact_is_unknown() {
+    let cfg = DomainConfig::default();
+    let mut d = DomainDetector::default();
+    let s = d.step(&cfg, None, 0.0);
+    assert_eq!((s.domain, s.held), (Domain::Unknown, false));
 }
