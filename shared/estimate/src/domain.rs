@@ -81,7 +81,8 @@ impl DomainDetector {
     }
 
     /// Advances with the contact load (N) at time `t` (s), or `None` if no valid contact
-    /// reading exists (the domain becomes `Unknown` at once).
+    /// reading exists (the domain is held until `invalid_hold` after the last valid load,
+    /// then becomes `Unknown`).
     pub fn step(&mut self, cfg: &DomainConfig, load: Option<f64>, t: f64) -> DomainStep {
         let load = load.filter(|l| l.is_finite());
         if load.is_none()
