@@ -9,7 +9,8 @@
 //!   over a stride gives ([`flat`], [`level`]), stance / swing with hysteresis ([`domain`]), base x, z by
 //!   stance-foot kinematics ([`base`]), the phase variable τ (from `stance-gait`), ground
 //!   reaction, socket wrench and a terrain cue ([`wrench`]). Invalid, non-finite, out of
-//!   range or stale inputs clear validity bits and are published as zeros, never as numbers.
+//!   range or stale inputs clear validity bits and are published as zeros, never as numbers
+//!   (the domain alone is held over lost contact readings for `domain.invalid_hold`).
 //! * [`residual`]: the residual-dynamics estimate F̂_k−1 = D(q_k−1) q̈_est − (Bτ + J_cᵀλ − H),
 //!   D never inverted, averaged over the last N values; [`sensed`]: the socket load cell
 //!   wrench through the socket Jacobian transpose.
