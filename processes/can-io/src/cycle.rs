@@ -14,13 +14,15 @@ use stance_can::canopen::{
 };
 use stance_can::cia402::{DriveState, controlword, decode_statusword};
 use stance_can::mit::{MitCommand, MitFault, MitReply};
-use stance_msgs::{Command, Header, N_JOINTS, Role, SensorsRaw, sensor_valid};
+use stance_msgs::{
+    Actuation, ActuationSource, Command, Header, N_JOINTS, Role, SensorsRaw, sensor_valid,
+};
 
 pub use crate::cycle_state::{BusCounters, CycleSettings, DriveStatus};
 use crate::drive::{Cia402Drive, Drive, MitDrive};
 pub use crate::drive_report::drive_report;
 use crate::plausibility::ReplyChecker;
-use crate::safety::{JointFeedback, SafetyAuthority, SafetyInput, SafetyOutput};
+use crate::safety::{Applied, JointFeedback, SafetyAuthority, SafetyInput, SafetyOutput};
 use crate::sensors::SensorSet;
 use stance_canbus::bus::{Bus, BusError};
 
@@ -56,6 +58,10 @@ pub struct CanCycle<B: Bus> {
     checker: ReplyChecker,
     /// The cycle being sensed.
     k: u64,
+    /// What [`Self::act`] sent the drives, reported with the next `sensors/raw`.
+    applied: Actuation,
+    /// The cycle of the last command the authority took (whose torque a hold repeats).
+    last_taken: u64,
 }
 
 impl<B: Bus> CanCycle<B> {
@@ -82,6 +88,8 @@ impl<B: Bus> CanCycle<B> {
             replies_end_cycle: false,
             checker: ReplyChecker::new(settings.plausibility),
             k: 0,
+            applied: Actuation::own(ActuationSource::Safe, [0.0; N_JOINTS]),
+            last_taken: 0,
         }
     }
 
@@ -102,6 +110,7 @@ impl<B: Bus> CanCycle<B> {
     pub fn sense(&mut self, k: u64, t_k: u64, reply_deadline_ns: u64) -> &SensorsRaw {
         self.raw = SensorsRaw::default();
         self.raw.header = Header::new(k, t_k, Role::CanIo);
+        self.raw.applied = self.applied;
         self.k = k;
         self.feedback = [JointFeedback::default(); N_JOINTS];
         self.bus_off = false;
@@ -407,6 +416,16 @@ impl<B: Bus> CanCycle<B> {
         if self.bus_off {
             self.counters.bus_off_cycles += 1;
         }
+        if command.is_some() && out.rejected.is_none() {
+            self.last_taken = k;
+        }
+        self.applied = match out.applied {
+            Applied::Fresh => Actuation::of_command(ActuationSource::Command, k, out.torque),
+            Applied::Held => {
+                Actuation::of_command(ActuationSource::Held, self.last_taken, out.torque)
+            }
+            Applied::Safe => Actuation::own(ActuationSource::Safe, out.torque),
+        };
         let mut sync = false;
         for ((d, t), s) in self.drives.iter().zip(out.torque).zip(&self.status) {
             let frame = match d {

@@ -6,13 +6,14 @@
 //!
 //! * **estimated**: the residual-dynamics estimate F̂_k−1 (averaged over N,
 //!   `stance_estimate::ResidualEstimator`) from states k−1, k and what was applied during
-//!   [t_k−1, t_k): the torque and constraint force J_cᵀλ of the command with seq k−1
-//!   (torque mode: its torque; damping mode: −d q̇_k−1; zero-torque: 0). With no controller
-//!   in the set the cycle owner applies zero torque, and so is the applied force here — and
-//!   with no constraint force supplied, the residual then holds the ground contact too.
-//!   A command that reached the cycle owner after its deadline is taken as applied
-//!   although the owner held the previous one (force-est cannot see the gate).
-//!   `estimate_seq = k − 1`. A missing command for k−1, an unusable state or a rejected
+//!   [t_k−1, t_k), as the cycle owner reported it in `sensors/raw` k (fusion passes it on in
+//!   `state.applied`): the torque the owner applied (after its limits) and the constraint
+//!   force J_cᵀλ of the command it names — the command of k−1 on time, an earlier one it
+//!   held, or none behind its own safe torque (zero or damping), when the ground then sits
+//!   in the residual. Held and safe cycles are counted. Without a report (`unreported`: an
+//!   owner that does not fill it) the command with seq k−1 is taken as applied (torque
+//!   mode: its torque; damping mode: −d q̇_k−1; zero-torque: 0; no controller in the set:
+//!   zero), as before the report existed. `estimate_seq = k − 1`. A missing command for k−1, an unusable state or a rejected
 //!   step give `valid = 0` (never numbers from a guess), are counted, and restart the
 //!   history at k so that the next estimate pairs k, k+1 with command k;
 //! * **sensed**: the socket wrench of state k through the socket Jacobian transpose,
@@ -38,11 +39,13 @@
 //! number.
 
 use stance_config::ForceConfig;
-use stance_estimate::{Applied, ResidualEstimator, ResidualSample, force_sample, sensed_force};
+use stance_estimate::{
+    Applied, Reported, ResidualEstimator, ResidualSample, force_sample, sensed_force,
+};
 use stance_model::{Coords, FrameId, Model};
 use stance_msgs::{
-    Command, CommandMode, Force, ForceSource, Header, N_DOF, N_JOINTS, Role, SimTruth, State,
-    state_valid,
+    ActuationSource, Command, CommandMode, Force, ForceSource, Header, N_DOF, N_JOINTS, Role,
+    SimTruth, State, state_valid,
 };
 
 /// Commands and truths kept, newest first out (a few cycles of slack).
@@ -75,7 +78,8 @@ pub struct ForceCounters {
     pub invalid_state: u64,
     /// States not newer than the previous one (seq or stamp not increasing).
     pub stale: u64,
-    /// Estimated: the command of cycle k−1 was not in hand (or not usable).
+    /// Estimated: the command applied during [t_k−1, t_k) was not in hand (or not usable),
+    /// or the owner's report of it was corrupt.
     pub missing_command: u64,
     /// Exact (and exact-offset): the truth of cycle k−1 was not in hand.
     pub missing_truth: u64,
@@ -85,6 +89,11 @@ pub struct ForceCounters {
     pub valid: u64,
     /// Fresh starts after [`RESTART_AFTER`] stale states in a row.
     pub restarts: u64,
+    /// Estimated: cycles the owner reported an earlier command held (its torque differenced).
+    pub held_applied: u64,
+    /// Estimated: cycles the owner reported its own safe torque (differenced as applied,
+    /// with no constraint wrench).
+    pub safe_applied: u64,
 }
 
 impl ForceCounters {
@@ -307,8 +316,27 @@ impl ForceStage {
         }
     }
 
-    /// What the cycle owner applied during [t_k−1, t_k), if known.
-    fn applied(&self, k: u64) -> Option<Applied> {
+    /// What the cycle owner applied during [t_k−1, t_k): its report in `state` when it made
+    /// one (held and safe cycles counted), else the command of k−1 taken as applied.
+    fn applied(&mut self, state: &State) -> Option<Applied> {
+        let report = &state.applied;
+        let named = self.commands.find(|c| c.header.seq == report.command_seq);
+        match Reported::of(report, named.as_ref()) {
+            Reported::Applied(a) => {
+                match report.source() {
+                    Some(ActuationSource::Held) => self.counters.held_applied += 1,
+                    Some(ActuationSource::Safe) => self.counters.safe_applied += 1,
+                    _ => {}
+                }
+                Some(a)
+            }
+            Reported::Unusable => None,
+            Reported::Unreported => self.assumed_applied(state.header.seq),
+        }
+    }
+
+    /// The command of k−1 taken as applied (a cycle owner that does not report).
+    fn assumed_applied(&self, k: u64) -> Option<Applied> {
         if !self.has_controller {
             return Some(Applied::zero());
         }
@@ -351,7 +379,7 @@ impl ForceStage {
             }
             return (None, 1);
         }
-        let Some(applied) = self.applied(state.header.seq) else {
+        let Some(applied) = self.applied(state) else {
             self.counters.missing_command += 1;
             return (self.restart(&sample), 1);
         };

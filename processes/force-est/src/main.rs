@@ -102,7 +102,7 @@ fn run(args: &Args) -> anyhow::Result<()> {
     ctx.stopping();
     let c = stage.counters();
     tracing::info!(
-        "force-est: {} cycles, {} valid; invalid state {}, stale {}, missing command {}, missing truth {}, rejected {}; {} dropped states",
+        "force-est: {} cycles, {} valid; invalid state {}, stale {}, missing command {}, missing truth {}, rejected {}; {} dropped states; the owner held a command {} and applied its safe torque {} cycles",
         c.cycles,
         c.valid,
         c.invalid_state,
@@ -110,7 +110,9 @@ fn run(args: &Args) -> anyhow::Result<()> {
         c.missing_command,
         c.missing_truth,
         c.rejected,
-        states.stats().seq_gaps
+        states.stats().seq_gaps,
+        c.held_applied,
+        c.safe_applied
     );
     Ok(())
 }

@@ -4,7 +4,10 @@
 
 use anyhow::bail;
 use stance_config::SimConfig;
-use stance_msgs::{Command, CommandMode, HealthDetail, ProcessState, Role, SensorsRaw, SimTruth};
+use stance_msgs::{
+    Actuation, ActuationSource, Command, CommandMode, HealthDetail, ProcessState, Role, SensorsRaw,
+    SimTruth,
+};
 use stance_plant::Plant;
 use stance_process::{CommandIntake, CyclePacing, ProcessContext};
 use stance_rt::{GateDecision, MonotonicClock, PeriodicLoop};
@@ -25,6 +28,17 @@ fn torque_of(decision: &GateDecision<Command>, joint_rates: [f64; 2]) -> [f64; 2
             -cmd.damping[1] * joint_rates[1],
         ],
         _ => [0.0; 2],
+    }
+}
+
+/// The report of a gate decision and the torque it gave, for the next `sensors/raw`.
+fn actuation_of(decision: &GateDecision<Command>, torque: [f64; 2]) -> Actuation {
+    match decision {
+        GateDecision::Apply(c) => {
+            Actuation::of_command(ActuationSource::Command, c.header.seq, torque)
+        }
+        GateDecision::Hold(c) => Actuation::of_command(ActuationSource::Held, c.header.seq, torque),
+        GateDecision::Safe => Actuation::own(ActuationSource::Safe, torque),
     }
 }
 
@@ -67,6 +81,15 @@ pub fn run(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> anyho
     };
     let mut readers_given_up = 0u64;
     let mut failure = None;
+    // What the joints got during the period before the cycle being sensed (nothing yet).
+    let mut applied = Actuation::own(
+        if has_controller {
+            ActuationSource::Safe
+        } else {
+            ActuationSource::NoController
+        },
+        [0.0; 2],
+    );
     while !ctx.term.is_raised() {
         if pacing.stop_after.is_some_and(|n| plant.cycle() >= n) {
             break;
@@ -91,6 +114,7 @@ pub fn run(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> anyho
             }
         };
         raw.header.origin_ns = t_k;
+        raw.applied = applied;
         raw.header.publish_ns = MonotonicClock::now();
         let published = sensors.publish(&raw).is_ok();
         let (torque, detail) = if has_controller {
@@ -101,7 +125,9 @@ pub fn run(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> anyho
                 GateDecision::Hold(_) => HealthDetail::HoldingLastCommand,
                 GateDecision::Safe => HealthDetail::SafeCommandTimeout,
             };
-            (torque_of(&decision, [qd[3], qd[4]]), detail)
+            let torque = torque_of(&decision, [qd[3], qd[4]]);
+            applied = actuation_of(&decision, torque);
+            (torque, detail)
         } else {
             ([0.0; 2], HealthDetail::NoController)
         };

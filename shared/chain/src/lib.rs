@@ -9,12 +9,13 @@
 use stance_config::{FusionSettings, GaitSource, RunConfig, SimConfig};
 use stance_control::law::{ControlLaw, LawConfig};
 use stance_estimate::{
-    Applied, Fusion, ResidualConfig, ResidualEstimator, ResidualSample, force_sample,
+    Applied, Fusion, Reported, ResidualConfig, ResidualEstimator, ResidualSample, force_sample,
 };
 use stance_gait::{BuildOptions, GaitReference, build_from_gait_csv};
 use stance_model::{Coords, Model, TermFrames};
 use stance_msgs::{
-    Command, CommandMode, ControllerDiag, Force, ForceSource, Header, N_DOF, Role, SimTruth, State,
+    Actuation, ActuationSource, Command, CommandMode, ControllerDiag, Force, ForceSource, Header,
+    N_DOF, Role, SimTruth, State,
 };
 use stance_plant::Plant;
 
@@ -68,6 +69,18 @@ pub struct ChainOptions {
     /// ones, with τ re-evaluated on them (fusion's domain is kept): separates the control
     /// law from the state estimate.
     pub state_from_truth: bool,
+    /// Cycles whose command reaches the cycle owner too late (a stalled controller). With
+    /// any, every command goes through the owner's hold-then-safe gate (`hold_cycles`,
+    /// `rearm_cycles`; safe = zero torque, as the direct plant does), from cycle 0 on, as in
+    /// the process set; with none, every command is applied as sent.
+    pub late_commands: Vec<std::ops::Range<u64>>,
+    /// The gate's `[loop] hold_cycles` and `rearm_cycles`.
+    pub hold_cycles: u32,
+    /// See `hold_cycles`.
+    pub rearm_cycles: u32,
+    /// The owner reports what it applied in `sensors/raw` (as the process set's owners do);
+    /// `false`: unreported, and the residual takes the command of k−1 as applied.
+    pub report_applied: bool,
 }
 
 impl ChainOptions {
@@ -87,6 +100,10 @@ impl ChainOptions {
             fusion,
             gait: BuildOptions::default(),
             state_from_truth: false,
+            late_commands: Vec::new(),
+            hold_cycles: 3,
+            rearm_cycles: 10,
+            report_applied: true,
         }
     }
 
@@ -123,6 +140,10 @@ impl ChainOptions {
             residual_cutoff_hz: run.force.residual.applied_cutoff_hz,
             gait,
             state_from_truth: false,
+            late_commands: Vec::new(),
+            hold_cycles: run.loop_.hold_cycles,
+            rearm_cycles: run.loop_.rearm_cycles,
+            report_applied: true,
         })
     }
 }
@@ -143,6 +164,11 @@ pub struct Chain {
     phases: [stance_gait::PhaseVariable; 2],
     last_command: Command,
     last_truth: SimTruth,
+    /// The owner's gate, when commands can be late.
+    gate: Option<(stance_rt::CommandGate<Command>, Vec<std::ops::Range<u64>>)>,
+    report_applied: bool,
+    /// What the owner applied during the last period, and the command behind it.
+    applied: (Actuation, Option<Command>),
 }
 
 /// The reference fitted to the shipped gait data with default options.
@@ -190,6 +216,14 @@ impl Chain {
             phases,
             last_command: Command::default(),
             last_truth: SimTruth::default(),
+            gate: (!opts.late_commands.is_empty()).then(|| {
+                (
+                    stance_rt::CommandGate::new(opts.hold_cycles, opts.rearm_cycles),
+                    opts.late_commands.clone(),
+                )
+            }),
+            report_applied: opts.report_applied,
+            applied: (Actuation::own(ActuationSource::Safe, [0.0; 2]), None),
         }
     }
 
@@ -215,7 +249,10 @@ impl Chain {
 
     /// Runs one cycle; the plant's error if it fails (diverged, model rejected the state).
     pub fn try_step(&mut self) -> Result<CycleRecord, stance_plant::StepError> {
-        let raw = self.plant.sense()?;
+        let mut raw = self.plant.sense()?;
+        if self.report_applied {
+            raw.applied = self.applied.0;
+        }
         let mut state = self
             .fusion
             .step(&self.model, &raw, raw.header.stamp_ns as f64 * 1e-9);
@@ -244,13 +281,36 @@ impl Chain {
         };
         let (command, diag) = self.law.step(&self.model, &state, Some(&force));
         let (_, qd) = self.plant.state();
-        let torque = match command.mode() {
-            Some(CommandMode::Torque) => command.torque,
-            Some(CommandMode::Damping) => {
-                [-command.damping[0] * qd[3], -command.damping[1] * qd[4]]
+        let k = raw.header.seq;
+        let decision = match self.gate.as_mut() {
+            Some((gate, late)) => {
+                let on_time = !late.iter().any(|r| r.contains(&k));
+                gate.on_cycle(on_time.then_some(command))
             }
+            None => stance_rt::GateDecision::Apply(command),
+        };
+        let torque_of = |c: &Command| match c.mode() {
+            Some(CommandMode::Torque) => c.torque,
+            Some(CommandMode::Damping) => [-c.damping[0] * qd[3], -c.damping[1] * qd[4]],
             _ => [0.0; 2],
         };
+        let (torque, applied) = match decision {
+            stance_rt::GateDecision::Apply(c) => {
+                let t = torque_of(&c);
+                let a = Actuation::of_command(ActuationSource::Command, c.header.seq, t);
+                (t, (a, Some(c)))
+            }
+            stance_rt::GateDecision::Hold(c) => {
+                let t = torque_of(&c);
+                let a = Actuation::of_command(ActuationSource::Held, c.header.seq, t);
+                (t, (a, Some(c)))
+            }
+            stance_rt::GateDecision::Safe => (
+                [0.0; 2],
+                (Actuation::own(ActuationSource::Safe, [0.0; 2]), None),
+            ),
+        };
+        self.applied = applied;
         let truth = *self.plant.step(torque)?;
         self.last_command = command;
         self.last_truth = truth;
@@ -271,12 +331,19 @@ impl Chain {
         let k = state.header.seq;
         let mut f = match self.source {
             ForceSource::Estimated => {
-                let applied = Applied {
-                    torque: self.last_command.torque,
-                    constraint: Coords::from(self.last_command.constraint_force),
+                // The owner's report (state k's), as force-est reads it; unreported: the
+                // command of k−1 as sent.
+                let applied = match Reported::of(&state.applied, self.applied.1.as_ref()) {
+                    Reported::Applied(a) => Some(a),
+                    Reported::Unreported => Some(Applied {
+                        torque: self.last_command.torque,
+                        constraint: Coords::from(self.last_command.constraint_force),
+                    }),
+                    Reported::Unusable => None,
                 };
                 let est = ResidualSample::from_state(state)
-                    .and_then(|s| self.residual.step(&self.model, &s, &applied).ok().flatten());
+                    .zip(applied)
+                    .and_then(|(s, a)| self.residual.step(&self.model, &s, &a).ok().flatten());
                 force_sample(
                     header,
                     k.saturating_sub(1),

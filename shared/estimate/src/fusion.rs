@@ -10,7 +10,9 @@
 //! prosthesis, so compression is negative Fz), else none (domain unknown).
 
 use stance_model::{FrameId, Model};
-use stance_msgs::{Domain, Header, N_DOF, Role, SensorsRaw, State, sensor_valid, state_valid};
+use stance_msgs::{
+    Actuation, Domain, Header, N_DOF, Role, SensorsRaw, State, sensor_valid, state_valid,
+};
 
 use crate::base::{BaseEstimator, LegPose, Sole};
 use crate::config::{ConfigError, FusionConfig};
@@ -151,6 +153,7 @@ impl Fusion {
         let mut s = State {
             header,
             domain: Domain::Unknown.to_raw(),
+            applied: passed_on(&raw.applied),
             ..State::default()
         };
         let dt = match self.last_t {
@@ -413,5 +416,20 @@ fn scrub(s: &mut State) {
     }
     if !keep(state_valid::TERRAIN) {
         s.terrain = 0;
+    }
+}
+
+/// The owner's report of what it applied, passed on to `state` as it came, except that a
+/// non-finite torque (a corrupt or forged report) is passed on as a source no one knows
+/// (`u32::MAX`, torque 0): force-est then refuses that cycle's estimate and counts it,
+/// and `state` holds no non-finite number.
+fn passed_on(applied: &Actuation) -> Actuation {
+    if applied.torque.iter().all(|t| t.is_finite()) {
+        *applied
+    } else {
+        Actuation {
+            source: u32::MAX,
+            ..Actuation::default()
+        }
     }
 }

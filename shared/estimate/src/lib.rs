@@ -38,7 +38,8 @@ pub use config::{
 };
 pub use fusion::{Fusion, FusionCounters, FusionSetupError};
 pub use residual::{
-    Applied, MAX_WINDOW, ResidualError, ResidualEstimate, ResidualEstimator, ResidualSample,
+    Applied, MAX_WINDOW, Reported, ResidualError, ResidualEstimate, ResidualEstimator,
+    ResidualSample,
 };
 pub use sensed::{SensedError, load_cell_to_world, sensed_force};
 pub use wire::force_sample;

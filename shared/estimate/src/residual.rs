@@ -17,7 +17,7 @@
 
 use nalgebra::SVector;
 use stance_model::{Coords, Model};
-use stance_msgs::{N_DOF, N_JOINTS};
+use stance_msgs::{Actuation, ActuationSource, Command, N_DOF, N_JOINTS};
 
 use crate::config::ResidualConfig;
 
@@ -78,6 +78,48 @@ impl Applied {
             g[FIRST_JOINT + j] += t;
         }
         g
+    }
+}
+
+/// What the cycle owner's report says the residual should take as applied.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Reported {
+    /// The owner's torque, with the constraint wrench of the command it applied (none
+    /// behind its own safe torque or with no controller: the ground then sits in the
+    /// residual, which the QP's contact projection takes out again).
+    Applied(Applied),
+    /// The owner did not report: the caller falls back to the command of k−1.
+    Unreported,
+    /// The report names a command not in hand, or a source no one knows (a corrupt report
+    /// passed on by fusion): no estimate from this cycle.
+    Unusable,
+}
+
+impl Reported {
+    /// Reads the `report` of [t_k−1, t_k), with the command it names (`command_seq`) if the
+    /// caller has it.
+    pub fn of(report: &Actuation, command: Option<&Command>) -> Self {
+        if !report.torque.iter().all(|t| t.is_finite()) {
+            return Self::Unusable;
+        }
+        let constraint = match report.source() {
+            None => return Self::Unusable,
+            Some(ActuationSource::Unreported) => return Self::Unreported,
+            Some(ActuationSource::Safe | ActuationSource::NoController) => Coords::zeros(),
+            Some(ActuationSource::Command | ActuationSource::Held) => match command {
+                Some(c)
+                    if c.header.seq == report.command_seq
+                        && c.constraint_force.iter().all(|v| v.is_finite()) =>
+                {
+                    Coords::from(c.constraint_force)
+                }
+                _ => return Self::Unusable,
+            },
+        };
+        Self::Applied(Applied {
+            torque: report.torque,
+            constraint,
+        })
     }
 }
 

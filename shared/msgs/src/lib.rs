@@ -18,6 +18,7 @@
 //! (`stance-record`), never for the real-time wire, which is the `repr(C)` layout.
 
 mod ack;
+mod actuation;
 mod can_frame;
 mod command;
 mod diag;
@@ -29,6 +30,7 @@ mod state;
 mod truth;
 
 pub use ack::Ack;
+pub use actuation::{Actuation, ActuationSource};
 pub use can_frame::{CAN_FD_MAX_LEN, CanFrame, can_flags};
 pub use command::{Command, CommandMode, ControllerKind};
 pub use diag::{ControllerDiag, QpStatus, SafeReason};

@@ -1,6 +1,6 @@
 //! `sensors/raw`: what the hardware (or the simulator standing in for it) read this cycle.
 
-use crate::{INSOLE_CELLS, N_JOINTS, ZeroCopySend, header::Header};
+use crate::{Actuation, INSOLE_CELLS, N_JOINTS, ZeroCopySend, header::Header};
 use serde::{Deserialize, Serialize};
 
 /// Validity bits of [`SensorsRaw::valid`]. A reading whose bit is clear is missing, stale or
@@ -95,4 +95,8 @@ pub struct SensorsRaw {
     pub valid: u32,
     /// Padding, zero.
     pub _reserved: u32,
+    /// What the cycle owner applied during [t_k−1, t_k) (absent from older recordings:
+    /// unreported).
+    #[serde(default)]
+    pub applied: Actuation,
 }

@@ -1,6 +1,6 @@
 //! `state`: the model's state as fusion estimates it.
 
-use crate::{N_DOF, ZeroCopySend, header::Header, wire_enum};
+use crate::{Actuation, N_DOF, ZeroCopySend, header::Header, wire_enum};
 use serde::{Deserialize, Serialize};
 
 /// Validity bits of [`State::valid`].
@@ -69,6 +69,10 @@ pub struct State {
     pub domain_cycles: u32,
     /// Validity bits, see [`state_valid`].
     pub valid: u32,
+    /// What the cycle owner applied during [t_k−1, t_k), as `sensors/raw` k reported it
+    /// (absent from older recordings: unreported).
+    #[serde(default)]
+    pub applied: Actuation,
 }
 
 impl State {

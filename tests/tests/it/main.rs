@@ -7,6 +7,7 @@ mod closed_loop;
 mod compare;
 mod estimate;
 mod faults;
+mod late_commands;
 mod launcher;
 mod logger_kill;
 mod main_job;

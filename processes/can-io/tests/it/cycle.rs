@@ -15,7 +15,9 @@ use stance_can_io::safety::{
     Applied, JointLimits, SafeMode, SafetyAuthority, SafetyConfig, SafetyOutput,
 };
 use stance_can_io::sensors::{SensorField, SensorMapping, SensorSet};
-use stance_msgs::{Command, CommandMode, Header, HealthDetail, ProcessState, Role, sensor_valid};
+use stance_msgs::{
+    ActuationSource, Command, CommandMode, Header, HealthDetail, ProcessState, Role, sensor_valid,
+};
 
 const R: u32 = 3;
 const LOST_AFTER: u32 = 2;
@@ -383,4 +385,40 @@ proptest::proptest! {
         proptest::prop_assert_eq!(counted + replies, n);
         proptest::prop_assert!(o.torque[0].abs() <= 50.0 && o.torque[1].abs() <= 30.0);
     }
+}
+
+/// `sensors/raw` k says what the drives got during [t_k−1, t_k): the command of k−1 after
+/// the authority's torque limit, an earlier command held (its seq), or the safe torque.
+#[test]
+fn the_next_reading_reports_what_the_drives_were_sent() {
+    let mut c = cycle_with(fake(), None);
+    // Before any command and while re-arming: safe (damping on the believed velocities).
+    let raw = *c.sense(0, 0, 0);
+    assert_eq!(raw.applied.source(), Some(ActuationSource::Safe));
+    let mut k = 0;
+    while c.authority().mode() != stance_can_io::safety::Mode::Armed {
+        c.sense(k, 0, 0);
+        c.act(k, Some(&cmd(k, [10.0, 6.0])));
+        k += 1;
+    }
+    // On time, over the knee's 50 N·m limit: the clamped torque of command k−1.
+    c.sense(k, 0, 0);
+    c.act(k, Some(&cmd(k, [80.0, 6.0])));
+    let raw = *c.sense(k + 1, 0, 0);
+    assert_eq!(raw.applied.source(), Some(ActuationSource::Command));
+    assert_eq!(raw.applied.command_seq, k);
+    assert_eq!(raw.applied.torque, [50.0, 6.0]);
+    // Late: command k held (hold_cycles = 2), then safe.
+    c.act(k + 1, None);
+    let raw = *c.sense(k + 2, 0, 0);
+    assert_eq!(raw.applied.source(), Some(ActuationSource::Held));
+    assert_eq!(raw.applied.command_seq, k);
+    assert_eq!(raw.applied.torque, [50.0, 6.0]);
+    c.act(k + 2, None);
+    c.sense(k + 3, 0, 0);
+    let out = c.act(k + 3, None);
+    assert_eq!(out.applied, Applied::Safe);
+    let raw = *c.sense(k + 4, 0, 0);
+    assert_eq!(raw.applied.source(), Some(ActuationSource::Safe));
+    assert_eq!(raw.applied.torque, out.torque);
 }

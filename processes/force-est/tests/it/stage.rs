@@ -171,3 +171,79 @@ fn a_restarted_cycle_owner_is_followed_after_a_few_stale_states() {
     assert_eq!(s.step(&state(3), 0).valid, 1);
     assert_eq!(s.counters().stale, 2);
 }
+
+/// `state` k with the owner's report of [t_k−1, t_k).
+fn reported(k: u64, applied: stance_msgs::Actuation) -> stance_msgs::State {
+    stance_msgs::State {
+        applied,
+        ..state(k)
+    }
+}
+
+/// Runs states 0..=2 through a stage that is handed `commands` and the reports `applied`
+/// (for states 1 and 2), and returns the force of state 2 and the counters.
+fn estimate_with(
+    commands: &[stance_msgs::Command],
+    applied: [stance_msgs::Actuation; 2],
+) -> (stance_msgs::Force, stance_force_est::ForceCounters) {
+    let mut s = stage(ForceSource::Estimated, true);
+    for c in commands {
+        s.on_command(c);
+    }
+    s.step(&state(0), 1);
+    s.step(&reported(1, applied[0]), 2);
+    let f = s.step(&reported(2, applied[1]), 3);
+    (f, s.counters())
+}
+
+#[test]
+fn the_owners_report_decides_what_was_applied() {
+    use stance_msgs::{Actuation, ActuationSource};
+    let mut c0 = command(0, [1.0, 2.0]);
+    c0.constraint_force = [30.0, 400.0, -5.0, 1.0, 2.0];
+    let c1 = command(1, [50.0, -60.0]);
+    let on_time = Actuation::of_command(ActuationSource::Command, 0, [1.0, 2.0]);
+    // The reference: an owner that applied command 1 as sent, with command 1 made to be
+    // what the joints really got (command 0's torque and constraint held; the safe torque
+    // with no constraint).
+    let unreported = [Actuation::default(); 2];
+    let as_sent = |torque: [f64; 2], constraint: [f64; 5]| {
+        let mut c = command(1, torque);
+        c.constraint_force = constraint;
+        estimate_with(&[c0, c], unreported).0
+    };
+
+    // Command 1 was late: the owner held command 0.
+    let held = Actuation::of_command(ActuationSource::Held, 0, [1.0, 2.0]);
+    let (f, n) = estimate_with(&[c0, c1], [on_time, held]);
+    assert_eq!(f.valid, 1);
+    assert_eq!(
+        f.joint_force,
+        as_sent(c0.torque, c0.constraint_force).joint_force
+    );
+    assert_ne!(
+        f.joint_force,
+        estimate_with(&[c0, c1], unreported).0.joint_force
+    );
+    assert_eq!((n.held_applied, n.safe_applied), (1, 0));
+
+    // The owner applied its safe torque: no constraint wrench behind it.
+    let safe = Actuation::own(ActuationSource::Safe, [0.5, -0.5]);
+    let (f, n) = estimate_with(&[c0, c1], [on_time, safe]);
+    assert_eq!(f.valid, 1);
+    assert_eq!(f.joint_force, as_sent([0.5, -0.5], [0.0; 5]).joint_force);
+    assert_eq!((n.held_applied, n.safe_applied), (0, 1));
+
+    // A report naming a command not in hand, or a source no one knows (what fusion passes
+    // on for a non-finite report): no estimate, counted.
+    let gone = Actuation::of_command(ActuationSource::Held, 7, [1.0, 2.0]);
+    let corrupt = Actuation {
+        source: u32::MAX,
+        ..Actuation::default()
+    };
+    for bad in [gone, corrupt] {
+        let (f, n) = estimate_with(&[c0, c1], [on_time, bad]);
+        assert_eq!((f.valid, n.missing_command), (0, 1), "{bad:?}");
+        assert!(finite(&f));
+    }
+}

@@ -107,6 +107,7 @@ fn assert_clean(s: &State) {
             .chain(&s.qd)
             .chain(&s.ground_reaction)
             .chain(&s.socket_wrench)
+            .chain(&s.applied.torque)
             .chain([&s.tau, &s.tau_dot, &s.ground_angle])
             .copied()
             .collect();
@@ -220,6 +221,24 @@ proptest! {
         assert_clean(&s);
         prop_assert_eq!(f.counters().rejected_time, before + 1);
     }
+}
+
+/// The cycle owner's report of what it applied is passed on as it came; a non-finite one
+/// as a source no one knows, with no number.
+#[test]
+fn the_owners_report_is_passed_on_and_a_corrupt_one_is_marked() {
+    use stance_msgs::{Actuation, ActuationSource};
+    let m = model();
+    let mut f = Fusion::new(&m, config()).unwrap();
+    let mut r = reading(0, [0.1, 0.3, 0.2], [0.0; 3], 600.0);
+    r.applied = Actuation::of_command(ActuationSource::Held, 41, [3.0, -4.0]);
+    assert_eq!(f.step(&m, &r, 0.0).applied, r.applied);
+    let mut r = reading(1, [0.1, 0.3, 0.2], [0.0; 3], 600.0);
+    r.applied = Actuation::of_command(ActuationSource::Command, 1, [f64::NAN, 1.0]);
+    let s = f.step(&m, &r, 1e-3);
+    assert_clean(&s);
+    assert_eq!((s.applied.source, s.applied.torque), (u32::MAX, [0.0; 2]));
+    assert_eq!(s.applied.source(), None);
 }
 
 /// A synthetic walk: stance on a fixed ankle point while the thigh rotates back, then
