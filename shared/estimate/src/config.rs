@@ -230,7 +230,9 @@ pub struct DomainConfig {
     pub stance_on: f64,
     /// Load below which stance becomes swing (N); must be below `stance_on`.
     pub swing_off: f64,
-    /// Minimum time in a domain before it may switch (s).
+    /// Minimum time in a domain before it may switch (s). Also how soon after a loss of
+    /// contact sensing past `invalid_hold` a load that agrees with the interrupted domain
+    /// resumes it (instead of being confirmed afresh from `Unknown`).
     pub min_dwell: f64,
     /// How long a load that jumped from below `swing_off` to above `stance_on` in one
     /// sample (or came after `Unknown`) must stay above before it counts as stance (s); a

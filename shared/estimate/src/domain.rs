@@ -9,7 +9,10 @@
 //! switch it at most once per `min_dwell`. Invalid contact sensing holds the domain for
 //! `invalid_hold` after the last valid load (no crossing is taken meanwhile), then makes it
 //! `Unknown`; a load that returns inside the hold is judged against the last valid one, and
-//! a crossing pending before the gap keeps its start.
+//! a crossing pending before the gap keeps its start. After a loss past the hold, the first
+//! valid load resumes the domain the loss interrupted if it comes within `min_dwell` and
+//! agrees with it (`DomainDetector::resume`); otherwise it is confirmed
+//! afresh, as from start-up.
 //!
 //! Why the confirmation: one sample of a loaded leg reading near zero (a dropped insole
 //! frame decoded as zeros, a load cell glitch) would otherwise end stance, and the swing
@@ -43,6 +46,9 @@ pub struct DomainDetector {
     last: Option<f64>,
     /// When the last valid load came (s).
     last_valid_t: f64,
+    /// The domain a loss of contact sensing ended (past the hold), with when it began (s)
+    /// and its cycles then: resumed if the load comes back soon and agrees with it.
+    lost: Option<(Domain, f64, u32)>,
 }
 
 impl Default for DomainDetector {
@@ -54,6 +60,7 @@ impl Default for DomainDetector {
             pending: None,
             last: None,
             last_valid_t: f64::NEG_INFINITY,
+            lost: None,
         }
     }
 }
@@ -82,7 +89,7 @@ impl DomainDetector {
 
     /// Advances with the contact load (N) at time `t` (s), or `None` if no valid contact
     /// reading exists (the domain is held until `invalid_hold` after the last valid load,
-    /// then becomes `Unknown`).
+    /// then becomes `Unknown`; a load that comes back soon and agrees resumes the domain).
     pub fn step(&mut self, cfg: &DomainConfig, load: Option<f64>, t: f64) -> DomainStep {
         let load = load.filter(|l| l.is_finite());
         if load.is_none()
@@ -101,6 +108,9 @@ impl DomainDetector {
         }
         if load.is_some() {
             self.last_valid_t = t;
+        }
+        if let Some(step) = self.resume(cfg, load, t) {
+            return step;
         }
         // Where the load points on its own, apart from the current domain.
         let pointed = match load {
@@ -149,6 +159,11 @@ impl DomainDetector {
         };
         self.last = load;
         let switched = next != self.domain;
+        if switched && next == Domain::Unknown {
+            self.lost = Some((self.domain, self.since, self.cycles));
+        } else if switched {
+            self.lost = None;
+        }
         if switched {
             self.domain = next;
             self.since = t;
@@ -163,5 +178,42 @@ impl DomainDetector {
             flicker,
             held: false,
         }
+    }
+
+    /// After a loss past the hold: the domain the loss ended, taken back as it was (its
+    /// start and dwell kept, its cycles counted through the loss, no switch) when the
+    /// first valid load comes within `min_dwell` of the loss and would not have switched
+    /// it (stance: at least `swing_off`; swing: at most `stance_on`). Within `min_dwell`
+    /// the detector takes at most one switch, and a load that agrees shows none was due:
+    /// without this, a late-stance load inside the band stays `Unknown` until it leaves
+    /// the band and is confirmed.
+    fn resume(&mut self, cfg: &DomainConfig, load: Option<f64>, t: f64) -> Option<DomainStep> {
+        let l = load?;
+        if self.domain != Domain::Unknown {
+            return None;
+        }
+        let (d, since, cycles) = self.lost.take()?;
+        let agrees = match d {
+            Domain::Stance => l >= cfg.swing_off,
+            Domain::Swing => l <= cfg.stance_on,
+            Domain::Unknown => false,
+        };
+        if !agrees || t - self.since > cfg.min_dwell + TIME_SLACK {
+            return None;
+        }
+        // `self.cycles` counted the loss's cycles; this one is the next.
+        let cycles = cycles.saturating_add(self.cycles).saturating_add(1);
+        self.domain = d;
+        self.since = since;
+        self.cycles = cycles;
+        self.pending = None;
+        self.last = Some(l);
+        Some(DomainStep {
+            domain: d,
+            switched: false,
+            cycles,
+            flicker: false,
+            held: false,
+        })
     }
 }

@@ -193,9 +193,12 @@ fn a_zero_insole_sample_of_a_standing_leg_is_not_taken_for_toe_off() {
 /// apart over the walk, at every phase of the stride: fusion holds the domain over it
 /// (`[fusion.domain] invalid_hold`, 5 ms), never publishes `Unknown`, and the true walk takes
 /// the same heel strikes as without the faults. Without the hold (`invalid_hold = 0`) the
-/// same samples make `Unknown` (the controller's safe command) and a stance restarted from
-/// the load band; one in late stance cost 40 ms of safe damping at toe-off and 3 extra true
-/// heel strikes in the seed-1 walk (2026-12-25). A loss longer than the hold is `Unknown`.
+/// same samples make `Unknown` (the controller's safe command) for one cycle each: the next
+/// load agrees with the stance or swing the loss interrupted, which resumes. (Before the
+/// resume, a stance restarted from the load band: one in late stance cost 40 ms of safe
+/// damping at toe-off and 3 extra true heel strikes in the seed-1 walk, 2026-12-25.) A
+/// loss one cycle past the hold (6 ms) is resumed and walks like the clean walk; a 20 ms
+/// loss is `Unknown` from 6 ms on.
 #[test]
 fn a_lost_contact_sample_is_held_over_and_a_longer_loss_is_unknown() {
     let _machine = stance_tests::machine::shared();
@@ -264,7 +267,14 @@ fn a_lost_contact_sample_is_held_over_and_a_longer_loss_is_unknown() {
     );
     // A loss past the hold: Unknown from the first sample after it (5 ms after the last
     // valid one), for as long as it lasts.
-    let (domains, _, _) = walk(&dropouts(0.02));
+    // Without the hold each is Unknown for its one cycle only: the next valid load agrees
+    // with the stance or swing it interrupted, which resumes.
+    assert_eq!(no_hold_unknown.len(), starts.len(), "{no_hold_unknown:?}");
+    // 6 ms: one cycle past the hold, then resumed: the clean walk's heel strikes (11 before
+    // the resume, when the first load after Unknown had to be confirmed from the band).
+    let (_, strikes_6ms, _) = walk(&dropouts(0.006));
+    assert_eq!(strikes_6ms, clean_strikes, "6 ms losses");
+    let (domains, strikes_20ms, _) = walk(&dropouts(0.02));
     for &k in &starts {
         let k = k as usize;
         assert!(
@@ -279,7 +289,8 @@ fn a_lost_contact_sample_is_held_over_and_a_longer_loss_is_unknown() {
     }
     eprintln!(
         "true heel strikes: {clean_strikes} clean, {strikes} with 16 lost contact samples held \
-         over, {strikes_no_hold} without the hold; {} Unknown cycles without it",
+         over, {strikes_no_hold} without the hold ({} Unknown cycles), {strikes_6ms} with 6 ms \
+         losses, {strikes_20ms} with 20 ms losses",
         no_hold_unknown.len()
     );
 }

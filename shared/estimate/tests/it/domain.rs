@@ -105,8 +105,12 @@ fn switches_after_the_configured_dwell() {
     // No valid load: unknown.
     assert_eq!(d.step(&cfg, None, 0.2).domain, Domain::Unknown);
     assert_eq!(d.step(&cfg, Some(f64::NAN), 0.201).domain, Domain::Unknown);
-    // In the band from unknown: stays unknown.
-    assert_eq!(d.step(&cfg, Some(75.0), 0.202).domain, Domain::Unknown);
+    // In the band 2 ms after the swing was lost: the swing resumed (that load would not
+    // have ended it; `a_load_that_agrees_after_a_short_loss_resumes_the_domain_it_ended`).
+    assert_eq!(d.step(&cfg, Some(75.0), 0.202).domain, Domain::Swing);
+    // In the band from start-up's unknown: stays unknown.
+    let mut d = DomainDetector::default();
+    assert_eq!(d.step(&cfg, Some(75.0), 0.0).domain, Domain::Unknown);
 }
 
 /// The default thresholds (on 60 N, off 30 N, 80 ms dwell) with a confirmation of 4 ms into
@@ -346,4 +350,59 @@ fn at_start_up_invalid_contact_is_unknown() {
     let mut d = DomainDetector::default();
     let s = d.step(&cfg, None, 0.0);
     assert_eq!((s.domain, s.held), (Domain::Unknown, false));
+}
+
+/// A detector in stance (600 N to 200 ms), then contact sensing lost from 201 ms for
+/// `lost_ms`, past the 5 ms hold: `Unknown` from 206 ms. Returns it and its cycles at 200 ms.
+fn lost_in_stance(cfg: &DomainConfig, lost_ms: u32) -> (DomainDetector, u32) {
+    let mut d = in_stance();
+    for k in 20..200 {
+        d.step(cfg, Some(600.0), k as f64 * 1e-3);
+    }
+    let before = d.step(cfg, Some(600.0), 0.2).cycles;
+    for k in 201..201 + lost_ms {
+        let s = d.step(cfg, None, k as f64 * 1e-3);
+        assert_eq!(s.domain == Domain::Unknown, k >= 206, "{k} ms");
+    }
+    (d, before)
+}
+
+#[test]
+fn a_load_that_agrees_after_a_short_loss_resumes_the_domain_it_ended() {
+    let cfg = DomainConfig::default(); // on 60 N, off 30 N, 80 ms dwell, hold 5 ms
+    // 201..=210 ms lost; at 211 ms a late-stance load inside the band (45 N): stance again at
+    // once, no switch, its cycles counted through the loss.
+    let (mut d, before) = lost_in_stance(&cfg, 10);
+    let s = d.step(&cfg, Some(45.0), 0.211);
+    assert_eq!(
+        (s.domain, s.switched, s.cycles),
+        (Domain::Stance, false, before + 11)
+    );
+    // And it goes on as a stance does: below 30 N through the band, swing at once.
+    let s = d.step(&cfg, Some(10.0), 0.212);
+    assert_eq!((s.domain, s.switched), (Domain::Swing, true));
+}
+
+#[test]
+fn a_load_that_disagrees_or_comes_late_is_confirmed_afresh() {
+    let cfg = DomainConfig {
+        stance_confirm: 0.004,
+        swing_confirm: 0.01,
+        ..DomainConfig::default()
+    };
+    // Back below swing-off after the loss: the leg may have left the ground meanwhile, so
+    // swing is confirmed from Unknown (10 ms), not resumed as stance.
+    let (mut d, _) = lost_in_stance(&cfg, 10);
+    assert_eq!(run(&mut d, |_| 0.0, 211, 300), (Some(221), 0));
+    assert_eq!(d.domain(), Domain::Swing);
+    // Back inside the band 80 ms after the loss (past the dwell): stays Unknown until it
+    // leaves the band and is confirmed.
+    let (mut d, _) = lost_in_stance(&cfg, 90);
+    let s = d.step(&cfg, Some(45.0), 0.291);
+    assert_eq!(s.domain, Domain::Unknown);
+    assert_eq!(run(&mut d, |_| 600.0, 292, 400), (Some(296), 0));
+    // The first valid load decides: one that disagrees ends the chance to resume.
+    let (mut d, _) = lost_in_stance(&cfg, 10);
+    d.step(&cfg, Some(0.0), 0.211);
+    assert_eq!(d.step(&cfg, Some(45.0), 0.212).domain, Domain::Unknown);
 }
