@@ -62,6 +62,10 @@ pub struct CanCycle<B: Bus> {
     applied: Actuation,
     /// The cycle of the last command the authority took (whose torque a hold repeats).
     last_taken: u64,
+    /// When the last [`Self::act_at`] sent its frames (s, on the caller's clock), `None`
+    /// after [`Self::act`] (the nominal clock): the drives measure the replies read in the
+    /// next cycle then.
+    sent_s: Option<f64>,
 }
 
 impl<B: Bus> CanCycle<B> {
@@ -90,7 +94,15 @@ impl<B: Bus> CanCycle<B> {
             k: 0,
             applied: Actuation::own(ActuationSource::Safe, [0.0; N_JOINTS]),
             last_taken: 0,
+            sent_s: None,
         }
+    }
+
+    /// When the drives measured the replies read in cycle `k` (s): the time the last
+    /// command went out if the caller gave it, else cycle k on the nominal clock.
+    fn reading_t(&self, k: u64) -> f64 {
+        self.sent_s
+            .unwrap_or(k as f64 * self.checker.config().period_s)
     }
 
     /// Declares the drives' replies the last frames of a cycle: once all are in, nothing
@@ -150,7 +162,10 @@ impl<B: Bus> CanCycle<B> {
             if *g == COMPLETE
                 && matches!(self.drives.get(j), Some(Drive::Cia402(_)))
                 && let (Some(q), Some(v)) = (self.feedback[j].position, self.feedback[j].velocity)
-                && self.checker.check(j, k, q, v).is_err()
+                && self
+                    .checker
+                    .check_at(j, k, self.reading_t(k), q, v)
+                    .is_err()
             {
                 self.disbelieve(j);
                 *g = 0;
@@ -254,7 +269,8 @@ impl<B: Bus> CanCycle<B> {
                 let v = m.map.velocity(r.velocity);
                 // Not believed: neither its reading nor its fault bits are used (the
                 // checker counts it; too many are a fault of their own).
-                if self.checker.check(j, self.k, q, v).is_ok() {
+                let t = self.reading_t(self.k);
+                if self.checker.check_at(j, self.k, t, q, v).is_ok() {
                     self.on_reply(j, &m, &r);
                     if let Some(g) = got.get_mut(j) {
                         *g = COMPLETE;
@@ -404,9 +420,20 @@ impl<B: Bus> CanCycle<B> {
         s.temperature = r.temperature;
     }
 
+    /// [`Self::act`] at `sent_s` (s, a monotonic clock): the replies the next
+    /// [`Self::sense`] reads are checked as measured then (the real-time loop, where a host
+    /// stall between two cycles is time the joints moved in).
+    pub fn act_at(&mut self, k: u64, command: Option<&Command>, sent_s: f64) -> SafetyOutput {
+        let out = self.act(k, command);
+        self.sent_s = Some(sent_s);
+        out
+    }
+
     /// Decides on cycle `k`'s command (if one arrived) with the feedback of the last
-    /// [`Self::sense`], and sends every drive its torque frame.
+    /// [`Self::sense`], and sends every drive its torque frame. The replies are checked on
+    /// the nominal clock (lockstep; see [`Self::act_at`]).
     pub fn act(&mut self, k: u64, command: Option<&Command>) -> SafetyOutput {
+        self.sent_s = None;
         let out = self.authority.on_cycle(&SafetyInput {
             seq: k,
             command,

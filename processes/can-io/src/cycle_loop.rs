@@ -87,6 +87,7 @@ pub fn run<B: Bus>(
     let mut last_state = first;
     let mut periodic = PeriodicLoop::new(MonotonicClock, lp.period_ns);
     let mut k = 0u64;
+    let mut first_t: Option<u64> = None;
     // Lockstep: no further ahead of the logger and the launcher's observer than they take.
     let mut acks = if pacing.lockstep {
         Some(stance_process::AckGate::new(&ctx.ipc)?)
@@ -128,7 +129,16 @@ pub fn run<B: Bus>(
             raw.header.publish_ns = MonotonicClock::now();
             let published = sensors.publish(&raw).is_ok();
             let cmd = commands.wait(k, t_k, t_k + pacing.command_wait_ns, published);
-            let out = cycle.act(k, cmd.as_ref());
+            // In real time the drives move in real time: their replies are checked as
+            // measured when the command went out (s since cycle 0), so that a host stall is
+            // time they moved in. Lockstep's drives step once per command: the nominal clock.
+            let out = if pacing.lockstep {
+                cycle.act(k, cmd.as_ref())
+            } else {
+                let t0 = *first_t.get_or_insert(t_k);
+                let sent = MonotonicClock::now().saturating_sub(t0) as f64 * 1e-9;
+                cycle.act_at(k, cmd.as_ref(), sent)
+            };
             let state = cycle.authority().health_state(&out);
             if state != last_state {
                 transitions.send(Transition {

@@ -149,6 +149,9 @@ impl ReplyCounts {
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Reference {
     k: u64,
+    /// When the drive measured it (s, on the stamps' time base): the time can-io sent the
+    /// command it answers.
+    t: f64,
     position: f64,
     velocity: f64,
 }
@@ -226,8 +229,8 @@ impl ReplyChecker {
         &self.cfg
     }
 
-    /// Checks drive `j`'s reading in cycle `k`; a believed reading becomes the reference.
-    /// A rejection is counted (call once per reading received).
+    /// Checks drive `j`'s reading in cycle `k`, measured on the nominal clock (cycle k at
+    /// k periods): [`Self::check_at`] with `t = k · period`.
     pub fn check(
         &mut self,
         j: usize,
@@ -235,10 +238,35 @@ impl ReplyChecker {
         position: f64,
         velocity: f64,
     ) -> Result<(), ReplyRejection> {
+        self.check_at(j, k, k as f64 * self.cfg.period_s, position, velocity)
+    }
+
+    /// Checks drive `j`'s reading in cycle `k`, measured at `t` (s: when can-io sent the
+    /// command it answers); a believed reading becomes the reference. A rejection is
+    /// counted (call once per reading received).
+    ///
+    /// The time between two readings is taken to lie between the cycles' nominal span and
+    /// the measured one, whichever is shorter: on hardware the joint moves in real time,
+    /// and a host stall of 5 ms between two cycles is 5 ms of motion for one cycle of
+    /// count (with the cycle count alone a swinging joint read as "velocity disagrees");
+    /// the emulated drives step their physics per command and on a time-out, between the
+    /// two. When both agree (lockstep, an undisturbed loop) the checks are the cycle
+    /// count's. A reference older than `reanchor_after` cycles is not used (a drive that
+    /// missed replies); a long stall is only a long span, in which the joint may have
+    /// moved further.
+    pub fn check_at(
+        &mut self,
+        j: usize,
+        k: u64,
+        t: f64,
+        position: f64,
+        velocity: f64,
+    ) -> Result<(), ReplyRejection> {
         let reach = u64::from(self.cfg.reanchor_after.max(1));
         let fresh = |r: &Reference| k > r.k && k - r.k <= reach;
         let reading = Reference {
             k,
+            t,
             position,
             velocity,
         };
@@ -339,22 +367,33 @@ impl ReplyChecker {
         let Some(r) = reference else {
             return Ok(());
         };
-        let dt = (k - r.k) as f64 * self.cfg.period_s;
+        let nominal = (k - r.k) as f64 * self.cfg.period_s;
+        let measured = reading.t - r.t;
+        let (short, long) = if measured.is_finite() && measured > 0.0 {
+            (nominal.min(measured), nominal.max(measured))
+        } else {
+            (nominal, nominal)
+        };
         let tq = self.cfg.position_tolerance;
         let tv = self.cfg.velocity_tolerance;
         let dq = q - r.position;
-        if dq.abs() > lim.max_velocity * dt + tq {
+        if dq.abs() > lim.max_velocity * long + tq {
             return Err(ReplyRejection::PositionJump);
         }
-        if (v - r.velocity).abs() > lim.max_acceleration * dt + tv {
+        if (v - r.velocity).abs() > lim.max_acceleration * long + tv {
             return Err(ReplyRejection::VelocityJump);
         }
         // Over the gap the joint moved at a rate between the two readings' velocities (for
         // a velocity that changes monotonically, an impact included), up to the noise of
-        // both ends.
-        let rate = dq / dt;
-        let slack = tv + 2.0 * tq / dt;
-        if rate < v.min(r.velocity) - slack || rate > v.max(r.velocity) + slack {
+        // both ends; over a gap between `short` and `long` that rate is between
+        // dq / long and dq / short.
+        let (lowest, highest) = if dq >= 0.0 {
+            (dq / long, dq / short)
+        } else {
+            (dq / short, dq / long)
+        };
+        let slack = tv + 2.0 * tq / short;
+        if highest < v.min(r.velocity) - slack || lowest > v.max(r.velocity) + slack {
             return Err(ReplyRejection::VelocityMismatch);
         }
         Ok(())

@@ -34,7 +34,11 @@ impl Noise {
 /// over 30 ms every second, alternating in sign (a heel strike: the velocity jumps, the
 /// position does not). Returns (position, velocity) at cycle k, exact.
 fn truth(k: u64) -> (f64, f64) {
-    let t = k as f64 * DT;
+    truth_at(k as f64 * DT)
+}
+
+/// [`truth`] at time `t` (s).
+fn truth_at(t: f64) -> (f64, f64) {
     let w = 2.0 * std::f64::consts::PI * 1.5;
     let mut q = 0.6 + 0.5 * (w * t).sin();
     let mut v = 0.5 * w * (w * t).cos();
@@ -72,6 +76,63 @@ fn a_walking_joint_with_heel_strike_impacts_is_believed_throughout() {
         assert_eq!(c.end_cycle(k), [false, false]);
     }
     assert_eq!(c.counts(0).total(), 0);
+}
+
+/// The loop stalls (the host took the CPU) every 50 cycles for 2–8 ms, while the joint
+/// walks on in real time: the reading of the next cycle (one cycle of count later) is
+/// believed when checked at the times the commands went out, as can-io's real-time loop
+/// does. With the cycle count alone the same readings are rejected.
+#[test]
+fn a_joint_that_moved_through_a_host_stall_is_believed_at_the_measured_time() {
+    let mut noise = Noise(11);
+    let lsb = std::f64::consts::TAU / 16384.0;
+    let mut t = 0.0;
+    let mut timed = checker();
+    let mut counted = checker();
+    let mut counted_rejections = 0;
+    for k in 0..5_000u64 {
+        let (q, v) = truth_at(t);
+        let (q, v) = ((q / lsb).round() * lsb, v + 0.01 * noise.next());
+        assert_eq!(timed.check_at(0, k, t, q, v), Ok(()), "cycle {k} at {t} s");
+        timed.end_cycle(k);
+        counted_rejections += u32::from(counted.check(0, k, q, v).is_err());
+        counted.end_cycle(k);
+        t += if k % 50 == 49 {
+            0.002 + 0.006 * (0.5 + 0.5 * noise.next())
+        } else {
+            DT
+        };
+    }
+    assert_eq!(timed.counts(0).total(), 0);
+    assert!(
+        counted_rejections > 20,
+        "the cycle count alone rejected {counted_rejections}"
+    );
+}
+
+/// A jump that only a stall would explain is still rejected when no time passed: the
+/// measured span widens the check only as far as the time between the readings.
+#[test]
+fn a_jump_without_the_time_for_it_is_still_rejected() {
+    let mut c = checker();
+    let (q0, v0) = (0.6, 3.0);
+    assert_eq!(c.check_at(0, 0, 0.0, q0, v0), Ok(()));
+    assert_eq!(c.check_at(0, 1, 0.001, q0 + 0.003, v0), Ok(()));
+    // 5 ms of motion at 3 rad/s (15 mrad) one cycle later, 1 ms later: rejected.
+    assert!(c.check_at(0, 2, 0.002, q0 + 0.003 + 0.015, v0).is_err());
+    // The same 5 ms later: believed.
+    let mut c = checker();
+    assert_eq!(c.check_at(0, 0, 0.0, q0, v0), Ok(()));
+    assert_eq!(c.check_at(0, 1, 0.001, q0 + 0.003, v0), Ok(()));
+    assert_eq!(c.check_at(0, 2, 0.006, q0 + 0.003 + 0.015, v0), Ok(()));
+    // A joint at 6 rad/s that did not move over a stall disagrees with its velocity.
+    let mut c = checker();
+    assert_eq!(c.check_at(0, 0, 0.0, q0, 6.0), Ok(()));
+    assert_eq!(c.check_at(0, 1, 0.001, q0 + 0.006, 6.0), Ok(()));
+    assert_eq!(
+        c.check_at(0, 2, 0.006, q0 + 0.006, 6.0),
+        Err(ReplyRejection::VelocityMismatch)
+    );
 }
 
 #[test]
