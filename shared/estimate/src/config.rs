@@ -231,8 +231,8 @@ pub struct DomainConfig {
     /// Load below which stance becomes swing (N); must be below `stance_on`.
     pub swing_off: f64,
     /// Minimum time in a domain before it may switch (s). Also how soon after a loss of
-    /// contact sensing past `invalid_hold` a load that agrees with the interrupted domain
-    /// resumes it (instead of being confirmed afresh from `Unknown`).
+    /// contact sensing past `invalid_hold` the first valid load resumes the interrupted
+    /// domain (instead of being confirmed afresh from `Unknown`).
     pub min_dwell: f64,
     /// How long a load that jumped from below `swing_off` to above `stance_on` in one
     /// sample (or came after `Unknown`) must stay above before it counts as stance (s); a

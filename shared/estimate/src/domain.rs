@@ -10,9 +10,9 @@
 //! `invalid_hold` after the last valid load (no crossing is taken meanwhile), then makes it
 //! `Unknown`; a load that returns inside the hold is judged against the last valid one, and
 //! a crossing pending before the gap keeps its start. After a loss past the hold, the first
-//! valid load resumes the domain the loss interrupted if it comes within `min_dwell` and
-//! agrees with it (`DomainDetector::resume`); otherwise it is confirmed
-//! afresh, as from start-up.
+//! valid load within `min_dwell` resumes the domain the loss interrupted and is judged as
+//! after a hold (`DomainDetector::resume`): `Unknown` lasts no longer than the loss. A load
+//! later than that is confirmed afresh, as from start-up.
 //!
 //! Why the confirmation: one sample of a loaded leg reading near zero (a dropped insole
 //! frame decoded as zeros, a load cell glitch) would otherwise end stance, and the swing
@@ -33,6 +33,18 @@ use crate::config::DomainConfig;
 /// steps, and "4 ms after" must not become 5 cycles at 1 kHz by a rounding error.
 const TIME_SLACK: f64 = 1e-9;
 
+/// What a loss of contact sensing past the hold interrupted.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Lost {
+    domain: Domain,
+    since: f64,
+    cycles: u32,
+    /// The last valid load before the loss (N).
+    last: Option<f64>,
+    /// The crossing pending then, with its start.
+    pending: Option<(Domain, f64, bool)>,
+}
+
 /// The detector's state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DomainDetector {
@@ -46,9 +58,10 @@ pub struct DomainDetector {
     last: Option<f64>,
     /// When the last valid load came (s).
     last_valid_t: f64,
-    /// The domain a loss of contact sensing ended (past the hold), with when it began (s)
-    /// and its cycles then: resumed if the load comes back soon and agrees with it.
-    lost: Option<(Domain, f64, u32)>,
+    /// The domain a loss of contact sensing ended (past the hold), with when it began (s),
+    /// its cycles then and the last valid load before the loss (N): resumed if the load
+    /// comes back soon.
+    lost: Option<Lost>,
 }
 
 impl Default for DomainDetector {
@@ -89,7 +102,7 @@ impl DomainDetector {
 
     /// Advances with the contact load (N) at time `t` (s), or `None` if no valid contact
     /// reading exists (the domain is held until `invalid_hold` after the last valid load,
-    /// then becomes `Unknown`; a load that comes back soon and agrees resumes the domain).
+    /// then becomes `Unknown`; a load back within `min_dwell` resumes the domain).
     pub fn step(&mut self, cfg: &DomainConfig, load: Option<f64>, t: f64) -> DomainStep {
         let load = load.filter(|l| l.is_finite());
         if load.is_none()
@@ -109,9 +122,8 @@ impl DomainDetector {
         if load.is_some() {
             self.last_valid_t = t;
         }
-        if let Some(step) = self.resume(cfg, load, t) {
-            return step;
-        }
+        self.resume(cfg, load, t);
+        let (last_valid, pending_before) = (self.last, self.pending);
         // Where the load points on its own, apart from the current domain.
         let pointed = match load {
             None => Some(Domain::Unknown),
@@ -160,7 +172,13 @@ impl DomainDetector {
         self.last = load;
         let switched = next != self.domain;
         if switched && next == Domain::Unknown {
-            self.lost = Some((self.domain, self.since, self.cycles));
+            self.lost = Some(Lost {
+                domain: self.domain,
+                since: self.since,
+                cycles: self.cycles,
+                last: last_valid,
+                pending: pending_before,
+            });
         } else if switched {
             self.lost = None;
         }
@@ -181,39 +199,29 @@ impl DomainDetector {
     }
 
     /// After a loss past the hold: the domain the loss ended, taken back as it was (its
-    /// start and dwell kept, its cycles counted through the loss, no switch) when the
-    /// first valid load comes within `min_dwell` of the loss and would not have switched
-    /// it (stance: at least `swing_off`; swing: at most `stance_on`). Within `min_dwell`
-    /// the detector takes at most one switch, and a load that agrees shows none was due:
-    /// without this, a late-stance load inside the band stays `Unknown` until it leaves
-    /// the band and is confirmed.
-    fn resume(&mut self, cfg: &DomainConfig, load: Option<f64>, t: f64) -> Option<DomainStep> {
-        let l = load?;
-        if self.domain != Domain::Unknown {
-            return None;
+    /// start and dwell kept, its cycles counted through the loss, the last valid load
+    /// before the loss as the one to judge a crossing against, a crossing pending then
+    /// with its start) when the first valid load
+    /// comes within `min_dwell` of the loss. The load is then judged as after a hold: one
+    /// that agrees goes on in that domain, one that crossed the band waits its confirmation
+    /// there. Within `min_dwell` the detector takes at most one switch. Without this, the
+    /// leg stayed `Unknown` (the controller's safe command) until the load was confirmed
+    /// from the band, through a toe-off or a heel strike.
+    fn resume(&mut self, cfg: &DomainConfig, load: Option<f64>, t: f64) {
+        if load.is_none() || self.domain != Domain::Unknown {
+            return;
         }
-        let (d, since, cycles) = self.lost.take()?;
-        let agrees = match d {
-            Domain::Stance => l >= cfg.swing_off,
-            Domain::Swing => l <= cfg.stance_on,
-            Domain::Unknown => false,
+        let Some(lost) = self.lost.take() else {
+            return;
         };
-        if !agrees || t - self.since > cfg.min_dwell + TIME_SLACK {
-            return None;
+        if t - self.since > cfg.min_dwell + TIME_SLACK {
+            return;
         }
-        // `self.cycles` counted the loss's cycles; this one is the next.
-        let cycles = cycles.saturating_add(self.cycles).saturating_add(1);
-        self.domain = d;
-        self.since = since;
-        self.cycles = cycles;
-        self.pending = None;
-        self.last = Some(l);
-        Some(DomainStep {
-            domain: d,
-            switched: false,
-            cycles,
-            flicker: false,
-            held: false,
-        })
+        // `self.cycles` counted the loss's cycles; the step adds this one.
+        self.cycles = lost.cycles.saturating_add(self.cycles);
+        self.domain = lost.domain;
+        self.since = lost.since;
+        self.pending = lost.pending;
+        self.last = lost.last;
     }
 }

@@ -194,11 +194,11 @@ fn a_zero_insole_sample_of_a_standing_leg_is_not_taken_for_toe_off() {
 /// (`[fusion.domain] invalid_hold`, 5 ms), never publishes `Unknown`, and the true walk takes
 /// the same heel strikes as without the faults. Without the hold (`invalid_hold = 0`) the
 /// same samples make `Unknown` (the controller's safe command) for one cycle each: the next
-/// load agrees with the stance or swing the loss interrupted, which resumes. (Before the
-/// resume, a stance restarted from the load band: one in late stance cost 40 ms of safe
-/// damping at toe-off and 3 extra true heel strikes in the seed-1 walk, 2026-12-25.) A
-/// loss one cycle past the hold (6 ms) is resumed and walks like the clean walk; a 20 ms
-/// loss is `Unknown` from 6 ms on.
+/// valid load resumes the stance or swing the loss interrupted. (Before the resume, a
+/// stance restarted from the load band: one in late stance cost 40 ms of safe damping at
+/// toe-off and 3 extra true heel strikes in the seed-1 walk, 2026-12-25.) A loss one cycle
+/// past the hold (6 ms) is resumed and walks like the clean walk; a 20 ms loss is
+/// `Unknown` from 6 ms on, and no longer than it lasts.
 #[test]
 fn a_lost_contact_sample_is_held_over_and_a_longer_loss_is_unknown() {
     let _machine = stance_tests::machine::shared();
@@ -267,8 +267,8 @@ fn a_lost_contact_sample_is_held_over_and_a_longer_loss_is_unknown() {
     );
     // A loss past the hold: Unknown from the first sample after it (5 ms after the last
     // valid one), for as long as it lasts.
-    // Without the hold each is Unknown for its one cycle only: the next valid load agrees
-    // with the stance or swing it interrupted, which resumes.
+    // Without the hold each is Unknown for its one cycle only: the next valid load resumes
+    // the stance or swing it interrupted.
     assert_eq!(no_hold_unknown.len(), starts.len(), "{no_hold_unknown:?}");
     // 6 ms: one cycle past the hold, then resumed: the clean walk's heel strikes (11 before
     // the resume, when the first load after Unknown had to be confirmed from the band).
@@ -285,6 +285,12 @@ fn a_lost_contact_sample_is_held_over_and_a_longer_loss_is_unknown() {
             domains[k + 6..k + 20].iter().all(|d| *d == unknown),
             "cycle {k}: a 20 ms loss not Unknown past the hold: {:?}",
             &domains[k..k + 20]
+        );
+        // The first valid load after it resumes the interrupted domain.
+        assert_ne!(
+            domains[k + 20],
+            unknown,
+            "cycle {k}: not resumed after the loss"
         );
     }
     eprintln!(

@@ -106,7 +106,7 @@ fn switches_after_the_configured_dwell() {
     assert_eq!(d.step(&cfg, None, 0.2).domain, Domain::Unknown);
     assert_eq!(d.step(&cfg, Some(f64::NAN), 0.201).domain, Domain::Unknown);
     // In the band 2 ms after the swing was lost: the swing resumed (that load would not
-    // have ended it; `a_load_that_agrees_after_a_short_loss_resumes_the_domain_it_ended`).
+    // have ended it; `a_load_back_soon_after_a_loss_resumes_the_domain_it_ended`).
     assert_eq!(d.step(&cfg, Some(75.0), 0.202).domain, Domain::Swing);
     // In the band from start-up's unknown: stays unknown.
     let mut d = DomainDetector::default();
@@ -243,7 +243,7 @@ fn without_confirmation_one_sample_switches_as_before() {
 }
 
 #[test]
-fn without_the_hold_invalid_contact_is_unknown_at_once_and_drops_a_pending_crossing() {
+fn without_the_hold_invalid_contact_is_unknown_at_once_and_a_pending_crossing_resumes() {
     let mut d = in_stance();
     let cfg = DomainConfig {
         stance_confirm: 0.004,
@@ -258,8 +258,9 @@ fn without_the_hold_invalid_contact_is_unknown_at_once_and_drops_a_pending_cross
         );
     }
     assert_eq!(d.step(&cfg, None, 0.205).domain, Domain::Unknown);
-    // From unknown a low load is confirmed afresh: 10 ms from 206 ms.
-    assert_eq!(run(&mut d, |_| 0.0, 206, 300), (Some(216), 0));
+    // The load back at once resumes stance with the crossing pending since 200 ms: swing
+    // 10 ms after its start, as without the loss (no shortcut through the loss).
+    assert_eq!(run(&mut d, |_| 0.0, 206, 300), (Some(210), 0));
     assert_eq!(d.domain(), Domain::Swing);
 }
 
@@ -368,7 +369,7 @@ fn lost_in_stance(cfg: &DomainConfig, lost_ms: u32) -> (DomainDetector, u32) {
 }
 
 #[test]
-fn a_load_that_agrees_after_a_short_loss_resumes_the_domain_it_ended() {
+fn a_load_back_soon_after_a_loss_resumes_the_domain_it_ended() {
     let cfg = DomainConfig::default(); // on 60 N, off 30 N, 80 ms dwell, hold 5 ms
     // 201..=210 ms lost; at 211 ms a late-stance load inside the band (45 N): stance again at
     // once, no switch, its cycles counted through the loss.
@@ -384,25 +385,31 @@ fn a_load_that_agrees_after_a_short_loss_resumes_the_domain_it_ended() {
 }
 
 #[test]
-fn a_load_that_disagrees_or_comes_late_is_confirmed_afresh() {
+fn a_load_that_crossed_the_band_during_a_short_loss_waits_its_confirmation_there() {
     let cfg = DomainConfig {
         stance_confirm: 0.004,
         swing_confirm: 0.01,
         ..DomainConfig::default()
     };
-    // Back below swing-off after the loss: the leg may have left the ground meanwhile, so
-    // swing is confirmed from Unknown (10 ms), not resumed as stance.
+    // Back below swing-off after the loss (the leg may have left the ground, or the first
+    // frame back is a glitch): judged against the 600 N before the loss, a jump, so swing
+    // waits its 10 ms in stance, as after a hold, not in Unknown.
     let (mut d, _) = lost_in_stance(&cfg, 10);
-    assert_eq!(run(&mut d, |_| 0.0, 211, 300), (Some(221), 0));
-    assert_eq!(d.domain(), Domain::Swing);
-    // Back inside the band 80 ms after the loss (past the dwell): stays Unknown until it
-    // leaves the band and is confirmed.
+    for k in 211..221 {
+        let s = d.step(&cfg, Some(0.0), k as f64 * 1e-3);
+        assert_eq!((s.domain, s.switched), (Domain::Stance, false), "{k} ms");
+    }
+    let s = d.step(&cfg, Some(0.0), 0.221);
+    assert_eq!((s.domain, s.switched), (Domain::Swing, true));
+    // A glitch back into the band is a flicker: stance goes on.
+    let (mut d, _) = lost_in_stance(&cfg, 10);
+    d.step(&cfg, Some(0.0), 0.211);
+    let s = d.step(&cfg, Some(45.0), 0.212);
+    assert_eq!((s.domain, s.flicker), (Domain::Stance, true));
+    // Back 80 ms after the loss (past the dwell): nothing is resumed; a load in the band
+    // stays Unknown until it leaves the band and is confirmed.
     let (mut d, _) = lost_in_stance(&cfg, 90);
     let s = d.step(&cfg, Some(45.0), 0.291);
     assert_eq!(s.domain, Domain::Unknown);
     assert_eq!(run(&mut d, |_| 600.0, 292, 400), (Some(296), 0));
-    // The first valid load decides: one that disagrees ends the chance to resume.
-    let (mut d, _) = lost_in_stance(&cfg, 10);
-    d.step(&cfg, Some(0.0), 0.211);
-    assert_eq!(d.step(&cfg, Some(45.0), 0.212).domain, Domain::Unknown);
 }
