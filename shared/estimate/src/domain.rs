@@ -10,9 +10,10 @@
 //! `invalid_hold` after the last valid load (no crossing is taken meanwhile), then makes it
 //! `Unknown`; a load that returns inside the hold is judged against the last valid one, and
 //! a crossing pending before the gap keeps its start. After a loss past the hold, the first
-//! valid load within `min_dwell` resumes the domain the loss interrupted and is judged as
-//! after a hold (`DomainDetector::resume`): `Unknown` lasts no longer than the loss. A load
-//! later than that is confirmed afresh, as from start-up.
+//! valid load within `min_dwell` resumes the domain the loss interrupted
+//! (`DomainDetector::resume`): `Unknown` lasts no longer than the loss, and a crossing that
+//! load makes is confirmed from it on, as a jump. A load later than that is confirmed
+//! afresh, as from start-up.
 //!
 //! Why the confirmation: one sample of a loaded leg reading near zero (a dropped insole
 //! frame decoded as zeros, a load cell glitch) would otherwise end stance, and the swing
@@ -39,10 +40,6 @@ struct Lost {
     domain: Domain,
     since: f64,
     cycles: u32,
-    /// The last valid load before the loss (N).
-    last: Option<f64>,
-    /// The crossing pending then, with its start.
-    pending: Option<(Domain, f64, bool)>,
 }
 
 /// The detector's state.
@@ -123,7 +120,6 @@ impl DomainDetector {
             self.last_valid_t = t;
         }
         self.resume(cfg, load, t);
-        let (last_valid, pending_before) = (self.last, self.pending);
         // Where the load points on its own, apart from the current domain.
         let pointed = match load {
             None => Some(Domain::Unknown),
@@ -176,8 +172,6 @@ impl DomainDetector {
                 domain: self.domain,
                 since: self.since,
                 cycles: self.cycles,
-                last: last_valid,
-                pending: pending_before,
             });
         } else if switched {
             self.lost = None;
@@ -198,15 +192,15 @@ impl DomainDetector {
         }
     }
 
-    /// After a loss past the hold: the domain the loss ended, taken back as it was (its
-    /// start and dwell kept, its cycles counted through the loss, the last valid load
-    /// before the loss as the one to judge a crossing against, a crossing pending then
-    /// with its start) when the first valid load
-    /// comes within `min_dwell` of the loss. The load is then judged as after a hold: one
-    /// that agrees goes on in that domain, one that crossed the band waits its confirmation
-    /// there. Within `min_dwell` the detector takes at most one switch. Without this, the
-    /// leg stayed `Unknown` (the controller's safe command) until the load was confirmed
-    /// from the band, through a toe-off or a heel strike.
+    /// After a loss past the hold: the domain the loss ended, taken back (its start and
+    /// dwell kept, its cycles counted through the loss) when the first valid load comes
+    /// within `min_dwell` of the loss. That load then goes on in the domain if it agrees,
+    /// and a crossing it makes is a jump confirmed from this sample on, in that domain:
+    /// whatever was pending before the loss is dropped, so a loss never shortens a
+    /// confirmation (two zero samples of a loaded leg with a loss between them are not
+    /// toe-off). Within `min_dwell` the detector takes at most one switch. Without this,
+    /// the leg stayed `Unknown` (the controller's safe command) until the load was
+    /// confirmed from the band, through a toe-off or a heel strike.
     fn resume(&mut self, cfg: &DomainConfig, load: Option<f64>, t: f64) {
         if load.is_none() || self.domain != Domain::Unknown {
             return;
@@ -221,7 +215,10 @@ impl DomainDetector {
         self.cycles = lost.cycles.saturating_add(self.cycles);
         self.domain = lost.domain;
         self.since = lost.since;
-        self.pending = lost.pending;
-        self.last = lost.last;
+        // Nothing the loss hid counts: a crossing pending before it, or one this load
+        // makes, is a jump confirmed from this sample on (no time in the dark counts
+        // towards it, no load before the loss makes it a passage through the band).
+        self.pending = None;
+        self.last = None;
     }
 }

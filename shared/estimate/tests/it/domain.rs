@@ -243,7 +243,7 @@ fn without_confirmation_one_sample_switches_as_before() {
 }
 
 #[test]
-fn without_the_hold_invalid_contact_is_unknown_at_once_and_a_pending_crossing_resumes() {
+fn without_the_hold_invalid_contact_is_unknown_at_once_and_a_pending_crossing_starts_over() {
     let mut d = in_stance();
     let cfg = DomainConfig {
         stance_confirm: 0.004,
@@ -258,9 +258,9 @@ fn without_the_hold_invalid_contact_is_unknown_at_once_and_a_pending_crossing_re
         );
     }
     assert_eq!(d.step(&cfg, None, 0.205).domain, Domain::Unknown);
-    // The load back at once resumes stance with the crossing pending since 200 ms: swing
-    // 10 ms after its start, as without the loss (no shortcut through the loss).
-    assert_eq!(run(&mut d, |_| 0.0, 206, 300), (Some(210), 0));
+    // The load back at once resumes stance; the crossing pending since 200 ms is dropped
+    // and confirmed afresh from 206 ms: swing 10 ms later.
+    assert_eq!(run(&mut d, |_| 0.0, 206, 300), (Some(216), 0));
     assert_eq!(d.domain(), Domain::Swing);
 }
 
@@ -412,4 +412,29 @@ fn a_load_that_crossed_the_band_during_a_short_loss_waits_its_confirmation_there
     let s = d.step(&cfg, Some(45.0), 0.291);
     assert_eq!(s.domain, Domain::Unknown);
     assert_eq!(run(&mut d, |_| 600.0, 292, 400), (Some(296), 0));
+}
+
+/// Two zero samples of a loaded leg with a loss past the hold between them are not toe-off:
+/// the time in the dark does not count towards the confirmation (a loss never shortens it).
+#[test]
+fn a_loss_between_two_zero_samples_does_not_confirm_toe_off() {
+    let cfg = DomainConfig {
+        stance_confirm: 0.004,
+        swing_confirm: 0.01,
+        ..DomainConfig::default()
+    };
+    let mut d = in_stance();
+    for k in 20..200 {
+        d.step(&cfg, Some(600.0), k as f64 * 1e-3);
+    }
+    assert_eq!(d.step(&cfg, Some(0.0), 0.2).domain, Domain::Stance);
+    for k in 201..226 {
+        d.step(&cfg, None, k as f64 * 1e-3);
+    }
+    let s = d.step(&cfg, Some(0.0), 0.226);
+    assert_eq!((s.domain, s.switched), (Domain::Stance, false));
+    // A load back at once is a flicker; staying at zero, swing 10 ms after 226 ms.
+    let s = d.step(&cfg, Some(600.0), 0.227);
+    assert_eq!((s.domain, s.flicker), (Domain::Stance, true));
+    assert_eq!(run(&mut d, |_| 0.0, 228, 300), (Some(238), 0));
 }
