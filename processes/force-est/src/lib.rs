@@ -94,6 +94,13 @@ pub struct ForceCounters {
     /// Estimated: cycles the owner reported its own safe torque (differenced as applied,
     /// with no constraint wrench).
     pub safe_applied: u64,
+    /// Estimated: cycles the owner did not report what it applied (the command of k−1
+    /// taken as applied).
+    pub unreported: u64,
+    /// Estimated: reports that could not be used (a command not in hand or not one it
+    /// could have applied, a torque past the joints' limits, an unknown source); also
+    /// counted in `missing_command`.
+    pub bad_report: u64,
 }
 
 impl ForceCounters {
@@ -143,6 +150,8 @@ pub struct ForceStage {
     /// Added to the exact force by `exact-offset` (zeros otherwise).
     offset: [f64; N_DOF],
     residual: ResidualEstimator,
+    /// The joints' effort limits (N·m): a reported torque past them is refused.
+    max_torque: [f64; N_JOINTS],
     has_controller: bool,
     commands: Ring<Command>,
     truths: Ring<SimTruth>,
@@ -169,7 +178,13 @@ impl ForceStage {
         let socket = model
             .frame("socket")
             .map_err(|_| ForceSetupError::MissingSocket)?;
+        let limits = model.joint_limits();
+        let max_torque = [
+            limits[N_DOF - N_JOINTS].effort,
+            limits[N_DOF - N_JOINTS + 1].effort,
+        ];
         Ok(Self {
+            max_torque,
             model,
             socket,
             source: config.source,
@@ -321,7 +336,7 @@ impl ForceStage {
     fn applied(&mut self, state: &State) -> Option<Applied> {
         let report = &state.applied;
         let named = self.commands.find(|c| c.header.seq == report.command_seq);
-        match Reported::of(report, named.as_ref()) {
+        match Reported::of(report, named.as_ref(), state.header.seq, self.max_torque) {
             Reported::Applied(a) => {
                 match report.source() {
                     Some(ActuationSource::Held) => self.counters.held_applied += 1,
@@ -330,8 +345,14 @@ impl ForceStage {
                 }
                 Some(a)
             }
-            Reported::Unusable => None,
-            Reported::Unreported => self.assumed_applied(state.header.seq),
+            Reported::Unusable => {
+                self.counters.bad_report += 1;
+                None
+            }
+            Reported::Unreported => {
+                self.counters.unreported += 1;
+                self.assumed_applied(state.header.seq)
+            }
         }
     }
 

@@ -102,7 +102,7 @@ fn run(args: &Args) -> anyhow::Result<()> {
     ctx.stopping();
     let c = stage.counters();
     tracing::info!(
-        "force-est: {} cycles, {} valid; invalid state {}, stale {}, missing command {}, missing truth {}, rejected {}; {} dropped states; the owner held a command {} and applied its safe torque {} cycles",
+        "force-est: {} cycles, {} valid; invalid state {}, stale {}, missing command {}, missing truth {}, rejected {}; {} dropped states; the owner held a command {} and applied its safe torque {} cycles; {} cycles unreported, {} reports unusable",
         c.cycles,
         c.valid,
         c.invalid_state,
@@ -112,7 +112,9 @@ fn run(args: &Args) -> anyhow::Result<()> {
         c.rejected,
         states.stats().seq_gaps,
         c.held_applied,
-        c.safe_applied
+        c.safe_applied,
+        c.unreported,
+        c.bad_report
     );
     Ok(())
 }

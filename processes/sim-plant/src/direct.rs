@@ -126,7 +126,8 @@ pub fn run(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> anyho
                 GateDecision::Safe => HealthDetail::SafeCommandTimeout,
             };
             let torque = torque_of(&decision, [qd[3], qd[4]]);
-            applied = actuation_of(&decision, torque);
+            // Reported as the plant applies it: clamped to the joints' effort limits.
+            applied = actuation_of(&decision, plant.clamp_torque(torque));
             (torque, detail)
         } else {
             ([0.0; 2], HealthDetail::NoController)

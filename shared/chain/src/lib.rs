@@ -289,10 +289,14 @@ impl Chain {
             }
             None => stance_rt::GateDecision::Apply(command),
         };
-        let torque_of = |c: &Command| match c.mode() {
-            Some(CommandMode::Torque) => c.torque,
-            Some(CommandMode::Damping) => [-c.damping[0] * qd[3], -c.damping[1] * qd[4]],
-            _ => [0.0; 2],
+        // What the plant applies: the command's torque, clamped to the joints' limits.
+        let plant = &self.plant;
+        let torque_of = |c: &Command| {
+            plant.clamp_torque(match c.mode() {
+                Some(CommandMode::Torque) => c.torque,
+                Some(CommandMode::Damping) => [-c.damping[0] * qd[3], -c.damping[1] * qd[4]],
+                _ => [0.0; 2],
+            })
         };
         let (torque, applied) = match decision {
             stance_rt::GateDecision::Apply(c) => {
@@ -333,7 +337,9 @@ impl Chain {
             ForceSource::Estimated => {
                 // The owner's report (state k's), as force-est reads it; unreported: the
                 // command of k−1 as sent.
-                let applied = match Reported::of(&state.applied, self.applied.1.as_ref()) {
+                let limits = self.plant.effort_limits();
+                let applied = match Reported::of(&state.applied, self.applied.1.as_ref(), k, limits)
+                {
                     Reported::Applied(a) => Some(a),
                     Reported::Unreported => Some(Applied {
                         torque: self.last_command.torque,

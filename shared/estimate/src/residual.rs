@@ -90,27 +90,49 @@ pub enum Reported {
     Applied(Applied),
     /// The owner did not report: the caller falls back to the command of k−1.
     Unreported,
-    /// The report names a command not in hand, or a source no one knows (a corrupt report
-    /// passed on by fusion): no estimate from this cycle.
+    /// The report names a command not in hand or not one it could have applied (on time:
+    /// the command of k−1; held: an earlier one), gives a torque past the joints' limits, or
+    /// a source no one knows (a corrupt report passed on by fusion): no estimate from this
+    /// cycle.
     Unusable,
 }
 
 impl Reported {
-    /// Reads the `report` of [t_k−1, t_k), with the command it names (`command_seq`) if the
-    /// caller has it.
-    pub fn of(report: &Actuation, command: Option<&Command>) -> Self {
-        if !report.torque.iter().all(|t| t.is_finite()) {
+    /// Reads the `report` that came with state `k` (about [t_k−1, t_k)), with the command it
+    /// names (`command_seq`) if the caller has it; `max_torque` is the joints' effort limit
+    /// (N·m, knee and ankle), which no owner applies past.
+    pub fn of(
+        report: &Actuation,
+        command: Option<&Command>,
+        k: u64,
+        max_torque: [f64; N_JOINTS],
+    ) -> Self {
+        let in_limits = report
+            .torque
+            .iter()
+            .zip(max_torque)
+            .all(|(t, m)| t.is_finite() && t.abs() <= m * (1.0 + 1e-9));
+        let source = report.source();
+        if source == Some(ActuationSource::Unreported) {
+            return Self::Unreported;
+        }
+        if !in_limits {
             return Self::Unusable;
         }
-        let constraint = match report.source() {
-            None => return Self::Unusable,
-            Some(ActuationSource::Unreported) => return Self::Unreported,
+        let named = |c: &Command| {
+            c.header.seq == report.command_seq && c.constraint_force.iter().all(|v| v.is_finite())
+        };
+        let constraint = match source {
+            None | Some(ActuationSource::Unreported) => return Self::Unusable,
             Some(ActuationSource::Safe | ActuationSource::NoController) => Coords::zeros(),
-            Some(ActuationSource::Command | ActuationSource::Held) => match command {
-                Some(c)
-                    if c.header.seq == report.command_seq
-                        && c.constraint_force.iter().all(|v| v.is_finite()) =>
-                {
+            Some(ActuationSource::Command) => match command {
+                Some(c) if named(c) && report.command_seq.checked_add(1) == Some(k) => {
+                    Coords::from(c.constraint_force)
+                }
+                _ => return Self::Unusable,
+            },
+            Some(ActuationSource::Held) => match command {
+                Some(c) if named(c) && report.command_seq.saturating_add(1) < k => {
                     Coords::from(c.constraint_force)
                 }
                 _ => return Self::Unusable,

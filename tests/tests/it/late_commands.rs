@@ -88,7 +88,8 @@ fn stalls(len: u64) -> Vec<std::ops::Range<u64>> {
 fn after_a_stall_the_force_estimate_differences_what_the_owner_applied() {
     let _machine = stance_tests::machine::shared();
     let cycles = 9_000;
-    let clean = run(&[], &stalls(20), true, cycles, 5);
+    // The gate with no late command (empty stalls; its start-up re-arm as in every run).
+    let clean = run(&stalls(0), &stalls(20), true, cycles, 5);
     let held = run(&stalls(3), &stalls(3), true, cycles, 5);
     assert_eq!(
         held.walk.heel_strikes, clean.walk.heel_strikes,

@@ -234,16 +234,31 @@ fn the_owners_report_decides_what_was_applied() {
     assert_eq!(f.joint_force, as_sent([0.5, -0.5], [0.0; 5]).joint_force);
     assert_eq!((n.held_applied, n.safe_applied), (0, 1));
 
-    // A report naming a command not in hand, or a source no one knows (what fusion passes
-    // on for a non-finite report): no estimate, counted.
+    // A report naming a command not in hand, "on time" for a command that is not k−1's,
+    // "held" for the command of k−1 itself, a torque past the joints' effort limits (80 and
+    // 120 N·m in the shipped URDF), or a source no one knows (what fusion passes on for a
+    // non-finite report): no estimate, counted.
     let gone = Actuation::of_command(ActuationSource::Held, 7, [1.0, 2.0]);
+    let not_last = Actuation::of_command(ActuationSource::Command, 0, [1.0, 2.0]);
+    let held_last = Actuation::of_command(ActuationSource::Held, 1, [50.0, -60.0]);
+    let too_strong = Actuation::own(ActuationSource::Safe, [80.5, 0.0]);
     let corrupt = Actuation {
         source: u32::MAX,
         ..Actuation::default()
     };
-    for bad in [gone, corrupt] {
+    for bad in [gone, not_last, held_last, too_strong, corrupt] {
         let (f, n) = estimate_with(&[c0, c1], [on_time, bad]);
-        assert_eq!((f.valid, n.missing_command), (0, 1), "{bad:?}");
+        assert_eq!(
+            (f.valid, n.missing_command, n.bad_report),
+            (0, 1, 1),
+            "{bad:?}"
+        );
         assert!(finite(&f));
     }
+    // At the limit itself: used.
+    let at_limit = Actuation::own(ActuationSource::Safe, [80.0, -120.0]);
+    assert_eq!(estimate_with(&[c0, c1], [on_time, at_limit]).0.valid, 1);
+    // An owner that does not report: the command of k−1 as applied, counted.
+    let (f, n) = estimate_with(&[c0, c1], unreported);
+    assert_eq!((f.valid, n.unreported, n.bad_report), (1, 2, 0));
 }
