@@ -443,15 +443,20 @@ impl<B: Bus> CanCycle<B> {
         if self.bus_off {
             self.counters.bus_off_cycles += 1;
         }
-        if command.is_some() && out.rejected.is_none() {
+        if out.applied == Applied::Fresh {
             self.last_taken = k;
         }
-        self.applied = match out.applied {
-            Applied::Fresh => Actuation::of_command(ActuationSource::Command, k, out.torque),
-            Applied::Held => {
-                Actuation::of_command(ActuationSource::Held, self.last_taken, out.torque)
+        // What the joints get: a CiA 402 drive latched off is sent a disable, not the torque.
+        let mut got = out.torque;
+        for ((g, d), s) in got.iter_mut().zip(&self.drives).zip(&self.status) {
+            if matches!(d, Drive::Cia402(_)) && s.latched_off {
+                *g = 0.0;
             }
-            Applied::Safe => Actuation::own(ActuationSource::Safe, out.torque),
+        }
+        self.applied = match out.applied {
+            Applied::Fresh => Actuation::of_command(ActuationSource::Command, k, got),
+            Applied::Held => Actuation::of_command(ActuationSource::Held, self.last_taken, got),
+            Applied::Safe => Actuation::own(ActuationSource::Safe, got),
         };
         let mut sync = false;
         for ((d, t), s) in self.drives.iter().zip(out.torque).zip(&self.status) {

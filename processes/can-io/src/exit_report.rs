@@ -14,7 +14,7 @@ pub fn log<B: Bus>(
 ) {
     let n = cycle.counters();
     tracing::info!(
-        "can-io: {k} cycles ({overruns} overruns), {} safe entries, {} transitions, {} rejected, {} limited (clamped or cut at a range end), {} error frames, {} receive errors, {} unknown ids, {} malformed, {} missing replies, {} readings not believed, {} sensor values out of range",
+        "can-io: {k} cycles ({overruns} overruns), {} safe entries, {} transitions, {} rejected, {} limited (clamped or cut at a range end), {} error frames, {} receive errors, {} unknown ids, {} malformed, {} missing replies, {} readings not believed ({} checked over a measured span off the nominal one), {} sensor values out of range",
         cycle.authority().counters().safe_entries,
         cycle.authority().counters().transitions,
         cycle.authority().counters().rejected,
@@ -25,6 +25,7 @@ pub fn log<B: Bus>(
         n.malformed,
         n.missing_replies,
         n.rejected_replies,
+        cycle.checker().retimed(),
         n.sensor_out_of_range
     );
     for (j, name) in JOINT_NAMES.iter().enumerate() {

@@ -156,6 +156,11 @@ struct Reference {
     velocity: f64,
 }
 
+/// The longest measured span (periods) the checks widen to. The host stalls seen here
+/// reach 8–10 ms; past that a reading is judged as if 10 periods had passed, so that after
+/// a long stall one reading cannot jump further than 10 ms at `max_velocity` allow.
+pub const MAX_MEASURED_SPAN: f64 = 10.0;
+
 /// Believed positions kept for the damping velocity.
 const POSITION_HISTORY: usize = 8;
 
@@ -213,6 +218,9 @@ impl Default for JointState {
 pub struct ReplyChecker {
     cfg: ReplyPlausibility,
     joints: [JointState; N_JOINTS],
+    /// Checks whose measured span differed from the nominal one by more than a quarter
+    /// period (the checks were widened to it: host stalls, a late command).
+    retimed: u64,
 }
 
 impl ReplyChecker {
@@ -221,7 +229,13 @@ impl ReplyChecker {
         Self {
             cfg,
             joints: [JointState::default(); N_JOINTS],
+            retimed: 0,
         }
+    }
+
+    /// Checks made over a measured span more than a quarter period off the nominal one.
+    pub fn retimed(&self) -> u64 {
+        self.retimed
     }
 
     /// The settings.
@@ -251,7 +265,9 @@ impl ReplyChecker {
     /// count (with the cycle count alone a swinging joint read as "velocity disagrees");
     /// the emulated drives step their physics per command and on a time-out, between the
     /// two. When both agree (lockstep, an undisturbed loop) the checks are the cycle
-    /// count's. A reference older than `reanchor_after` cycles is not used (a drive that
+    /// count's. The measured span is capped at [`MAX_MEASURED_SPAN`] periods, and every
+    /// check whose span it moved by more than a quarter period is counted
+    /// ([`Self::retimed`]). A reference older than `reanchor_after` cycles is not used (a drive that
     /// missed replies); a long stall is only a long span, in which the joint may have
     /// moved further.
     pub fn check_at(
@@ -270,6 +286,18 @@ impl ReplyChecker {
             position,
             velocity,
         };
+        let Some(s) = self.joints.get(j) else {
+            return Err(ReplyRejection::OutOfRange);
+        };
+        if let Some(r) = s.reference.filter(fresh).or(s.candidate.filter(fresh)) {
+            let (short, long) = self.span(k, &r, &reading);
+            let nominal = (k - r.k) as f64 * self.cfg.period_s;
+            if long - nominal > 0.25 * self.cfg.period_s
+                || nominal - short > 0.25 * self.cfg.period_s
+            {
+                self.retimed += 1;
+            }
+        }
         let Some(s) = self.joints.get(j) else {
             return Err(ReplyRejection::OutOfRange);
         };
@@ -342,6 +370,20 @@ impl ReplyChecker {
         s.filled = (s.filled + 1).min(n);
     }
 
+    /// The span between a reference and a reading (s): between the nominal count × period
+    /// and the measured time, the measured time capped at [`MAX_MEASURED_SPAN`] periods.
+    fn span(&self, k: u64, r: &Reference, reading: &Reference) -> (f64, f64) {
+        let nominal = (k - r.k) as f64 * self.cfg.period_s;
+        let cap = MAX_MEASURED_SPAN * self.cfg.period_s;
+        let measured = reading.t - r.t;
+        if measured.is_finite() && measured > 0.0 {
+            let measured = measured.min(cap.max(nominal));
+            (nominal.min(measured), nominal.max(measured))
+        } else {
+            (nominal, nominal)
+        }
+    }
+
     /// The checks of one reading against a reference (or, without one, range only).
     fn verdict(
         &self,
@@ -367,13 +409,7 @@ impl ReplyChecker {
         let Some(r) = reference else {
             return Ok(());
         };
-        let nominal = (k - r.k) as f64 * self.cfg.period_s;
-        let measured = reading.t - r.t;
-        let (short, long) = if measured.is_finite() && measured > 0.0 {
-            (nominal.min(measured), nominal.max(measured))
-        } else {
-            (nominal, nominal)
-        };
+        let (short, long) = self.span(k, r, reading);
         let tq = self.cfg.position_tolerance;
         let tv = self.cfg.velocity_tolerance;
         let dq = q - r.position;

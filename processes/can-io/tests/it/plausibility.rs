@@ -108,6 +108,21 @@ fn a_joint_that_moved_through_a_host_stall_is_believed_at_the_measured_time() {
         counted_rejections > 20,
         "the cycle count alone rejected {counted_rejections}"
     );
+    // Each stall was counted as a widened check.
+    assert!(timed.retimed() >= 99, "{} retimed checks", timed.retimed());
+}
+
+/// After a stall longer than `MAX_MEASURED_SPAN` periods the checks widen no further: a
+/// reading 0.5 rad away 50 ms later is a jump (10 ms at 20 rad/s allow 0.2 rad).
+#[test]
+fn a_long_stall_widens_the_checks_only_so_far() {
+    let mut c = checker();
+    assert_eq!(c.check_at(0, 0, 0.0, 0.6, 10.0), Ok(()));
+    assert_eq!(c.check_at(0, 1, 0.001, 0.61, 10.0), Ok(()));
+    assert_eq!(
+        c.check_at(0, 2, 0.051, 1.11, 10.0),
+        Err(ReplyRejection::PositionJump)
+    );
 }
 
 /// A jump that only a stall would explain is still rejected when no time passed: the
