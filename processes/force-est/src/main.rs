@@ -59,7 +59,7 @@ fn run(args: &Args) -> anyhow::Result<()> {
         stage.source(),
         ctx.run.force.residual.window,
         if has_controller {
-            "applied forces from the controller's commands"
+            "applied torque as the cycle owner reports it, constraint forces from the controller's commands"
         } else {
             "no controller in the set: the cycle owner applies zero torque"
         },
