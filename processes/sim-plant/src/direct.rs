@@ -5,8 +5,7 @@
 use anyhow::bail;
 use stance_config::SimConfig;
 use stance_msgs::{
-    Actuation, ActuationSource, Command, CommandMode, HealthDetail, ProcessState, Role, SensorsRaw,
-    SimTruth,
+    Actuation, ActuationSource, Command, HealthDetail, ProcessState, Role, SensorsRaw, SimTruth,
 };
 use stance_plant::Plant;
 use stance_process::{CommandIntake, CyclePacing, ProcessContext};
@@ -14,31 +13,13 @@ use stance_rt::{GateDecision, MonotonicClock, PeriodicLoop};
 
 use crate::LOCKSTEP_TIMEOUT_NS;
 
-/// The torque of a gate decision (N·m): the command's torque in torque mode, −d q̇ in damping
-/// mode, zero in safe mode or for a zero-torque command.
-fn torque_of(decision: &GateDecision<Command>, joint_rates: [f64; 2]) -> [f64; 2] {
-    let cmd = match decision {
-        GateDecision::Apply(c) | GateDecision::Hold(c) => c,
-        GateDecision::Safe => return [0.0; 2],
-    };
-    match CommandMode::from_raw(cmd.mode) {
-        Some(CommandMode::Torque) => cmd.torque,
-        Some(CommandMode::Damping) => [
-            -cmd.damping[0] * joint_rates[0],
-            -cmd.damping[1] * joint_rates[1],
-        ],
-        _ => [0.0; 2],
-    }
-}
-
-/// The report of a gate decision and the torque it gave, for the next `sensors/raw`.
-fn actuation_of(decision: &GateDecision<Command>, torque: [f64; 2]) -> Actuation {
+/// The owner's decision as the plant takes it: the command applied on time or held, or
+/// (`None`) the safe command.
+fn decided(decision: &GateDecision<Command>) -> Option<(&Command, ActuationSource)> {
     match decision {
-        GateDecision::Apply(c) => {
-            Actuation::of_command(ActuationSource::Command, c.header.seq, torque)
-        }
-        GateDecision::Hold(c) => Actuation::of_command(ActuationSource::Held, c.header.seq, torque),
-        GateDecision::Safe => Actuation::own(ActuationSource::Safe, torque),
+        GateDecision::Apply(c) => Some((c, ActuationSource::Command)),
+        GateDecision::Hold(c) => Some((c, ActuationSource::Held)),
+        GateDecision::Safe => None,
     }
 }
 
@@ -119,15 +100,13 @@ pub fn run(ctx: &mut ProcessContext, sim: &SimConfig, mut plant: Plant) -> anyho
         let published = sensors.publish(&raw).is_ok();
         let (torque, detail) = if has_controller {
             let decision = intake.take(k, t_k, t_k + pacing.command_wait_ns, published);
-            let (_, qd) = plant.state();
             let detail = match decision {
                 GateDecision::Apply(_) => HealthDetail::None,
                 GateDecision::Hold(_) => HealthDetail::HoldingLastCommand,
                 GateDecision::Safe => HealthDetail::SafeCommandTimeout,
             };
-            let torque = torque_of(&decision, [qd[3], qd[4]]);
-            // Reported as the plant applies it: clamped to the joints' effort limits.
-            applied = actuation_of(&decision, plant.clamp_torque(torque));
+            let (torque, report) = plant.applies(decided(&decision));
+            applied = report;
             (torque, detail)
         } else {
             ([0.0; 2], HealthDetail::NoController)

@@ -14,8 +14,8 @@ use stance_estimate::{
 use stance_gait::{BuildOptions, GaitReference, build_from_gait_csv};
 use stance_model::{Coords, Model, TermFrames};
 use stance_msgs::{
-    Actuation, ActuationSource, Command, CommandMode, ControllerDiag, Force, ForceSource, Header,
-    N_DOF, Role, SimTruth, State,
+    Actuation, ActuationSource, Command, ControllerDiag, Force, ForceSource, Header, N_DOF, Role,
+    SimTruth, State,
 };
 use stance_plant::Plant;
 
@@ -280,7 +280,6 @@ impl Chain {
             self.force(&state)
         };
         let (command, diag) = self.law.step(&self.model, &state, Some(&force));
-        let (_, qd) = self.plant.state();
         let k = raw.header.seq;
         let decision = match self.gate.as_mut() {
             Some((gate, late)) => {
@@ -289,32 +288,21 @@ impl Chain {
             }
             None => stance_rt::GateDecision::Apply(command),
         };
-        // What the plant applies: the command's torque, clamped to the joints' limits.
-        let plant = &self.plant;
-        let torque_of = |c: &Command| {
-            plant.clamp_torque(match c.mode() {
-                Some(CommandMode::Torque) => c.torque,
-                Some(CommandMode::Damping) => [-c.damping[0] * qd[3], -c.damping[1] * qd[4]],
-                _ => [0.0; 2],
-            })
-        };
-        let (torque, applied) = match decision {
+        let (torque, report) = match decision {
             stance_rt::GateDecision::Apply(c) => {
-                let t = torque_of(&c);
-                let a = Actuation::of_command(ActuationSource::Command, c.header.seq, t);
+                let (t, a) = self.plant.applies(Some((&c, ActuationSource::Command)));
                 (t, (a, Some(c)))
             }
             stance_rt::GateDecision::Hold(c) => {
-                let t = torque_of(&c);
-                let a = Actuation::of_command(ActuationSource::Held, c.header.seq, t);
+                let (t, a) = self.plant.applies(Some((&c, ActuationSource::Held)));
                 (t, (a, Some(c)))
             }
-            stance_rt::GateDecision::Safe => (
-                [0.0; 2],
-                (Actuation::own(ActuationSource::Safe, [0.0; 2]), None),
-            ),
+            stance_rt::GateDecision::Safe => {
+                let (t, a) = self.plant.applies(None);
+                (t, (a, None))
+            }
         };
-        self.applied = applied;
+        self.applied = report;
         let truth = *self.plant.step(torque)?;
         self.last_command = command;
         self.last_truth = truth;

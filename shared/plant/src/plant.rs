@@ -12,7 +12,9 @@ use stance_gait::data::GaitData;
 use stance_gait::normative::build_from_gait_data;
 use stance_gait::{BuildOptions, GaitReference};
 use stance_model::{Coords, FrameId, Kinematics, Model};
-use stance_msgs::{Domain, Header, Role, SensorsRaw, SimTruth};
+use stance_msgs::{
+    Actuation, ActuationSource, Command, CommandMode, Domain, Header, Role, SensorsRaw, SimTruth,
+};
 
 use crate::contact::{ContactForces, contact_forces, implicit_friction};
 use crate::faults::Faults;
@@ -309,6 +311,23 @@ impl Plant {
             };
         }
         out
+    }
+
+    /// What the plant applies over the next step for the cycle owner's decision, and the
+    /// owner's report of it for the next `sensors/raw`: `command` (on time or held, as
+    /// `source` says) in its mode — its torque, −d q̇ at the joints' rates now, or zero —
+    /// clamped like [`Self::clamp_torque`]; `None`: the owner's safe zero torque.
+    pub fn applies(&self, decision: Option<(&Command, ActuationSource)>) -> ([f64; 2], Actuation) {
+        let Some((c, source)) = decision else {
+            return ([0.0; 2], Actuation::own(ActuationSource::Safe, [0.0; 2]));
+        };
+        let rates = [self.qd[3], self.qd[4]];
+        let torque = self.clamp_torque(match c.mode() {
+            Some(CommandMode::Torque) => c.torque,
+            Some(CommandMode::Damping) => [-c.damping[0] * rates[0], -c.damping[1] * rates[1]],
+            _ => [0.0; 2],
+        });
+        (torque, Actuation::of_command(source, c.header.seq, torque))
     }
 
     /// The readings of cycle k (state at t_k), with noise, bias, delay and faults.
