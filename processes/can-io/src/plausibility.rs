@@ -289,7 +289,12 @@ impl ReplyChecker {
         let Some(s) = self.joints.get(j) else {
             return Err(ReplyRejection::OutOfRange);
         };
-        if let Some(r) = s.reference.filter(fresh).or(s.candidate.filter(fresh)) {
+        let (reference, candidate, had_reference) = (
+            s.reference.filter(fresh),
+            s.candidate.filter(fresh),
+            s.reference.is_some(),
+        );
+        if let Some(r) = reference.or(candidate) {
             let (short, long) = self.span(k, &r, &reading);
             let nominal = (k - r.k) as f64 * self.cfg.period_s;
             if long - nominal > 0.25 * self.cfg.period_s
@@ -298,10 +303,7 @@ impl ReplyChecker {
                 self.retimed += 1;
             }
         }
-        let Some(s) = self.joints.get(j) else {
-            return Err(ReplyRejection::OutOfRange);
-        };
-        let verdict = match (s.reference.filter(fresh), s.candidate.filter(fresh)) {
+        let verdict = match (reference, candidate) {
             (Some(r), _) => self.verdict(j, Some(&r), &reading),
             (None, Some(c)) => {
                 let v = self.verdict(j, Some(&c), &reading);
@@ -317,7 +319,7 @@ impl ReplyChecker {
             }
             // The very first reading (the answer to start-up's zero torque) is believed
             // in range: a forger then makes every true reading a jump, which is named.
-            (None, None) if s.reference.is_none() => self.verdict(j, None, &reading),
+            (None, None) if !had_reference => self.verdict(j, None, &reading),
             (None, None) => match self.verdict(j, None, &reading) {
                 Ok(()) => Err(ReplyRejection::Unconfirmed),
                 Err(e) => Err(e),

@@ -55,9 +55,8 @@ pub struct DomainDetector {
     last: Option<f64>,
     /// When the last valid load came (s).
     last_valid_t: f64,
-    /// The domain a loss of contact sensing ended (past the hold), with when it began (s),
-    /// its cycles then and the last valid load before the loss (N): resumed if the load
-    /// comes back soon.
+    /// The domain a loss of contact sensing ended (past the hold), with its start and its
+    /// cycles then: resumed if the load comes back soon.
     lost: Option<Lost>,
 }
 

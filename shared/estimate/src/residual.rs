@@ -119,24 +119,23 @@ impl Reported {
         if !in_limits {
             return Self::Unusable;
         }
-        let named = |c: &Command| {
-            c.header.seq == report.command_seq && c.constraint_force.iter().all(|v| v.is_finite())
-        };
-        let constraint = match source {
+        // Whether the named command is one the owner could have applied in [t_k−1, t_k):
+        // on time, the command of k−1; held, an earlier one.
+        let could_apply = match source {
             None | Some(ActuationSource::Unreported) => return Self::Unusable,
-            Some(ActuationSource::Safe | ActuationSource::NoController) => Coords::zeros(),
-            Some(ActuationSource::Command) => match command {
-                Some(c) if named(c) && report.command_seq.checked_add(1) == Some(k) => {
-                    Coords::from(c.constraint_force)
-                }
-                _ => return Self::Unusable,
-            },
-            Some(ActuationSource::Held) => match command {
-                Some(c) if named(c) && report.command_seq.saturating_add(1) < k => {
-                    Coords::from(c.constraint_force)
-                }
-                _ => return Self::Unusable,
-            },
+            Some(ActuationSource::Safe | ActuationSource::NoController) => None,
+            Some(ActuationSource::Command) => Some(report.command_seq.checked_add(1) == Some(k)),
+            Some(ActuationSource::Held) => Some(report.command_seq.saturating_add(1) < k),
+        };
+        let constraint = match (could_apply, command) {
+            (None, _) => Coords::zeros(),
+            (Some(true), Some(c))
+                if c.header.seq == report.command_seq
+                    && c.constraint_force.iter().all(|v| v.is_finite()) =>
+            {
+                Coords::from(c.constraint_force)
+            }
+            _ => return Self::Unusable,
         };
         Self::Applied(Applied {
             torque: report.torque,
