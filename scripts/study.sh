@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Every figure of the README's "What the comparison shows today", in one command: the
 # study's controllers on the rigid floor (seeds 1–3, 12 s, lockstep), the ESS sweeps of its
-# ch. 6, the recovery of its §7.4, the other terrains and the hardware settings (N = 10).
+# ch. 6, the recovery of its §7.4, the other terrains and the hardware settings (N = 10,
+# averaged and ramp-fitted).
 # Deterministic (lockstep): the same code gives the same tables. About 5 minutes here.
 #
 #   scripts/study.sh [OUT_DIR]      tables on stdout, every run's JSON in OUT_DIR (default out/study)
@@ -43,5 +44,9 @@ for t in rubber grass sand; do
 done
 run hardware --controllers pd,id-clf-qp,id-clf-qp-exact,id-clf-qp-estimated "${common[@]}" --set force.window=10
 run hardware-recovery --controllers pd,id-clf-qp-estimated "${common[@]}" --recovery 10 --set force.window=10
+# The same 10 cycles weighted to follow a ramp without lag instead of averaged (force.fit).
+ramp=(--set force.window=10 --set force.fit=ramp)
+run hardware-ramp --controllers pd,id-clf-qp,id-clf-qp-exact,id-clf-qp-estimated "${common[@]}" "${ramp[@]}"
+run hardware-ramp-recovery --controllers pd,id-clf-qp-estimated "${common[@]}" --recovery 10 "${ramp[@]}"
 echo
 echo "study: every run's JSON in $out"

@@ -56,6 +56,8 @@ pub struct ChainOptions {
     pub force_offset: [f64; N_DOF],
     /// Moving-average window of the residual estimate.
     pub window: usize,
+    /// How the window's estimates combine.
+    pub window_fit: stance_estimate::WindowFit,
     /// Feed the residual estimator the plant's true q, q̇ instead of the fused state (to
     /// separate the estimator from the state estimate it differences).
     pub residual_from_truth: bool,
@@ -95,6 +97,7 @@ impl ChainOptions {
             force_offset: [0.0; N_DOF],
             law,
             window: 1,
+            window_fit: stance_estimate::WindowFit::Mean,
             residual_from_truth: false,
             residual_cutoff_hz: Some(fusion.joints.velocity_cutoff_hz),
             fusion,
@@ -135,6 +138,7 @@ impl ChainOptions {
             force_source: run.force.source,
             force_offset: run.force.offset,
             window: run.force.residual.window,
+            window_fit: run.force.residual.fit,
             residual_from_truth: false,
             fusion: run.fusion,
             residual_cutoff_hz: run.force.residual.applied_cutoff_hz,
@@ -196,6 +200,7 @@ impl Chain {
         let fusion = Fusion::new(&model, fusion_cfg).expect("fusion");
         let residual = ResidualEstimator::new(ResidualConfig {
             window: opts.window,
+            fit: opts.window_fit,
             applied_cutoff_hz: opts.residual_cutoff_hz,
             ..ResidualConfig::default()
         })

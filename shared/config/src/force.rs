@@ -7,6 +7,9 @@
 //!                        # | exact-offset (sim only: exact + offset × offset_scale, the
 //!                        # study's ESS experiment, ch. 6)
 //! window = 1             # N of the moving average, 1..=64 (1 in simulation, ~10 on hardware)
+//! fit = "mean"           # mean (the study's eq. 7.3: lags (N − 1)/2 cycles) | ramp (the
+//!                        # least-noise weights that pass a ramp without lag and cancel a
+//!                        # cycle-to-cycle alternation; N ≥ 3)
 //! max_dt_s = 0.02        # longest accepted gap between states (s); longer restarts the history
 //! min_dt_s = 0.00025     # shortest (s): closer stamps are refused (not two cycles)
 //! applied_cutoff_hz = 25 # low-pass on the model side (Hz; 0 = off); default: the fusion's
@@ -22,7 +25,7 @@
 //! `exact` reads the simulator's truth and is only allowed in a file with `[sim]`.
 
 use serde::Deserialize;
-use stance_estimate::ResidualConfig;
+use stance_estimate::{ResidualConfig, WindowFit};
 use stance_msgs::{ForceSource, N_DOF};
 use toml::Spanned;
 
@@ -38,6 +41,8 @@ pub struct RawForce {
     pub source: Option<Spanned<String>>,
     /// N of the moving average.
     pub window: Option<Spanned<i64>>,
+    /// How the window's estimates combine: `mean` or `ramp`.
+    pub fit: Option<Spanned<String>>,
     /// Longest accepted gap (s).
     pub max_dt_s: Option<Spanned<f64>>,
     /// Shortest accepted gap (s).
@@ -138,8 +143,30 @@ pub(crate) fn validate_force(
         }
         None => d.residual.window,
     };
+    let fit = match &raw.fit {
+        Some(f) => {
+            let v = one_of(
+                src,
+                f,
+                "force.fit",
+                &[("mean", WindowFit::Mean), ("ramp", WindowFit::Ramp)],
+            )?;
+            if v == WindowFit::Ramp && window < 3 {
+                return Err(src.error_at(
+                    f.span(),
+                    "force.fit",
+                    format!(
+                        "\"ramp\" needs force.window of 3 or more (it is {window}): use \"mean\" or a longer window"
+                    ),
+                ));
+            }
+            v
+        }
+        None => d.residual.fit,
+    };
     let residual = ResidualConfig {
         window,
+        fit,
         max_dt: raw
             .max_dt_s
             .as_ref()

@@ -44,6 +44,8 @@ pub(crate) fn check(
 pub struct ResidualConfig {
     /// N of the moving average (1 = no averaging; 1 in simulation, ~10 on hardware).
     pub window: usize,
+    /// How the window's N single estimates make F̂.
+    pub fit: WindowFit,
     /// Longest accepted t_k − t_k−1 (s); a longer gap restarts the history.
     pub max_dt: f64,
     /// Shortest accepted t_k − t_k−1 (s, > 0, < `max_dt`): closer stamps are not two cycles
@@ -64,11 +66,26 @@ impl Default for ResidualConfig {
     fn default() -> Self {
         Self {
             window: 1,
+            fit: WindowFit::Mean,
             max_dt: 0.02,
             min_dt: 0.000_25,
             applied_cutoff_hz: None,
         }
     }
+}
+
+/// How the residual estimator combines the single estimates of its window.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum WindowFit {
+    /// Their mean (the study's eq. 7.3): F̂ lags (N − 1)/2 cycles behind the newest one,
+    /// 4.5 ms at N = 10.
+    #[default]
+    Mean,
+    /// The least-noise weights over the N that follow a ramp without lag and cancel an
+    /// alternation from one cycle to the next (what N = 2's mean is shipped for): a line
+    /// through the means of pairs, at the newest estimate's time. Noise gain Σw² 0.35 at
+    /// N = 10 (the mean's 0.10, N = 2's 0.50). N ≥ 3; until the window is full, the mean.
+    Ramp,
 }
 
 impl ResidualConfig {
@@ -79,6 +96,13 @@ impl ResidualConfig {
                 field: "residual.window",
                 value: self.window as f64,
                 allowed: "an integer from 1 to 64",
+            });
+        }
+        if self.fit == WindowFit::Ramp && self.window < 3 {
+            return Err(ConfigError::OutOfRange {
+                field: "residual.window",
+                value: self.window as f64,
+                allowed: "an integer from 3 to 64 with the ramp fit (it has three conditions to meet)",
             });
         }
         check(

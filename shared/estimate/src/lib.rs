@@ -12,8 +12,9 @@
 //!   range or stale inputs clear validity bits and are published as zeros, never as numbers
 //!   (the domain alone is held over lost contact readings for `domain.invalid_hold`).
 //! * [`residual`]: the residual-dynamics estimate F̂_k−1 = D(q_k−1) q̈_est − (Bτ + J_cᵀλ − H),
-//!   D never inverted, averaged over the last N values; [`sensed`]: the socket load cell
-//!   wrench through the socket Jacobian transpose.
+//!   D never inverted, averaged over the last N values (their mean, or the lag-free weights
+//!   of [`ramp`]); [`sensed`]: the socket load cell wrench through the socket Jacobian
+//!   transpose.
 //!
 //! Configuration is plain structs with `validate()` ([`config`]). Time comes in as an
 //! argument (s); nothing here reads a clock, a file or the environment. Units are SI
@@ -27,6 +28,7 @@ pub mod fusion;
 pub mod joints;
 pub mod level;
 pub mod pitch;
+pub mod ramp;
 pub mod residual;
 pub mod sensed;
 pub mod wire;
@@ -34,9 +36,10 @@ pub mod wrench;
 
 pub use config::{
     BaseConfig, ConfigError, DomainConfig, FusionConfig, InsoleConfig, JointConfig, PitchConfig,
-    ResidualConfig,
+    ResidualConfig, WindowFit,
 };
 pub use fusion::{Fusion, FusionCounters, FusionSetupError};
+pub use ramp::ramp_weights;
 pub use residual::{
     Applied, MAX_WINDOW, Reported, ResidualError, ResidualEstimate, ResidualEstimator,
     ResidualSample,

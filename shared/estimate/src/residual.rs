@@ -8,7 +8,8 @@
 //!
 //! computed in the second form: D is multiplied, never inverted or factorised (inverting
 //! the ill-conditioned floating-base D would amplify the velocity noise). The single
-//! estimates are averaged over the last `window` values in a fixed-capacity ring buffer.
+//! estimates are averaged over the last `window` values in a fixed-capacity ring buffer
+//! (the study's mean, or the lag-free [`WindowFit::Ramp`] weights).
 //!
 //! D and H do not depend on the base x, z (translation invariance) nor on ẋ, ż (Galilean
 //! invariance), but the base rows of q̈_est are differences of the fused base velocity:
@@ -19,7 +20,8 @@ use nalgebra::SVector;
 use stance_model::{Coords, Model};
 use stance_msgs::{Actuation, ActuationSource, Command, N_DOF, N_JOINTS};
 
-use crate::config::ResidualConfig;
+use crate::config::{ResidualConfig, WindowFit};
+use crate::ramp::ramp_weights;
 
 /// Most single estimates the moving average can hold.
 pub const MAX_WINDOW: usize = 64;
@@ -169,7 +171,8 @@ pub enum ResidualError {
 /// The force estimate of one step.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ResidualEstimate {
-    /// Moving average of the last `count` single estimates (N, N, N·m, N·m, N·m).
+    /// The last `count` single estimates combined by the configured fit (N, N, N·m, N·m,
+    /// N·m).
     pub force: Coords<N_DOF>,
     /// The single estimate F̂_k−1 of this step.
     pub single: Coords<N_DOF>,
@@ -190,13 +193,26 @@ pub struct ResidualEstimator {
     rejected: u64,
     /// Low-passed model side B τ + J_cᵀλ − H (when configured).
     model_side: Option<SVector<f64, N_DOF>>,
+    /// The full window's weights, newest first ([`WindowFit::Ramp`]; unused for the mean).
+    weights: [f64; MAX_WINDOW],
 }
 
 impl ResidualEstimator {
     /// An estimator with a validated configuration.
     pub fn new(config: ResidualConfig) -> Result<Self, crate::config::ConfigError> {
         config.validate()?;
+        let weights = match config.fit {
+            WindowFit::Mean => [0.0; MAX_WINDOW],
+            WindowFit::Ramp => {
+                ramp_weights(config.window).ok_or(crate::config::ConfigError::OutOfRange {
+                    field: "residual.window",
+                    value: config.window as f64,
+                    allowed: "an integer from 3 to 64 with the ramp fit",
+                })?
+            }
+        };
         Ok(Self {
+            weights,
             config,
             prev: None,
             ring: [SVector::zeros(); MAX_WINDOW],
@@ -302,15 +318,24 @@ impl ResidualEstimator {
             *slot = single;
         }
         self.len = (self.len + 1).min(window);
+        // The mean until the window is full (and always for WindowFit::Mean).
+        let ramp = self.config.fit == WindowFit::Ramp && self.len == window;
         let mut sum = SVector::<f64, N_DOF>::zeros();
         for i in 0..self.len {
             let idx = (self.head + MAX_WINDOW - i) % MAX_WINDOW;
             if let Some(v) = self.ring.get(idx) {
-                sum += v;
+                if ramp {
+                    sum += v * self.weights.get(i).copied().unwrap_or(0.0);
+                } else {
+                    sum += v;
+                }
             }
         }
+        if !ramp {
+            sum /= self.len as f64;
+        }
         ResidualEstimate {
-            force: sum / self.len as f64,
+            force: sum,
             single,
             count: self.len,
             t,

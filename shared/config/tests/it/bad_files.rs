@@ -960,8 +960,13 @@ fn good_estimation_sections_validate_to_typed_values() {
         (cfg.force.residual.window, cfg.force.residual.max_dt),
         (10, 0.01)
     );
-    // Unwritten, the model-side filter follows the fusion's velocity filter.
+    // Unwritten, the model-side filter follows the fusion's velocity filter; the window's
+    // estimates are averaged (the study's mean) unless the ramp fit is asked for.
     assert_eq!(cfg.force.residual.applied_cutoff_hz, Some(30.0));
+    assert_eq!(cfg.force.residual.fit, stance_estimate::WindowFit::Mean);
+    let ramp = check(&format!("{GOOD}{EST}").replace("window = 10", "window = 10\nfit = \"ramp\""))
+        .unwrap();
+    assert_eq!(ramp.force.residual.fit, stance_estimate::WindowFit::Ramp);
 
     // Without the sections: defaults, no model or gait without [sim] ...
     let bare = check(GOOD).unwrap();
@@ -1295,6 +1300,22 @@ fn bad_estimation_fields_name_file_line_field_and_what_is_allowed() {
             "window = ",
             "force.window",
             "1..=64",
+        ),
+        (
+            "force fit",
+            "window = 10",
+            "window = 10\nfit = \"median\"",
+            "fit = ",
+            "force.fit",
+            "\"mean\", \"ramp\"",
+        ),
+        (
+            "force ramp fit with a short window",
+            "window = 10",
+            "window = 2\nfit = \"ramp\"",
+            "fit = ",
+            "force.fit",
+            "needs force.window of 3 or more (it is 2)",
         ),
         (
             "force window zero",

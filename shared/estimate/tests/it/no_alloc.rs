@@ -4,7 +4,7 @@ use crate::common;
 
 use common::*;
 use stance_estimate::{
-    Applied, Fusion, ResidualConfig, ResidualEstimator, ResidualSample, sensed_force,
+    Applied, Fusion, ResidualConfig, ResidualEstimator, ResidualSample, WindowFit, sensed_force,
 };
 use stance_model::Coords;
 
@@ -18,6 +18,12 @@ fn per_cycle_calls_allocate_nothing() {
     let mut fusion = Fusion::new(&m, config()).unwrap();
     let mut residual = ResidualEstimator::new(ResidualConfig {
         window: 10,
+        ..ResidualConfig::default()
+    })
+    .unwrap();
+    let mut ramp = ResidualEstimator::new(ResidualConfig {
+        window: 10,
+        fit: WindowFit::Ramp,
         ..ResidualConfig::default()
     })
     .unwrap();
@@ -49,8 +55,10 @@ fn per_cycle_calls_allocate_nothing() {
                 torque: [1.0, -2.0],
                 constraint: Coords::zeros(),
             };
-            if let Ok(Some(e)) = residual.step(&m, &sample, &applied) {
-                acc += e.force[1];
+            for est in [&mut residual, &mut ramp] {
+                if let Ok(Some(e)) = est.step(&m, &sample, &applied) {
+                    acc += e.force[1];
+                }
             }
             if let Ok(f) = sensed_force(&m, socket, &sample.q, &s.socket_wrench) {
                 acc += f[2];

@@ -3,7 +3,10 @@
 
 use nalgebra::SMatrix;
 use stance_estimate::residual::single_estimate;
-use stance_estimate::{Applied, ResidualConfig, ResidualError, ResidualEstimator, ResidualSample};
+use stance_estimate::{
+    Applied, MAX_WINDOW, ResidualConfig, ResidualError, ResidualEstimator, ResidualSample,
+    WindowFit, ramp_weights,
+};
 use stance_model::{Coords, Model};
 
 type V = Coords<5>;
@@ -101,8 +104,14 @@ fn simulate(m: &Model<5>, dt: f64, sub: usize, samples: usize) -> Trace {
 
 /// Runs the estimator over a trace; returns (t_{k−1}, averaged, single) per step.
 fn run(m: &Model<5>, tr: &Trace, window: usize) -> Vec<(f64, V, V, usize)> {
+    run_fit(m, tr, window, WindowFit::Mean)
+}
+
+/// [`run`] with the window's estimates combined by `fit`.
+fn run_fit(m: &Model<5>, tr: &Trace, window: usize, fit: WindowFit) -> Vec<(f64, V, V, usize)> {
     let mut est = ResidualEstimator::new(ResidualConfig {
         window,
+        fit,
         ..ResidualConfig::default()
     })
     .unwrap();
@@ -170,6 +179,117 @@ fn moving_average_is_the_mean_of_the_last_n_singles() {
             assert!((f - mean).amax() < 1e-9, "N = {n}, step {i}");
         }
     }
+}
+
+/// An independent construction of the ramp weights for an even N: the means of the N/2
+/// pairs (newest first, pair i centred at −(2i + ½) cycles), a least-squares line through
+/// them, evaluated at 0 (the newest estimate's time); each pair's line weight split evenly
+/// between its two samples.
+fn pair_line_weights(n: usize) -> Vec<f64> {
+    let m = n / 2;
+    let ts: Vec<f64> = (0..m).map(|i| -(2.0 * i as f64 + 0.5)).collect();
+    let mean_t = ts.iter().sum::<f64>() / m as f64;
+    let stt: f64 = ts.iter().map(|t| (t - mean_t).powi(2)).sum();
+    let line: Vec<f64> = ts
+        .iter()
+        .map(|t| 1.0 / m as f64 + (t - mean_t) * (0.0 - mean_t) / stt)
+        .collect();
+    (0..n).map(|j| line[j / 2] / 2.0).collect()
+}
+
+/// The ramp weights pass a constant and a ramp unchanged and without lag, cancel a
+/// cycle-to-cycle alternation, are zero past N, equal the pair-mean line fit for every even
+/// N, and no other weights meeting the three conditions have less noise gain Σw²
+/// (checked along random directions that keep the conditions).
+#[test]
+fn ramp_weights_follow_a_ramp_cancel_an_alternation_with_the_least_noise() {
+    for n in 3..=MAX_WINDOW {
+        let w = ramp_weights(n).unwrap();
+        let sum: f64 = w.iter().sum();
+        let lag: f64 = w.iter().enumerate().map(|(j, x)| j as f64 * x).sum();
+        let alt: f64 = w
+            .iter()
+            .enumerate()
+            .map(|(j, x)| if j % 2 == 0 { *x } else { -x })
+            .sum();
+        assert!((sum - 1.0).abs() < 1e-12, "N = {n}: Σw = {sum}");
+        assert!(lag.abs() < 1e-10, "N = {n}: Σ j w = {lag}");
+        assert!(alt.abs() < 1e-12, "N = {n}: Σ (−1)^j w = {alt}");
+        assert!(w[n..].iter().all(|x| *x == 0.0));
+        if n % 2 == 0 {
+            for (a, b) in w.iter().zip(pair_line_weights(n)) {
+                assert!(
+                    (a - b).abs() < 1e-12,
+                    "N = {n}: {a} against the pair-line {b}"
+                );
+            }
+        }
+        if n == 3 {
+            continue; // three conditions, three weights: nothing else meets them
+        }
+        let noise: f64 = w.iter().map(|x| x * x).sum();
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64 ^ n as u64;
+        for _ in 0..20 {
+            // A random direction, then projected onto {v: Σv = Σ j v = Σ (−1)^j v = 0}.
+            let mut v: Vec<f64> = (0..n)
+                .map(|_| {
+                    seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+                    (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+                })
+                .collect();
+            for _ in 0..50 {
+                for row in [
+                    (0..n).map(|_| 1.0).collect::<Vec<f64>>(),
+                    (0..n).map(|j| j as f64).collect(),
+                    (0..n)
+                        .map(|j| if j % 2 == 0 { 1.0 } else { -1.0 })
+                        .collect(),
+                ] {
+                    let rr: f64 = row.iter().map(|r| r * r).sum();
+                    let rv: f64 = row.iter().zip(&v).map(|(r, x)| r * x).sum();
+                    for (x, r) in v.iter_mut().zip(&row) {
+                        *x -= rv / rr * r;
+                    }
+                }
+            }
+            let other: f64 = w.iter().zip(&v).map(|(a, b)| (a + 0.1 * b).powi(2)).sum();
+            assert!(other > noise, "N = {n}: {other} ≤ {noise}");
+        }
+    }
+    assert!(ramp_weights(2).is_none() && ramp_weights(MAX_WINDOW + 1).is_none());
+}
+
+/// With the ramp fit the estimator's output is the mean of the single estimates until the
+/// window is full, then Σ w_j F̂_single,k−1−j with the ramp weights; and on the smooth test
+/// force it follows the truth closer than the mean of the same N, which lags (N − 1)/2
+/// cycles.
+#[test]
+fn the_ramp_fit_weights_the_singles_and_does_not_lag() {
+    let m = model();
+    let tr = simulate(&m, 1e-3, 20, 200);
+    let singles = run(&m, &tr, 1);
+    let n = 10;
+    let w = ramp_weights(n).unwrap();
+    let ramp = run_fit(&m, &tr, n, WindowFit::Ramp);
+    for (i, (_, f, _, count)) in ramp.iter().enumerate() {
+        assert_eq!(*count, (i + 1).min(n));
+        let want = if i + 1 < n {
+            singles[..=i].iter().map(|s| s.2).sum::<V>() / (i + 1) as f64
+        } else {
+            (0..n).map(|j| singles[i - j].2 * w[j]).sum::<V>()
+        };
+        assert!((f - want).amax() < 1e-9, "step {i}");
+    }
+    // Past the warm-up, against the true force at the estimate's time (the x row's 15 N
+    // sinusoid changes 0.03 N per cycle: the mean's 4.5 cycles of lag are visible).
+    let err = |est: &[(f64, V, V, usize)]| {
+        est[n..]
+            .iter()
+            .map(|(t, f, _, _)| (f[0] - f_true(&m, *t)[0]).abs())
+            .fold(0.0, f64::max)
+    };
+    let (e_mean, e_ramp) = (err(&run(&m, &tr, n)), err(&ramp));
+    assert!(e_ramp < 0.5 * e_mean, "ramp {e_ramp} N, mean {e_mean} N");
 }
 
 /// The D-free form equals the textbook D(q̈_est − q̈_exp) with q̈_exp = D⁻¹(Bτ + J_cᵀλ − H)
@@ -271,10 +391,20 @@ fn config_is_validated() {
             max_dt,
             min_dt,
             applied_cutoff_hz: None,
+            ..ResidualConfig::default()
         })
         .unwrap_err();
         let msg = e.to_string();
         assert!(msg.contains("residual."), "{msg}");
+    }
+    for window in [1, 2] {
+        let e = ResidualEstimator::new(ResidualConfig {
+            window,
+            fit: WindowFit::Ramp,
+            ..ResidualConfig::default()
+        })
+        .unwrap_err();
+        assert!(e.to_string().contains("residual.window"), "{e}");
     }
 }
 
