@@ -82,9 +82,12 @@ pub enum WindowFit {
     #[default]
     Mean,
     /// The least-noise weights over the N that follow a ramp without lag and cancel an
-    /// alternation from one cycle to the next (what N = 2's mean is shipped for): a line
-    /// through the means of pairs, at the newest estimate's time. Noise gain Σw² 0.35 at
-    /// N = 10 (the mean's 0.10, N = 2's 0.50). N ≥ 3; until the window is full, the mean.
+    /// alternation from one cycle to the next (what N = 2's mean is shipped for); for an even
+    /// N, a line through the means of pairs, at the newest estimate's time. White-noise gain
+    /// Σw² 0.35 at N = 10 (the mean's 0.10, N = 2's 0.50); the gain |H| peaks at 1.29 near
+    /// 58 Hz (N = 10), so content in that band is amplified. N ≥ 3; while the window fills
+    /// (after a start, a reset or a gap), the same weights over what it holds from 3
+    /// estimates on, the mean below.
     Ramp,
 }
 

@@ -39,7 +39,7 @@ pub use config::{
     ResidualConfig, WindowFit,
 };
 pub use fusion::{Fusion, FusionCounters, FusionSetupError};
-pub use ramp::ramp_weights;
+pub use ramp::{ramp_coefficients, ramp_weight, ramp_weights};
 pub use residual::{
     Applied, MAX_WINDOW, Reported, ResidualError, ResidualEstimate, ResidualEstimator,
     ResidualSample,

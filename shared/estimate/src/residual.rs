@@ -21,7 +21,7 @@ use stance_model::{Coords, Model};
 use stance_msgs::{Actuation, ActuationSource, Command, N_DOF, N_JOINTS};
 
 use crate::config::{ResidualConfig, WindowFit};
-use crate::ramp::ramp_weights;
+use crate::ramp::{ramp_coefficients, ramp_weight};
 
 /// Most single estimates the moving average can hold.
 pub const MAX_WINDOW: usize = 64;
@@ -193,26 +193,29 @@ pub struct ResidualEstimator {
     rejected: u64,
     /// Low-passed model side B τ + J_cᵀλ − H (when configured).
     model_side: Option<SVector<f64, N_DOF>>,
-    /// The full window's weights, newest first ([`WindowFit::Ramp`]; unused for the mean).
-    weights: [f64; MAX_WINDOW],
+    /// [`WindowFit::Ramp`]: the weights' coefficients for every length the window passes
+    /// through (index = length; below 3 there are none and the mean is used).
+    ramp: [Option<[f64; 3]>; MAX_WINDOW + 1],
 }
 
 impl ResidualEstimator {
     /// An estimator with a validated configuration.
     pub fn new(config: ResidualConfig) -> Result<Self, crate::config::ConfigError> {
         config.validate()?;
-        let weights = match config.fit {
-            WindowFit::Mean => [0.0; MAX_WINDOW],
-            WindowFit::Ramp => {
-                ramp_weights(config.window).ok_or(crate::config::ConfigError::OutOfRange {
-                    field: "residual.window",
-                    value: config.window as f64,
-                    allowed: "an integer from 3 to 64 with the ramp fit",
-                })?
+        let mut ramp = [None; MAX_WINDOW + 1];
+        if config.fit == WindowFit::Ramp {
+            for (n, slot) in ramp.iter_mut().enumerate().take(config.window + 1).skip(3) {
+                *slot = Some(ramp_coefficients(n).ok_or(
+                    crate::config::ConfigError::OutOfRange {
+                        field: "residual.window",
+                        value: config.window as f64,
+                        allowed: "an integer from 3 to 64 with the ramp fit",
+                    },
+                )?);
             }
-        };
+        }
         Ok(Self {
-            weights,
+            ramp,
             config,
             prev: None,
             ring: [SVector::zeros(); MAX_WINDOW],
@@ -318,20 +321,21 @@ impl ResidualEstimator {
             *slot = single;
         }
         self.len = (self.len + 1).min(window);
-        // The mean until the window is full (and always for WindowFit::Mean).
-        let ramp = self.config.fit == WindowFit::Ramp && self.len == window;
+        // The ramp fit over what the window holds from 3 estimates on (after a start, a
+        // reset or a gap too, so that F̂ does not step when the window fills); the mean
+        // below that and always for WindowFit::Mean.
+        let ramp = self.ramp.get(self.len).copied().flatten();
         let mut sum = SVector::<f64, N_DOF>::zeros();
         for i in 0..self.len {
             let idx = (self.head + MAX_WINDOW - i) % MAX_WINDOW;
             if let Some(v) = self.ring.get(idx) {
-                if ramp {
-                    sum += v * self.weights.get(i).copied().unwrap_or(0.0);
-                } else {
-                    sum += v;
+                match &ramp {
+                    Some(c) => sum += v * ramp_weight(c, i),
+                    None => sum += v,
                 }
             }
         }
-        if !ramp {
+        if ramp.is_none() {
             sum /= self.len as f64;
         }
         ResidualEstimate {

@@ -227,59 +227,106 @@ fn ramp_weights_follow_a_ramp_cancel_an_alternation_with_the_least_noise() {
         if n == 3 {
             continue; // three conditions, three weights: nothing else meets them
         }
-        let noise: f64 = w.iter().map(|x| x * x).sum();
+        // Least norm: w is orthogonal to every direction that keeps the three conditions
+        // (random directions, projected onto {v: Σv = Σ j v = Σ (−1)^j v = 0} through an
+        // orthonormal basis of the three rows, made by Gram–Schmidt).
+        let mut basis: Vec<Vec<f64>> = vec![];
+        for mut row in [
+            (0..n).map(|_| 1.0).collect::<Vec<f64>>(),
+            (0..n).map(|j| j as f64).collect(),
+            (0..n)
+                .map(|j| if j % 2 == 0 { 1.0 } else { -1.0 })
+                .collect(),
+        ] {
+            for b in &basis {
+                let br: f64 = b.iter().zip(&row).map(|(p, x)| p * x).sum();
+                for (x, p) in row.iter_mut().zip(b) {
+                    *x -= br * p;
+                }
+            }
+            let len = row.iter().map(|x| x * x).sum::<f64>().sqrt();
+            basis.push(row.iter().map(|x| x / len).collect());
+        }
         let mut seed = 0x9e37_79b9_7f4a_7c15u64 ^ n as u64;
         for _ in 0..20 {
-            // A random direction, then projected onto {v: Σv = Σ j v = Σ (−1)^j v = 0}.
             let mut v: Vec<f64> = (0..n)
                 .map(|_| {
                     seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
                     (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
                 })
                 .collect();
-            for _ in 0..50 {
-                for row in [
-                    (0..n).map(|_| 1.0).collect::<Vec<f64>>(),
-                    (0..n).map(|j| j as f64).collect(),
-                    (0..n)
-                        .map(|j| if j % 2 == 0 { 1.0 } else { -1.0 })
-                        .collect(),
-                ] {
-                    let rr: f64 = row.iter().map(|r| r * r).sum();
-                    let rv: f64 = row.iter().zip(&v).map(|(r, x)| r * x).sum();
-                    for (x, r) in v.iter_mut().zip(&row) {
-                        *x -= rv / rr * r;
-                    }
+            for b in &basis {
+                let bv: f64 = b.iter().zip(&v).map(|(r, x)| r * x).sum();
+                for (x, r) in v.iter_mut().zip(b) {
+                    *x -= bv * r;
                 }
             }
-            let other: f64 = w.iter().zip(&v).map(|(a, b)| (a + 0.1 * b).powi(2)).sum();
-            assert!(other > noise, "N = {n}: {other} ≤ {noise}");
+            let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let along: f64 = w.iter().zip(&v).map(|(a, b)| a * b).sum();
+            assert!(norm > 1e-6, "N = {n}: the projection left nothing ({norm})");
+            assert!(
+                along.abs() < 1e-12 * norm,
+                "N = {n}: w·v = {along}, ‖v‖ = {norm}"
+            );
         }
     }
     assert!(ramp_weights(2).is_none() && ramp_weights(MAX_WINDOW + 1).is_none());
 }
 
-/// With the ramp fit the estimator's output is the mean of the single estimates until the
-/// window is full, then Σ w_j F̂_single,k−1−j with the ramp weights; and on the smooth test
-/// force it follows the truth closer than the mean of the same N, which lags (N − 1)/2
-/// cycles.
+/// The estimator's output with the ramp fit: the mean of the single estimates while it holds
+/// fewer than 3, then Σ w_j F̂_single,k−1−j with the ramp weights of as many as it holds (so
+/// F̂ does not step when the window fills); the same again after a gap restarts it. On the
+/// smooth test force it follows the truth closer than the mean of the same N, which lags
+/// (N − 1)/2 cycles.
 #[test]
 fn the_ramp_fit_weights_the_singles_and_does_not_lag() {
     let m = model();
-    let tr = simulate(&m, 1e-3, 20, 200);
-    let singles = run(&m, &tr, 1);
     let n = 10;
-    let w = ramp_weights(n).unwrap();
+    let check = |est: &[(f64, V, V, usize)], singles: &[V]| {
+        for (i, (_, f, _, count)) in est.iter().enumerate() {
+            assert_eq!(*count, (i + 1).min(n));
+            let want = if *count < 3 {
+                singles[..=i].iter().sum::<V>() / (i + 1) as f64
+            } else {
+                let w = ramp_weights(*count).unwrap();
+                (0..*count).map(|j| singles[i - j] * w[j]).sum::<V>()
+            };
+            assert!((f - want).amax() < 1e-9, "step {i} (count {count})");
+        }
+    };
+    let tr = simulate(&m, 1e-3, 20, 200);
     let ramp = run_fit(&m, &tr, n, WindowFit::Ramp);
-    for (i, (_, f, _, count)) in ramp.iter().enumerate() {
-        assert_eq!(*count, (i + 1).min(n));
-        let want = if i + 1 < n {
-            singles[..=i].iter().map(|s| s.2).sum::<V>() / (i + 1) as f64
-        } else {
-            (0..n).map(|j| singles[i - j].2 * w[j]).sum::<V>()
+    let singles: Vec<V> = run(&m, &tr, 1).iter().map(|s| s.2).collect();
+    check(&ramp, &singles);
+    // A gap of 30 ms (past max_dt) in the middle: the history restarts from the sample after
+    // it, and the fit builds up again from 3 estimates.
+    let mut est = ResidualEstimator::new(ResidualConfig {
+        window: n,
+        fit: WindowFit::Ramp,
+        ..ResidualConfig::default()
+    })
+    .unwrap();
+    let (mut after, mut gap_seen) = (vec![], false);
+    for k in 0..tr.t.len() {
+        let t = if k >= 100 { tr.t[k] + 0.03 } else { tr.t[k] };
+        let s = ResidualSample {
+            t,
+            q: tr.q[k],
+            qd: tr.qd[k],
         };
-        assert!((f - want).amax() < 1e-9, "step {i}");
+        let applied_prev = Applied {
+            torque: if k == 0 { [0.0; 2] } else { tr.tau[k - 1] },
+            constraint: constraint(),
+        };
+        match est.step(&m, &s, &applied_prev) {
+            Err(ResidualError::Gap) => gap_seen = true,
+            Ok(Some(e)) if gap_seen => after.push((e.t, e.force, e.single, e.count)),
+            r => assert!(r.is_ok(), "step {k}: {r:?}"),
+        }
     }
+    assert!(gap_seen && after.len() > n);
+    let after_singles: Vec<V> = after.iter().map(|s| s.2).collect();
+    check(&after, &after_singles);
     // Past the warm-up, against the true force at the estimate's time (the x row's 15 N
     // sinusoid changes 0.03 N per cycle: the mean's 4.5 cycles of lag are visible).
     let err = |est: &[(f64, V, V, usize)]| {
