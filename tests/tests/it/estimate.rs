@@ -67,6 +67,14 @@ fn state_and_force_samples_arrive_for_the_same_cycles() {
     let mut matched = 0;
     let mut valid = 0;
     let mut truth = 0;
+    // Forces answering a usable state whose previous state was usable too (the residual
+    // differences the two), and how many of them are valid.
+    let (mut answerable, mut answered) = (0, 0);
+    let usable_seq = |seq: u64| {
+        by_seq
+            .get(&seq)
+            .is_some_and(|s| s.valid & state_valid::FOR_CONTROL == state_valid::FOR_CONTROL)
+    };
     for f in &got {
         assert!(
             f.joint_force.iter().chain(&f.truth).all(|v| v.is_finite()),
@@ -86,6 +94,10 @@ fn state_and_force_samples_arrive_for_the_same_cycles() {
             valid += 1;
             assert_eq!(f.estimate_seq + 1, f.header.seq);
         }
+        if f.header.seq > 0 && usable_seq(f.header.seq) && usable_seq(f.header.seq - 1) {
+            answerable += 1;
+            answered += usize::from(f.valid == 1);
+        }
         truth += f.truth_valid as usize;
     }
     let usable = by_seq
@@ -93,28 +105,50 @@ fn state_and_force_samples_arrive_for_the_same_cycles() {
         .filter(|s| s.valid & state_valid::FOR_CONTROL == state_valid::FOR_CONTROL)
         .count();
     eprintln!(
-        "{} forces, {matched} matched to a state, {valid} valid, {truth} with truth; {usable} of {} states usable",
+        "{} forces, {matched} matched to a state, {valid} valid, {truth} with truth; {usable} of {} states usable; {answered} of {answerable} forces on two usable states valid",
         got.len(),
         by_seq.len()
     );
     // Every force answers a state of the same cycle (the test may miss a few states when its
     // buffer overflows, never most of them).
     assert!(matched * 10 >= got.len() * 9, "{matched} of {}", got.len());
-    // Once fusion has anchored the base, force-est estimates nearly every cycle, and the
-    // plant's truth of the cycle referred to is beside it.
-    // When it fails, what fusion said at exit (its gaps over max_dt restart the filters,
-    // and the base waits for the next flat foot). 1 750 of 2 000 valid in every run alone,
-    // beside four `yes` loops or beside one lockstep walk.
     let fusion_said: Vec<&str> = stderr.lines().filter(|l| l.contains("fusion:")).collect();
+    // force-est estimates every cycle whose state and the one before are usable (a state
+    // after a gap over max_dt restarts the residual: the few such cycles are the margin).
     assert!(
-        valid * 10 >= got.len() * 8,
-        "{valid} of {} valid; fusion said:\n{}",
-        got.len(),
+        answerable >= 1000 && answered * 100 >= answerable * 98,
+        "{answered} of {answerable} forces on two usable states valid; fusion said:\n{}",
         fusion_said.join("\n")
     );
-    assert!(
-        truth * 10 >= got.len() * 8,
-        "{truth} of {} with truth",
-        got.len()
-    );
+    // Once fusion has anchored the base, force-est estimates nearly every cycle, and the
+    // plant's truth of the cycle referred to is beside it: 1 750 of 2 000 valid in every run
+    // alone, beside four `yes` loops or beside one lockstep walk. A host that stops the
+    // real-time plant for more than max_dt (20 ms) makes fusion restart its filters and wait
+    // for the next flat foot, hundreds of unusable cycles each: 1 263 of 2 001 valid with 4
+    // such gaps in a full test run on 2026-12-25 09:18, alone on the machine. That is the host,
+    // not the chain, so the share is checked on runs whose fusion reports no gap (the check
+    // above holds either way).
+    let gaps: Option<u64> = fusion_said.iter().find_map(|l| {
+        let (head, _) = l.split_once(" gaps over max_dt")?;
+        head.rsplit(' ').next()?.parse().ok()
+    });
+    let gaps = gaps.unwrap_or_else(|| panic!("fusion's exit line has no gap count:\n{stderr}"));
+    if gaps == 0 {
+        assert!(
+            valid * 10 >= got.len() * 8,
+            "{valid} of {} valid; fusion said:\n{}",
+            got.len(),
+            fusion_said.join("\n")
+        );
+        assert!(
+            truth * 10 >= got.len() * 8,
+            "{truth} of {} with truth",
+            got.len()
+        );
+    } else {
+        eprintln!(
+            "fusion reports {gaps} gap(s) over max_dt (the host stopped the real-time plant): the valid share is not checked; {valid} of {} valid",
+            got.len()
+        );
+    }
 }
