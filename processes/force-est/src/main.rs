@@ -55,13 +55,10 @@ fn run(args: &Args) -> anyhow::Result<()> {
     ctx.apply_rt()?;
     ctx.running(HealthDetail::None);
     tracing::info!(
-        "force-est: source {}, window {} ({}), {}{}",
+        "force-est: source {}, window {} (fit {}), {}{}",
         stage.source(),
         ctx.run.force.residual.window,
-        match ctx.run.force.residual.fit {
-            stance_estimate::WindowFit::Mean => "mean",
-            stance_estimate::WindowFit::Ramp => "ramp fit",
-        },
+        ctx.run.force.residual.fit.name(),
         if has_controller {
             "applied torque as the cycle owner reports it, constraint forces from the controller's commands"
         } else {

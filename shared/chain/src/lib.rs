@@ -54,17 +54,13 @@ pub struct ChainOptions {
     pub force_source: ForceSource,
     /// What `exact-offset` adds to the exact force (N, N, N·m, N·m, N·m).
     pub force_offset: [f64; N_DOF],
-    /// Moving-average window of the residual estimate.
-    pub window: usize,
-    /// How the window's estimates combine.
-    pub window_fit: stance_estimate::WindowFit,
+    /// The residual estimator's window, fit, gap limits and model-side filter.
+    pub residual: ResidualConfig,
     /// Feed the residual estimator the plant's true q, q̇ instead of the fused state (to
     /// separate the estimator from the state estimate it differences).
     pub residual_from_truth: bool,
     /// Fusion's tunables.
     pub fusion: FusionSettings,
-    /// Cut-off of the residual's model-side filter (Hz); `None`: none.
-    pub residual_cutoff_hz: Option<f64>,
     /// Fit options of the reference (fitted to the shipped gait table).
     pub gait: BuildOptions,
     /// Give the controller (and the residual) the plant's true q, q̇ in place of the fused
@@ -96,10 +92,11 @@ impl ChainOptions {
             force_source: law.force_source(),
             force_offset: [0.0; N_DOF],
             law,
-            window: 1,
-            window_fit: stance_estimate::WindowFit::Mean,
+            residual: ResidualConfig {
+                applied_cutoff_hz: Some(fusion.joints.velocity_cutoff_hz),
+                ..ResidualConfig::default()
+            },
             residual_from_truth: false,
-            residual_cutoff_hz: Some(fusion.joints.velocity_cutoff_hz),
             fusion,
             gait: BuildOptions::default(),
             state_from_truth: false,
@@ -137,11 +134,9 @@ impl ChainOptions {
             law,
             force_source: run.force.source,
             force_offset: run.force.offset,
-            window: run.force.residual.window,
-            window_fit: run.force.residual.fit,
+            residual: run.force.residual,
             residual_from_truth: false,
             fusion: run.fusion,
-            residual_cutoff_hz: run.force.residual.applied_cutoff_hz,
             gait,
             state_from_truth: false,
             late_commands: Vec::new(),
@@ -198,13 +193,7 @@ impl Chain {
             .fusion
             .config(*reference.stance.phase(), *reference.swing.phase());
         let fusion = Fusion::new(&model, fusion_cfg).expect("fusion");
-        let residual = ResidualEstimator::new(ResidualConfig {
-            window: opts.window,
-            fit: opts.window_fit,
-            applied_cutoff_hz: opts.residual_cutoff_hz,
-            ..ResidualConfig::default()
-        })
-        .expect("residual");
+        let residual = ResidualEstimator::new(opts.residual).expect("residual");
         let phases = [*reference.stance.phase(), *reference.swing.phase()];
         let law = ControlLaw::new(&model, reference, opts.law).expect("law");
         Self {

@@ -145,12 +145,7 @@ pub(crate) fn validate_force(
     };
     let fit = match &raw.fit {
         Some(f) => {
-            let v = one_of(
-                src,
-                f,
-                "force.fit",
-                &[("mean", WindowFit::Mean), ("ramp", WindowFit::Ramp)],
-            )?;
+            let v = one_of(src, f, "force.fit", &WindowFit::ALL.map(|w| (w.name(), w)))?;
             if v == WindowFit::Ramp && window < 3 {
                 return Err(src.error_at(
                     f.span(),

@@ -91,6 +91,19 @@ pub enum WindowFit {
     Ramp,
 }
 
+impl WindowFit {
+    /// Every fit, in the order the configuration lists them.
+    pub const ALL: [WindowFit; 2] = [WindowFit::Mean, WindowFit::Ramp];
+
+    /// The name `[force] fit` takes.
+    pub const fn name(self) -> &'static str {
+        match self {
+            WindowFit::Mean => "mean",
+            WindowFit::Ramp => "ramp",
+        }
+    }
+}
+
 impl ResidualConfig {
     /// Checks every field.
     pub fn validate(&self) -> Result<(), ConfigError> {

@@ -84,9 +84,9 @@ fn record(kind: ControllerKind, source: ForceSource, out: &mut Vec<Value>) {
     );
     opts.force_source = source;
     // The shipped config/sim.toml's estimator: N = 2, joint velocities unfiltered.
-    opts.window = 2;
+    opts.residual.window = 2;
     opts.fusion.joints.velocity_cutoff_hz = 0.0;
-    opts.residual_cutoff_hz = None;
+    opts.residual.applied_cutoff_hz = None;
     let mut chain = Chain::new(&opts);
     let mut qp_cycles = 0usize;
     let mut taken = 0usize;
