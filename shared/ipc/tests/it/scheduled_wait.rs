@@ -5,14 +5,15 @@
 //!
 //! The assertions are about samples and counters, never about how long a wait took: the
 //! cycle is long (4 ms, input 300 µs into it, the deadline 3.5 ms) so that a publisher thread
-//! woken milliseconds late on a loaded machine still makes its deadline, and the checks that
-//! depend on the 200 µs margin and 400 µs spin window allow for the inputs that noise moves
-//! out of it. Both threads run SCHED_FIFO where they may (as root), the tests run one at a
+//! woken milliseconds late on a loaded machine still makes its deadline, and how a wait was
+//! counted (early, on time, fallback) is checked against its input's own publication time
+//! and the window the test reads from the learned offset, not against how many inputs the
+//! host let the publisher thread publish inside the 200 µs margin and 400 µs spin window. Both threads run SCHED_FIFO where they may (as root), the tests run one at a
 //! time (four tests' threads on two CPUs once delayed a publication by 3.5 ms), and the cycles
 //! whose outcome is not under test wait oldest-first with a deadline a second out, so a stall
 //! of the host delays them but loses nothing.
 
-use std::sync::Mutex;
+use std::sync::{Mutex, mpsc};
 use std::thread;
 use std::time::Duration;
 
@@ -66,10 +67,35 @@ fn sleep_until(t_ns: u64) {
     }
 }
 
+/// A publisher thread running its script. It closes its publisher (at a restart and at the
+/// end) only once the subscriber has released it: iceoryx2 discards a closed publisher's
+/// undelivered samples ("A sender disconnected with undelivered data that will be
+/// discarded", its receiver), so a subscriber that a stall of the host held back a few
+/// cycles lost the last ones (seen: "cycle 100: no input within a second").
+struct Scripted {
+    thread: thread::JoinHandle<()>,
+    release: mpsc::Sender<()>,
+}
+
+impl Scripted {
+    /// Lets the publisher close (at its next restart step) once the samples before it were
+    /// received.
+    fn release(&self) {
+        let _ = self.release.send(());
+    }
+
+    /// Lets the publisher close at the end of its script and waits for its thread.
+    fn finish(self) {
+        drop(self.release);
+        self.thread.join().unwrap();
+    }
+}
+
 /// Runs `script` from `t0_ns` on its own thread (its own node, as another process would).
-fn publisher(run: &RunId, t0_ns: u64, script: Vec<Step>) -> thread::JoinHandle<()> {
+fn publisher(run: &RunId, t0_ns: u64, script: Vec<Step>) -> Scripted {
     let run = run.clone();
-    thread::spawn(move || {
+    let (release, released) = mpsc::channel();
+    let thread = thread::spawn(move || {
         try_fifo();
         let ipc = Ipc::open(&run, "publisher").unwrap();
         let mut publisher = Some(ipc.publisher::<SensorsRaw>().unwrap());
@@ -89,14 +115,18 @@ fn publisher(run: &RunId, t0_ns: u64, script: Vec<Step>) -> thread::JoinHandle<(
                 Step::Skip => sleep_until(origin + PERIOD_NS / 2),
                 Step::Restart { phase_ns } => {
                     // At the cycle's start: opening a publisher takes milliseconds at times.
+                    let _ = released.recv();
                     drop(publisher.take());
                     phase += phase_ns;
                     publisher = Some(ipc.publisher::<SensorsRaw>().unwrap());
                 }
             }
         }
+        // Disconnected: the test received everything (or failed).
+        let _ = released.recv();
         drop(publisher);
-    })
+    });
+    Scripted { thread, release }
 }
 
 /// Cycles without input in the missing-input test.
@@ -159,6 +189,83 @@ fn seqs(got: &[Option<SensorsRaw>]) -> Vec<Option<u64>> {
     got.iter().map(|s| s.map(|s| s.header.seq)).collect()
 }
 
+/// How the `scheduled` waits of [`receive_checked`] were counted.
+#[derive(Debug, Default)]
+struct Counted {
+    /// Waits that ran a schedule (counted once as early, on time or fallback).
+    scheduled: u64,
+    on_time: u64,
+}
+
+/// [`receive`], checking each scheduled wait's count against the test's own reading of the
+/// window: due at the newest cycle start seen + one period + the offset learned before the
+/// wait, woken `MARGIN_NS` before, spinning until `SPIN_NS` after. An input published before
+/// the wake-up is early, inside the window on time, after it a fallback. The count depends
+/// on when the publisher thread ran (the host decides), the agreement with the input's own
+/// publication time does not.
+fn receive_checked(
+    sub: &mut Subscriber<SensorsRaw>,
+    t0_ns: u64,
+    from: u64,
+    to: u64,
+    shift_ns: u64,
+    newest_origin_ns: &mut Option<u64>,
+) -> (Vec<Option<SensorsRaw>>, Counted) {
+    let mut counted = Counted::default();
+    let got = (from..to)
+        .map(|k| {
+            let offset = sub.arrival_offset_ns();
+            let before = *sub.stats();
+            let got = sub
+                .wait_next(Deadline::At(t0_ns + shift_ns + k * PERIOD_NS + FAR_NS))
+                .unwrap();
+            let after = *sub.stats();
+            let delta = |f: fn(&ReceiveStats) -> u64| f(&after) - f(&before);
+            let (early, on_time, fallback) = (
+                delta(|s| s.early_inputs),
+                delta(|s| s.on_time_inputs),
+                delta(|s| s.fallbacks),
+            );
+            let Some(sample) = got else {
+                panic!("cycle {k}: no input within a second")
+            };
+            let h = sample.header;
+            match early + on_time + fallback {
+                0 => {}
+                1 => {
+                    let (Some(offset), Some(newest)) = (offset, *newest_origin_ns) else {
+                        panic!("cycle {k}: scheduled before anything was learned: {after:?}")
+                    };
+                    let due = newest + PERIOD_NS + offset;
+                    let expected = if h.publish_ns < due - MARGIN_NS {
+                        (1, 0, 0)
+                    } else if h.publish_ns < due + SPIN_NS {
+                        (0, 1, 0)
+                    } else {
+                        (0, 0, 1)
+                    };
+                    assert_eq!(
+                        (early, on_time, fallback),
+                        expected,
+                        "cycle {k} (early, on time, fallback): published {} ns after the \
+                         due time {due} ns (offset {offset} ns)",
+                        h.publish_ns as i128 - due as i128
+                    );
+                    counted.scheduled += 1;
+                    counted.on_time += on_time;
+                }
+                n => panic!("cycle {k}: one wait counted {n} times: {before:?} → {after:?}"),
+            }
+            if h.publish_ns >= h.origin_ns && h.publish_ns - h.origin_ns < PERIOD_NS {
+                *newest_origin_ns =
+                    Some(newest_origin_ns.map_or(h.origin_ns, |o| o.max(h.origin_ns)));
+            }
+            got
+        })
+        .collect();
+    (got, counted)
+}
+
 #[test]
 fn on_time_inputs_are_learned_and_taken_by_spinning() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
@@ -166,8 +273,8 @@ fn on_time_inputs_are_learned_and_taken_by_spinning() {
     let n = WARM_UP + 100;
     let p = publisher(&run, t0, on_time(0, n).collect());
     // Before t0 the first wait blocks like `event` (nothing learned).
-    let got = receive(&mut sub, t0, 0, n, 0);
-    p.join().unwrap();
+    let (got, counted) = receive_checked(&mut sub, t0, 0, n, 0, &mut None);
+    p.finish();
     assert_eq!(seqs(&got), (0..n).map(Some).collect::<Vec<_>>());
     let s = *sub.stats();
     assert_eq!(s.seq_gaps, 0);
@@ -176,17 +283,19 @@ fn on_time_inputs_are_learned_and_taken_by_spinning() {
         (ON_TIME_NS..PERIOD_NS).contains(&offset),
         "learned offset {offset} ns, published {ON_TIME_NS} ns into the cycle"
     );
-    let scheduled = s.early_inputs + s.on_time_inputs + s.fallbacks;
     // The waits after the first learned samples are scheduled, except those a late
     // subscriber (the host, under load) starts with its input already there or overdue: at
-    // least half of them, to have something to count.
+    // least half of them, to have something to count. Each was counted by its input's
+    // publication time (checked in `receive_checked`); how many the publisher thread
+    // published inside their window is the host's business, but a window that never took an
+    // input would be no schedule at all.
     assert!(
-        scheduled >= (n - WARM_UP) / 2,
-        "{scheduled} scheduled waits: {s:?}"
+        counted.scheduled >= (n - WARM_UP) / 2,
+        "{counted:?} of {n} waits: {s:?}"
     );
     assert!(
-        s.on_time_inputs * 2 > scheduled,
-        "most inputs come inside the window: {s:?}"
+        counted.on_time > 0,
+        "no input came inside its window: {s:?}"
     );
 }
 
@@ -210,7 +319,7 @@ fn a_late_input_falls_back_to_the_event_wait_and_is_taken() {
         .unwrap();
     let after = *sub.stats();
     let rest = receive(&mut sub, t0, WARM_UP + 1, n, 0);
-    p.join().unwrap();
+    p.finish();
     assert_eq!(seqs(&first), (0..WARM_UP).map(Some).collect::<Vec<_>>());
     assert_eq!(
         late.map(|s| s.header.seq),
@@ -240,7 +349,7 @@ fn a_missing_input_times_out_at_the_deadline_and_the_next_is_taken() {
         .unwrap();
     let after = *sub.stats();
     let rest = receive(&mut sub, t0, WARM_UP + SKIPPED, n, 0);
-    p.join().unwrap();
+    p.finish();
     assert_eq!(seqs(&got), (0..WARM_UP).map(Some).collect::<Vec<_>>());
     assert!(missing.is_none(), "nothing was published for the cycle");
     assert_scheduled_wait_fell_back(&before, &after);
@@ -267,26 +376,28 @@ fn a_restarted_publisher_is_followed_at_its_new_phase() {
     let n = script.len() as u64;
     let p = publisher(&run, t0, script);
     let got = receive(&mut sub, t0, 0, WARM_UP, 0);
+    p.release();
     let gap = sub
         .wait_next(Deadline::At(t0 + WARM_UP * PERIOD_NS + DEADLINE_NS))
         .unwrap();
     let before = *sub.stats();
-    let rest = receive(&mut sub, t0, WARM_UP + 3, n, SHIFT_NS);
-    p.join().unwrap();
+    // The newest cycle start the subscriber has seen: the last of the old incarnation.
+    let mut newest = got.last().and_then(|s| s.map(|s| s.header.origin_ns));
+    let (rest, counted) = receive_checked(&mut sub, t0, WARM_UP + 3, n, SHIFT_NS, &mut newest);
+    p.finish();
     let after = *sub.stats();
     assert_eq!(seqs(&got), (0..WARM_UP).map(Some).collect::<Vec<_>>());
     assert!(gap.is_none(), "nothing was published in the restart cycle");
     assert_eq!(seqs(&rest), (0..60).map(Some).collect::<Vec<_>>());
     assert_eq!(after.seq_resets, 1);
-    // After the first input of the new phase the windows follow it again: a schedule left at
-    // the old phase would put every new input 0.3 ms past its spin window (all fallbacks).
-    // At least a third of the 60 waits scheduled, to have something to count.
-    let scheduled = (after.early_inputs + after.on_time_inputs + after.fallbacks)
-        - (before.early_inputs + before.on_time_inputs + before.fallbacks);
-    let on_time = after.on_time_inputs - before.on_time_inputs;
+    // After the first input of the new phase the windows follow it again: each scheduled
+    // wait was counted against a window at the new incarnation's cycle starts (checked in
+    // `receive_checked`; a schedule left at the old phase would put every new input 0.3 ms
+    // past its spin window, all fallbacks). At least a third of the 60 waits scheduled, and
+    // some input inside its window, to have something to count.
     assert!(
-        on_time * 2 > scheduled && scheduled >= 20,
-        "after the restart: {on_time} on time of {scheduled} scheduled waits ({after:?})"
+        counted.scheduled >= 20 && counted.on_time > 0,
+        "after the restart: {counted:?} ({before:?} → {after:?})"
     );
 }
 
