@@ -32,10 +32,25 @@ fn run(
     cycles: u64,
     after: u64,
 ) -> Run {
+    run_with_hold(late, watch, report, cycles, after, None)
+}
+
+/// [`run`] with the gate's `hold_cycles` replaced (`Some`), or the shipped one.
+fn run_with_hold(
+    late: &[std::ops::Range<u64>],
+    watch: &[std::ops::Range<u64>],
+    report: bool,
+    cycles: u64,
+    after: u64,
+    hold_cycles: Option<u32>,
+) -> Run {
     let run_cfg = shipped();
     let mut opts = ChainOptions::from_run(&run_cfg).unwrap();
     opts.late_commands = late.to_vec();
     opts.report_applied = report;
+    if let Some(m) = hold_cycles {
+        opts.hold_cycles = m;
+    }
     let rearm = u64::from(opts.rearm_cycles);
     let mut chain = Chain::new(&opts);
     let settings = WalkSettings {
@@ -78,19 +93,22 @@ fn stalls(len: u64) -> Vec<std::ops::Range<u64>> {
         .collect()
 }
 
-/// Late commands up to `hold_cycles` are held and cost the walk nothing. A longer stall puts
-/// the owner in safe mode (zero torque, then the re-arm): what the joints got then must be
-/// what F̂ differences, so the owner reports it. With the report, the QP's external force
-/// J_cᵀλ + F̂ (the study's Fig. 7.3b sum) in the 5 cycles after each re-arm is under 0.6×
-/// its error without (measured 2026-12-25: 12.8 against 28.6 N·m, knee row). The walk
-/// stumbles after such a stall either way: 27 ms of zero torque in stance do that, not F̂.
+/// Late commands up to `hold_cycles` (M, 10 in `config/sim.toml`) are held and cost the walk
+/// nothing. A longer stall puts the owner in safe mode (zero torque, then the re-arm): what
+/// the joints got then must be what F̂ differences, so the owner reports it. With the report,
+/// the QP's external force J_cᵀλ + F̂ (the study's Fig. 7.3b sum) in the 5 cycles after each
+/// re-arm is under 0.6× its error without (measured 2026-12-25: 13.5 against 28.3 N·m, knee
+/// row). The walk stumbles after such a stall either way: tens of ms of zero
+/// torque in stance do that, not F̂; so did the M-cycle stalls when M was 3 (printed).
 #[test]
 fn after_a_stall_the_force_estimate_differences_what_the_owner_applied() {
     let _machine = stance_tests::machine::shared();
     let cycles = 9_000;
+    let m = u64::from(shipped().loop_.hold_cycles);
+    assert!(m >= 4, "the shipped hold bridges a 4 ms stall (M = {m})");
     // The gate with no late command (empty stalls; its start-up re-arm as in every run).
     let clean = run(&stalls(0), &stalls(20), true, cycles, 5);
-    let held = run(&stalls(3), &stalls(3), true, cycles, 5);
+    let held = run(&stalls(m), &stalls(m), true, cycles, 5);
     assert_eq!(
         held.walk.heel_strikes, clean.walk.heel_strikes,
         "holds only"
@@ -101,6 +119,8 @@ fn after_a_stall_the_force_estimate_differences_what_the_owner_applied() {
         held.walk.stance.knee_rms.to_degrees(),
         clean.walk.stance.knee_rms.to_degrees()
     );
+    // The same stalls with the hold M = 3 had before 2026-12-25.
+    let short_hold = run_with_hold(&stalls(m), &stalls(m), true, cycles, 5, Some(3));
     let reported = run(&stalls(20), &stalls(20), true, cycles, 5);
     let unreported = run(&stalls(20), &stalls(20), false, cycles, 5);
     assert!(
@@ -109,9 +129,14 @@ fn after_a_stall_the_force_estimate_differences_what_the_owner_applied() {
         reported.knee_force_after,
         unreported.knee_force_after
     );
+    let (held_name, short_name) = (
+        format!("{m}-cycle stalls (held)"),
+        format!("{m}-cycle stalls, M = 3"),
+    );
     for (name, r) in [
         ("clean", &clean),
-        ("3-cycle stalls (held)", &held),
+        (held_name.as_str(), &held),
+        (short_name.as_str(), &short_hold),
         ("20-cycle stalls, reported", &reported),
         ("20-cycle stalls, unreported", &unreported),
     ] {

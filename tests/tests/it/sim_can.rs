@@ -522,7 +522,7 @@ fn kill_the_controller(lockstep: bool) -> Option<serde_json::Value> {
         .find(|h| h.header.seq + 1 >= last_dead && is_state(h, ProcessState::Safe))
         .expect("can-io entered safe mode");
     let k_safe = safe.header.seq + 1;
-    let m = 3; // [loop] hold_cycles of sim-can.toml
+    let m = u64::from(load_variant(|t| t).unwrap().loop_.hold_cycles);
     eprintln!(
         "last command of the dead controller: cycle {last_dead}; can-io safe at cycle {k_safe} ({} cycles later)",
         k_safe - last_dead
@@ -545,7 +545,7 @@ fn kill_the_controller(lockstep: bool) -> Option<serde_json::Value> {
             .map(|c| c.header.seq)
             .min()
             .expect("commands of the restarted controller");
-        let rearm = 10; // [loop] rearm_cycles
+        let rearm = u64::from(load_variant(|t| t).unwrap().loop_.rearm_cycles);
         assert!(
             rearmed.header.seq + 1 >= first_new + rearm - 1,
             "re-armed at {} before {rearm} fresh commands from {first_new}",
