@@ -98,8 +98,9 @@ fn stalls(len: u64) -> Vec<std::ops::Range<u64>> {
 /// the joints got then must be what F̂ differences, so the owner reports it. With the report,
 /// the QP's external force J_cᵀλ + F̂ (the study's Fig. 7.3b sum) in the 5 cycles after each
 /// re-arm is under 0.6× its error without (measured 2026-12-25: 13.5 against 28.3 N·m, knee
-/// row). The walk stumbles after such a stall either way: tens of ms of zero
-/// torque in stance do that, not F̂; so did the M-cycle stalls when M was 3 (printed).
+/// row). The walk stumbles after such a stall either way: 19 ms of zero
+/// torque in stance (10 past the hold, 9 of the re-arm) do that, not F̂; so did the M-cycle
+/// stalls when M was 3 (printed).
 #[test]
 fn after_a_stall_the_force_estimate_differences_what_the_owner_applied() {
     let _machine = stance_tests::machine::shared();

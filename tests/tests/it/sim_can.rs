@@ -437,7 +437,7 @@ fn kill_the_controller(lockstep: bool) -> Option<serde_json::Value> {
         ];
         if lockstep {
             // A cycle without its command waits up to the lockstep time-out (1 s), never a
-            // deadline: M + 1 of them take ~4 s.
+            // deadline: M + 1 of them take M + 1 s (11 s with sim-can.toml's M = 10).
             args.extend([
                 "--set",
                 "sim.clock=lockstep",
@@ -522,7 +522,11 @@ fn kill_the_controller(lockstep: bool) -> Option<serde_json::Value> {
         .find(|h| h.header.seq + 1 >= last_dead && is_state(h, ProcessState::Safe))
         .expect("can-io entered safe mode");
     let k_safe = safe.header.seq + 1;
-    let m = u64::from(load_variant(|t| t).unwrap().loop_.hold_cycles);
+    let shipped_loop = load_variant(|t| t).unwrap().loop_;
+    let (m, rearm) = (
+        u64::from(shipped_loop.hold_cycles),
+        u64::from(shipped_loop.rearm_cycles),
+    );
     eprintln!(
         "last command of the dead controller: cycle {last_dead}; can-io safe at cycle {k_safe} ({} cycles later)",
         k_safe - last_dead
@@ -545,7 +549,6 @@ fn kill_the_controller(lockstep: bool) -> Option<serde_json::Value> {
             .map(|c| c.header.seq)
             .min()
             .expect("commands of the restarted controller");
-        let rearm = u64::from(load_variant(|t| t).unwrap().loop_.rearm_cycles);
         assert!(
             rearmed.header.seq + 1 >= first_new + rearm - 1,
             "re-armed at {} before {rearm} fresh commands from {first_new}",
@@ -567,10 +570,10 @@ fn kill_the_controller(lockstep: bool) -> Option<serde_json::Value> {
         .filter(|t| t.header.seq >= safe_from && t.header.seq < safe_to)
         .collect();
     // The safe window lasts at least until R fresh commands of the restarted controller
-    // came (R = 10, [loop] rearm_cycles): in lockstep the restart's few cycles (each waits
-    // the 1 s time-out) and the R re-arm cycles; in real time the restart (tens of ms, as
-    // fast as the machine spawns the controller and loads its model) and the R cycles.
-    let least = 9;
+    // came (R, [loop] rearm_cycles): in lockstep the restart's few cycles (each waits the 1 s
+    // time-out) and the R re-arm cycles; in real time the restart (tens of ms, as fast as the
+    // machine spawns the controller and loads its model) and the R cycles.
+    let least = (rearm - 1) as usize;
     assert!(
         window.len() > least,
         "{} truth samples in safe mode",

@@ -8,10 +8,11 @@
 //! woken milliseconds late on a loaded machine still makes its deadline, and how a wait was
 //! counted (early, on time, fallback) is checked against its input's own publication time
 //! and the window the test reads from the learned offset, not against how many inputs the
-//! host let the publisher thread publish inside the 200 µs margin and 400 µs spin window. Both threads run SCHED_FIFO where they may (as root), the tests run one at a
-//! time (four tests' threads on two CPUs once delayed a publication by 3.5 ms), and the cycles
-//! whose outcome is not under test wait oldest-first with a deadline a second out, so a stall
-//! of the host delays them but loses nothing.
+//! host let the publisher thread publish inside the 200 µs margin and 400 µs spin window.
+//! Both threads run SCHED_FIFO where they may (as root), the tests run one at a time (four
+//! tests' threads on two CPUs once delayed a publication by 3.5 ms), and the cycles whose
+//! outcome is not under test wait oldest-first with a deadline a second out, so a stall of the
+//! host (up to 8 cycles: the buffer's depth) delays them but loses nothing.
 
 use std::sync::{Mutex, mpsc};
 use std::thread;
@@ -68,26 +69,46 @@ fn sleep_until(t_ns: u64) {
 }
 
 /// A publisher thread running its script. It closes its publisher (at a restart and at the
-/// end) only once the subscriber has released it: iceoryx2 discards a closed publisher's
-/// undelivered samples ("A sender disconnected with undelivered data that will be
-/// discarded", its receiver), so a subscriber that a stall of the host held back a few
-/// cycles lost the last ones (seen: "cycle 100: no input within a second").
+/// end) only once the subscriber has released it, so that the subscriber's last waits never
+/// meet a closed publisher: two runs (of about twenty under load) once failed with "cycle
+/// 100 (136): no input within a second" near the end of the script. The cause was not found:
+/// iceoryx2 0.10 keeps a closed publisher's undelivered samples for its subscribers
+/// (`prepare_connection_removal`), so it is not that. With the release the restart test
+/// still failed twice in about a hundred runs beside two busy loops (2026-12-25 12:25; none
+/// in 300 runs at 12:35): its subscriber slept through the new incarnation's 60 cycles in
+/// one blocking wait (it then took the newest 8, buffer depth 8), as if none of the new
+/// publisher's notifications reached it. Open.
 struct Scripted {
-    thread: thread::JoinHandle<()>,
-    release: mpsc::Sender<()>,
+    thread: Option<thread::JoinHandle<()>>,
+    release: Option<mpsc::Sender<()>>,
 }
 
 impl Scripted {
     /// Lets the publisher close (at its next restart step) once the samples before it were
     /// received.
     fn release(&self) {
-        let _ = self.release.send(());
+        if let Some(r) = &self.release {
+            let _ = r.send(());
+        }
     }
 
     /// Lets the publisher close at the end of its script and waits for its thread.
-    fn finish(self) {
-        drop(self.release);
-        self.thread.join().unwrap();
+    fn finish(mut self) {
+        drop(self.release.take());
+        if let Some(t) = self.thread.take() {
+            t.join().unwrap();
+        }
+    }
+}
+
+impl Drop for Scripted {
+    /// A test that failed still stops its publisher thread before the next test takes the
+    /// machine (a detached SCHED_FIFO publisher would run on beside it).
+    fn drop(&mut self) {
+        drop(self.release.take());
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
     }
 }
 
@@ -126,7 +147,10 @@ fn publisher(run: &RunId, t0_ns: u64, script: Vec<Step>) -> Scripted {
         let _ = released.recv();
         drop(publisher);
     });
-    Scripted { thread, release }
+    Scripted {
+        thread: Some(thread),
+        release: Some(release),
+    }
 }
 
 /// Cycles without input in the missing-input test.
@@ -380,14 +404,20 @@ fn a_restarted_publisher_is_followed_at_its_new_phase() {
     let gap = sub
         .wait_next(Deadline::At(t0 + WARM_UP * PERIOD_NS + DEADLINE_NS))
         .unwrap();
+    assert_eq!(seqs(&got), (0..WARM_UP).map(Some).collect::<Vec<_>>());
+    assert!(gap.is_none(), "nothing was published in the restart cycle");
     let before = *sub.stats();
-    // The newest cycle start the subscriber has seen: the last of the old incarnation.
-    let mut newest = got.last().and_then(|s| s.map(|s| s.header.origin_ns));
+    // The newest cycle start the subscriber has learned from: of the old incarnation.
+    let mut newest = got
+        .iter()
+        .flatten()
+        .map(|s| s.header)
+        .filter(|h| h.publish_ns >= h.origin_ns && h.publish_ns - h.origin_ns < PERIOD_NS)
+        .map(|h| h.origin_ns)
+        .max();
     let (rest, counted) = receive_checked(&mut sub, t0, WARM_UP + 3, n, SHIFT_NS, &mut newest);
     p.finish();
     let after = *sub.stats();
-    assert_eq!(seqs(&got), (0..WARM_UP).map(Some).collect::<Vec<_>>());
-    assert!(gap.is_none(), "nothing was published in the restart cycle");
     assert_eq!(seqs(&rest), (0..60).map(Some).collect::<Vec<_>>());
     assert_eq!(after.seq_resets, 1);
     // After the first input of the new phase the windows follow it again: each scheduled
