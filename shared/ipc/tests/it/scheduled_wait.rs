@@ -73,11 +73,11 @@ fn sleep_until(t_ns: u64) {
 /// meet a closed publisher: two runs (of about twenty under load) once failed with "cycle
 /// 100 (136): no input within a second" near the end of the script. The cause was not found:
 /// iceoryx2 0.10 keeps a closed publisher's undelivered samples for its subscribers
-/// (`prepare_connection_removal`), so it is not that. With the release the restart test
-/// still failed twice in about a hundred runs beside two busy loops (2026-12-25 12:25; none
-/// in 300 runs at 12:35): its subscriber slept through the new incarnation's 60 cycles in
-/// one blocking wait (it then took the newest 8, buffer depth 8), as if none of the new
-/// publisher's notifications reached it. Open.
+/// (`prepare_connection_removal`), so it is not that. With the release the tests still
+/// failed 3 times in about 130 runs beside two busy loops (2026-12-25 12:20–12:30; both
+/// failures captured were the restart test's; none in 640 runs since): its subscriber slept
+/// through the new incarnation's 60 cycles in one blocking wait (it then took the newest 8,
+/// buffer depth 8), as if none of the new publisher's notifications reached it. Open.
 struct Scripted {
     thread: Option<thread::JoinHandle<()>>,
     release: Option<mpsc::Sender<()>>,
