@@ -92,12 +92,16 @@ impl Scripted {
         }
     }
 
-    /// Lets the publisher close at the end of its script and waits for its thread.
-    fn finish(mut self) {
+    /// Lets the publisher close at the end of its script and waits for its thread (its
+    /// panic, if it had one; `Ok` when already stopped).
+    fn stop(&mut self) -> thread::Result<()> {
         drop(self.release.take());
-        if let Some(t) = self.thread.take() {
-            t.join().unwrap();
-        }
+        self.thread.take().map_or(Ok(()), thread::JoinHandle::join)
+    }
+
+    /// [`Self::stop`], failing the test on a publisher that panicked.
+    fn finish(mut self) {
+        self.stop().unwrap();
     }
 }
 
@@ -105,10 +109,7 @@ impl Drop for Scripted {
     /// A test that failed still stops its publisher thread before the next test takes the
     /// machine (a detached SCHED_FIFO publisher would run on beside it).
     fn drop(&mut self) {
-        drop(self.release.take());
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
+        let _ = self.stop();
     }
 }
 
@@ -213,6 +214,12 @@ fn seqs(got: &[Option<SensorsRaw>]) -> Vec<Option<u64>> {
     got.iter().map(|s| s.map(|s| s.header.seq)).collect()
 }
 
+/// The cycle start a received sample teaches the schedule, as the subscriber's learner takes
+/// it: only from a sample published within its own period.
+fn learned_origin(h: &Header) -> Option<u64> {
+    (h.publish_ns >= h.origin_ns && h.publish_ns - h.origin_ns < PERIOD_NS).then_some(h.origin_ns)
+}
+
 /// How the `scheduled` waits of [`receive_checked`] were counted.
 #[derive(Debug, Default)]
 struct Counted {
@@ -280,9 +287,8 @@ fn receive_checked(
                 }
                 n => panic!("cycle {k}: one wait counted {n} times: {before:?} → {after:?}"),
             }
-            if h.publish_ns >= h.origin_ns && h.publish_ns - h.origin_ns < PERIOD_NS {
-                *newest_origin_ns =
-                    Some(newest_origin_ns.map_or(h.origin_ns, |o| o.max(h.origin_ns)));
+            if let Some(origin) = learned_origin(&h) {
+                *newest_origin_ns = Some(newest_origin_ns.map_or(origin, |o| o.max(origin)));
             }
             got
         })
@@ -411,9 +417,7 @@ fn a_restarted_publisher_is_followed_at_its_new_phase() {
     let mut newest = got
         .iter()
         .flatten()
-        .map(|s| s.header)
-        .filter(|h| h.publish_ns >= h.origin_ns && h.publish_ns - h.origin_ns < PERIOD_NS)
-        .map(|h| h.origin_ns)
+        .filter_map(|s| learned_origin(&s.header))
         .max();
     let (rest, counted) = receive_checked(&mut sub, t0, WARM_UP + 3, n, SHIFT_NS, &mut newest);
     p.finish();
