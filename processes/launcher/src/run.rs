@@ -131,6 +131,10 @@ struct Launcher {
     health: Subscriber<Health>,
     observer: Option<crate::observe::Observer>,
     observed: crate::observe::Observed,
+    /// The SCHED_FIFO priority of the observer and of the supervisor (this thread, while it
+    /// starts and supervises the set): one below the loop's lowest; `None` when the loop
+    /// runs on the normal scheduler.
+    supervisor_priority: Option<u8>,
     /// The MCAP file the set's logger writes, if it has one.
     recording: Option<PathBuf>,
     /// CLOCK_REALTIME − CLOCK_MONOTONIC (ns), measured once: the run's time base, handed to
@@ -226,6 +230,7 @@ impl Launcher {
             health,
             observer,
             observed: crate::observe::Observed::default(),
+            supervisor_priority: observer_priority,
             recording,
             time_base_ns: stance_rt::time_base::measure_unix_offset_ns(),
             recording_ended_early: None,
@@ -238,11 +243,14 @@ impl Launcher {
         let t0 = Instant::now();
         let start_ns = stance_rt::MonotonicClock::now();
         tracing::info!("run {} from {}", self.run_id, self.config_path.display());
+        let supervisor = self.raise_supervisor();
         let ending = match self.start_all() {
             Ok(()) => self.supervise(t0),
             Err(e) => e,
         };
         self.shutdown();
+        // The repair and the summary are no business of the real-time scheduler.
+        drop(supervisor);
         if let Some(o) = self.observer.take() {
             self.observed = o.finish();
         }
@@ -277,6 +285,26 @@ impl Launcher {
         (code, summary)
     }
 
+    /// Puts this thread at the observer's priority while it starts and supervises the set.
+    /// An ordinary thread beside a real-time load that fills the CPUs (a lockstep chain, two
+    /// on a 2-CPU machine) runs only in the kernel's fair-server slices, 50 ms in each
+    /// second: it noticed exits and lost heartbeats up to a second late, and looked at a
+    /// cycle owner's end at moments it did not expect. Its children still start on the
+    /// normal scheduler (`SCHED_RESET_ON_FORK`). A refusal is one warning; supervision goes
+    /// on.
+    fn raise_supervisor(&self) -> Option<stance_rt::ThreadFifo> {
+        let priority = self.supervisor_priority?;
+        match stance_rt::ThreadFifo::raise(priority) {
+            Ok(g) => Some(g),
+            Err(e) => {
+                tracing::warn!(
+                    "launcher: the supervisor stays on the normal scheduler ({e}); under a real-time load it may notice exits and lost heartbeats late"
+                );
+                None
+            }
+        }
+    }
+
     fn start_all(&mut self) -> Result<(), Ending> {
         let timeout = Duration::from_millis(self.config.launcher.startup_timeout_ms);
         for i in self.order.clone() {
@@ -293,11 +321,21 @@ impl Launcher {
                 if self.term.is_raised() {
                     return Err(Ending::Asked("stopped during start-up (signal)".into()));
                 }
-                // Any started process that dies now fails the start-up.
-                for &j in &self.order {
+                // Any started process that dies now fails the start-up, unless it is the
+                // cycle owner that finished its run: it may have reported running and ended
+                // between the drain above and this look (a supervisor preempted there).
+                for j in self.order.clone() {
                     if let Some(pid) = self.processes[j].pid
                         && let Some(r) = child::try_reap(pid)
                     {
+                        // Its last heartbeats may still be queued, as in `supervise`.
+                        self.drain_health();
+                        let m = &self.processes[j];
+                        if m.cfg.owns_cycle && m.has_reported_running() && !r.exit.is_failure() {
+                            return Err(self.on_exit(j, r).unwrap_or_else(|| {
+                                Ending::Asked("the cycle owner finished its run".into())
+                            }));
+                        }
                         let name = self.processes[j].cfg.name.clone();
                         self.processes[j].ended(r);
                         return Err(Ending::Startup(format!(

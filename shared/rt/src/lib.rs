@@ -1,7 +1,8 @@
 //! Real-time building blocks of stance: the absolute-deadline periodic loop, the clock
 //! abstraction (a real CLOCK_MONOTONIC clock and a manual one for tests), allocation-free
 //! latency statistics, the process-level real-time settings (SCHED_FIFO, mlockall, CPU
-//! affinity, `/dev/cpu_dma_latency`), a termination flag for SIGINT / SIGTERM, and a wait for a
+//! affinity, `/dev/cpu_dma_latency`), SCHED_FIFO for one supervising thread ([`ThreadFifo`]), a
+//! termination flag for SIGINT / SIGTERM, and a wait for a
 //! readable descriptor with a nanosecond time-out ([`wait_readable`]).
 //!
 //! Everything a loop calls per cycle ([`PeriodicLoop::wait_next`], [`LatencyStats::record`],
@@ -16,6 +17,7 @@ mod readable;
 mod settings;
 mod signals;
 mod stats;
+mod thread_priority;
 pub mod time_base;
 
 pub use clock::{Clock, ManualClock, MonotonicClock};
@@ -25,3 +27,4 @@ pub use readable::{PollError, wait_readable};
 pub use settings::{RtError, RtGuard, RtSettings, rt_throttling_runtime_us};
 pub use signals::{TerminationFlag, install_termination_flag, process_alive};
 pub use stats::{LatencyStats, LatencySummary};
+pub use thread_priority::ThreadFifo;

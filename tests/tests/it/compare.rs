@@ -244,3 +244,107 @@ fn the_recovery_scenario_lands_the_knee_off_and_times_its_return() {
         assert_eq!(r["walk"]["safe_commands"], 0, "{name}");
     }
 }
+
+/// The scheduling policy of thread `tid` (field 41 of its `stat`), if it lives.
+fn scheduling_policy(tid: u32) -> Option<i32> {
+    let stat = std::fs::read_to_string(format!("/proc/{tid}/task/{tid}/stat")).ok()?;
+    // Fields after the command name's closing parenthesis start at field 3.
+    let after = &stat[stat.rfind(')')? + 1..];
+    after.split_whitespace().nth(41 - 3)?.parse().ok()
+}
+
+/// The pid `stance run` printed when it started process `name`.
+fn started_pid(log: &str, name: &str) -> u32 {
+    let tag = format!("started \"{name}\" (pid ");
+    let at = log
+        .find(&tag)
+        .unwrap_or_else(|| panic!("{name} not started:\n{log}"))
+        + tag.len();
+    log[at..].split(')').next().unwrap().parse().unwrap()
+}
+
+/// Occupies one CPU at SCHED_FIFO 1 for `for_how_long`: above every ordinary thread, below
+/// every process of the loop and the launcher's supervisor.
+fn starve_ordinary_threads(for_how_long: std::time::Duration) -> std::thread::JoinHandle<bool> {
+    std::thread::spawn(move || {
+        let param = libc::sched_param { sched_priority: 1 };
+        // SAFETY: pid 0 is this thread; `param` is a valid sched_param.
+        if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } != 0 {
+            return false;
+        }
+        let end = std::time::Instant::now() + for_how_long;
+        while std::time::Instant::now() < end {
+            std::hint::spin_loop();
+        }
+        true
+    })
+}
+
+/// CI (2026-12-25): a lockstep run "failed" with "process \"plant\" ended during start-up
+/// (exit status 0)": the cycle owner had walked its whole run, and the launcher looked at it
+/// between two of its own steps (after taking the heartbeats, before reaping), so it took the
+/// finished run for a failed start. An ordinary-priority supervisor beside a real-time load
+/// that fills the CPUs runs only in the kernel's fair-server slices (50 ms in each second),
+/// which makes such late looks the rule. Here every CPU is taken by a SCHED_FIFO spinner from
+/// the moment the cycle owner runs until well after its run is over: the supervisor must be
+/// above that load, what it starts must not inherit its priority, and the run must end as a
+/// run with every cycle.
+#[test]
+fn under_a_real_time_load_the_supervisor_runs_above_it_and_the_run_ends_as_a_run() {
+    let _machine = stance_tests::machine::alone();
+    use std::io::{BufRead, BufReader, Read};
+    let dir = scratch_dir("compare-starved");
+    let json = dir.join("starved.json");
+    let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml");
+    let mut child = Command::new(bin("stance"))
+        .args(["compare", config, "--controllers", "pd"])
+        .args(["--duration", "1", "--warmup", "0.2", "--json"])
+        .arg(&json)
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut err = BufReader::new(child.stderr.take().unwrap());
+    let mut seen = String::new();
+    loop {
+        let mut line = String::new();
+        assert!(
+            err.read_line(&mut line).unwrap() > 0,
+            "compare ended before the plant ran:\n{seen}"
+        );
+        seen.push_str(&line);
+        if line.contains("plant: running") {
+            break;
+        }
+    }
+    // The supervisor (the launcher's main thread) is above the spinners; what it started
+    // is not: the bridge asks for no priority and must not have inherited one.
+    assert_eq!(
+        scheduling_policy(child.id()),
+        Some(libc::SCHED_FIFO),
+        "{seen}"
+    );
+    let bridge = started_pid(&seen, "bridge");
+    assert_eq!(scheduling_policy(bridge), Some(libc::SCHED_OTHER), "{seen}");
+    let cpus = std::thread::available_parallelism().map_or(2, |n| n.get());
+    let spinners: Vec<_> = (0..cpus)
+        .map(|_| starve_ordinary_threads(std::time::Duration::from_millis(1500)))
+        .collect();
+    let spun = spinners.into_iter().all(|s| s.join().unwrap());
+    assert!(spun, "SCHED_FIFO is refused here: the test needs root");
+    let mut rest = String::new();
+    err.read_to_string(&mut rest).unwrap();
+    let out = child.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}\n{stdout}\n{seen}{rest}",
+        out.status
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let row = &report["rows"][0];
+    assert_eq!(row["exit_code"], 0, "{}", row["reason"]);
+    assert_eq!(row["cycles"], 1000, "{stdout}\n{rest}");
+}
