@@ -331,10 +331,11 @@ impl Launcher {
                         // Its last heartbeats may still be queued, as in `supervise`.
                         self.drain_health();
                         let m = &self.processes[j];
-                        if m.cfg.owns_cycle && m.has_reported_running() && !r.exit.is_failure() {
-                            return Err(self.on_exit(j, r).unwrap_or_else(|| {
-                                Ending::Asked("the cycle owner finished its run".into())
-                            }));
+                        if m.finished_the_run(&r)
+                            && m.has_reported_running()
+                            && !self.term.is_raised()
+                        {
+                            return Err(self.run_finished(j, r));
                         }
                         let name = self.processes[j].cfg.name.clone();
                         self.processes[j].ended(r);
@@ -446,15 +447,12 @@ impl Launcher {
 
     /// A child ended during supervision: restart it, give up on it, or stop the run.
     fn on_exit(&mut self, i: usize, r: Reaped) -> Option<Ending> {
+        if self.processes[i].finished_the_run(&r) {
+            return Some(self.run_finished(i, r));
+        }
         let m = &mut self.processes[i];
         m.ended(r);
         let name = m.cfg.name.clone();
-        if m.cfg.owns_cycle && !r.exit.is_failure() {
-            // e.g. sim.stop_after_s: the cycle owner decides when the run is over.
-            return Some(Ending::Asked(format!(
-                "the cycle owner {name:?} finished its run"
-            )));
-        }
         tracing::warn!("process {name:?} ended: {}", r.exit);
         let wants_restart = match m.cfg.restart {
             RestartPolicy::Never => false,
@@ -483,6 +481,13 @@ impl Launcher {
             format!("process {name:?} ended ({})", r.exit)
         };
         self.give_up(i, why)
+    }
+
+    /// The cycle owner `i` ended its run (e.g. sim.stop_after_s): the run is over.
+    fn run_finished(&mut self, i: usize, r: Reaped) -> Ending {
+        let m = &mut self.processes[i];
+        m.ended(r);
+        Ending::Asked(format!("the cycle owner {:?} finished its run", m.cfg.name))
     }
 
     fn give_up(&mut self, i: usize, why: String) -> Option<Ending> {

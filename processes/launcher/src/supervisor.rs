@@ -97,6 +97,12 @@ impl Managed {
         self.beat_lost = false;
     }
 
+    /// Whether `reaped` is the end of the run rather than a failure: the cycle owner decides
+    /// when the run is over (e.g. `sim.stop_after_s`) and ended without failure.
+    pub fn finished_the_run(&self, reaped: &Reaped) -> bool {
+        self.cfg.owns_cycle && !reaped.exit.is_failure()
+    }
+
     /// The live child has reported `running` (or `degraded`, `safe`): it finished its
     /// start-up, whatever it reported since.
     pub fn has_reported_running(&self) -> bool {

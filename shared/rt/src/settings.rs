@@ -123,7 +123,7 @@ impl RtSettings {
             }
         }
         if let Some(priority) = self.priority {
-            match set_fifo(priority) {
+            match set_fifo(priority, 0) {
                 Ok(()) => guard.applied.push(format!("SCHED_FIFO {priority}")),
                 Err(e) => soft(&mut guard, e)?,
             }
@@ -149,20 +149,25 @@ pub fn rt_throttling_runtime_us() -> Option<i64> {
     (value != -1).then_some(value)
 }
 
-fn set_fifo(priority: u8) -> Result<(), RtError> {
+/// SCHED_FIFO `priority` (1..=99) for the calling thread, with the policy `flags`
+/// (`SCHED_RESET_ON_FORK` or 0). Threads created later inherit it unless the flag is set.
+pub(crate) fn set_fifo(priority: u8, flags: i32) -> Result<(), RtError> {
     if !(1..=99).contains(&priority) {
         return Err(RtError::PriorityRange(priority));
     }
+    set_scheduler(libc::SCHED_FIFO | flags, i32::from(priority))
+        .map_err(|source| RtError::Priority { priority, source })
+}
+
+/// The calling thread's policy (with its flags) and priority.
+pub(crate) fn set_scheduler(policy: i32, priority: i32) -> std::io::Result<()> {
     let param = libc::sched_param {
-        sched_priority: i32::from(priority),
+        sched_priority: priority,
     };
-    // SAFETY: pid 0 = calling thread's process; `param` is a valid sched_param.
-    let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
-    if rc != 0 {
-        return Err(RtError::Priority {
-            priority,
-            source: std::io::Error::last_os_error(),
-        });
+    // SAFETY: pid 0 is the calling thread (Linux schedules threads); `param` is a valid
+    // sched_param.
+    if unsafe { libc::sched_setscheduler(0, policy, &param) } != 0 {
+        return Err(std::io::Error::last_os_error());
     }
     Ok(())
 }

@@ -10,33 +10,32 @@
 use std::marker::PhantomData;
 
 use crate::RtError;
+use crate::settings::{set_fifo, set_scheduler};
 
-/// The calling thread runs at SCHED_FIFO until this is dropped (back to SCHED_OTHER, nice
-/// unchanged). `SCHED_RESET_ON_FORK` is set with it, so every process and thread started
-/// meanwhile begins on the normal scheduler and chooses its own priority.
+/// The calling thread runs at SCHED_FIFO until this is dropped, then returns to the policy
+/// and priority it had. `SCHED_RESET_ON_FORK` is set with it, so every process and thread
+/// started meanwhile begins on the normal scheduler and chooses its own priority. The flag
+/// stays set after the drop: the kernel lets only a privileged thread clear it, and it only
+/// keeps what the thread starts from inheriting a priority.
 ///
 /// Not `Send`: the policy belongs to the thread that set it, and only that thread may put
 /// it back.
 #[derive(Debug)]
-#[must_use = "the thread returns to the normal scheduler when the guard is dropped"]
+#[must_use = "the thread returns to its scheduler when the guard is dropped"]
 pub struct ThreadFifo {
     priority: u8,
+    before: (i32, i32),
     _this_thread: PhantomData<*const ()>,
 }
 
 impl ThreadFifo {
     /// Raises the calling thread to SCHED_FIFO `priority` (1..=99).
     pub fn raise(priority: u8) -> Result<Self, RtError> {
-        if !(1..=99).contains(&priority) {
-            return Err(RtError::PriorityRange(priority));
-        }
-        set_policy(
-            libc::SCHED_FIFO | libc::SCHED_RESET_ON_FORK,
-            i32::from(priority),
-        )
-        .map_err(|source| RtError::Priority { priority, source })?;
+        let before = this_thread();
+        set_fifo(priority, libc::SCHED_RESET_ON_FORK)?;
         Ok(Self {
             priority,
+            before,
             _this_thread: PhantomData,
         })
     }
@@ -49,35 +48,40 @@ impl ThreadFifo {
 
 impl Drop for ThreadFifo {
     fn drop(&mut self) {
-        // Lowering one's own policy needs no privilege and cannot fail for a live thread.
-        let _ = set_policy(libc::SCHED_OTHER, 0);
+        let (policy, priority) = self.before;
+        if let Err(e) = set_scheduler(policy | libc::SCHED_RESET_ON_FORK, priority) {
+            tracing::warn!(
+                "cannot return this thread from SCHED_FIFO {} to its scheduler: {e}",
+                self.priority
+            );
+        }
     }
 }
 
-fn set_policy(policy: i32, priority: i32) -> std::io::Result<()> {
-    let param = libc::sched_param {
-        sched_priority: priority,
-    };
-    // SAFETY: pid 0 is the calling thread (Linux schedules threads); `param` is a valid
-    // sched_param.
-    if unsafe { libc::sched_setscheduler(0, policy, &param) } != 0 {
-        return Err(std::io::Error::last_os_error());
+/// The calling thread's policy (without its flags) and priority.
+fn this_thread() -> (i32, i32) {
+    let mut param = libc::sched_param { sched_priority: 0 };
+    // SAFETY: pid 0 is the calling thread; `param` is writable.
+    let policy = unsafe { libc::sched_getscheduler(0) };
+    // SAFETY: as above.
+    if unsafe { libc::sched_getparam(0, &mut param) } != 0 {
+        param.sched_priority = 0;
     }
-    Ok(())
+    (
+        policy.max(0) & !libc::SCHED_RESET_ON_FORK,
+        param.sched_priority,
+    )
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// (policy with its flags, priority) of the calling thread.
-    fn this_thread() -> (i32, i32) {
-        let mut param = libc::sched_param { sched_priority: -1 };
-        // SAFETY: pid 0 is the calling thread; `param` is writable.
+    /// The calling thread's policy with its flags, and its priority.
+    fn with_flags() -> (i32, i32) {
+        // SAFETY: pid 0 is the calling thread.
         let policy = unsafe { libc::sched_getscheduler(0) };
-        // SAFETY: as above.
-        assert_eq!(unsafe { libc::sched_getparam(0, &mut param) }, 0);
-        (policy, param.sched_priority)
+        (policy, this_thread().1)
     }
 
     #[test]
@@ -95,7 +99,7 @@ mod tests {
         // Its own thread: the test harness's threads keep their policy whatever happens.
         std::thread::spawn(|| {
             let before = this_thread();
-            assert_eq!(before.0, libc::SCHED_OTHER);
+            assert_eq!(before, (libc::SCHED_OTHER, 0));
             let guard = match ThreadFifo::raise(3) {
                 Ok(g) => g,
                 // Not root here: nothing more to see (CI and the prosthesis computer are).
@@ -104,17 +108,20 @@ mod tests {
             };
             assert_eq!(guard.priority(), 3);
             assert_eq!(
-                this_thread(),
+                with_flags(),
                 (libc::SCHED_FIFO | libc::SCHED_RESET_ON_FORK, 3)
             );
-            let started = std::thread::spawn(this_thread).join().unwrap();
+            let started = std::thread::spawn(with_flags).join().unwrap();
             assert_eq!(
                 started,
                 (libc::SCHED_OTHER, 0),
                 "a new thread inherited FIFO"
             );
             drop(guard);
-            assert_eq!(this_thread(), before);
+            assert_eq!(
+                with_flags(),
+                (libc::SCHED_OTHER | libc::SCHED_RESET_ON_FORK, 0)
+            );
         })
         .join()
         .unwrap();
