@@ -80,7 +80,7 @@ fn lockstep_compare_is_deterministic_and_walks() {
 #[test]
 fn ctrl_c_stops_the_whole_comparison_with_exit_130_and_no_table() {
     let _machine = stance_tests::machine::shared();
-    use std::io::{BufRead, BufReader};
+    use std::io::BufReader;
     let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml");
     let mut child = Command::new(bin("stance"))
         .args([
@@ -97,18 +97,7 @@ fn ctrl_c_stops_the_whole_comparison_with_exit_130_and_no_table() {
         .unwrap();
     // Interrupt once the first run has started walking.
     let mut err = BufReader::new(child.stderr.take().unwrap());
-    let mut seen = String::new();
-    loop {
-        let mut line = String::new();
-        assert!(
-            err.read_line(&mut line).unwrap() > 0,
-            "compare ended early:\n{seen}"
-        );
-        seen.push_str(&line);
-        if line.contains("stance compare: run 1 of 6: pd — seed 1") {
-            break;
-        }
-    }
+    let seen = read_until(&mut err, "stance compare: run 1 of 6: pd — seed 1");
     std::thread::sleep(std::time::Duration::from_millis(1500));
     // SAFETY: kill has no memory-safety preconditions.
     unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
@@ -245,6 +234,22 @@ fn the_recovery_scenario_lands_the_knee_off_and_times_its_return() {
     }
 }
 
+/// `stance compare`'s stderr up to and with the first line that contains `what`.
+fn read_until(err: &mut impl std::io::BufRead, what: &str) -> String {
+    let mut seen = String::new();
+    loop {
+        let mut line = String::new();
+        assert!(
+            err.read_line(&mut line).unwrap() > 0,
+            "compare ended before {what:?}:\n{seen}"
+        );
+        seen.push_str(&line);
+        if line.contains(what) {
+            return seen;
+        }
+    }
+}
+
 /// The scheduling policy of thread `tid` (field 41 of its `stat`), if it lives.
 fn scheduling_policy(tid: u32) -> Option<i32> {
     let stat = std::fs::read_to_string(format!("/proc/{tid}/task/{tid}/stat")).ok()?;
@@ -289,7 +294,7 @@ fn starve_ordinary_threads(for_how_long: std::time::Duration) -> std::thread::Jo
 #[test]
 fn under_a_real_time_load_the_supervisor_runs_above_it_and_the_run_ends_as_a_run() {
     let _machine = stance_tests::machine::alone();
-    use std::io::{BufRead, BufReader, Read};
+    use std::io::{BufReader, Read};
     // Asked on a thread of its own: the guard's flag stays on the thread that raised it.
     let fifo_allowed = std::thread::spawn(|| stance_rt::ThreadFifo::raise(1).is_ok());
     if !fifo_allowed.join().unwrap() {
@@ -310,20 +315,9 @@ fn under_a_real_time_load_the_supervisor_runs_above_it_and_the_run_ends_as_a_run
         .spawn()
         .unwrap();
     let mut err = BufReader::new(child.stderr.take().unwrap());
-    let mut seen = String::new();
-    loop {
-        let mut line = String::new();
-        assert!(
-            err.read_line(&mut line).unwrap() > 0,
-            "compare ended before the plant was started:\n{seen}"
-        );
-        seen.push_str(&line);
-        // The supervisor's own line, written while it holds its priority; the plant's
-        // start-up and run are still ahead.
-        if line.contains("started \"plant\"") {
-            break;
-        }
-    }
+    // The supervisor's own line, written while it holds its priority; the plant's start-up
+    // and run are still ahead.
+    let seen = read_until(&mut err, "started \"plant\"");
     // The supervisor (the launcher's main thread) is above the spinners; what it started
     // is not: the bridge asks for no priority and must not have inherited one.
     assert_eq!(
