@@ -63,15 +63,14 @@ impl Observer {
         let handle = std::thread::Builder::new()
             .name("observer".into())
             .spawn(move || {
-                // Applies to this thread only (SCHED_FIFO is per thread on Linux); a refusal
-                // is one warning and the observer runs on the normal scheduler.
+                // This thread only, as the supervisor's; a refusal is one warning and the
+                // observer runs on the normal scheduler.
                 let _rt = priority.and_then(|p| {
-                    stance_rt::RtSettings {
-                        priority: Some(p),
-                        ..Default::default()
-                    }
-                    .apply()
-                    .ok()
+                    stance_rt::ThreadFifo::raise(p)
+                        .inspect_err(|e| {
+                            tracing::warn!("real-time setting not applied, continuing: {e}")
+                        })
+                        .ok()
                 });
                 let opened = (|| -> anyhow::Result<_> {
                     let ipc = Ipc::open(&run, "launcher-observer")?;

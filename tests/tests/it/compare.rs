@@ -82,19 +82,15 @@ fn ctrl_c_stops_the_whole_comparison_with_exit_130_and_no_table() {
     let _machine = stance_tests::machine::shared();
     use std::io::BufReader;
     let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml");
-    let mut child = Command::new(bin("stance"))
-        .args([
-            "compare",
-            config,
-            "--controllers",
-            "pd,id-clf-qp-exact,id-clf-qp-estimated",
-        ])
-        .args(["--duration", "60", "--seeds", "1,2"])
-        .stdin(std::process::Stdio::null())
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_compare(&[
+        config,
+        "--controllers",
+        "pd,id-clf-qp-exact,id-clf-qp-estimated",
+        "--duration",
+        "60",
+        "--seeds",
+        "1,2",
+    ]);
     // Interrupt once the first run has started walking.
     let mut err = BufReader::new(child.stderr.take().unwrap());
     let seen = read_until(&mut err, "stance compare: run 1 of 6: pd — seed 1");
@@ -234,6 +230,20 @@ fn the_recovery_scenario_lands_the_knee_off_and_times_its_return() {
     }
 }
 
+/// `stance compare ARGS` with its output piped, at the default log level (the tests read its
+/// info lines).
+fn spawn_compare(args: &[&str]) -> std::process::Child {
+    Command::new(bin("stance"))
+        .arg("compare")
+        .args(args)
+        .env_remove("STANCE_LOG")
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
 /// `stance compare`'s stderr up to and with the first line that contains `what`.
 fn read_until(err: &mut impl std::io::BufRead, what: &str) -> String {
     let mut seen = String::new();
@@ -304,16 +314,18 @@ fn under_a_real_time_load_the_supervisor_runs_above_it_and_the_run_ends_as_a_run
     let dir = scratch_dir("compare-starved");
     let json = dir.join("starved.json");
     let config = concat!(env!("CARGO_MANIFEST_DIR"), "/../config/sim.toml");
-    let mut child = Command::new(bin("stance"))
-        .args(["compare", config, "--controllers", "pd"])
-        .args(["--duration", "2", "--warmup", "0.2", "--json"])
-        .arg(&json)
-        .env_remove("STANCE_LOG")
-        .stdin(std::process::Stdio::null())
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let json_arg = json.to_str().unwrap();
+    let mut child = spawn_compare(&[
+        config,
+        "--controllers",
+        "pd",
+        "--duration",
+        "2",
+        "--warmup",
+        "0.2",
+        "--json",
+        json_arg,
+    ]);
     let mut err = BufReader::new(child.stderr.take().unwrap());
     // The supervisor's own line, written while it holds its priority; the plant's start-up
     // and run are still ahead.
